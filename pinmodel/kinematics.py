@@ -1,0 +1,230 @@
+"""Closed-loop kinematics: task coordinates (x, xdot, xddot) -> tree state (q, qdot, qddot).
+
+With closure residual c(q) = 0 (rows: point-1 minus point-2, world frame) and task map
+x = t(q) (the reference point's world position, or chosen joint coordinates), the
+stacked Jacobian K = [J_c; J_t] (square, nv x nv) gives
+
+    qdot  = G xdot,                      G = K^-1 [0; I]
+    qddot = G xddot + gamma,             gamma = K^-1 [-Jdot_c qdot; -Jdot_t qdot]
+
+where the drift terms Jdot qdot are the classical accelerations of the closure and
+task points at qddot = 0. Positions come from Newton's method on [c(q); t(q) - x].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from pinmodel.model import LWA, ClosedLoopModel
+from urdf.errors import AssemblyError, InputShapeError, SingularPoseError, WorkspaceError
+
+POSITION_TOL = 1e-13  # m (or rad): Newton stops when every residual row is below this
+MAX_NEWTON = 60
+SINGULAR_COND = 1e9  # condition number of K or J above which a pose counts as singular
+
+
+@dataclass(frozen=True)
+class ClosedLoopState:
+    """A kinematically consistent state of the closed-loop mechanism.
+
+    All vectors SI; task coordinates in the world frame ({B} for the 3UPS/UP).
+
+    Attributes
+    ----------
+    x, xdot, xddot : (nt,) task coordinates and their rates.
+    q, qdot, qddot : (nv,) tree joint positions, rates, accelerations.
+    G : (nv, nt) qdot = G xdot.
+    gamma : (nv,) qddot at xddot = 0 (velocity-product and drift part).
+    J : (nt, nt) actuator Jacobian, Ldot = J xdot (rows of G at the actuated joints).
+    L, Ldot, Lddot : (nt,) actuated joint coordinates, rates, accelerations (properties).
+    closure_residual : float, max |c(q)|, m.
+    cond_K : float, condition number of [J_c; J_t].
+    """
+
+    x: np.ndarray
+    xdot: np.ndarray
+    xddot: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    G: np.ndarray
+    gamma: np.ndarray
+    J: np.ndarray
+    closure_residual: float
+    cond_K: float
+
+    @property
+    def L(self) -> np.ndarray:
+        """Actuated joint coordinates (leg lengths for the 3UPS/UP), m."""
+        return self.q[self._act_v]
+
+    @property
+    def Ldot(self) -> np.ndarray:
+        """Actuated joint rates, m/s."""
+        return self.qdot[self._act_v]
+
+    @property
+    def Lddot(self) -> np.ndarray:
+        """Actuated joint accelerations, m/s^2."""
+        return self.qddot[self._act_v]
+
+
+def _residual_and_jacobian(m: ClosedLoopModel, q: np.ndarray, x: np.ndarray):
+    model, data = m.model, m.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    rows_r, rows_J = [], []
+    for c, f1, f2, axes in m.closure_frames:
+        p1, p2 = data.oMf[f1.frame_id], data.oMf[f2.frame_id]
+        J1 = pin.getFrameJacobian(model, data, f1.frame_id, LWA)
+        J2 = pin.getFrameJacobian(model, data, f2.frame_id, LWA)
+        if c.type == "point":
+            r = p1.translation - p2.translation
+            Jc = J1[:3] - J2[:3]
+        else:
+            r = np.concatenate([p1.translation - p2.translation,
+                                p2.rotation @ pin.log3(p2.rotation.T @ p1.rotation)])
+            Jc = J1 - J2
+        rows_r.append(r[axes])
+        rows_J.append(Jc[axes])
+    if len(m.coord_v):
+        rows_r.append(q[m.coord_v] - x)
+        Jt = np.zeros((len(m.coord_v), model.nv))
+        Jt[np.arange(len(m.coord_v)), m.coord_v] = 1.0
+        rows_J.append(Jt)
+    else:
+        rows_r.append(data.oMf[m.ref.frame_id].translation[m.ref_axes] - x)
+        rows_J.append(pin.getFrameJacobian(model, data, m.ref.frame_id, LWA)[:3][m.ref_axes])
+    return np.concatenate(rows_r), np.vstack(rows_J)
+
+
+def _drift(m: ClosedLoopModel, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """[Jdot_c qdot; Jdot_t qdot]: constraint/task accelerations at qddot = 0."""
+    model, data = m.model, m.data
+    pin.forwardKinematics(model, data, q, qdot, np.zeros(model.nv))
+    pin.updateFramePlacements(model, data)
+    out = []
+    for c, f1, f2, axes in m.closure_frames:
+        a1 = pin.getFrameClassicalAcceleration(model, data, f1.frame_id, LWA)
+        a2 = pin.getFrameClassicalAcceleration(model, data, f2.frame_id, LWA)
+        d = np.concatenate([a1.linear - a2.linear, a1.angular - a2.angular])
+        out.append(d[:3][axes] if c.type == "point" else d[axes])
+    if len(m.coord_v):
+        out.append(np.zeros(len(m.coord_v)))
+    else:
+        a = pin.getFrameClassicalAcceleration(model, data, m.ref.frame_id, LWA)
+        out.append(a.linear[m.ref_axes])
+    return np.concatenate(out)
+
+
+def _as_vec(name: str, v, n: int) -> np.ndarray:
+    arr = np.asarray(v, dtype=float) if v is not None else np.zeros(n)
+    if arr.shape != (n,):
+        raise InputShapeError(f"{name}: expected shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputShapeError(f"{name} = {arr.tolist()}: entries must be finite")
+    return arr
+
+
+def solve_position(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None = None) -> np.ndarray:
+    """Tree configuration q with c(q) = 0 and t(q) = x, by Newton's method.
+
+    Raises
+    ------
+    AssemblyError
+        If Newton does not converge (the closures cannot be met at ``x``).
+    SingularPoseError
+        If [J_c; J_t] is singular at the solution.
+    """
+    q = (m.q_home if q_guess is None else q_guess).copy()
+    for _ in range(MAX_NEWTON):
+        r, K = _residual_and_jacobian(m, q, x)
+        err = np.abs(r).max()
+        if err < POSITION_TOL:
+            return q
+        try:
+            dq = np.linalg.solve(K, r)
+        except np.linalg.LinAlgError as exc:
+            raise SingularPoseError(
+                f"closure Jacobian singular while assembling x = {x.tolist()} (residual {err:.3g})"
+            ) from exc
+        # Damped step: the tree can flip branches on a full Newton step far from the solution.
+        step = np.abs(dq).max()
+        q = pin.integrate(m.model, q, -dq * min(1.0, 0.5 / step) if step > 0.5 else -dq)
+    raise AssemblyError(
+        f"loop closures cannot be assembled at x = {x.tolist()}: Newton left residual "
+        f"{err:.3g} after {MAX_NEWTON} iterations (tolerance {POSITION_TOL:g})"
+    )
+
+
+def check_limits(m: ClosedLoopModel, q: np.ndarray) -> None:
+    """Raise :class:`WorkspaceError` for the first violated limit of the closure file
+    (joint intervals, cone angles) or URDF joint limit. Needs placements at q."""
+    model, data = m.model, m.data
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    for lim, iv, f1, f2 in m.limits:
+        if lim.type == "joint":
+            if not lim.min <= q[iv] <= lim.max:
+                raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max))
+        else:
+            a1 = data.oMf[f1.frame_id].rotation @ np.asarray(lim.axis1)
+            a2 = data.oMf[f2.frame_id].rotation @ np.asarray(lim.axis2)
+            c = np.dot(a1, a2) / (np.linalg.norm(a1) * np.linalg.norm(a2))
+            ang = math.acos(max(-1.0, min(1.0, c)))
+            if ang > lim.max:
+                raise WorkspaceError(lim.name, "angle (rad)", ang, (0.0, lim.max))
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    bad = np.flatnonzero((q < lo) | (q > hi))
+    if len(bad):
+        k = int(bad[0])
+        jname = next(n for j, n in zip(model.joints, model.names) if j.idx_q == k)
+        raise WorkspaceError(f"joint {jname}", "URDF joint limit", q[k], (lo[k], hi[k]))
+
+
+def solve_state(
+    m: ClosedLoopModel,
+    x,
+    xdot=None,
+    xddot=None,
+    q_guess: np.ndarray | None = None,
+    check: bool = True,
+) -> ClosedLoopState:
+    """Closed-loop state from task coordinates, rates and accelerations (SI, world frame).
+
+    Raises
+    ------
+    InputShapeError, AssemblyError, WorkspaceError, SingularPoseError
+    """
+    nt = m.nt
+    x, xdot, xddot = _as_vec("x", x, nt), _as_vec("xdot", xdot, nt), _as_vec("xddot", xddot, nt)
+    q = solve_position(m, x, q_guess)
+    if check:
+        check_limits(m, q)
+    r, K = _residual_and_jacobian(m, q, x)
+    cond = np.linalg.cond(K)
+    if not cond < SINGULAR_COND:
+        raise SingularPoseError(
+            f"closed-loop Jacobian [J_c; J_t] has condition number {cond:.3g} at x = {x.tolist()} "
+            f"(singular above {SINGULAR_COND:g})"
+        )
+    Kinv = np.linalg.inv(K)
+    G = Kinv[:, m.nc:]
+    J = G[m.act_v]
+    cj = np.linalg.cond(J)
+    if not cj < SINGULAR_COND:
+        raise SingularPoseError(
+            f"actuator Jacobian J has condition number {cj:.3g} at x = {x.tolist()} "
+            f"(singular above {SINGULAR_COND:g}): the actuators do not control the platform"
+        )
+    qdot = G @ xdot
+    gamma = -Kinv @ _drift(m, q, qdot)
+    st = ClosedLoopState(x=x, xdot=xdot, xddot=xddot, q=q, qdot=qdot, qddot=G @ xddot + gamma,
+                         G=G, gamma=gamma, J=J, closure_residual=float(np.abs(r[: m.nc]).max()),
+                         cond_K=float(cond))
+    object.__setattr__(st, "_act_v", m.act_v)
+    return st

@@ -1,0 +1,162 @@
+"""The 3UPS/UP reference: the generic closed-loop solver on the generated description.
+
+This module only names things: which tree joint is which U joint, which closure is
+which spherical joint. All mechanics is in :mod:`pinmodel.kinematics` and
+:mod:`pinmodel.dynamics`. Frames: every vector is in the base frame {B}, SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from pinmodel.dynamics import Dynamics, FrictionOptions, InverseDynamicsResult, ReducedTerms
+from pinmodel.kinematics import ClosedLoopState, solve_state
+from pinmodel.model import LWA, ClosedLoopModel
+from urdf.generate import make_closure_spec, make_urdf
+from urdf.params import MechanismParams, default_params
+
+LEGS = ("L1", "L2", "L3")
+
+
+@dataclass(frozen=True)
+class PkmInverseResult:
+    """Inverse dynamics of the 3UPS/UP at one state, base frame {B}, SI.
+
+    Attributes
+    ----------
+    F : (3,) actuator (driving) forces F_1..F_3 along e_i, N.
+    F_a : (3, 3) row i: force of leg i on the moving platform at A_i (spherical joint), N.
+    F_b : (3, 3) row i: force of the base on leg i through its universal joint at B_i, N.
+    F_n : (3, 3) row i: force of the cylinder on the rod through the prismatic pair,
+        component normal to e_i (F^n_ci), N.
+    tau_leg : (3, 3) row i: tau_i = F_i e_i - F_ai (Eq. 24's left-hand side), N.
+    e : (3, 3) row i: unit leg axis e_i.
+    raw : the generic :class:`InverseDynamicsResult`.
+    """
+
+    F: np.ndarray
+    F_a: np.ndarray
+    F_b: np.ndarray
+    F_n: np.ndarray
+    tau_leg: np.ndarray
+    e: np.ndarray
+    raw: InverseDynamicsResult
+
+
+@dataclass(frozen=True)
+class PkmKinematics:
+    """Velocity Jacobians (3 x 3, w.r.t. v_A) and their Jdot v_A terms, base frame.
+
+    ``J_w``/``Jdot_w_v``: platform angular velocity; ``J_wi``: leg i (cylinder and rod
+    share it); ``J_Cr``, ``J_Cu``: rod and cylinder centroid velocities, leg i in axis 0;
+    ``J_Cr4``: UP-leg centroid; ``J_A``: platform point A (identity by construction).
+    Drift terms (``*_v``) are accelerations at vdot_A = 0, m/s^2 or rad/s^2.
+    """
+
+    J: np.ndarray
+    Jdot_v: np.ndarray
+    J_w: np.ndarray
+    Jdot_w_v: np.ndarray
+    J_wi: np.ndarray
+    Jdot_wi_v: np.ndarray
+    J_Cr: np.ndarray
+    Jdot_Cr_v: np.ndarray
+    J_Cu: np.ndarray
+    Jdot_Cu_v: np.ndarray
+    J_Cr4: np.ndarray
+    Jdot_Cr4_v: np.ndarray
+
+
+class ReferenceModel:
+    """Exact closed-loop reference of the 3UPS/UP manipulator (Pinocchio).
+
+    Examples
+    --------
+    >>> ref = ReferenceModel.default()
+    >>> st = ref.state([0.3, 0.0, 1.3], [0, 0.377, 0], [-0.474, 0, 0])
+    >>> out = ref.inverse_dynamics(st)
+    >>> out.F.shape
+    (3,)
+    """
+
+    def __init__(self, model: ClosedLoopModel, params: MechanismParams | None = None):
+        self.model = model
+        self.params = params
+        self.dyn = Dynamics(model)
+
+    @classmethod
+    def from_params(cls, params: MechanismParams) -> ReferenceModel:
+        """Build from parameters (URDF and closure file generated in memory)."""
+        return cls(ClosedLoopModel(make_urdf(params), make_closure_spec(params)), params)
+
+    @classmethod
+    def default(cls) -> ReferenceModel:
+        """The paper's default mechanism."""
+        return cls.from_params(default_params())
+
+    def state(self, r_A, v_A=None, a_A=None, *, q_guess=None, check: bool = True) -> ClosedLoopState:
+        """Closed-loop state at platform position r_A (m), velocity v_A (m/s) and
+        acceleration a_A (m/s^2), all in {B}.
+
+        Raises WorkspaceError (stroke / joint angles of Eq. 34, naming the leg),
+        AssemblyError, SingularPoseError, InputShapeError.
+        """
+        return solve_state(self.model, r_A, v_A, a_A, q_guess=q_guess, check=check)
+
+    def inverse_dynamics(self, st: ClosedLoopState, *, friction: bool = False, wrench=None,
+                         gravity: bool = True, options: FrictionOptions | None = None) -> PkmInverseResult:
+        """Driving forces and joint reactions (see :class:`PkmInverseResult`)."""
+        raw = self.dyn.inverse(st, friction=friction, wrench=wrench, gravity=gravity, options=options)
+        data = self.model.data
+        # leg axis e_i = z axis of the rod frame (placements are current after inverse())
+        e = np.array([data.oMf[self.model.body_frames[f"{n}_rod"].frame_id].rotation[:, 2] for n in LEGS])
+        F_a = -raw.lam.reshape(3, 3)
+        F_b = np.array([raw.joint_force[f"{n}_u1"] for n in LEGS])
+        f_p = np.array([raw.joint_force[f"{n}_prismatic"] for n in LEGS])
+        F_n = f_p - np.einsum("ij,ij->i", f_p, e)[:, None] * e
+        tau_leg = raw.F[:, None] * e - F_a
+        return PkmInverseResult(F=raw.F, F_a=F_a, F_b=F_b, F_n=F_n, tau_leg=tau_leg, e=e, raw=raw)
+
+    def forward_dynamics(self, st: ClosedLoopState, F, *, tau_extra=None, wrench=None,
+                         gravity: bool = True) -> np.ndarray:
+        """Platform acceleration vdot_A (m/s^2, {B}) under driving forces F (N)."""
+        qdd = self.dyn.forward(st, F, tau_extra=tau_extra, wrench=wrench, gravity=gravity)
+        return self.dyn.task_acceleration(st, qdd)
+
+    def reduced(self, st: ClosedLoopState) -> ReducedTerms:
+        """M_red, h, g, J, G, M_CI, lambda, MCI at ``st`` (see :class:`ReducedTerms`)."""
+        return self.dyn.reduced(st)
+
+    def kinematics(self, st: ClosedLoopState) -> PkmKinematics:
+        """Angular-velocity and centroid Jacobians, and their Jdot v_A terms."""
+        m = self.model
+        model, data = m.model, m.data
+        pin.computeJointJacobians(model, data, st.q)
+        pin.forwardKinematics(model, data, st.q, st.qdot, st.gamma)  # vdot_A = 0
+        pin.updateFramePlacements(model, data)
+
+        def ang(frame):
+            fid = m.body_frames[frame].frame_id
+            J = pin.getFrameJacobian(model, data, fid, LWA)[3:] @ st.G
+            return J, pin.getFrameAcceleration(model, data, fid, LWA).angular.copy()
+
+        def com(link):
+            fid = m.com_points[link].frame_id
+            J = pin.getFrameJacobian(model, data, fid, LWA)[:3] @ st.G
+            return J, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear.copy()
+
+        J_w, Jw_v = ang("platform")
+        wi = [ang(f"{n}_rod") for n in LEGS]
+        cr = [com(f"{n}_rod") for n in LEGS]
+        cu = [com(f"{n}_cylinder") for n in LEGS]
+        c4 = com("UP_leg")
+        return PkmKinematics(
+            J=st.J, Jdot_v=st.gamma[m.act_v].copy(), J_w=J_w, Jdot_w_v=Jw_v,
+            J_wi=np.array([x[0] for x in wi]), Jdot_wi_v=np.array([x[1] for x in wi]),
+            J_Cr=np.array([x[0] for x in cr]), Jdot_Cr_v=np.array([x[1] for x in cr]),
+            J_Cu=np.array([x[0] for x in cu]), Jdot_Cu_v=np.array([x[1] for x in cu]),
+            J_Cr4=c4[0], Jdot_Cr4_v=c4[1],
+        )

@@ -1,0 +1,140 @@
+"""URDF + loop-closure file -> Pinocchio model of a closed-loop mechanism.
+
+Generic: nothing here knows the 3UPS/UP manipulator. The tree comes from the URDF,
+everything else (closures, actuation, task coordinates, armature, gravity, limits,
+friction elements) from the closure file (:mod:`urdf.closure`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from urdf.closure import ClosureSpec, load_closure_spec
+from urdf.errors import DescriptionError
+from urdf.validate import link_inertials, load_urdf_checked
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class BodyPoint:
+    """A frame of the Pinocchio model standing for a point/frame of a URDF link."""
+
+    name: str
+    link: str
+    frame_id: int
+    joint_id: int
+
+
+class ClosedLoopModel:
+    """A Pinocchio model of the open tree plus the closure description.
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        The open tree, with armature and gravity from the closure file.
+    spec : ClosureSpec
+        The parsed closure file.
+    closure_frames : list[tuple[BodyPoint, BodyPoint, np.ndarray]]
+        Per closure: the two frames and the selected constraint rows.
+    act_v : np.ndarray
+        Velocity indices of the actuated joints, actuator order.
+    nc, nt : int
+        Number of constraint rows and of task (generalised) coordinates.
+    """
+
+    def __init__(self, urdf_text: str, spec: ClosureSpec):
+        robot = load_urdf_checked(urdf_text)
+        try:
+            model = pin.buildModelFromXML(urdf_text)
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError variants
+            raise DescriptionError(f"Pinocchio cannot build the URDF: {exc}") from exc
+        if model.nq != model.nv:
+            raise DescriptionError(
+                f"tree has nq = {model.nq} != nv = {model.nv}; only 1-DOF joints are supported"
+            )
+        self.model = model
+        self.spec = spec
+        self.inertials = link_inertials(robot)
+        self.joint_names = list(model.names)
+        self.link_names = [link.name for link in robot.robot.links]
+        model.gravity.linear = np.asarray(spec.gravity, dtype=float)
+        for jname, value in spec.armature.items():
+            model.armature[self.v_index(jname, "armature")] = value
+
+        self.closure_frames = []
+        for c in spec.closures:
+            f1 = self._add_point(f"closure_{c.name}_1", c.link1, c.xyz1, f"closure {c.name!r}.link1")
+            f2 = self._add_point(f"closure_{c.name}_2", c.link2, c.xyz2, f"closure {c.name!r}.link2")
+            self.closure_frames.append((c, f1, f2, np.asarray(c.axes, dtype=int)))
+        self.ref = self._add_point("reference_point", spec.reference_link, spec.reference_xyz, "reference_point")
+        self.ref_axes = np.asarray(spec.reference_axes, dtype=int)
+        self.act_v = np.array([self.v_index(j, "actuated_joints") for j in spec.actuated_joints])
+        self.coord_v = np.array([self.v_index(j, "coordinate_joints") for j in spec.coordinate_joints], dtype=int)
+        self.nc = sum(len(ax) for *_, ax in self.closure_frames)
+        self.nt = len(self.coord_v) if len(self.coord_v) else len(self.ref_axes)
+        if self.nc + self.nt != model.nv:
+            raise DescriptionError(
+                f"closure rows ({self.nc}) + task coordinates ({self.nt}) = {self.nc + self.nt} "
+                f"must equal the tree DOF nv = {model.nv}"
+            )
+        if len(self.act_v) != self.nt:
+            raise DescriptionError(
+                f"{len(self.act_v)} actuated joints for {self.nt} task coordinates: must be equal"
+            )
+        self.com_points = {}
+        for link, ine in self.inertials.items():
+            self.com_points[link] = self._add_point(f"com_{link}", link, ine.com, f"link {link!r}")
+        self.body_frames = {
+            link: self._add_point(f"body_{link}", link, (0.0, 0.0, 0.0), f"link {link!r}")
+            for link in self.link_names
+        }
+        self.limits = []
+        for lim in spec.limits:
+            if lim.type == "joint":
+                self.limits.append((lim, self.v_index(lim.joint, f"limit {lim.name!r}"), None, None))
+            else:
+                self.limits.append((lim, None, self.body_frames[self._link(lim.link1, lim.name)],
+                                    self.body_frames[self._link(lim.link2, lim.name)]))
+        self.q_home = pin.neutral(model)
+        for jname, value in spec.home.items():
+            self.q_home[self.v_index(jname, "home")] = value
+        self.data = model.createData()
+
+    # ----------------------------------------------------------------- loading
+    @classmethod
+    def from_files(cls, urdf_path: str | Path, closure_path: str | Path) -> ClosedLoopModel:
+        """Load a URDF and its closure file (:class:`DescriptionError` if malformed)."""
+        try:
+            text = Path(urdf_path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise DescriptionError(f"cannot read URDF {str(urdf_path)!r}: {exc.strerror}") from exc
+        return cls(text, load_closure_spec(closure_path))
+
+    def _link(self, link: str, where: str) -> str:
+        if link not in self.link_names:
+            raise DescriptionError(f"{where}: link {link!r} is not in the URDF (links: {self.link_names})")
+        return link
+
+    def v_index(self, joint: str, where: str) -> int:
+        """Velocity index of a 1-DOF joint named in the closure file."""
+        if joint not in self.joint_names:
+            raise DescriptionError(
+                f"{where}: joint {joint!r} is not a moving joint of the URDF (joints: {self.joint_names[1:]})"
+            )
+        return int(self.model.idx_vs[self.model.getJointId(joint)])
+
+    def _add_point(self, name: str, link: str, xyz, where: str) -> BodyPoint:
+        self._link(link, where)
+        model = self.model
+        body = model.getFrameId(link)
+        if body >= len(model.frames):
+            raise DescriptionError(f"{where}: link {link!r} has no frame in the Pinocchio model")
+        parent = model.frames[body]
+        placement = parent.placement * pin.SE3(np.eye(3), np.asarray(xyz, dtype=float))
+        fid = model.addFrame(pin.Frame(name, parent.parentJoint, body, placement, pin.FrameType.OP_FRAME))
+        return BodyPoint(name, link, fid, parent.parentJoint)

@@ -1,0 +1,393 @@
+"""Mechanism parameters of the 3UPS/UP parallel manipulator, SI units.
+
+Values of the shipped default file are the paper's Tables 1-4 [Guo2022] plus the
+conventions fixed in ``shared/spec/mechanism.md`` (gravity direction, U-joint axes
+of the UPS legs, beta_max). Everything is stored in SI: metres, kilograms,
+kg*m^2, radians, m/s^2.
+
+The TOML file spells the unit in every key (``a_mm``, ``m_l_kg``, ``I_l_kg_mm2``,
+``gravity_m_s2``, ``beta_B_max_deg``); the loader converts by suffix, so a user may
+write either ``a_mm = 150`` or ``a_m = 0.15``. Dimensionless coefficients
+(``mu_*``) have no suffix.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urdf.errors import ParameterError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+DEFAULT_PARAMS_FILE = Path(__file__).with_name("data") / "default.toml"
+
+# unit suffix -> factor to SI. Longest suffixes first so "_kg_mm2" wins over "_mm2".
+_UNIT_SUFFIXES: tuple[tuple[str, float], ...] = (
+    ("_N_s_per_m", 1.0),
+    ("_kg_mm2", 1e-6),
+    ("_kg_m2", 1.0),
+    ("_m_s2", 1.0),
+    ("_deg", math.pi / 180.0),
+    ("_rad", 1.0),
+    ("_kg", 1.0),
+    ("_mm", 1e-3),
+    ("_m", 1.0),
+)
+
+_LENGTHS = ("a", "b", "l_r1", "l_r", "l_u2", "l_c1", "l_m", "p")
+_MASSES = ("m_l", "m_u", "m", "m_c")
+_INERTIAS = ("I_l", "I_c", "I_m", "I_u")
+_RADII = ("R_ax", "R_ay", "R_aw", "R_bx", "R_by")
+_MU_COULOMB = ("mu_ch", "mu_cs", "mu_cb")
+_MU_VISCOUS = ("mu_vh", "mu_vs", "mu_vb")
+U_AXIS_CONVENTIONS = ("tangential", "radial")
+SPHERICAL_FRICTION_FRAMES = ("relative", "omega_i")
+
+
+def _as_inertia(name: str, value: Any) -> tuple[tuple[float, float, float], ...]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (3,):
+        arr = np.diag(arr)
+    if arr.shape != (3, 3):
+        raise ParameterError(
+            f"{name}: inertia must be 3 principal moments or a 3x3 matrix, got shape {arr.shape}"
+        )
+    return tuple(tuple(float(x) for x in row) for row in arr)
+
+
+@dataclass(frozen=True)
+class MechanismParams:
+    """Parameters of the 3UPS/UP manipulator, SI units, validated on construction.
+
+    Geometry (Table 1), m: ``a`` circumradius of the spherical joints A_i, ``b``
+    circumradius of the universal joints B_i, ``l_r1`` rod centroid to A_i, ``l_r``
+    rod length, ``l_u2`` cylinder-block centroid to B_i, ``l_c1`` UP-leg centroid to
+    its front end, ``l_m`` UP-leg front end to A, ``p`` ball-screw lead.
+
+    Masses (Table 2), kg: ``m_l`` rod component, ``m_u`` cylinder block, ``m``
+    moving platform, ``m_c`` UP leg.
+
+    Inertias (Table 3), kg*m^2, 3x3 about each body's centroid in the body frame
+    ({B_i-u_i v_i w_i} for leg bodies, {A-uvw} for platform and UP leg): ``I_l``,
+    ``I_c``, ``I_m``, ``I_u``; ``I_mi`` spin inertia of the driving component.
+
+    Friction (Table 4): radii in m, Coulomb coefficients dimensionless, viscous
+    coefficients in N*s/m (as printed; they multiply a radius squared and a rate).
+
+    Conventions: ``gravity`` in {B}, m/s^2; ``u_axis`` ("tangential": x_i = Z x
+    b_i/|b_i|, or "radial"); ``spherical_friction_frame`` ("relative": rod vs
+    platform angular velocity in {u_i v_i w_i}; "omega_i": the paper's choice).
+
+    Limits (Eq. 34): stroke ``l_min``..``l_max`` (m), spherical-joint angle
+    ``alpha_A_max`` and universal-joint angle ``beta_B_max`` (rad).
+
+    ``nonphysical_inertia_ok`` lists inertia names for which a violated triangle
+    inequality is accepted (with a warning) instead of rejected; the shipped
+    default needs it for ``I_u`` because Table 3 prints an impossible tensor.
+    """
+
+    a: float
+    b: float
+    l_r1: float
+    l_r: float
+    l_u2: float
+    l_c1: float
+    l_m: float
+    p: float
+    m_l: float
+    m_u: float
+    m: float
+    m_c: float
+    I_l: tuple
+    I_c: tuple
+    I_m: tuple
+    I_u: tuple
+    I_mi: float
+    R_ax: float
+    R_ay: float
+    R_aw: float
+    R_bx: float
+    R_by: float
+    mu_ch: float
+    mu_cs: float
+    mu_vh: float
+    mu_vs: float
+    mu_cb: float
+    mu_vb: float
+    gravity: tuple
+    l_min: float
+    l_max: float
+    u_axis: str = "tangential"
+    spherical_friction_frame: str = "relative"
+    alpha_A_max: float = math.pi / 4
+    beta_B_max: float = math.pi / 4
+    nonphysical_inertia_ok: tuple = field(default=())
+
+    def __post_init__(self) -> None:
+        for name in _INERTIAS:
+            object.__setattr__(self, name, _as_inertia(name, getattr(self, name)))
+        g = tuple(float(x) for x in np.asarray(self.gravity, dtype=float).ravel())
+        if len(g) != 3:
+            raise ParameterError(f"gravity: must have 3 components in {{B}}, got {len(g)}")
+        object.__setattr__(self, "gravity", g)
+        object.__setattr__(self, "nonphysical_inertia_ok", tuple(self.nonphysical_inertia_ok))
+        self._validate()
+
+    # ------------------------------------------------------------------ checks
+    def _validate(self) -> None:
+        scalars = _LENGTHS + _MASSES + ("I_mi",) + _RADII + _MU_COULOMB + _MU_VISCOUS
+        scalars += ("l_min", "l_max", "alpha_A_max", "beta_B_max")
+        for name in scalars:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(f"{name} = {v!r}: must be a finite number")
+        if not all(math.isfinite(x) for x in self.gravity):
+            raise ParameterError(f"gravity = {self.gravity}: components must be finite")
+        for name in _LENGTHS + _MASSES + ("I_mi",):
+            if getattr(self, name) <= 0:
+                raise ParameterError(f"{name} = {getattr(self, name)!r}: must be > 0")
+        for name in _RADII + _MU_COULOMB + _MU_VISCOUS:
+            if getattr(self, name) < 0:
+                raise ParameterError(f"{name} = {getattr(self, name)!r}: must be >= 0")
+        for name in _INERTIAS:
+            self._validate_inertia(name)
+        if self.u_axis not in U_AXIS_CONVENTIONS:
+            raise ParameterError(f"u_axis = {self.u_axis!r}: must be one of {U_AXIS_CONVENTIONS}")
+        if self.spherical_friction_frame not in SPHERICAL_FRICTION_FRAMES:
+            raise ParameterError(
+                f"spherical_friction_frame = {self.spherical_friction_frame!r}: "
+                f"must be one of {SPHERICAL_FRICTION_FRAMES}"
+            )
+        for name in ("alpha_A_max", "beta_B_max"):
+            v = getattr(self, name)
+            if not 0 < v < math.pi / 2:
+                raise ParameterError(f"{name} = {v!r} rad: must lie in (0, pi/2)")
+        if not 0 < self.l_min < self.l_max:
+            raise ParameterError(
+                f"stroke limits l_min = {self.l_min!r} m, l_max = {self.l_max!r} m: "
+                "need 0 < l_min < l_max"
+            )
+        if self.l_r1 >= self.l_r:
+            raise ParameterError(
+                f"l_r1 = {self.l_r1!r} m: rod centroid must lie on the rod, need l_r1 < l_r = {self.l_r!r} m"
+            )
+        # Assembly: the level, centred pose r_A = (0, 0, z) has every leg length
+        # sqrt((b-a)^2 + z^2) and both joint angles atan(|b-a|/z); some z must satisfy
+        # the stroke and angle limits of Eq. (34), or no pose of the workspace exists.
+        d = abs(self.b - self.a)
+        z_angle = d / math.tan(min(self.alpha_A_max, self.beta_B_max))
+        z_lo = max(z_angle, math.sqrt(max(self.l_min**2 - d**2, 0.0)))
+        if d >= self.l_max or math.hypot(d, z_lo) > self.l_max:
+            raise ParameterError(
+                f"geometry cannot assemble: with |b - a| = {d:.6g} m the centred pose needs a "
+                f"leg length of at least {math.hypot(d, z_lo):.6g} m to respect the joint-angle "
+                f"limits, above l_max = {self.l_max:.6g} m"
+            )
+
+    def _validate_inertia(self, name: str) -> None:
+        arr = np.array(getattr(self, name))
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{name} = {arr.tolist()}: entries must be finite")
+        if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
+            raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: must be symmetric")
+        ev = np.linalg.eigvalsh(arr)
+        if ev[0] <= 0:
+            raise ParameterError(
+                f"{name}: principal moments {ev.tolist()} kg*m^2 must all be > 0 (positive definite)"
+            )
+        # A rigid body satisfies I_a + I_b >= I_c for its principal moments.
+        worst = max(ev[k] - ev[(k + 1) % 3] - ev[(k + 2) % 3] for k in range(3))
+        if worst > 1e-12 * ev.sum():
+            msg = (
+                f"{name}: principal moments {ev.tolist()} kg*m^2 violate the triangle inequality "
+                f"I_a + I_b >= I_c by {worst:.6g} kg*m^2 (no rigid body has this tensor)"
+            )
+            if name not in self.nonphysical_inertia_ok:
+                raise ParameterError(
+                    msg + f"; list {name!r} in nonphysical_inertia_ok to accept it knowingly"
+                )
+            warnings.warn(msg + " (accepted: listed in nonphysical_inertia_ok)", stacklevel=4)
+
+    # ------------------------------------------------------------- derived
+    @property
+    def M_s(self) -> float:
+        """Reflected screw-drive inertia on each UPS prismatic joint, kg (Eq. 26).
+
+        M_si = (2 pi / p)^2 I_mi.
+        """
+        return (2.0 * math.pi / self.p) ** 2 * self.I_mi
+
+    @property
+    def l_c2_offset(self) -> float:
+        """Distance from A back to the UP-leg centroid along e4, m: l_m + l_c1."""
+        return self.l_m + self.l_c1
+
+    @property
+    def b_points(self) -> np.ndarray:
+        """Universal-joint centres b_i in {B}, m, shape (3, 3), row i = b_(i+1) (Eq. 1)."""
+        return self.b * _UNIT_TRIAD
+
+    @property
+    def a0_points(self) -> np.ndarray:
+        """Spherical-joint centres a_0i in {A-uvw}, m, shape (3, 3), row i = a_0(i+1) (Eq. 1)."""
+        return self.a * _UNIT_TRIAD
+
+    @property
+    def psi(self) -> np.ndarray:
+        """Yaw psi_i of the reference frame {B_i-x_i y_i z_i} = Rz(psi_i) {B}, rad, shape (3,).
+
+        "tangential": x_i = Z x b_i/|b_i| (spec convention); "radial": x_i = b_i/|b_i|.
+        """
+        ang = np.arctan2(_UNIT_TRIAD[:, 1], _UNIT_TRIAD[:, 0])
+        return ang + (math.pi / 2 if self.u_axis == "tangential" else 0.0)
+
+    @property
+    def g(self) -> np.ndarray:
+        """Gravity acceleration in {B}, m/s^2, shape (3,)."""
+        return np.array(self.gravity)
+
+    def inertia(self, name: str) -> np.ndarray:
+        """Inertia tensor ``name`` (one of I_l, I_c, I_m, I_u) as a 3x3 array, kg*m^2."""
+        if name not in _INERTIAS:
+            raise ParameterError(f"inertia name {name!r}: must be one of {_INERTIAS}")
+        return np.array(getattr(self, name))
+
+    def replace(self, **changes: Any) -> MechanismParams:
+        """A copy with ``changes`` applied (and validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON dictionary of every field, SI units (keys are field names)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = [list(r) for r in v] if f.name in _INERTIAS else (
+                list(v) if isinstance(v, tuple) else v
+            )
+        return out
+
+    def to_toml(self) -> str:
+        """TOML text (SI keys with unit suffixes) that :func:`load_params` reads back."""
+        lines = ["# pkm-xval mechanism parameters, SI units", "[parameters]"]
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in _LENGTHS + _RADII + ("l_min", "l_max"):
+                lines.append(f"{f.name}_m = {v!r}")
+            elif f.name in _MASSES:
+                lines.append(f"{f.name}_kg = {v!r}")
+            elif f.name in _INERTIAS:
+                lines.append(f"{f.name}_kg_m2 = {[list(r) for r in v]!r}")
+            elif f.name == "I_mi":
+                lines.append(f"I_mi_kg_m2 = {v!r}")
+            elif f.name in _MU_VISCOUS:
+                lines.append(f"{f.name}_N_s_per_m = {v!r}")
+            elif f.name in ("alpha_A_max", "beta_B_max"):
+                lines.append(f"{f.name}_rad = {v!r}")
+            elif f.name == "gravity":
+                lines.append(f"gravity_m_s2 = {list(v)!r}")
+            elif f.name in ("u_axis", "spherical_friction_frame"):
+                lines.append(f'{f.name} = "{v}"')
+            elif f.name == "nonphysical_inertia_ok":
+                lines.append(f"{f.name} = {list(v)!r}".replace("'", '"'))
+            else:
+                lines.append(f"{f.name} = {v!r}")
+        return "\n".join(lines) + "\n"
+
+
+_S, _C = math.sin(math.pi / 6), math.cos(math.pi / 6)
+_UNIT_TRIAD = np.array([[-1.0, 0.0, 0.0], [_S, -_C, 0.0], [_S, _C, 0.0]])
+_FIELD_NAMES = {f.name for f in dataclasses.fields(MechanismParams)}
+
+
+def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
+    if key in _MU_COULOMB + ("u_axis", "spherical_friction_frame", "nonphysical_inertia_ok"):
+        return key, value
+    for suffix, factor in _UNIT_SUFFIXES:
+        if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES:
+            name = key[: -len(suffix)]
+            try:
+                return name, (np.asarray(value, dtype=float) * factor).tolist()
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"{key} = {value!r}: must be numeric") from exc
+    raise ParameterError(
+        f"unknown parameter key {key!r}: use a field name with a unit suffix "
+        f"({', '.join(s for s, _ in _UNIT_SUFFIXES)}); fields: {sorted(_FIELD_NAMES)}"
+    )
+
+
+def params_from_mapping(data: dict[str, Any]) -> MechanismParams:
+    """Build parameters from a (possibly sectioned) mapping of unit-suffixed keys."""
+    flat: dict[str, Any] = {}
+    gravity_tilt: dict[str, float] = {}
+    for section, body in data.items():
+        items = body.items() if isinstance(body, dict) else [(section, body)]
+        for key, value in items:
+            if key in ("gravity_magnitude_m_s2", "base_tilt_deg"):
+                gravity_tilt[key] = float(value)
+                continue
+            name, v = _key_to_field(key, value)
+            if name in flat:
+                raise ParameterError(f"parameter {name!r} given twice (last as {key!r})")
+            flat[name] = v
+    if gravity_tilt:
+        if "gravity" in flat or len(gravity_tilt) != 2:
+            raise ParameterError(
+                "gravity: give either gravity_m_s2 = [gx, gy, gz] or both "
+                "gravity_magnitude_m_s2 and base_tilt_deg"
+            )
+        g0, tilt = gravity_tilt["gravity_magnitude_m_s2"], math.radians(gravity_tilt["base_tilt_deg"])
+        # spec convention: static platform tilted about Y, moving platform hanging below it
+        flat["gravity"] = (-g0 * math.sin(tilt), 0.0, g0 * math.cos(tilt))
+    for key in ("u_axis", "spherical_friction_frame"):
+        if key in flat and not isinstance(flat[key], str):
+            raise ParameterError(f"{key} = {flat[key]!r}: must be a string")
+    for name in _MASSES + _LENGTHS + _RADII + _MU_VISCOUS + ("I_mi", "l_min", "l_max"):
+        if name in flat and isinstance(flat[name], list):
+            raise ParameterError(f"{name} = {flat[name]!r}: must be a scalar")
+    required = [f.name for f in dataclasses.fields(MechanismParams)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    missing = [n for n in required if n not in flat]
+    if missing:
+        raise ParameterError(f"missing parameters: {missing} (each with a unit suffix, e.g. a_mm)")
+    try:
+        return MechanismParams(**flat)
+    except TypeError as exc:
+        raise ParameterError(f"bad parameter value: {exc}") from exc
+
+
+def load_params(path: str | Path | None = None) -> MechanismParams:
+    """Load and validate parameters from a TOML file (default: the paper's values).
+
+    Raises
+    ------
+    ParameterError
+        If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
+    """
+    path = DEFAULT_PARAMS_FILE if path is None else Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from exc
+    return params_from_mapping(data)
+
+
+def default_params() -> MechanismParams:
+    """The paper's default mechanism, read from the shipped TOML file."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the known Table 3 I_u violation is documented
+        return load_params(DEFAULT_PARAMS_FILE)

@@ -1,0 +1,175 @@
+"""Command-line interface: ``pkm-xval {check,inverse,urdf,dataset,sensitivity}``.
+
+Every subcommand returns an exit code; errors of the input (bad parameters,
+unreachable poses, malformed files) print one line to stderr and return 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from urdf.errors import PkmXvalError
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+def _load_params(path: str | None):
+    from urdf.params import default_params, load_params
+
+    if path is None:
+        return default_params()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_params(path)
+
+
+def _jsonable(x):
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (float, np.floating)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+# ------------------------------------------------------------------ urdf
+def _cmd_urdf(args) -> int:
+    from urdf.generate import write_description
+
+    paths = write_description(_load_params(args.params), args.out)
+    for p in paths:
+        print(p)
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------ inverse
+def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool) -> dict:
+    """One state through one model; the same JSON keys for every model (SI units).
+
+    Keys: ``model``, ``F`` [N] (null if undefined), ``Mci`` 3x3 [kg], ``MCI`` [3],
+    ``L`` [m], ``Ldot`` [m/s], ``Lddot`` [m/s^2], ``F_a`` 3x3 [N] (force of leg i on
+    the platform, {B}), ``diagnostics`` (list of strings).
+    """
+    r = np.asarray(pose, float)
+    v = np.asarray(velocity, float)
+    a = np.asarray(acceleration, float)
+    if model == "reference":
+        from pinmodel import ReferenceModel
+
+        ref = ReferenceModel.from_params(params)
+        st = ref.state(r, v, a)
+        out = ref.inverse_dynamics(st, friction=friction)
+        red = ref.reduced(st)
+        return {"model": model, "F": out.F, "Mci": red.M_CI, "MCI": red.MCI, "L": st.L,
+                "Ldot": st.Ldot, "Lddot": st.Lddot, "F_a": out.F_a, "F_b": out.F_b, "F_n": out.F_n,
+                "diagnostics": []}
+    from compare.models import evaluate_explicit
+
+    res = evaluate_explicit(model, params, r[None], v[None], a[None], friction=friction)
+    return {k: (v[0] if isinstance(v, np.ndarray) else v) for k, v in res.items()}
+
+
+def _cmd_inverse(args) -> int:
+    params = _load_params(args.params)
+    out = inverse_one(args.model, params, args.pose, args.velocity, args.acceleration, args.friction)
+    out = _jsonable(out)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        F = out["F"]
+        print(f"model: {out['model']}")
+        print("L [m]:  " + "  ".join(f"{x:.6f}" for x in out["L"]))
+        print("F [N]:  " + ("undefined" if F is None else "  ".join(f"{x:.3f}" for x in F)))
+        print("MCI:    " + "  ".join("undefined" if x is None else f"{x:.4f}" for x in out["MCI"]))
+        for d in out["diagnostics"]:
+            print(f"note: {d}")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------ parser
+def build_parser() -> argparse.ArgumentParser:
+    """The ``pkm-xval`` argument parser (testable without running anything)."""
+    parser = argparse.ArgumentParser(
+        prog="pkm-xval",
+        description="Cross-validate explicit dynamic models of the 3UPS/UP parallel manipulator "
+        "against an exact Pinocchio loop-closure reference.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("urdf", help="write the URDF of the open tree and its loop-closure file")
+    p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=_cmd_urdf)
+
+    p = sub.add_parser("inverse", help="inverse dynamics of one state (SI in and out)")
+    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
+                   help="platform position r_A in {B}, m")
+    p.add_argument("--velocity", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("VX", "VY", "VZ"),
+                   help="platform velocity v_A in {B}, m/s")
+    p.add_argument("--acceleration", nargs=3, type=float, default=[0.0, 0.0, 0.0],
+                   metavar=("AX", "AY", "AZ"), help="platform acceleration in {B}, m/s^2")
+    p.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
+                   help="joint friction (Eqs. 28-30)")
+    p.add_argument("--model", choices=("reference", "exact", "published"), default="reference")
+    p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_inverse)
+
+    try:
+        from compare.check import build_check_parser, run_check
+    except ImportError:  # pragma: no cover - present in a complete install
+        pass
+    else:
+        p = sub.add_parser("check", help="term-by-term cross-check and report (the main job)")
+        build_check_parser(p)
+        p.set_defaults(func=run_check)
+    try:
+        from compare.dataset import build_dataset_parser, run_dataset
+        from compare.sensitivity import build_sensitivity_parser, run_sensitivity
+    except ImportError:  # pragma: no cover
+        pass
+    else:
+        p = sub.add_parser("dataset", help="generate a reference dataset (Parquet)")
+        build_dataset_parser(p)
+        p.set_defaults(func=run_dataset)
+        p = sub.add_parser("sensitivity", help="normalised parameter sensitivities")
+        build_sensitivity_parser(p)
+        p.set_defaults(func=run_sensitivity)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pkm-xval`` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args))
+    except PkmXvalError as exc:
+        print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"pkm-xval {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

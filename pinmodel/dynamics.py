@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from pinmodel.kinematics import SINGULAR_COND, ClosedLoopState
+from pinmodel.kinematics import SINGULAR_COND, ClosedLoopState, cond1
 from pinmodel.model import LWA, ClosedLoopModel
 from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
 
@@ -87,6 +87,11 @@ def _vec(name: str, v, n: int) -> np.ndarray:
     return arr
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross costs ~10 us of axis handling per call; this sits in the per-joint loop
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _unit(w: np.ndarray, smooth: float) -> np.ndarray:
     n = float(np.linalg.norm(w))
     if smooth > 0:
@@ -137,7 +142,7 @@ class Dynamics:
 
     def _world_force(self, f_lin: np.ndarray, f_ang: np.ndarray, point: np.ndarray) -> pin.Force:
         # spatial force at the world origin of a force f_lin applied at `point` plus a couple
-        return pin.Force(f_lin, f_ang + np.cross(point, f_lin))
+        return pin.Force(f_lin, f_ang + _cross(point, f_lin))
 
     def _internal_wrenches(self, st, lam, wrench, sph_moments) -> tuple[dict, dict]:
         model, data, m = self.m.model, self.m.data, self.m
@@ -161,7 +166,7 @@ class Dynamics:
             fw = data.oMi[j].act(data.f[j])  # world frame, about the world origin
             o = data.oMi[j].translation
             forces[name] = fw.linear.copy()
-            moments[name] = fw.angular - np.cross(o, fw.linear)
+            moments[name] = fw.angular - _cross(o, fw.linear)
         return forces, moments
 
     def _friction(self, st, lam, forces, opts: FrictionOptions):
@@ -240,13 +245,16 @@ class Dynamics:
             A = np.zeros((self.nv, self.nv))
             A[m.act_v, np.arange(self.na)] = 1.0
             A[:, self.na:] = Jc.T
-            cond = np.linalg.cond(A)
+            try:
+                lu = np.linalg.inv(A)
+                cond = cond1(A, lu)
+            except np.linalg.LinAlgError:
+                cond = math.inf
             if not cond < SINGULAR_COND:
                 raise SingularPoseError(
                     f"[S^T J_c^T] has condition number {cond:.3g} at x = {st.x.tolist()}: "
                     "actuator and closure forces are not unique"
                 )
-            lu = np.linalg.inv(A)
             b0 = pin.rnea(model, data, st.q, st.qdot, st.qddot).copy()
             if w is not None:
                 b0 -= pin.getFrameJacobian(model, data, m.ref.frame_id, LWA).T @ w

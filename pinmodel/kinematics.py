@@ -24,7 +24,7 @@ from urdf.errors import AssemblyError, InputShapeError, SingularPoseError, Works
 
 POSITION_TOL = 1e-13  # m (or rad): Newton stops when every residual row is below this
 MAX_NEWTON = 60
-SINGULAR_COND = 1e9  # condition number of K or J above which a pose counts as singular
+SINGULAR_COND = 1e9  # 1-norm condition number of K or J above which a pose counts as singular
 
 
 @dataclass(frozen=True)
@@ -121,6 +121,11 @@ def _drift(m: ClosedLoopModel, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     return np.concatenate(out)
 
 
+def cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
+    """1-norm condition number from a matrix and the inverse we need anyway (no SVD)."""
+    return float(np.abs(A).sum(axis=0).max() * np.abs(Ainv).sum(axis=0).max())
+
+
 def _as_vec(name: str, v, n: int) -> np.ndarray:
     arr = np.asarray(v, dtype=float) if v is not None else np.zeros(n)
     if arr.shape != (n,):
@@ -206,16 +211,22 @@ def solve_state(
     if check:
         check_limits(m, q)
     r, K = _residual_and_jacobian(m, q, x)
-    cond = np.linalg.cond(K)
+    try:
+        Kinv = np.linalg.inv(K)
+        cond = cond1(K, Kinv)
+    except np.linalg.LinAlgError:
+        cond = math.inf
     if not cond < SINGULAR_COND:
         raise SingularPoseError(
             f"closed-loop Jacobian [J_c; J_t] has condition number {cond:.3g} at x = {x.tolist()} "
             f"(singular above {SINGULAR_COND:g})"
         )
-    Kinv = np.linalg.inv(K)
     G = Kinv[:, m.nc:]
     J = G[m.act_v]
-    cj = np.linalg.cond(J)
+    try:
+        cj = cond1(J, np.linalg.inv(J))
+    except np.linalg.LinAlgError:
+        cj = math.inf
     if not cj < SINGULAR_COND:
         raise SingularPoseError(
             f"actuator Jacobian J has condition number {cj:.3g} at x = {x.tolist()} "

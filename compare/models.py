@@ -1,0 +1,227 @@
+"""One batch interface over the three models: reference, exact, published.
+
+Every model is evaluated at N states (r_A, v_A, vdot_A: (N, 3), SI, base frame {B})
+into a :class:`Batch`: a dictionary of arrays with the same keys and meanings for
+every model, plus per-key "defined" masks (False where a model cannot evaluate a
+term, e.g. the published driving forces with a rank-2 S).
+
+Per-leg terms use the *nut* convention of Eq. (24): tau_i = F_i e_i - F_ai where
+F_i is the axial force of the screw nut on the rod, i.e. the driving force minus
+the reflected screw inertia M_s lddot_i (Eq. 26 adds S M_s J separately). The
+reference and the exact model include that inertia in F; it is removed here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from urdf.errors import InputShapeError
+from urdf.params import MechanismParams
+
+MODELS = ("reference", "exact", "published")
+
+KEYS = (
+    "L", "Ldot", "Lddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
+    "J_Cri", "Jdot_Cri_v", "J_Cui", "Jdot_Cui_v", "J_Cr4", "Jdot_Cr4_v",
+    "M_i", "C_i", "G_i", "tau_fi", "tau_i", "F_a", "F_a_normal", "F_b", "F_n",
+    "A", "b", "F", "M_CI", "lam", "MCI",
+)
+
+
+@dataclass
+class Batch:
+    """Results of one model at N states (see module docstring for the keys)."""
+
+    model: str
+    r_A: np.ndarray
+    v_A: np.ndarray
+    vdot_A: np.ndarray
+    values: dict = field(default_factory=dict)
+    defined: dict = field(default_factory=dict)
+    diagnostics: list = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.values[key]
+
+    @property
+    def n(self) -> int:
+        return self.r_A.shape[0]
+
+    def mask(self, key: str) -> np.ndarray:
+        """(N,) True where ``key`` is defined."""
+        return self.defined.get(key, np.ones(self.n, bool))
+
+
+def as_states(r_A, v_A=None, vdot_A=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate (N, 3) state arrays (zeros for missing rates)."""
+    r = np.asarray(r_A, dtype=float)
+    if r.ndim != 2 or r.shape[1] != 3:
+        raise InputShapeError(f"r_A: expected shape (N, 3), got {r.shape}")
+    out = [r]
+    for name, x in (("v_A", v_A), ("vdot_A", vdot_A)):
+        x = np.zeros_like(r) if x is None else np.asarray(x, dtype=float)
+        if x.shape != r.shape:
+            raise InputShapeError(f"{name}: expected shape {r.shape}, got {x.shape}")
+        out.append(x)
+    for name, x in zip(("r_A", "v_A", "vdot_A"), out):
+        if not np.all(np.isfinite(x)):
+            raise InputShapeError(f"{name}: entries must be finite")
+    return out[0], out[1], out[2]
+
+
+# ------------------------------------------------------------------ reference
+def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, wrench=None,
+                    decompose: bool = True, progress=None) -> Batch:
+    """Evaluate the Pinocchio reference state by state (warm-started along the batch).
+
+    With ``decompose`` the per-leg resultant tau_i is split by linearity of the
+    inverse dynamics in (vdot_A, velocity products, gravity): M_i from unit task
+    accelerations at rest without gravity, C_i v_A at vdot_A = 0 without gravity,
+    G_i at rest, tau_fi as friction on minus friction off.
+    """
+    r, v, a = as_states(r_A, v_A, vdot_A)
+    n = r.shape[0]
+    Ms = ref.params.M_s if ref.params is not None else 0.0
+    out = {k: [] for k in KEYS}
+    q = None
+    for k in range(n):
+        st = ref.state(r[k], v[k], a[k], q_guess=q)
+        q = st.q
+        kin = ref.kinematics(st)
+        full = ref.inverse_dynamics(st, friction=friction, wrench=wrench)
+        red = ref.reduced(st)
+        e = full.e
+        L, Ld, Ldd = st.L, st.Ldot, st.Lddot
+        nut = full.F - Ms * Ldd
+        out["L"].append(L)
+        out["Ldot"].append(Ld)
+        out["Lddot"].append(Ldd)
+        for key in ("J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v", "J_Cr4", "Jdot_Cr4_v"):
+            out[key].append(getattr(kin, key))
+        out["J_Cri"].append(kin.J_Cr)
+        out["Jdot_Cri_v"].append(kin.Jdot_Cr_v)
+        out["J_Cui"].append(kin.J_Cu)
+        out["Jdot_Cui_v"].append(kin.Jdot_Cu_v)
+        out["tau_i"].append(nut[:, None] * e - full.F_a)
+        out["F_a"].append(full.F_a)
+        proj = np.eye(3)[None] - e[:, :, None] * e[:, None, :]
+        out["F_a_normal"].append(np.einsum("ijk,ik->ij", proj, full.F_a))
+        out["F_b"].append(full.F_b)
+        out["F_n"].append(full.F_n)
+        out["F"].append(full.F)
+        A = np.linalg.solve(red.J.T, red.M_red)  # tau = A vdot_A + b (spec section 7)
+        out["A"].append(A)
+        out["b"].append(full.F - A @ a[k])
+        out["M_CI"].append(red.M_CI)
+        out["lam"].append(red.lam)
+        out["MCI"].append(red.MCI)
+        if decompose:
+            zero = np.zeros(st.qdot.shape)
+            rest = dataclasses.replace(st, xdot=np.zeros(3), qdot=zero, gamma=zero)
+            cols = []
+            for j in range(3):
+                unit = np.eye(3)[j]
+                s_j = dataclasses.replace(rest, xddot=unit, qddot=st.G @ unit)
+                o = ref.inverse_dynamics(s_j, gravity=False)
+                cols.append((o.F - Ms * (st.J @ unit))[:, None] * e - o.F_a)
+            out["M_i"].append(np.stack(cols, axis=-1))  # (leg, 3, 3): column j = d tau_i / d vdot_j
+            s_v = dataclasses.replace(st, xddot=np.zeros(3), qddot=st.gamma)
+            o = ref.inverse_dynamics(s_v, gravity=False)
+            out["C_i"].append((o.F - Ms * kin.Jdot_v)[:, None] * e - o.F_a)
+            o = ref.inverse_dynamics(dataclasses.replace(rest, xddot=np.zeros(3), qddot=zero))
+            out["G_i"].append(o.F[:, None] * e - o.F_a)
+            if friction:
+                o = ref.inverse_dynamics(st, friction=False, wrench=wrench)
+                out["tau_fi"].append(out["tau_i"][-1] - ((o.F - Ms * Ldd)[:, None] * e - o.F_a))
+            else:
+                out["tau_fi"].append(np.zeros((3, 3)))
+        if progress is not None:
+            progress(1)
+    values = {k: np.array(v_) for k, v_ in out.items() if v_}
+    return Batch("reference", r, v, a, values)
+
+
+# ------------------------------------------------------------------ explicit
+def exact_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, friction=False, wrench=None) -> Batch:
+    """Evaluate the exact explicit variant (numpy, vectorised)."""
+    from explicit.exact import evaluate_exact
+
+    r, v, a = as_states(r_A, v_A, vdot_A)
+    x = evaluate_exact(params, r, v, a, friction=friction, wrench=wrench)
+    Ms = params.M_s
+    e = x.e
+    # exact M_i / Cv_i include the reflected screw inertia along e_i: remove it (nut convention)
+    M_i = x.M_i - Ms * e[:, :, :, None] * x.J[:, :, None, :]
+    C_i = x.Cv_i - Ms * e * x.Jdot_v[:, :, None]
+    tau_i = x.tau_i - Ms * e * x.Lddot[:, :, None]
+    proj = np.eye(3) - e[..., :, None] * e[..., None, :]
+    A = np.linalg.solve(np.swapaxes(x.J, 1, 2), x.M_red)
+    vals = {
+        "L": x.L, "Ldot": x.Ldot, "Lddot": x.Lddot, "J": x.J, "Jdot_v": x.Jdot_v, "J_w": x.J_w,
+        "Jdot_w_v": x.Jdot_w_v, "J_wi": x.J_wi, "Jdot_wi_v": x.Jdot_wi_v, "J_Cri": x.J_Cr,
+        "Jdot_Cri_v": x.Jdot_Cr_v, "J_Cui": x.J_Cu, "Jdot_Cui_v": x.Jdot_Cu_v, "J_Cr4": x.J_Cr4,
+        "Jdot_Cr4_v": x.Jdot_Cr4_v, "M_i": M_i, "C_i": C_i, "G_i": x.G_i, "tau_fi": x.tau_fi,
+        "tau_i": tau_i, "F_a": x.F_a, "F_a_normal": np.einsum("nijk,nik->nij", proj, x.F_a),
+        "F_b": x.F_b, "F_n": x.F_n, "A": A, "b": x.F - np.einsum("nij,nj->ni", A, a), "F": x.F,
+        "M_CI": x.M_CI, "lam": x.lam, "MCI": x.MCI,
+    }
+    return Batch("exact", r, v, a, vals)
+
+
+def published_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, friction=False,
+                    wrench=None) -> Batch:
+    """Evaluate the published variant as printed; undefined terms are masked, not patched."""
+    from explicit.published import evaluate_published, to_canonical
+
+    r, v, a = as_states(r_A, v_A, vdot_A)
+    x = evaluate_published(params, r, v, a, friction=friction, wrench=wrench)
+    can = to_canonical(x)
+    vals = {
+        "L": x.pose.L, "Ldot": x.Ldot, "Lddot": x.Lddot, "J": x.J, "Jdot_v": x.Jdot_v, "J_w": x.J_w,
+        "Jdot_w_v": x.Jdot_w_v, "J_wi": x.J_wi, "Jdot_wi_v": x.Jdot_wi_v, "J_Cri": x.J_Cri,
+        "Jdot_Cri_v": x.Jdot_Cri_v, "J_Cui": x.J_Cui, "Jdot_Cui_v": x.Jdot_Cui_v, "J_Cr4": x.J_Cr4,
+        "Jdot_Cr4_v": x.Jdot_Cr4_v, "M_i": x.M_i, "C_i": x.C_i_v, "G_i": x.G_i, "tau_fi": x.tau_fi,
+        "tau_i": x.tau_i, "F_a": x.F_ai, "F_a_normal": x.F_ai_normal, "F_b": x.F_bi, "F_n": x.F_nci,
+        "A": can.A, "b": can.b, "F": x.F, "M_CI": x.M_CI, "lam": x.lambda_, "MCI": x.MCI,
+    }
+    fd = np.asarray(x.F_defined, bool)
+    td = np.asarray(x.tau_defined, bool)
+    frd = np.asarray(x.friction_defined, bool) if friction else np.ones_like(fd)
+    mci = np.asarray(x.M_CI_defined, bool)
+    defined = {k: fd for k in ("F", "F_a", "F_b", "F_n")}
+    defined.update({"A": np.asarray(can.defined, bool), "b": np.asarray(can.defined, bool) & frd})
+    defined.update({k: td & frd for k in ("tau_i", "tau_fi")})
+    defined.update({"F_a_normal": frd, "M_CI": mci, "lam": mci, "MCI": mci})
+    b = Batch("published", r, v, a, vals, defined, list(x.diagnostics) + list(can.diagnostics))
+    return b
+
+
+def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=None, *,
+                   friction: bool = False, wrench=None, ref=None) -> Batch:
+    """Dispatch to one of :data:`MODELS`."""
+    if model == "reference":
+        from pinmodel import ReferenceModel
+
+        ref = ref or ReferenceModel.from_params(params)
+        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
+    if model == "exact":
+        return exact_batch(params, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
+    if model == "published":
+        return published_batch(params, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
+    raise InputShapeError(f"model {model!r}: must be one of {MODELS}")
+
+
+def evaluate_explicit(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> dict:
+    """The CLI's ``inverse`` keys for an explicit model (batched; None where undefined)."""
+    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction)
+    out = {"model": model, "diagnostics": list(b.diagnostics)}
+    for key, name in (("F", "F"), ("M_CI", "Mci"), ("MCI", "MCI"), ("L", "L"), ("Ldot", "Ldot"),
+                      ("Lddot", "Lddot"), ("F_a", "F_a"), ("F_b", "F_b"), ("F_n", "F_n")):
+        val = b[key].astype(object)
+        m = b.mask(key)
+        val[~m] = None
+        out[name] = val
+    return out

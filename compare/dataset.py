@@ -1,0 +1,1106 @@
+"""``pkm-xval dataset``: reference datasets of the 3UPS/UP manipulator as Parquet files.
+
+Every row is one state (r_A, v_A, vdot_A) of the platform point A in the base frame
+{B} (SI units) with the exact reference outputs of :class:`pinmodel.ReferenceModel`
+(leg kinematics, driving forces, joint-space inertia M_CI, coupling index MCI and
+the joint reaction forces) and, on request, the same outputs of the explicit models
+(``explicit.exact``, ``explicit.published``). Column list, units, metadata and the
+checksum definition: ``docs/datasets.md`` (and :data:`COLUMN_DOCS`).
+
+Sampling (exactly one of):
+
+- ``--trajectory circle``: Eq. (31), X = 0.3 cos(0.4 pi t), Y = 0.3 sin(0.4 pi t),
+  Z = 1.3 m, ``--samples N`` instants t_k = 5 k / N s (k = 0..N-1, one period, 5 s
+  excluded), v and a analytic.
+- ``--grid``: points of the planes ``--planes`` (default Z = 1.3 m) or of the 3-D box
+  (``--z-step``), X/Y (and Z) from ``--box`` with spacing ``--step``; poses that
+  violate Eq. (34) (or cannot be assembled) are skipped. v = a = 0 unless
+  ``--v-range``/``--a-range`` are given (then uniform random, seeded).
+- ``--random N``: N poses uniform in ``--box``, rejected (and redrawn) outside the
+  workspace, v and a uniform per component in ``--v-range``/``--a-range``.
+
+Execution: samples are cut into chunks of ``--chunk-size`` consecutive sample
+indices. Each finished chunk is written to its own part file in the work directory
+``<out>.work`` (temporary name, fsync, atomic rename); when every chunk is done the
+parts are streamed into ``<out>`` (again temp + rename) and the work directory is
+removed. A run that is killed resumes from the finished parts when started again
+with the same arguments (a different argument set is refused). Chunks run in this
+process, in ``--workers`` local processes (each builds its own ReferenceModel once)
+or on a Dask cluster (``--scheduler``). The output does not depend on how it was
+run: random draws are seeded per chunk (``SeedSequence(seed, spawn_key=(chunk,))``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import hashlib
+import importlib
+import inspect
+import json
+import math
+import os
+import shutil
+import socket
+import sys
+import threading
+import warnings
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urdf.errors import PkmXvalError, PoseError
+from urdf.params import MechanismParams, default_params, load_params
+
+FORMAT = "pkm-xval-dataset/1"
+CHECKSUM_ALGORITHM = "sha256-columns-v1"
+DEFAULT_CHUNK = 2000
+KNOWN_MODELS = ("exact", "published")
+CIRCLE_PERIOD = 5.0  # s, Eq. (31): omega = 0.4 pi rad/s
+CIRCLE_RADIUS = 0.3  # m
+CIRCLE_Z = 1.3  # m
+CIRCLE_OMEGA = 0.4 * math.pi  # rad/s
+DEFAULT_BOX = (-1.0, 1.0, -1.0, 1.0, 0.9, 1.8)  # m: encloses the whole workspace of the default
+DEFAULT_STEP = 0.02  # m
+DEFAULT_V_RANGE = (-0.5, 0.5)  # m/s, per component (random sampling)
+DEFAULT_A_RANGE = (-2.0, 2.0)  # m/s^2, per component (random sampling)
+MAX_REJECT_FACTOR = 200  # random: give up after this many candidates per requested row (+1000)
+_CANONICAL_NAN = np.frombuffer(np.array([0x7FF8000000000000], dtype="<u8").tobytes(), dtype="<f8")[0]
+
+__all__ = [
+    "CHECKSUM_ALGORITHM", "COLUMN_DOCS", "DatasetError", "FORMAT", "Sampling", "build_dataset_parser",
+    "column_names", "compute_chunk", "config_from_args", "content_checksum", "dataset_main",
+    "generate", "read_metadata", "run_dataset", "verify_file",
+]
+
+
+class DatasetError(PkmXvalError, ValueError):
+    """Bad dataset arguments, an unusable output path, or a refused resume."""
+
+
+# =============================================================== columns
+LEG_IDX = (1, 2, 3)
+_XYZ = ("x", "y", "z")
+
+
+def _output_columns(prefix: str) -> list[tuple[str, str, str]]:
+    """(name, unit, description) of the model outputs, one model prefix."""
+    who = {"ref": "reference (Pinocchio loop-closure model)", "exact": "explicit exact model",
+           "published": "explicit published model (as printed)"}[prefix]
+    cols = [(f"{prefix}_F{i}", "N", f"driving force F_{i} along e_{i}, {who}") for i in LEG_IDX]
+    mci_unit = "kg*m" if prefix == "published" else "kg"
+    cols += [(f"{prefix}_Mci_{r}{c}", mci_unit, f"M_CI({r},{c}) = (J^-T M J^-1)({r},{c}), {who}")
+             for r in LEG_IDX for c in LEG_IDX]
+    cols += [(f"{prefix}_MCI{i}", "1", f"coupling index MCI_{i} = ln(1 + lambda_{i}) (Eq. 33), {who}")
+             for i in LEG_IDX]
+    for key, what in (("Fa", "force of leg {i} on the moving platform at A_{i} (spherical joint)"),
+                      ("Fb", "force of the base on leg {i} through its universal joint at B_{i}"),
+                      ("Fn", "force of the cylinder on the rod of leg {i}, part normal to e_{i}")):
+        cols += [(f"{prefix}_{key}{i}_{ax}", "N", what.format(i=i) + f", {ax} component in {{B}}, {who}")
+                 for i in LEG_IDX for ax in _XYZ]
+    return cols
+
+
+def _input_columns(trajectory: bool) -> list[tuple[str, str, str]]:
+    cols = [("sample", "1", "sample index (trajectory instant, grid point or random draw); unique")]
+    if trajectory:
+        cols.append(("t", "s", "time on the Eq. (31) circle"))
+    cols += [(ax, "m", f"platform point A, {ax} in {{B}}") for ax in _XYZ]
+    cols += [(f"v{ax}", "m/s", f"velocity of A, {ax} in {{B}}") for ax in _XYZ]
+    cols += [(f"a{ax}", "m/s^2", f"acceleration of A, {ax} in {{B}}") for ax in _XYZ]
+    cols += [(f"l{i}", "m", f"length l_{i} of UPS leg {i} (B_{i} to A_{i})") for i in LEG_IDX]
+    cols += [(f"l{i}_dot", "m/s", f"leg rate dl_{i}/dt") for i in LEG_IDX]
+    cols += [(f"l{i}_ddot", "m/s^2", f"leg acceleration d2l_{i}/dt2") for i in LEG_IDX]
+    return cols
+
+
+def column_docs(trajectory: bool, models: Iterable[str] = ()) -> list[tuple[str, str, str]]:
+    """(name, unit, description) of every column, file order."""
+    cols = _input_columns(trajectory) + _output_columns("ref")
+    for m in models:
+        cols += _output_columns(m)
+    return cols
+
+
+def column_names(trajectory: bool, models: Iterable[str] = ()) -> list[str]:
+    """Column names in file order."""
+    return [c[0] for c in column_docs(trajectory, models)]
+
+
+#: documentation of all columns a file can have (trajectory, both explicit models)
+COLUMN_DOCS = column_docs(True, KNOWN_MODELS)
+
+
+def _schema(trajectory: bool, models: Iterable[str]):
+    import pyarrow as pa
+
+    fields = []
+    for name, unit, desc in column_docs(trajectory, models):
+        typ = pa.int64() if name == "sample" else pa.float64()
+        fields.append(pa.field(name, typ, nullable=name != "sample",
+                               metadata={"unit": unit, "description": desc}))
+    return pa.schema(fields)
+
+
+# =============================================================== sampling
+@dataclasses.dataclass(frozen=True)
+class Sampling:
+    """What to sample. ``mode`` is "trajectory", "grid" or "random"; SI units."""
+
+    mode: str
+    samples: int | None = None  # trajectory
+    trajectory: str | None = None
+    planes: tuple | None = None  # grid: Z planes (m), or None with z_step
+    box: tuple = DEFAULT_BOX
+    step: float = DEFAULT_STEP
+    z_step: float | None = None
+    n_random: int | None = None
+    seed: int = 0
+    v_range: tuple | None = None
+    a_range: tuple | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Sampling:
+        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+
+    # ---------------------------------------------------------- grid axes
+    @staticmethod
+    def _axis(lo: float, hi: float, step: float) -> np.ndarray:
+        n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+        return lo + step * np.arange(n)
+
+    def grid_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x0, x1, y0, y1, z0, z1 = self.box
+        xs, ys = self._axis(x0, x1, self.step), self._axis(y0, y1, self.step)
+        zs = np.asarray(self.planes, dtype=float) if self.planes is not None else self._axis(z0, z1, self.z_step)
+        return xs, ys, zs
+
+    @property
+    def n_indices(self) -> int:
+        """Number of sample indices (grid: every grid point, inside the workspace or not)."""
+        if self.mode == "trajectory":
+            return int(self.samples)
+        if self.mode == "random":
+            return int(self.n_random)
+        xs, ys, zs = self.grid_axes()
+        return len(xs) * len(ys) * len(zs)
+
+
+def circle_state(t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (31): r_A, v_A, vdot_A (each (..., 3), SI) on the circle at time(s) t (s)."""
+    t = np.asarray(t, dtype=float)
+    w, R = CIRCLE_OMEGA, CIRCLE_RADIUS
+    c, s = np.cos(w * t), np.sin(w * t)
+    z = np.zeros_like(t)
+    r = np.stack([R * c, R * s, z + CIRCLE_Z], axis=-1)
+    v = np.stack([-R * w * s, R * w * c, z], axis=-1)
+    a = np.stack([-R * w * w * c, -R * w * w * s, z], axis=-1)
+    return r, v, a
+
+
+def _rng(seed: int, chunk: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(chunk,)))
+
+
+def _candidates(s: Sampling, chunk: int, start: int, stop: int) -> Iterator[tuple]:
+    """(sample, t, r, v, a) candidates of one chunk, in order. Random: endless stream."""
+    if s.mode == "trajectory":
+        for k in range(start, stop):
+            t = CIRCLE_PERIOD * k / s.samples
+            r, v, a = circle_state(t)
+            yield k, t, r, v, a
+        return
+    if s.mode == "grid":
+        xs, ys, zs = s.grid_axes()
+        nx, ny = len(xs), len(ys)
+        rng = _rng(s.seed, chunk) if (s.v_range is not None or s.a_range is not None) else None
+        for k in range(start, stop):
+            iz, rem = divmod(k, nx * ny)
+            iy, ix = divmod(rem, nx)
+            r = np.array([xs[ix], ys[iy], zs[iz]])
+            v, a = np.zeros(3), np.zeros(3)
+            if rng is not None:  # one draw of 6 numbers per grid point, inside or outside the workspace
+                u = rng.random(6)
+                if s.v_range is not None:
+                    v = s.v_range[0] + (s.v_range[1] - s.v_range[0]) * u[:3]
+                if s.a_range is not None:
+                    a = s.a_range[0] + (s.a_range[1] - s.a_range[0]) * u[3:]
+            yield k, None, r, v, a
+        return
+    # random: candidate j draws 9 uniforms (position, velocity, acceleration)
+    rng = _rng(s.seed, chunk)
+    lo = np.array(s.box[0::2], dtype=float)
+    hi = np.array(s.box[1::2], dtype=float)
+    vr, ar = s.v_range or DEFAULT_V_RANGE, s.a_range or DEFAULT_A_RANGE
+    k = start
+    while True:
+        u = rng.random(9)
+        yield (k, None, lo + (hi - lo) * u[:3], vr[0] + (vr[1] - vr[0]) * u[3:6],
+               ar[0] + (ar[1] - ar[0]) * u[6:])
+        k += 1  # provisional; the chunk loop renumbers accepted rows
+
+
+# =============================================================== explicit models
+_FIELD_CANDIDATES = {  # output group -> (attribute names tried in order, mask names tried in order)
+    "F": (("F",), ("F_defined",)),
+    "Mci": (("M_CI",), ("M_CI_defined",)),
+    "MCI": (("MCI",), ("M_CI_defined",)),
+    "Fa": (("F_a", "F_ai"), ("F_a_defined", "F_defined")),
+    "Fb": (("F_b", "F_bi"), ("F_b_defined", "F_defined")),
+    "Fn": (("F_n", "F_nci"), ("F_n_defined", "F_defined")),
+}
+
+
+def load_model(name: str) -> Callable:
+    """The batched evaluator ``explicit.<name>.evaluate_<name>`` (DatasetError if missing)."""
+    if name not in KNOWN_MODELS:
+        raise DatasetError(f"--models: unknown model {name!r}; choose from {', '.join(KNOWN_MODELS)}")
+    try:
+        mod = importlib.import_module(f"explicit.{name}")
+    except ImportError as exc:
+        raise DatasetError(f"--models {name}: explicit/{name}.py cannot be imported ({exc})") from exc
+    fn = getattr(mod, f"evaluate_{name}", None)
+    if not callable(fn):
+        raise DatasetError(f"--models {name}: explicit/{name}.py has no function evaluate_{name}")
+    return fn
+
+
+def _call_model(fn: Callable, params, r, v, a, friction: bool):
+    kw = {"friction": friction}
+    with contextlib.suppress(TypeError, ValueError):
+        if "check_workspace" in inspect.signature(fn).parameters:
+            kw["check_workspace"] = False  # the reference already applied Eq. (34)
+    return fn(params, r, v, a, **kw)
+
+
+def _model_groups(res, n: int) -> dict[str, np.ndarray]:
+    """Output groups of one explicit result as (n, 3) / (n, 3, 3) float arrays, NaN = undefined."""
+    out = {}
+    for group, (names, masks) in _FIELD_CANDIDATES.items():
+        shape = (n, 3) if group in ("F", "MCI") else (n, 3, 3)
+        val = next((getattr(res, nm) for nm in names if getattr(res, nm, None) is not None), None)
+        arr = np.full(shape, np.nan)
+        if val is not None:
+            val = np.asarray(val, dtype=float)
+            if val.shape == shape:
+                arr = val.copy()
+        mask = next((getattr(res, mk) for mk in masks if getattr(res, mk, None) is not None), None)
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape == (n,):
+                arr[~mask] = np.nan
+            elif mask.shape == shape[:2]:
+                arr[~mask] = np.nan
+        arr[~np.isfinite(arr)] = np.nan
+        out[group] = arr
+    return out
+
+
+def _evaluate_model(name: str, params, r, v, a, friction: bool) -> dict[str, np.ndarray]:
+    n = r.shape[0]
+    empty = {g: np.full((n, 3) if g in ("F", "MCI") else (n, 3, 3), np.nan) for g in _FIELD_CANDIDATES}
+    if n == 0:
+        return empty
+    fn = load_model(name)
+    try:
+        return _model_groups(_call_model(fn, params, r, v, a, friction), n)
+    except PkmXvalError:
+        pass  # one state failed the whole batch: evaluate row by row, failures stay null
+    for k in range(n):
+        try:
+            one = _model_groups(_call_model(fn, params, r[k:k + 1], v[k:k + 1], a[k:k + 1], friction), 1)
+        except PkmXvalError:
+            continue
+        for g in empty:
+            empty[g][k] = one[g][0]
+    return empty
+
+
+# =============================================================== chunk computation
+_LOCAL = threading.local()
+
+
+def params_from_dict(d: dict[str, Any]) -> MechanismParams:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return MechanismParams(**d)
+
+
+def _reference(params_json: str):
+    """One ReferenceModel per worker (process or thread), rebuilt only if the parameters change."""
+    cached = getattr(_LOCAL, "ref", None)
+    if cached is None or cached[0] != params_json:
+        from pinmodel import ReferenceModel
+
+        params = params_from_dict(json.loads(params_json))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _LOCAL.ref = (params_json, ReferenceModel.from_params(params), params)
+    return _LOCAL.ref[1], _LOCAL.ref[2]
+
+
+def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
+    """Rows of one chunk. ``job``: params_json, sampling (dict), friction, models, chunk,
+    start, stop. Returns {"chunk", "columns": {name: ndarray}, "rows", "skipped": {reason: n}}.
+
+    Poses that raise a PoseError (Eq. 34, assembly, singular) or whose friction fixed
+    point diverges are skipped (trajectory, grid) or redrawn (random) and counted.
+    """
+    from pinmodel.dynamics import FrictionDivergedError
+
+    s = Sampling.from_dict(job["sampling"])
+    ref, params = _reference(job["params_json"])
+    friction, chunk, start, stop = bool(job["friction"]), job["chunk"], job["start"], job["stop"]
+    want = stop - start
+    rows: dict[str, list] = {k: [] for k in ("sample", "t", "r", "v", "a", "L", "Ld", "Ldd",
+                                             "F", "Mci", "MCI", "Fa", "Fb", "Fn")}
+    skipped: dict[str, int] = {}
+    prev_q = None
+    tried = 0
+    limit = MAX_REJECT_FACTOR * want + 1000
+    for k, t, r, v, a in _candidates(s, chunk, start, stop):
+        if s.mode == "random":
+            if len(rows["sample"]) == want:
+                break
+            tried += 1
+            if tried > limit:
+                raise DatasetError(
+                    f"random sampling: only {len(rows['sample'])} of {want} poses of chunk {chunk} "
+                    f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "
+                    "the workspace of Eq. (34)")
+            k = start + len(rows["sample"])
+        try:
+            st = ref.state(r, v, a, q_guess=prev_q)
+            out = ref.inverse_dynamics(st, friction=friction)
+            red = ref.reduced(st)
+        except (PoseError, FrictionDivergedError) as exc:
+            key = type(exc).__name__
+            skipped[key] = skipped.get(key, 0) + 1
+            continue
+        if s.mode != "random":
+            prev_q = st.q  # warm start along the path / grid row
+        rows["sample"].append(k)
+        rows["t"].append(np.nan if t is None else t)
+        for key, val in (("r", r), ("v", v), ("a", a), ("L", st.L), ("Ld", st.Ldot), ("Ldd", st.Lddot),
+                         ("F", out.F), ("Mci", red.M_CI), ("MCI", red.MCI), ("Fa", out.F_a),
+                         ("Fb", out.F_b), ("Fn", out.F_n)):
+            rows[key].append(np.array(val, dtype=float))
+    n = len(rows["sample"])
+
+    def arr(key, shape):
+        return np.array(rows[key], dtype=float).reshape((n,) + shape)
+
+    cols: dict[str, np.ndarray] = {"sample": np.array(rows["sample"], dtype=np.int64)}
+    if s.mode == "trajectory":
+        cols["t"] = np.array(rows["t"], dtype=float)
+    r_, v_, a_ = arr("r", (3,)), arr("v", (3,)), arr("a", (3,))
+    for j, ax in enumerate(_XYZ):
+        cols[ax], cols[f"v{ax}"], cols[f"a{ax}"] = r_[:, j], v_[:, j], a_[:, j]
+    for key, suffix in (("L", ""), ("Ld", "_dot"), ("Ldd", "_ddot")):
+        x = arr(key, (3,))
+        for i in range(3):
+            cols[f"l{i + 1}{suffix}"] = x[:, i]
+    groups = {"ref": {g: arr(g, (3,) if g in ("F", "MCI") else (3, 3)) for g in _FIELD_CANDIDATES}}
+    for name in job["models"]:
+        groups[name] = _evaluate_model(name, params, r_, v_, a_, friction)
+    for prefix, g in groups.items():
+        for i in range(3):
+            cols[f"{prefix}_F{i + 1}"] = g["F"][:, i]
+            cols[f"{prefix}_MCI{i + 1}"] = g["MCI"][:, i]
+            for c in range(3):
+                cols[f"{prefix}_Mci_{i + 1}{c + 1}"] = g["Mci"][:, i, c]
+            for key in ("Fa", "Fb", "Fn"):
+                for c, ax in enumerate(_XYZ):
+                    cols[f"{prefix}_{key}{i + 1}_{ax}"] = g[key][:, i, c]
+    return {"chunk": chunk, "columns": cols, "rows": n, "skipped": skipped,
+            "candidates": tried if s.mode == "random" else want}
+
+
+# =============================================================== checksum
+def _hash_values(h, col) -> None:
+    """Feed one Arrow column chunk (in row order) into hash object h."""
+    import pyarrow as pa
+
+    if pa.types.is_integer(col.type):
+        h.update(np.asarray(col.to_numpy(zero_copy_only=False), dtype="<i8").tobytes())
+        return
+    a = np.array(col.to_numpy(zero_copy_only=False), dtype="<f8")  # nulls -> NaN
+    a[np.isnan(a)] = _CANONICAL_NAN
+    h.update(a.tobytes())
+
+
+CHECKSUM_DEFINITION = (
+    "rows in file order (sample ascending); per column, d_c = sha256 of its values as little-endian "
+    "int64 (sample) or float64 (all others; null and every NaN encoded as 0x7FF8000000000000); "
+    "checksum = hex sha256 over, for each column in file order, utf8(name) + 0x00 + d_c (32 bytes)")
+
+
+class _Checksum:
+    """Streaming :data:`CHECKSUM_DEFINITION` (sha256-columns-v1)."""
+
+    def __init__(self, names: list[str]):
+        self.names = list(names)
+        self.h = {n: hashlib.sha256() for n in self.names}
+
+    def update(self, table) -> None:
+        for n in self.names:
+            col = table.column(n)
+            for chunk in col.chunks:
+                _hash_values(self.h[n], chunk)
+
+    def hexdigest(self) -> str:
+        total = hashlib.sha256()
+        for n in self.names:
+            total.update(n.encode("utf-8") + b"\0" + self.h[n].digest())
+        return total.hexdigest()
+
+
+def content_checksum(tables: Iterable, names: list[str]) -> str:
+    """Checksum (:data:`CHECKSUM_ALGORITHM`) of the rows of ``tables`` (in order)."""
+    c = _Checksum(names)
+    for t in tables:
+        c.update(t)
+    return c.hexdigest()
+
+
+def read_metadata(path: str | Path) -> dict[str, Any]:
+    """The pkm-xval metadata of a dataset file (keys without the ``pkm_xval:`` prefix)."""
+    import pyarrow.parquet as pq
+
+    try:
+        md = pq.read_schema(path).metadata or {}
+    except (OSError, ValueError) as exc:
+        raise DatasetError(f"cannot read Parquet file {str(path)!r}: {exc}") from exc
+    out = {}
+    for k, v in md.items():
+        k = k.decode()
+        if k.startswith("pkm_xval:"):
+            out[k[len("pkm_xval:"):]] = json.loads(v.decode())
+    return out
+
+
+def verify_file(path: str | Path) -> tuple[bool, str, str]:
+    """Recompute the content checksum of ``path`` (streaming, by row group) and compare it
+    with the stored one; also checks that ``sample`` strictly increases. Returns
+    (ok, stored, computed)."""
+    import pyarrow.parquet as pq
+
+    md = read_metadata(path)
+    stored = md.get("checksum", {}).get("value", "")
+    pf = pq.ParquetFile(path)
+    names = pf.schema_arrow.names
+    c = _Checksum(names)
+    last = -1
+    monotone = True
+    for rg in range(pf.num_row_groups):
+        t = pf.read_row_group(rg)
+        s = t.column("sample").to_numpy()
+        if len(s):
+            monotone &= bool(s[0] > last and np.all(np.diff(s) > 0))
+            last = int(s[-1])
+        c.update(t)
+    computed = c.hexdigest()
+    return (computed == stored and monotone), stored, computed
+
+
+# =============================================================== configuration
+@dataclasses.dataclass(frozen=True)
+class DatasetConfig:
+    """Everything that determines the content of a dataset file."""
+
+    params: MechanismParams
+    sampling: Sampling
+    friction: bool
+    models: tuple
+    chunk_size: int
+    out: Path
+
+    @property
+    def trajectory(self) -> bool:
+        return self.sampling.mode == "trajectory"
+
+    def chunks(self) -> list[tuple[int, int, int]]:
+        n = self.sampling.n_indices
+        return [(c, s, min(s + self.chunk_size, n)) for c, s in enumerate(range(0, n, self.chunk_size))]
+
+    def identity(self) -> dict[str, Any]:
+        """The arguments a resumed run must share with the interrupted one."""
+        return {"format": FORMAT, "parameters": self.params.to_dict(), "sampling": self.sampling.to_dict(),
+                "friction": self.friction, "models": list(self.models), "chunk_size": self.chunk_size,
+                "columns": column_names(self.trajectory, self.models), "versions": _versions()}
+
+
+def _versions() -> dict[str, str]:
+    import pyarrow
+    import pinocchio
+
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        own = version("pkm-xval")
+    except PackageNotFoundError:
+        own = "unknown"
+    return {"pkm-xval": own, "pinocchio": pinocchio.__version__, "numpy": np.__version__,
+            "pyarrow": pyarrow.__version__, "python": sys.version.split()[0]}
+
+
+def _range_arg(name: str, v) -> tuple | None:
+    if v is None:
+        return None
+    lo, hi = float(v[0]), float(v[1])
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise DatasetError(f"{name} {lo:g} {hi:g}: need finite LO <= HI")
+    return (lo, hi)
+
+
+def config_from_args(args: argparse.Namespace) -> DatasetConfig:
+    """Validate parsed arguments (DatasetError / ParameterError with a clear message)."""
+    modes = [m for m, on in (("--trajectory", args.trajectory is not None), ("--grid", args.grid),
+                             ("--random", args.random is not None)) if on]
+    if len(modes) != 1:
+        raise DatasetError("choose exactly one sampling: --trajectory circle, --grid or --random N"
+                           + (f" (got {' and '.join(modes)})" if modes else ""))
+    mode = modes[0].lstrip("-")
+    if args.out is None:
+        raise DatasetError("--out FILE is required")
+    if mode != "trajectory" and args.samples is not None:
+        raise DatasetError("--samples applies to --trajectory only (use --random N or --step)")
+    if mode == "trajectory" and args.trajectory != "circle":
+        raise DatasetError(f"--trajectory {args.trajectory!r}: only 'circle' (Eq. 31) is available")
+    if mode == "trajectory" and (args.v_range is not None or args.a_range is not None):
+        raise DatasetError("--v-range/--a-range do not apply to --trajectory (v and a are analytic)")
+    if mode != "grid" and (args.planes is not None or args.z_step is not None):
+        raise DatasetError("--planes/--z-step apply to --grid only")
+    if args.planes is not None and args.z_step is not None:
+        raise DatasetError("--planes and --z-step exclude each other (planes, or the box's Z range)")
+    samples = 1000 if args.samples is None else args.samples
+    if mode == "trajectory" and samples < 1:
+        raise DatasetError(f"--samples {samples}: must be >= 1")
+    if mode == "random" and args.random < 1:
+        raise DatasetError(f"--random {args.random}: must be >= 1")
+    if args.chunk_size < 1:
+        raise DatasetError(f"--chunk-size {args.chunk_size}: must be >= 1")
+    if args.workers < 1:
+        raise DatasetError(f"--workers {args.workers}: must be >= 1")
+    if args.seed < 0:
+        raise DatasetError(f"--seed {args.seed}: must be >= 0")
+    box = tuple(float(x) for x in (args.box if args.box is not None else DEFAULT_BOX))
+    if not all(math.isfinite(x) for x in box) or any(box[2 * i] > box[2 * i + 1] for i in range(3)):
+        raise DatasetError(f"--box {list(box)}: need finite XMIN <= XMAX YMIN <= YMAX ZMIN <= ZMAX")
+    step = float(args.step)
+    if not step > 0 or not math.isfinite(step):
+        raise DatasetError(f"--step {args.step}: must be > 0 (m)")
+    z_step = None if args.z_step is None else float(args.z_step)
+    if z_step is not None and not z_step > 0:
+        raise DatasetError(f"--z-step {args.z_step}: must be > 0 (m)")
+    planes = None
+    if mode == "grid":
+        planes = None if z_step is not None else tuple(float(z) for z in (args.planes or [CIRCLE_Z]))
+        if planes is not None and not all(math.isfinite(z) and z > 0 for z in planes):
+            raise DatasetError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
+    models = tuple(m.strip() for m in (args.models or "").split(",") if m.strip())
+    for m in models:
+        load_model(m)  # unknown or missing model: clear error before any work
+    if len(set(models)) != len(models):
+        raise DatasetError(f"--models {args.models!r}: a model is listed twice")
+    params = load_params(args.params) if args.params is not None else default_params()
+    sampling = Sampling(
+        mode=mode, samples=samples if mode == "trajectory" else None,
+        trajectory="circle" if mode == "trajectory" else None, planes=planes,
+        box=box, step=step if mode == "grid" else DEFAULT_STEP, z_step=z_step,
+        n_random=args.random if mode == "random" else None, seed=int(args.seed),
+        v_range=_range_arg("--v-range", args.v_range) or (DEFAULT_V_RANGE if mode == "random" else None),
+        a_range=_range_arg("--a-range", args.a_range) or (DEFAULT_A_RANGE if mode == "random" else None),
+    )
+    if mode == "grid" and sampling.n_indices > 50_000_000:
+        raise DatasetError(f"--grid: {sampling.n_indices} grid points; increase --step")
+    if mode != "grid":  # the box is used by random only; keep the trajectory identity independent of it
+        sampling = dataclasses.replace(sampling, box=box if mode == "random" else DEFAULT_BOX)
+    out = Path(args.out)
+    _check_out(out)
+    return DatasetConfig(params=params, sampling=sampling, friction=bool(args.friction), models=models,
+                         chunk_size=int(args.chunk_size), out=out)
+
+
+def _check_out(out: Path) -> None:
+    if out.is_dir():
+        raise DatasetError(f"--out {str(out)!r} is a directory; give a file name")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise DatasetError(f"--out {str(out)!r}: directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise DatasetError(f"--out {str(out)!r}: directory {str(parent)!r} is not writable")
+    if out.exists() and not os.access(out, os.W_OK):
+        raise DatasetError(f"--out {str(out)!r}: file exists and is not writable")
+
+
+# =============================================================== files
+def work_dir(out: Path) -> Path:
+    """Work directory of a run writing ``out``: ``<out>.work`` next to it."""
+    return out.with_name(out.name + ".work")
+
+
+def _part_path(wd: Path, chunk: int) -> Path:
+    return wd / f"part-{chunk:06d}.parquet"
+
+
+def _fsync_dir(d: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(d, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def _table(cols: dict[str, np.ndarray], schema):
+    import pyarrow as pa
+
+    arrays = []
+    for f in schema:
+        a = cols[f.name]
+        if f.name == "sample":
+            arrays.append(pa.array(a, type=pa.int64()))
+        else:
+            a = np.asarray(a, dtype=float)
+            arrays.append(pa.array(a, type=pa.float64(), mask=~np.isfinite(a)))
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def _write_part(wd: Path, result: dict[str, Any], schema, chunk_info: tuple[int, int, int]) -> None:
+    import pyarrow.parquet as pq
+
+    chunk, start, stop = chunk_info
+    meta = {"chunk": chunk, "start": start, "stop": stop, "rows": result["rows"],
+            "skipped": result["skipped"], "candidates": result["candidates"]}
+    table = _table(result["columns"], schema).replace_schema_metadata(
+        {"pkm_xval:chunk": json.dumps(meta, sort_keys=True)})
+    path = _part_path(wd, chunk)
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        pq.write_table(table, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(wd)
+
+
+def _part_ok(path: Path, schema, chunk_info) -> dict[str, Any] | None:
+    """Chunk metadata of a finished part file, or None if it is unusable (then redone)."""
+    import pyarrow.parquet as pq
+
+    try:
+        sch = pq.read_schema(path)
+        meta = json.loads(sch.metadata[b"pkm_xval:chunk"].decode())
+        nrows = pq.read_metadata(path).num_rows
+    except Exception:  # noqa: BLE001 - any unreadable part is recomputed
+        return None
+    if (sch.remove_metadata() != schema.remove_metadata() or meta.get("rows") != nrows
+            or [meta.get("chunk"), meta.get("start"), meta.get("stop")] != list(chunk_info)):
+        return None
+    return meta
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def _lock(wd: Path):
+    lock = wd / "lock"
+    me = {"pid": os.getpid(), "host": socket.gethostname()}
+    if lock.exists():
+        try:
+            other = json.loads(lock.read_text())
+        except (OSError, ValueError):
+            other = {}
+        if (other.get("host") == me["host"] and other.get("pid") not in (None, me["pid"])
+                and _pid_alive(int(other["pid"]))):
+            raise DatasetError(f"work directory {str(wd)!r} is in use by process {other['pid']}; wait for "
+                               f"it, or delete {str(lock)!r} if no such run is active")
+    _atomic_write_bytes(lock, json.dumps(me).encode())
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()
+
+
+def _prepare_work_dir(cfg: DatasetConfig) -> Path:
+    wd = work_dir(cfg.out)
+    ident = cfg.identity()
+    manifest = wd / "manifest.json"
+    if wd.exists():
+        if not wd.is_dir():
+            raise DatasetError(f"{str(wd)!r} exists and is not a directory; remove it")
+        try:
+            old = json.loads(manifest.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            old = None
+        except (OSError, ValueError) as exc:
+            raise DatasetError(f"unreadable resume manifest {str(manifest)!r} ({exc}); remove {str(wd)!r} "
+                               "to start afresh") from exc
+        if old is not None and old != ident:
+            diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
+            raise DatasetError(
+                f"cannot resume: {str(wd)!r} holds an interrupted run with different arguments "
+                f"(differs in: {', '.join(diff)}); rerun with the same arguments, or remove {str(wd)!r}")
+    else:
+        try:
+            wd.mkdir()
+        except OSError as exc:
+            raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
+    if not manifest.exists():
+        _atomic_write_bytes(manifest, json.dumps(ident, indent=1, sort_keys=True).encode())
+    for stale in wd.glob("*.tmp-*"):  # half-written files of a killed run
+        with contextlib.suppress(OSError):
+            stale.unlink()
+    return wd
+
+
+def _conventions() -> dict[str, Any]:
+    return {
+        "frame": "every vector in the base frame {B} (origin B, Z normal to the static platform towards "
+                 "the moving platform, X along the far axis of the UP universal joint), SI units",
+        "state": "r_A, v_A, vdot_A of the platform centre A (columns x..az)",
+        "F": "driving force of UPS leg i along its axis e_i (pointing from B_i to A_i), N",
+        "Fa": "force of leg i on the moving platform at the spherical joint A_i",
+        "Fb": "force of the base on leg i through its universal joint at B_i",
+        "Fn": "force of the cylinder on the rod through the prismatic pair, part normal to e_i",
+        "M_CI": "J^-T M_red J^-1 (Eq. 32 with the model's inertia); published: J^-T M J^-1 as printed",
+        "MCI": "ln(1 + lambda_i), lambda_i = sum_{k != i} |M_CI(i,k)| / (2 |M_CI(i,i)|) (Eq. 33)",
+        "null": "undefined output (e.g. published F where S is singular); reference outputs are never null",
+        "skipping": "grid/trajectory poses that violate Eq. (34), cannot be assembled, are singular or "
+                    "whose friction fixed point diverges are omitted (gaps in `sample`); random poses "
+                    "are redrawn",
+        "random": "per chunk c: numpy Generator(PCG64(SeedSequence(seed, spawn_key=(c,)))); candidate "
+                  "draws 9 uniforms: position in the box, velocity in v_range, acceleration in a_range",
+        "spec": "shared/spec/mechanism.md (gravity, U-joint axes and friction conventions)",
+    }
+
+
+def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> dict[str, Any]:
+    """Stream the part files into the final file (temp + rename). Two passes over the parts
+    (checksum, then write) keep memory at one chunk."""
+    import pyarrow.parquet as pq
+
+    chunks = cfg.chunks()
+    names = schema.names
+    ck = _Checksum(names)
+    last = -1
+    n_rows = 0
+    for c, _, _ in chunks:
+        t = pq.read_table(_part_path(wd, c))
+        s = t.column("sample").to_numpy()
+        if len(s) and (s[0] <= last or np.any(np.diff(s) <= 0)):
+            raise DatasetError(f"part {c}: sample indices not increasing (corrupt work directory {str(wd)!r})")
+        if len(s):
+            last = int(s[-1])
+        n_rows += t.num_rows
+        ck.update(t)
+    skipped: dict[str, int] = {}
+    candidates = 0
+    for m in chunk_meta:
+        candidates += m["candidates"]
+        for k, v in m["skipped"].items():
+            skipped[k] = skipped.get(k, 0) + v
+    s = cfg.sampling
+    stats = {"rows": n_rows, "sample_indices": s.n_indices, "skipped": dict(sorted(skipped.items())),
+             "candidates": candidates, "chunks": len(chunks)}
+    if s.mode == "grid":
+        xs, ys, zs = s.grid_axes()
+        stats["grid_shape"] = {"nz": len(zs), "ny": len(ys), "nx": len(xs),
+                               "index": "sample = (iz * ny + iy) * nx + ix"}
+    checksum = {"algorithm": CHECKSUM_ALGORITHM, "value": ck.hexdigest(),
+                "definition": CHECKSUM_DEFINITION,
+                "verify": "python -m compare.dataset --verify FILE"}
+    meta = {
+        "format": FORMAT,
+        "parameters": cfg.params.to_dict(),
+        "conventions": _conventions(),
+        "run": {"friction": cfg.friction, "seed": s.seed, "sampling": s.to_dict(), "models": list(cfg.models),
+                "chunk_size": cfg.chunk_size},
+        "versions": _versions(),
+        "stats": stats,
+        "checksum": checksum,
+    }
+    full = schema.with_metadata({f"pkm_xval:{k}": json.dumps(v, sort_keys=True) for k, v in meta.items()})
+    out = cfg.out
+    tmp = out.with_name(f"{out.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            with pq.ParquetWriter(f, full, compression="zstd") as w:
+                for c, _, _ in chunks:
+                    t = pq.read_table(_part_path(wd, c)).replace_schema_metadata(full.metadata)
+                    if t.num_rows:
+                        w.write_table(t, row_group_size=max(cfg.chunk_size, 1))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, out)
+        _fsync_dir(out.parent)
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return meta
+
+
+# =============================================================== executors
+def _serial(jobs: list[dict]) -> Iterator[dict]:
+    for job in jobs:
+        yield compute_chunk(job)
+
+
+def _init_worker(params_json: str) -> None:
+    warnings.simplefilter("ignore")
+    _reference(params_json)  # build the model once per process
+
+
+def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dict]:
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")  # no fork of a process that may hold threads (progress bar, dask)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                             initargs=(params_json,)) as ex:
+        pending = set()
+        it = iter(jobs)
+        try:
+            for job in it:
+                pending.add(ex.submit(compute_chunk, job))
+                if len(pending) >= 2 * workers:
+                    break
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    yield fut.result()
+                    nxt = next(it, None)
+                    if nxt is not None:
+                        pending.add(ex.submit(compute_chunk, nxt))
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+def _dask(jobs: list[dict], address) -> Iterator[dict]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as exc:
+        raise DatasetError(f"--scheduler needs dask.distributed ({exc})") from exc
+    own = not hasattr(address, "submit")
+    try:
+        client = Client(address, timeout="10s") if own else address
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise DatasetError(f"--scheduler {address!r}: cannot connect ({exc})") from exc
+    try:
+        n_workers = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+        it = iter(jobs)
+        first = [client.submit(compute_chunk, j, pure=False) for j in jobs[: 2 * n_workers]]
+        for _ in first:
+            next(it)
+        ac = as_completed(first)
+        for fut in ac:
+            res = fut.result()
+            fut.release()
+            yield res
+            nxt = next(it, None)
+            if nxt is not None:
+                ac.add(client.submit(compute_chunk, nxt, pure=False))
+    finally:
+        if own:
+            client.close()
+
+
+# =============================================================== driver
+def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: bool = False,
+             after_chunk: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """Compute (or resume) the dataset of ``cfg`` and write ``cfg.out``; return its metadata.
+
+    ``scheduler``: a Dask scheduler address or a ``distributed.Client``. ``after_chunk``
+    (tests): called with the number of chunks written in this run after each one.
+    """
+    schema = _schema(cfg.trajectory, cfg.models)
+    wd = _prepare_work_dir(cfg)
+    with _lock(wd):
+        chunks = cfg.chunks()
+        metas: dict[int, dict] = {}
+        todo = []
+        for info in chunks:
+            path = _part_path(wd, info[0])
+            m = _part_ok(path, schema, info) if path.exists() else None
+            if m is None:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+                todo.append(info)
+            else:
+                metas[info[0]] = m
+        params_json = json.dumps(cfg.params.to_dict(), sort_keys=True)
+        jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
+                 "models": list(cfg.models), "chunk": c, "start": s, "stop": e} for c, s, e in todo]
+        by_chunk = {c: (c, s, e) for c, s, e in chunks}
+        if scheduler is not None:
+            results = _dask(jobs, scheduler)
+        elif workers > 1 and len(jobs) > 1:
+            results = _processes(jobs, min(workers, len(jobs)), params_json)
+        else:
+            results = _serial(jobs)
+        total_rows = cfg.sampling.n_indices
+        done_rows = sum(e - s for c, s, e in chunks if c in metas)
+        with _progress(progress, total_rows, done_rows) as advance:
+            written = 0
+            for res in results:
+                info = by_chunk[res["chunk"]]
+                _write_part(wd, res, schema, info)
+                metas[info[0]] = {"skipped": res["skipped"], "candidates": res["candidates"]}
+                written += 1
+                advance(info[2] - info[1])
+                if after_chunk is not None:
+                    after_chunk(written)
+        meta = _assemble(cfg, wd, schema, [metas[c] for c, _, _ in chunks])
+    shutil.rmtree(wd, ignore_errors=True)
+    return meta
+
+
+@contextlib.contextmanager
+def _progress(enabled: bool, total: int, done: int):
+    if not enabled:
+        yield lambda n: None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(),
+                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as p:
+        task = p.add_task("samples", total=total, completed=done)
+        yield lambda n: p.advance(task, n)
+
+
+# =============================================================== CLI
+class _ArgumentError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one-line message instead of usage + exit
+        raise _ArgumentError(message)
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from exc
+
+
+def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``dataset`` options to ``parser`` (a top-level parser or a subcommand's)."""
+    parser.description = (parser.description or "") + (
+        "Reference datasets (Parquet) of the 3UPS/UP manipulator: circle trajectory (Eq. 31), "
+        "workspace grid (Eq. 34) or random states; see docs/datasets.md.")
+    g = parser.add_argument_group("sampling (choose one)")
+    g.add_argument("--trajectory", metavar="NAME", help="trajectory sampling; NAME: circle (Eq. 31, one 5 s period)")
+    g.add_argument("--grid", action="store_true", help="grid over workspace plane(s) or a box, Eq. 34 poses only")
+    g.add_argument("--random", type=_int, metavar="N", help="N random states in --box, rejected outside Eq. 34")
+    g.add_argument("--samples", type=_int, metavar="N", help="trajectory: instants t = 5 k / N s (default 1000)")
+    g.add_argument("--planes", type=float, nargs="+", metavar="Z", help="grid: Z planes, m (default 1.3)")
+    g.add_argument("--box", type=float, nargs=6, metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
+                   help=f"grid/random region, m (default {' '.join(map(str, DEFAULT_BOX))})")
+    g.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="DX",
+                   help=f"grid spacing in X and Y, m (default {DEFAULT_STEP})")
+    g.add_argument("--z-step", type=float, metavar="DZ", help="grid: 3-D grid over the box Z range with this spacing")
+    g.add_argument("--v-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="velocity components uniform in [LO, HI] m/s (random default "
+                        f"{DEFAULT_V_RANGE[0]} {DEFAULT_V_RANGE[1]}; grid default v = 0)")
+    g.add_argument("--a-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="acceleration components uniform in [LO, HI] m/s^2 (random default "
+                        f"{DEFAULT_A_RANGE[0]} {DEFAULT_A_RANGE[1]}; grid default a = 0)")
+    g.add_argument("--seed", type=_int, default=0, help="random seed (default 0)")
+    m = parser.add_argument_group("models and output")
+    m.add_argument("--params", metavar="TOML", help="mechanism parameter file (default: the paper's values)")
+    m.add_argument("--models", metavar="LIST", default="",
+                   help="also evaluate explicit models, comma list of: " + ", ".join(KNOWN_MODELS))
+    m.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
+                   help="joint friction (Eqs. 28-30) in every model (default off)")
+    m.add_argument("--out", metavar="FILE", help="output Parquet file")
+    m.add_argument("--verify", metavar="FILE", help="only recompute and check the checksum of FILE")
+    x = parser.add_argument_group("execution")
+    x.add_argument("--chunk-size", type=_int, default=DEFAULT_CHUNK,
+                   help=f"samples per chunk / part file (default {DEFAULT_CHUNK}); part of the resume identity")
+    x.add_argument("--workers", type=_int, default=1, help="local worker processes (default 1)")
+    x.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on this Dask distributed scheduler")
+    x.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def _error(msg: str) -> int:
+    print(f"pkm-xval dataset: error: {' '.join(str(msg).split())}", file=sys.stderr)
+    return 2
+
+
+def run_dataset(args: argparse.Namespace) -> int:
+    """Run ``pkm-xval dataset`` with parsed arguments; 0 on success, 2 on a usage/input error."""
+    try:
+        if getattr(args, "verify", None):
+            if not Path(args.verify).is_file():
+                raise DatasetError(f"--verify {args.verify!r}: no such file")
+            ok, stored, computed = verify_file(args.verify)
+            if ok:
+                print(f"{args.verify}: checksum OK ({CHECKSUM_ALGORITHM} {computed})")
+                return 0
+            print(f"{args.verify}: checksum MISMATCH (stored {stored or 'none'}, computed {computed})",
+                  file=sys.stderr)
+            return 1
+        cfg = config_from_args(args)
+        show = not args.quiet and sys.stderr.isatty()
+        meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show)
+        if not args.quiet:
+            st = meta["stats"]
+            skipped = ", ".join(f"{k} {v}" for k, v in st["skipped"].items()) or "none"
+            print(f"wrote {cfg.out}: {st['rows']} rows ({st['chunks']} chunks; skipped/rejected: {skipped}); "
+                  f"checksum {meta['checksum']['value'][:16]}...")
+        return 0
+    except PkmXvalError as exc:
+        return _error(exc)
+    except OSError as exc:
+        return _error(f"{exc.strerror or exc}: {exc.filename or ''}".strip(": "))
+    except KeyboardInterrupt:
+        print("pkm-xval dataset: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+def dataset_main(argv: list[str] | None = None) -> int:
+    """Entry point of ``pkm-xval dataset`` (own parser); returns the exit code."""
+    parser = build_dataset_parser(_Parser(prog="pkm-xval dataset"))
+    try:
+        args = parser.parse_args(argv)
+    except _ArgumentError as exc:
+        return _error(exc)
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)
+    return run_dataset(args)
+
+
+if __name__ == "__main__":
+    sys.exit(dataset_main())

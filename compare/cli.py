@@ -79,7 +79,7 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     from compare.models import evaluate_explicit
 
     res = evaluate_explicit(model, params, r[None], v[None], a[None], friction=friction)
-    return {k: (v[0] if isinstance(v, np.ndarray) else v) for k, v in res.items()}
+    return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
 
 
 def _cmd_inverse(args) -> int:

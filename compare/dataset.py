@@ -904,33 +904,34 @@ def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dic
                 fut.cancel()
 
 
-def _dask(jobs: list[dict], address) -> Iterator[dict]:
+def _connect(address):
+    """A distributed.Client for ``address`` (returned as is if it already is a client)."""
+    if hasattr(address, "submit"):
+        return address
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError as exc:
         raise DatasetError(f"--scheduler needs dask.distributed ({exc})") from exc
-    own = not hasattr(address, "submit")
     try:
-        client = Client(address, timeout="10s") if own else address
+        return Client(address, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise DatasetError(f"--scheduler {address!r}: cannot connect ({exc})") from exc
-    try:
-        n_workers = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
-        it = iter(jobs)
-        first = [client.submit(compute_chunk, j, pure=False) for j in jobs[: 2 * n_workers]]
-        for _ in first:
-            next(it)
-        ac = as_completed(first)
-        for fut in ac:
-            res = fut.result()
-            fut.release()
-            yield res
-            nxt = next(it, None)
-            if nxt is not None:
-                ac.add(client.submit(compute_chunk, nxt, pure=False))
-    finally:
-        if own:
-            client.close()
+
+
+def _dask(jobs: list[dict], client) -> Iterator[dict]:
+    """Run the chunks on a Dask cluster; at most 2 tasks per worker thread in flight."""
+    from distributed import as_completed
+
+    n_threads = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+    head, rest = jobs[: 2 * n_threads], iter(jobs[2 * n_threads:])
+    ac = as_completed([client.submit(compute_chunk, j, pure=False) for j in head])
+    for fut in ac:
+        res = fut.result()
+        fut.release()
+        yield res
+        nxt = next(rest, None)
+        if nxt is not None:
+            ac.add(client.submit(compute_chunk, nxt, pure=False))
 
 
 # =============================================================== driver
@@ -942,6 +943,15 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
     (tests): called with the number of chunks written in this run after each one.
     """
     schema = _schema(cfg.trajectory, cfg.models)
+    client = _connect(scheduler) if scheduler is not None else None
+    try:
+        return _generate(cfg, schema, workers, client, progress, after_chunk)
+    finally:
+        if client is not None and client is not scheduler:
+            client.close()
+
+
+def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, Any]:
     wd = _prepare_work_dir(cfg)
     with _lock(wd):
         chunks = cfg.chunks()
@@ -960,8 +970,8 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
         jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
                  "models": list(cfg.models), "chunk": c, "start": s, "stop": e} for c, s, e in todo]
         by_chunk = {c: (c, s, e) for c, s, e in chunks}
-        if scheduler is not None:
-            results = _dask(jobs, scheduler)
+        if client is not None:
+            results = _dask(jobs, client)
         elif workers > 1 and len(jobs) > 1:
             results = _processes(jobs, min(workers, len(jobs)), params_json)
         else:

@@ -220,8 +220,7 @@ def evaluate_explicit(model: str, params, r_A, v_A, vdot_A, *, friction=False) -
     out = {"model": model, "diagnostics": list(b.diagnostics)}
     for key, name in (("F", "F"), ("M_CI", "Mci"), ("MCI", "MCI"), ("L", "L"), ("Ldot", "Ldot"),
                       ("Lddot", "Lddot"), ("F_a", "F_a"), ("F_b", "F_b"), ("F_n", "F_n")):
-        val = b[key].astype(object)
         m = b.mask(key)
-        val[~m] = None
-        out[name] = val
+        # one value per state: the whole quantity, or None where the model cannot evaluate it
+        out[name] = [b[key][k] if m[k] else None for k in range(b.n)]
     return out

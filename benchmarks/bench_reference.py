@@ -34,17 +34,16 @@ def main(argv=None) -> int:
     best = {"state": np.inf, "inverse": np.inf, "reduced": np.inf, "total": np.inf}
     for _ in range(args.repeat):
         tt = {"state": 0.0, "inverse": 0.0, "reduced": 0.0}
-        q = None
+        st = None
         t_all = time.perf_counter()
         for k in range(args.samples):
             t0 = time.perf_counter()
-            st = ref.state(r[k], v[k], a[k], q_guess=q)
+            st = ref.state(r[k], v[k], a[k], previous=st)
             t1 = time.perf_counter()
             ref.inverse_dynamics(st)
             t2 = time.perf_counter()
             ref.reduced(st)
             t3 = time.perf_counter()
-            q = st.q
             tt["state"] += t1 - t0
             tt["inverse"] += t2 - t1
             tt["reduced"] += t3 - t2

@@ -86,10 +86,12 @@ def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, 
     n = r.shape[0]
     Ms = ref.params.M_s if ref.params is not None else 0.0
     out = {k: [] for k in KEYS}
-    q = None
+    st = None
     for k in range(n):
-        st = ref.state(r[k], v[k], a[k], q_guess=q)
-        q = st.q
+        # the previous sample predicts the next pose only along a path; random batches jump
+        near = st is not None and np.abs(r[k] - st.x).max() < 0.05
+        st = ref.state(r[k], v[k], a[k], previous=st if near else None, q_guess=None if near or st is None
+                       else st.q)
         kin = ref.kinematics(st)
         full = ref.inverse_dynamics(st, friction=friction, wrench=wrench)
         red = ref.reduced(st)

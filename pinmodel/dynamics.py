@@ -146,27 +146,30 @@ class Dynamics:
 
     def _internal_wrenches(self, st, lam, wrench, sph_moments) -> tuple[dict, dict]:
         model, data, m = self.m.model, self.m.data, self.m
-        fext = [pin.Force.Zero() for _ in range(model.njoints)]
-        world = [pin.Force.Zero() for _ in range(model.njoints)]
+        world = {}
         for k, (c, f1, f2, _) in enumerate(m.closure_frames):
             full = self._closure_wrench(k, lam[self._rows[k]])
             p1, p2 = data.oMf[f1.frame_id].translation, data.oMf[f2.frame_id].translation
             couple = full[3:] if c.type == "6d" else np.zeros(3)
             couple = couple + sph_moments.get(k, 0.0)
-            world[f1.joint_id] += self._world_force(full[:3], couple, p1)
-            world[f2.joint_id] += self._world_force(-full[:3], -couple, p2)
+            for j, f in ((f1.joint_id, self._world_force(full[:3], couple, p1)),
+                         (f2.joint_id, self._world_force(-full[:3], -couple, p2))):
+                world[j] = world[j] + f if j in world else f
         if wrench is not None:
             pr = data.oMf[m.ref.frame_id].translation
-            world[m.ref.joint_id] += self._world_force(wrench[:3], wrench[3:], pr)
-        for j in range(1, model.njoints):
-            fext[j] = data.oMi[j].actInv(world[j])
+            f = self._world_force(wrench[:3], wrench[3:], pr)
+            j = m.ref.joint_id
+            world[j] = world[j] + f if j in world else f
+        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        for j, f in world.items():  # only bodies that carry closure forces or the wrench
+            fext[j] = data.oMi[j].actInv(f)
         pin.rnea(model, data, st.q, st.qdot, st.qddot, fext)
         forces, moments = {}, {}
         for name, j in self._jid.items():
-            fw = data.oMi[j].act(data.f[j])  # world frame, about the world origin
-            o = data.oMi[j].translation
-            forces[name] = fw.linear.copy()
-            moments[name] = fw.angular - _cross(o, fw.linear)
+            R = data.oMi[j].rotation
+            f = data.f[j]  # local frame of joint j, about its origin
+            forces[name] = R @ f.linear
+            moments[name] = R @ f.angular
         return forces, moments
 
     def _friction(self, st, lam, forces, opts: FrictionOptions):

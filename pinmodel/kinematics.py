@@ -136,7 +136,12 @@ def _as_vec(name: str, v, n: int) -> np.ndarray:
 
 
 def solve_position(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None = None) -> np.ndarray:
-    """Tree configuration q with c(q) = 0 and t(q) = x, by Newton's method.
+    """Tree configuration q with c(q) = 0 and t(q) = x, by Newton's method."""
+    return _newton(m, x, q_guess)[0]
+
+
+def _newton(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None):
+    """Newton's method; returns (q, residual, K) at the solution, placements current.
 
     Raises
     ------
@@ -150,7 +155,7 @@ def solve_position(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None
         r, K = _residual_and_jacobian(m, q, x)
         err = np.abs(r).max()
         if err < POSITION_TOL:
-            return q
+            return q, r, K
         try:
             dq = np.linalg.solve(K, r)
         except np.linalg.LinAlgError as exc:
@@ -166,23 +171,26 @@ def solve_position(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None
     )
 
 
-def check_limits(m: ClosedLoopModel, q: np.ndarray) -> None:
+def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = False) -> None:
     """Raise :class:`WorkspaceError` for the first violated limit of the closure file
-    (joint intervals, cone angles) or URDF joint limit. Needs placements at q."""
+    (joint intervals, cone angles) or URDF joint limit."""
     model, data = m.model, m.data
-    pin.forwardKinematics(model, data, q)
-    pin.updateFramePlacements(model, data)
-    for lim, iv, f1, f2 in m.limits:
-        if lim.type == "joint":
-            if not lim.min <= q[iv] <= lim.max:
-                raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max))
-        else:
-            a1 = data.oMf[f1.frame_id].rotation @ np.asarray(lim.axis1)
-            a2 = data.oMf[f2.frame_id].rotation @ np.asarray(lim.axis2)
-            c = np.dot(a1, a2) / (np.linalg.norm(a1) * np.linalg.norm(a2))
-            ang = math.acos(max(-1.0, min(1.0, c)))
-            if ang > lim.max:
-                raise WorkspaceError(lim.name, "angle (rad)", ang, (0.0, lim.max))
+    if not placements_current:
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+    if m.cone_frames.size:
+        R1 = np.array([data.oMf[f].rotation for f in m.cone_frames[:, 0].tolist()])
+        R2 = np.array([data.oMf[f].rotation for f in m.cone_frames[:, 1].tolist()])
+        a1 = np.einsum("kij,kj->ki", R1, m.cone_axes[:, 0])
+        a2 = np.einsum("kij,kj->ki", R2, m.cone_axes[:, 1])
+        ang = np.arccos(np.clip(np.einsum("ki,ki->k", a1, a2), -1.0, 1.0))
+        bad = np.flatnonzero(ang > m.cone_max)
+        if len(bad):
+            k = int(bad[0])
+            raise WorkspaceError(m.cone_limits[k].name, "angle (rad)", ang[k], (0.0, m.cone_max[k]))
+    for lim, iv in m.joint_limits:
+        if not lim.min <= q[iv] <= lim.max:
+            raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max))
     lo, hi = model.lowerPositionLimit, model.upperPositionLimit
     bad = np.flatnonzero((q < lo) | (q > hi))
     if len(bad):
@@ -198,8 +206,12 @@ def solve_state(
     xddot=None,
     q_guess: np.ndarray | None = None,
     check: bool = True,
+    previous: ClosedLoopState | None = None,
 ) -> ClosedLoopState:
     """Closed-loop state from task coordinates, rates and accelerations (SI, world frame).
+
+    ``previous``: a nearby state (e.g. the last sample of a path); its first-order
+    prediction q + G (x - x_prev) is the Newton start, which saves an iteration.
 
     Raises
     ------
@@ -207,10 +219,11 @@ def solve_state(
     """
     nt = m.nt
     x, xdot, xddot = _as_vec("x", x, nt), _as_vec("xdot", xdot, nt), _as_vec("xddot", xddot, nt)
-    q = solve_position(m, x, q_guess)
+    if previous is not None and q_guess is None:
+        q_guess = pin.integrate(m.model, previous.q, previous.G @ (x - previous.x))
+    q, r, K = _newton(m, x, q_guess)
     if check:
-        check_limits(m, q)
-    r, K = _residual_and_jacobian(m, q, x)
+        check_limits(m, q, placements_current=True)
     try:
         Kinv = np.linalg.inv(K)
         cond = cond1(K, Kinv)

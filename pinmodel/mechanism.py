@@ -97,14 +97,15 @@ class ReferenceModel:
         """The paper's default mechanism."""
         return cls.from_params(default_params())
 
-    def state(self, r_A, v_A=None, a_A=None, *, q_guess=None, check: bool = True) -> ClosedLoopState:
+    def state(self, r_A, v_A=None, a_A=None, *, q_guess=None, check: bool = True,
+              previous: ClosedLoopState | None = None) -> ClosedLoopState:
         """Closed-loop state at platform position r_A (m), velocity v_A (m/s) and
         acceleration a_A (m/s^2), all in {B}.
 
         Raises WorkspaceError (stroke / joint angles of Eq. 34, naming the leg),
         AssemblyError, SingularPoseError, InputShapeError.
         """
-        return solve_state(self.model, r_A, v_A, a_A, q_guess=q_guess, check=check)
+        return solve_state(self.model, r_A, v_A, a_A, q_guess=q_guess, check=check, previous=previous)
 
     def inverse_dynamics(self, st: ClosedLoopState, *, friction: bool = False, wrench=None,
                          gravity: bool = True, options: FrictionOptions | None = None) -> PkmInverseResult:

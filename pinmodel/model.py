@@ -93,13 +93,16 @@ class ClosedLoopModel:
             link: self._add_point(f"body_{link}", link, (0.0, 0.0, 0.0), f"link {link!r}")
             for link in self.link_names
         }
-        self.limits = []
-        for lim in spec.limits:
-            if lim.type == "joint":
-                self.limits.append((lim, self.v_index(lim.joint, f"limit {lim.name!r}"), None, None))
-            else:
-                self.limits.append((lim, None, self.body_frames[self._link(lim.link1, lim.name)],
-                                    self.body_frames[self._link(lim.link2, lim.name)]))
+        # limits as arrays: the check runs at every state
+        self.joint_limits = [(lim, self.v_index(lim.joint, f"limit {lim.name!r}"))
+                             for lim in spec.limits if lim.type == "joint"]
+        self.cone_limits = [lim for lim in spec.limits if lim.type == "cone"]
+        self.cone_frames = np.array([[self.body_frames[self._link(lim.link1, lim.name)].frame_id,
+                                      self.body_frames[self._link(lim.link2, lim.name)].frame_id]
+                                     for lim in self.cone_limits], dtype=int).reshape(-1, 2)
+        axes = np.array([[lim.axis1, lim.axis2] for lim in self.cone_limits], dtype=float).reshape(-1, 2, 3)
+        self.cone_axes = axes / np.linalg.norm(axes, axis=2, keepdims=True) if len(axes) else axes
+        self.cone_max = np.array([lim.max for lim in self.cone_limits])
         self.q_home = pin.neutral(model)
         for jname, value in spec.home.items():
             self.q_home[self.v_index(jname, "home")] = value

@@ -72,7 +72,7 @@ def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np
 @contextmanager
 def _progress(enabled: bool):
     if not enabled:
-        yield lambda *a, **k: (lambda k=1: None)
+        yield lambda *a, **k: None
         return
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -122,10 +122,10 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         doc["claims"] = []
         if studies:
             from compare.claims import evaluate_claims
-            from compare.studies import run_studies
+            from compare.studies import run_studies, study_size
 
             st = run_studies(params, ref, n_circle=samples, friction=friction,
-                             progress=task("studies (circle, lines, planes)", 1))
+                             progress=task("studies (circle, lines, planes)", study_size(params, n_circle=samples)))
             doc["claims"] = [c.to_dict() for c in evaluate_claims(st)]
             if out_dir is not None:
                 from compare.figures import make_figures

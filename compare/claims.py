@@ -163,7 +163,7 @@ def _defined(batch, key):
 
 
 def _undefined(cid, model, why):
-    return Claim(cid, CLAIM_TEXT[cid], None, None, why, model)
+    return Claim(cid, CLAIM_TEXT[cid], None, "undefined", why, model)
 
 
 def _lattice_keys(grid):
@@ -262,11 +262,15 @@ def _c_mirror(S, model):
 def _mirror_other_convention(S):
     """Mirror check of the exact model under the other U-joint axis convention (cheap)."""
     try:
+        import warnings
+
         from compare.models import exact_batch
 
         p = S.params
         other = "radial" if p.u_axis == "tangential" else "tangential"
-        q = p.replace(u_axis=other)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            q = p.replace(u_axis=other)
         g = S.plane(1.3)
         keys = _lattice_keys(g)
         pairs = [(k, keys[(i, -j)]) for (i, j), k in keys.items() if (i, -j) in keys]

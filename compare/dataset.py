@@ -371,7 +371,7 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
             if len(rows["sample"]) == want:
                 break
             tried += 1
-            if tried > limit:
+            if tried > limit or (tried > 2000 and not rows["sample"]):
                 raise DatasetError(
                     f"random sampling: only {len(rows['sample'])} of {want} poses of chunk {chunk} "
                     f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "

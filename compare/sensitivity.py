@@ -1,0 +1,636 @@
+"""``pkm-xval sensitivity``: normalised parameter sensitivities of the reference model.
+
+Outputs y (reference model, :class:`pinmodel.ReferenceModel`, friction off unless
+``--friction``):
+
+- ``peak_abs_F1..3``: max_k |F_i(t_k)| over the Eq. (31) circle sampled at
+  ``--circle-samples`` instants t_k = 5 k / N s (N);
+- ``mean_MCI1..3`` and ``mean_MCI`` (mean of the three): mean coupling index over the
+  grid points of the plane Z = ``--plane-z`` (default 1.3 m), X, Y in
+  [-E, E] (``--grid-extent``, default 1 m) with spacing ``--grid-step`` (default 0.1 m),
+  restricted to the workspace of Eq. (34) *of the nominal parameters* (the point set
+  is held fixed when a parameter is perturbed, so the sensitivity excludes the
+  motion of the workspace boundary);
+- ``Mci_rc`` (r <= c; kg) and ``F1..3`` (N) at one state ``--pose/--vel/--acc``
+  (default: the circle at t = 0).
+
+For each numeric mechanism parameter p (masses m_l, m_u, m, m_c; diagonal entries of
+I_l, I_u, I_m, I_c in their body frames; I_mi; lengths a, b, l_r1, l_u2, l_c1, l_m,
+p) the normalised sensitivity S = (dy/dp) (p / y).
+
+Routes (column ``route``):
+
+- ``regressor``: inertial parameters, exact. The tree's inverse dynamics is linear in
+  the standard inertial parameters pi (10 per joint body: m, m c, I about the joint
+  origin; Pinocchio's ``toDynamicParameters`` order), tau_tree = Y(q, qdot, qddot) pi
+  + armature * qddot, with Y = ``pinocchio.computeJointTorqueRegressor``. The driving
+  and closure forces solve [S^T J_c^T] [F; lambda] = tau_tree, so dF/dphi = first 3
+  rows of [S^T J_c^T]^-1 Y dpi/dphi; I_mi enters through the armature
+  M_s = (2 pi / p)^2 I_mi: dtau/dI_mi = (2 pi / p)^2 lddot on the actuated joints.
+  dpi/dphi is exact: pi of a body is linear in its mass (at fixed centroid c) and in
+  its centroidal inertia; the UP leg and the platform are merged in one joint body
+  and contribute additively.
+- ``regressor+envelope``: peak |F_i|: sign(F_i) dF_i/dphi at the argmax sample
+  (the derivative of the sampled maximum where the argmax is unique).
+- ``regressor+chain``: M_CI, MCI, mean MCI. M_red = G^T M G is linear in pi (M G
+  column j = Y(q, 0, G e_j) pi at zero gravity, plus the armature part
+  (2 pi / p)^2 J^T J), M_CI = J^-T M_red J^-1, and MCI_i = ln(1 + lambda_i) is
+  differentiated analytically (valid away from zero entries of M_CI).
+- ``central-difference``: geometric parameters (and every parameter with
+  ``--friction``, where the forces are not linear in pi). The model is rebuilt with
+  ``params.replace(p = p (1 +- h))`` for two relative steps h1 > h2 (``--rel-steps``,
+  default 1e-3 and 1e-4); S is reported at h2; ``step_diff`` is
+  |S(h1) - S(h2)| / max(|S(h2)|, 1e-3) and the row is flagged above ``--step-tol``
+  (default 1e-3).
+
+``--check`` also differentiates the inertial parameters by central differences (step
+h2) and reports ``check_diff`` = |S_route - S_cd| / max(|S_cd|, 1e-3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import io
+import json
+import math
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from urdf.errors import PkmXvalError, PoseError
+from urdf.params import MechanismParams, default_params, load_params
+
+MASS_PARAMS = ("m_l", "m_u", "m", "m_c")
+INERTIA_PARAMS = tuple(f"{I}_{ax}" for I in ("I_l", "I_u", "I_m", "I_c") for ax in ("xx", "yy", "zz"))
+INERTIAL_PARAMS = MASS_PARAMS + INERTIA_PARAMS + ("I_mi",)
+GEOMETRIC_PARAMS = ("a", "b", "l_r1", "l_u2", "l_c1", "l_m", "p")
+ALL_PARAMS = INERTIAL_PARAMS + GEOMETRIC_PARAMS
+_AX = {"xx": 0, "yy": 1, "zz": 2}
+# link of the generated URDF -> (mass parameter, inertia parameter)
+_LINK_PARAMS = {"cylinder": ("m_u", "I_u"), "rod": ("m_l", "I_l"), "UP_leg": ("m_c", "I_c"), "platform": ("m", "I_m")}
+
+OUTPUTS = (
+    [(f"peak_abs_F{i}", "N", f"max over the circle of |F_{i}|") for i in (1, 2, 3)]
+    + [(f"mean_MCI{i}", "1", f"mean MCI_{i} over the plane grid") for i in (1, 2, 3)]
+    + [("mean_MCI", "1", "mean of MCI_1..3 over the plane grid")]
+    + [(f"Mci_{r}{c}", "kg", f"M_CI({r},{c}) at the pose") for r in (1, 2, 3) for c in (1, 2, 3) if r <= c]
+    + [(f"F{i}", "N", f"driving force F_{i} at the pose") for i in (1, 2, 3)]
+)
+OUTPUT_NAMES = tuple(o[0] for o in OUTPUTS)
+_MCI_PAIRS = [(r, c) for r in range(3) for c in range(3) if r <= c]
+S_FLOOR = 1e-3  # |S| below this is compared in absolute terms
+
+__all__ = [
+    "ALL_PARAMS", "GEOMETRIC_PARAMS", "INERTIAL_PARAMS", "OUTPUT_NAMES", "Setup", "build_sensitivity_parser",
+    "evaluate", "inertial_derivatives", "param_value", "run_sensitivity", "sensitivity_main",
+    "sensitivity_table", "with_param",
+]
+
+
+class SensitivityError(PkmXvalError, ValueError):
+    """Bad sensitivity arguments."""
+
+
+# =============================================================== parameters
+def param_value(params: MechanismParams, name: str) -> float:
+    """Value (SI) of a sensitivity parameter: a scalar field or a diagonal inertia entry."""
+    if name in INERTIA_PARAMS:
+        base, ax = name[:-3], _AX[name[-2:]]
+        return float(params.inertia(base)[ax, ax])
+    if name not in ALL_PARAMS:
+        raise SensitivityError(f"unknown parameter {name!r}; choose from {', '.join(ALL_PARAMS)}")
+    return float(getattr(params, name))
+
+
+def with_param(params: MechanismParams, name: str, value: float) -> MechanismParams:
+    """``params`` with one sensitivity parameter set to ``value`` (validated again)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 I_u violation
+        if name in INERTIA_PARAMS:
+            base, ax = name[:-3], _AX[name[-2:]]
+            I = params.inertia(base).copy()
+            I[ax, ax] = value
+            return params.replace(**{base: I})
+        return params.replace(**{name: value})
+
+
+def _reference(params: MechanismParams):
+    from pinmodel import ReferenceModel
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return ReferenceModel.from_params(params)
+
+
+def pi_map(ref) -> np.ndarray:
+    """dpi/dphi: (10 (njoints - 1), 16) derivative of Pinocchio's stacked standard
+    inertial parameters w.r.t. the masses and diagonal inertias (order
+    MASS_PARAMS + INERTIA_PARAMS), from the generated model's link inertials."""
+    import pinocchio as pin
+
+    cm = ref.model
+    model = cm.model
+    names = list(MASS_PARAMS + INERTIA_PARAMS)
+    D = np.zeros((10 * (model.njoints - 1), len(names)))
+    for link, ine in cm.inertials.items():
+        kind = next((k for k in _LINK_PARAMS if link == k or link.endswith("_" + k)), None)
+        if kind is None:
+            raise SensitivityError(f"link {link!r} of the model has mass but no parameter mapping")
+        mname, iname = _LINK_PARAMS[kind]
+        fr = model.frames[model.getFrameId(link)]
+        jid, X = fr.parentJoint, fr.placement
+        rows = slice(10 * (jid - 1), 10 * jid)
+        c = X.act(np.asarray(ine.com, dtype=float))
+        D[rows, names.index(mname)] += pin.Inertia(1.0, c, np.zeros((3, 3))).toDynamicParameters()
+        for ax, k in _AX.items():
+            E = np.zeros((3, 3))
+            E[k, k] = 1.0
+            D[rows, names.index(f"{iname}_{ax}")] += pin.Inertia(
+                0.0, np.zeros(3), X.rotation @ E @ X.rotation.T).toDynamicParameters()
+    # self-check: pi = D phi + (off-diagonal inertia part) must reproduce the model
+    phi = np.array([param_value(ref.params, n) for n in names])
+    pi_model = np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)])
+    rest = np.zeros_like(pi_model)
+    for link, ine in cm.inertials.items():
+        fr = model.frames[model.getFrameId(link)]
+        off = np.asarray(ine.inertia) - np.diag(np.diag(ine.inertia))
+        rest[10 * (fr.parentJoint - 1):10 * fr.parentJoint] += pin.Inertia(
+            0.0, np.zeros(3), fr.placement.rotation @ off @ fr.placement.rotation.T).toDynamicParameters()
+    err = np.abs(D @ phi + rest - pi_model).max()
+    if not err <= 1e-9 * max(1.0, np.abs(pi_model).max()):
+        raise SensitivityError(f"inertial parameter map does not reproduce the model (error {err:.3g})")
+    return D
+
+
+# =============================================================== per-state derivatives
+def _screw_gain(params: MechanismParams) -> float:
+    return (2.0 * math.pi / params.p) ** 2  # dM_s/dI_mi
+
+
+def _force_derivatives(ref, st, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """F (3,) and dF/dphi (3, 17) at state st, friction off (phi = INERTIAL_PARAMS)."""
+    import pinocchio as pin
+
+    cm, dyn = ref.model, ref.dyn
+    model, data = cm.model, cm.data
+    out = ref.inverse_dynamics(st, friction=False)  # placements and Jacobians at st.q
+    Jc = dyn.constraint_jacobian()
+    A = np.zeros((dyn.nv, dyn.nv))
+    A[cm.act_v, np.arange(dyn.na)] = 1.0
+    A[:, dyn.na:] = Jc.T
+    Y = pin.computeJointTorqueRegressor(model, data, st.q, st.qdot, st.qddot)
+    dtau = np.zeros((dyn.nv, D.shape[1] + 1))
+    dtau[:, :-1] = Y @ D
+    dtau[cm.act_v, -1] = _screw_gain(ref.params) * st.qddot[cm.act_v]
+    dsol = np.linalg.solve(A, dtau)
+    return out.F.copy(), dsol[: dyn.na]
+
+
+def _mci_derivatives(ref, st, D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """M_CI (3, 3), dM_CI/dphi (3, 3, 17), MCI (3,), dMCI/dphi (3, 17) at st."""
+    import pinocchio as pin
+
+    cm = ref.model
+    model, data = cm.model, cm.data
+    red = ref.reduced(st)
+    G, J = st.G, st.J
+    g_saved = model.gravity.linear.copy()
+    model.gravity.linear = np.zeros(3)
+    try:
+        zero = np.zeros(model.nv)
+        MG = np.stack([pin.computeJointTorqueRegressor(model, data, st.q, zero, G[:, j]) @ D
+                       for j in range(G.shape[1])], axis=1)  # (nv, 3, 16): d(M G e_j)/dphi
+    finally:
+        model.gravity.linear = g_saved
+    n = D.shape[1] + 1
+    dMred = np.zeros((3, 3, n))
+    dMred[:, :, :-1] = np.einsum("vi,vjk->ijk", G, MG)
+    dMred[:, :, -1] = _screw_gain(ref.params) * J.T @ J
+    Jinv = np.linalg.inv(J)
+    dMci = np.einsum("ai,ijk,jb->abk", Jinv.T, dMred, Jinv)
+    dMci = 0.5 * (dMci + np.swapaxes(dMci, 0, 1))
+    M = red.M_CI
+    lam = red.lam
+    dlam = np.zeros((3, n))
+    for i in range(3):
+        d = abs(M[i, i])
+        for k in range(3):
+            if k != i:
+                dlam[i] += np.sign(M[i, k]) * dMci[i, k] / (2.0 * d)
+        dlam[i] -= lam[i] * np.sign(M[i, i]) * dMci[i, i] / d
+    return M.copy(), dMci, red.MCI.copy(), dlam / (1.0 + lam)[:, None]
+
+
+def inertial_derivatives(ref, st) -> dict[str, Any]:
+    """All regressor-route derivatives at one state (for tests and the CLI):
+    {"params": INERTIAL_PARAMS, "F", "dF" (3, 17), "M_CI", "dM_CI" (3, 3, 17), "MCI", "dMCI" (3, 17)}."""
+    D = pi_map(ref)
+    F, dF = _force_derivatives(ref, st, D)
+    M, dM, mci, dmci = _mci_derivatives(ref, st, D)
+    return {"params": INERTIAL_PARAMS, "F": F, "dF": dF, "M_CI": M, "dM_CI": dM, "MCI": mci, "dMCI": dmci}
+
+
+# =============================================================== outputs
+@dataclass(frozen=True)
+class Setup:
+    """Sampling of the outputs (SI)."""
+
+    circle_samples: int = 100
+    plane_z: float = 1.3
+    grid_step: float = 0.1
+    grid_extent: float = 1.0
+    pose: tuple = (0.3, 0.0, 1.3)
+    vel: tuple = (0.0, 0.3 * 0.4 * math.pi, 0.0)
+    acc: tuple = (-0.3 * (0.4 * math.pi) ** 2, 0.0, 0.0)
+    friction: bool = False
+
+    def circle(self):
+        from compare.dataset import circle_state
+
+        t = 5.0 * np.arange(self.circle_samples) / self.circle_samples
+        return circle_state(t)
+
+    def grid(self) -> np.ndarray:
+        n = int(math.floor(2 * self.grid_extent / self.grid_step + 1e-9)) + 1
+        xs = -self.grid_extent + self.grid_step * np.arange(n)
+        X, Yg = np.meshgrid(xs, xs)  # rows: y, columns: x (x fastest)
+        return np.column_stack([X.ravel(), Yg.ravel(), np.full(X.size, self.plane_z)])
+
+
+def workspace_points(ref, pts: np.ndarray) -> np.ndarray:
+    """The rows of pts that satisfy Eq. (34) (and assemble) for ``ref``."""
+    keep, q = [], None
+    for k, r in enumerate(pts):
+        try:
+            q = ref.state(r, q_guess=q).q
+        except PoseError:
+            continue
+        keep.append(k)
+    return pts[keep]
+
+
+def evaluate(params: MechanismParams, setup: Setup, grid_pts: np.ndarray, *, derivs: bool = False,
+             ref=None) -> tuple[np.ndarray, np.ndarray | None, dict]:
+    """Outputs y (OUTPUT_NAMES order) for ``params``; with ``derivs`` also dy/dphi
+    (len(OUTPUT_NAMES), 17) by the regressor route (friction off only). ``grid_pts``:
+    the fixed workspace point set of the plane (evaluated without limit checks)."""
+    ref = ref or _reference(params)
+    fr = setup.friction
+    D = pi_map(ref) if derivs else None
+    n_out = len(OUTPUT_NAMES)
+    y = np.zeros(n_out)
+    dy = np.zeros((n_out, len(INERTIAL_PARAMS))) if derivs else None
+    info: dict[str, Any] = {}
+    # circle: peak |F_i|
+    r, v, a = setup.circle()
+    q = None
+    Fs, dFs = [], []
+    for k in range(len(r)):
+        st = ref.state(r[k], v[k], a[k], q_guess=q, check=False)
+        q = st.q
+        if derivs:
+            F, dF = _force_derivatives(ref, st, D)
+            dFs.append(dF)
+        else:
+            F = ref.inverse_dynamics(st, friction=fr).F
+        Fs.append(F)
+    Fs = np.array(Fs)
+    kmax = np.argmax(np.abs(Fs), axis=0)
+    info["peak_sample"] = kmax.tolist()
+    for i in range(3):
+        y[i] = abs(Fs[kmax[i], i])
+        if derivs:
+            dy[i] = np.sign(Fs[kmax[i], i]) * dFs[kmax[i]][i]
+    # plane grid: mean MCI
+    q = None
+    mci, dmci = [], []
+    for p in grid_pts:
+        st = ref.state(p, q_guess=q, check=False)
+        q = st.q
+        if derivs:
+            _, _, m, dm = _mci_derivatives(ref, st, D)
+            dmci.append(dm)
+        else:
+            m = ref.reduced(st).MCI
+        mci.append(m)
+    mci = np.array(mci).reshape(-1, 3)
+    y[3:6] = mci.mean(axis=0)
+    y[6] = mci.mean()
+    if derivs:
+        dm = np.array(dmci).mean(axis=0)  # (3, 17)
+        dy[3:6] = dm
+        dy[6] = dm.mean(axis=0)
+    # pose
+    st = ref.state(np.array(setup.pose), np.array(setup.vel), np.array(setup.acc), check=True)
+    if derivs:
+        F, dF = _force_derivatives(ref, st, D)
+        M, dM, _, _ = _mci_derivatives(ref, st, D)
+    else:
+        F = ref.inverse_dynamics(st, friction=fr).F
+        M = ref.reduced(st).M_CI
+    for j, (rr, cc) in enumerate(_MCI_PAIRS):
+        y[7 + j] = M[rr, cc]
+        if derivs:
+            dy[7 + j] = dM[rr, cc]
+    y[13:16] = F
+    if derivs:
+        dy[13:16] = dF
+    return y, dy, info
+
+
+def _route(out: str, param: str, friction: bool) -> str:
+    if param in GEOMETRIC_PARAMS or friction:
+        return "central-difference"
+    if out.startswith("peak"):
+        return "regressor+envelope"
+    if "MCI" in out or out.startswith("Mci"):
+        return "regressor+chain"
+    return "regressor"
+
+
+def _rel(a: float, b: float) -> float:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return float("nan")
+    return abs(a - b) / max(abs(b), S_FLOOR)
+
+
+def _norm(dy: float, p: float, y: float) -> float:
+    return dy * p / y if y != 0 else float("nan")
+
+
+def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS, rel_steps=(1e-3, 1e-4),
+                      step_tol: float = 1e-3, check: bool = False, progress=None) -> dict[str, Any]:
+    """Rows {output, unit, parameter, kind, p, y, dy_dp, S, route, S_h1, step_diff, check_S,
+    check_diff, flag} for every output x parameter, plus run information."""
+    h1, h2 = rel_steps
+    if not (0 < h2 < h1 < 0.5):
+        raise SensitivityError(f"--rel-steps {h1:g} {h2:g}: need 0 < H2 < H1 < 0.5")
+    t0 = time.perf_counter()
+    ref0 = _reference(params)
+    grid_pts = workspace_points(ref0, setup.grid())
+    if len(grid_pts) == 0:
+        raise SensitivityError(f"no grid point of the plane Z = {setup.plane_z} m lies in the workspace")
+    try:
+        ref0.state(np.array(setup.pose), check=True)
+    except PoseError as exc:
+        raise SensitivityError(f"--pose {list(setup.pose)}: {exc}") from exc
+    use_reg = not setup.friction
+    y0, dy_reg, info = evaluate(params, setup, grid_pts, derivs=use_reg, ref=ref0)
+    if not use_reg:
+        y0, _, info = evaluate(params, setup, grid_pts, ref=ref0)
+
+    cd_cache: dict[tuple[str, float], np.ndarray] = {}
+
+    def central(name: str, h: float) -> np.ndarray:
+        key = (name, h)
+        if key not in cd_cache:
+            p0 = param_value(params, name)
+            yp, _, _ = evaluate(with_param(params, name, p0 * (1 + h)), setup, grid_pts)
+            ym, _, _ = evaluate(with_param(params, name, p0 * (1 - h)), setup, grid_pts)
+            cd_cache[key] = (yp - ym) / (2 * h * p0)
+        return cd_cache[key]
+
+    rows = []
+    for name in names:
+        p0 = param_value(params, name)
+        kind = "geometric" if name in GEOMETRIC_PARAMS else "inertial"
+        cd = cd1 = chk = None
+        if kind == "geometric" or not use_reg:
+            cd, cd1 = central(name, h2), central(name, h1)
+        elif check:
+            chk = central(name, h2)
+        for j, (out, unit, _) in enumerate(OUTPUTS):
+            route = _route(out, name, setup.friction)
+            if cd is not None:
+                d = float(cd[j])
+                s1 = _norm(float(cd1[j]), p0, y0[j])
+            else:
+                d = float(dy_reg[j, INERTIAL_PARAMS.index(name)])
+                s1 = float("nan")
+            S = _norm(d, p0, y0[j])
+            step_diff = _rel(s1, S) if cd is not None else float("nan")
+            check_S = _norm(float(chk[j]), p0, y0[j]) if chk is not None else float("nan")
+            check_diff = _rel(S, check_S) if chk is not None else float("nan")
+            flag = bool((math.isfinite(step_diff) and step_diff > step_tol)
+                        or (math.isfinite(check_diff) and check_diff > step_tol))
+            rows.append({"output": out, "unit": unit, "parameter": name, "kind": kind, "p": p0, "y": float(y0[j]),
+                         "dy_dp": d, "S": S, "route": route, "S_h1": s1, "step_diff": step_diff,
+                         "check_S": check_S, "check_diff": check_diff, "flag": flag})
+        if progress is not None:
+            progress(name)
+    return {"rows": rows, "outputs": [dict(zip(("name", "unit", "description"), o)) for o in OUTPUTS],
+            "setup": {**setup.__dict__, "grid_points_in_workspace": int(len(grid_pts)),
+                      "peak_samples": info.get("peak_sample")},
+            "rel_steps": [h1, h2], "step_tol": step_tol, "s_floor": S_FLOOR,
+            "parameters": params.to_dict(), "seconds": time.perf_counter() - t0}
+
+
+# =============================================================== formatting
+def _fmt(x, digits=6) -> str:
+    if isinstance(x, bool):
+        return "FLAG" if x else ""
+    if isinstance(x, float):
+        return "" if not math.isfinite(x) else f"{x:.{digits}g}"
+    return str(x)
+
+
+_COLS = ("output", "unit", "parameter", "kind", "p", "y", "dy_dp", "S", "route", "S_h1", "step_diff",
+         "check_S", "check_diff", "flag")
+
+
+def format_table(result: dict[str, Any], fmt: str) -> str:
+    rows = result["rows"]
+    if fmt == "json":
+        def clean(v):
+            return None if isinstance(v, float) and not math.isfinite(v) else v
+        doc = {k: v for k, v in result.items() if k != "rows"}
+        doc["rows"] = [{k: clean(v) for k, v in r.items()} for r in rows]
+        return json.dumps(doc, indent=1, sort_keys=False) + "\n"
+    if fmt == "csv":
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(_COLS)
+        for r in rows:
+            w.writerow([("" if isinstance(r[c], float) and not math.isfinite(r[c]) else
+                         (int(r[c]) if isinstance(r[c], bool) else r[c])) for c in _COLS])
+        return buf.getvalue()
+    s = result["setup"]
+    lines = [
+        "# Normalised sensitivities S = (dy/dp)(p/y) of the reference model", "",
+        f"Circle (Eq. 31): {s['circle_samples']} samples; plane Z = {s['plane_z']} m, grid step "
+        f"{s['grid_step']} m over |X|, |Y| <= {s['grid_extent']} m ({s['grid_points_in_workspace']} points in "
+        f"the workspace); pose r_A = {list(s['pose'])} m, v_A = {[round(x, 6) for x in s['vel']]} m/s, "
+        f"vdot_A = {[round(x, 6) for x in s['acc']]} m/s^2; friction {'on' if s['friction'] else 'off'}. "
+        f"Central-difference steps h1 = {result['rel_steps'][0]:g}, h2 = {result['rel_steps'][1]:g} "
+        f"(S at h2); flag: step_diff or check_diff > {result['step_tol']:g}.", "",
+        "| " + " | ".join(_COLS) + " |", "|" + "---|" * len(_COLS)]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r[c]) for c in _COLS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> None:
+    """One tornado panel per output: the ``top`` largest |S|, bars sorted, flagged rows hatched."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    outs = [o["name"] for o in result["outputs"]]
+    ncol = 4
+    nrow = math.ceil(len(outs) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 0.32 * top * nrow + 1.2 * nrow), squeeze=False)
+    for ax, out in zip(axes.ravel(), outs):
+        rows = [r for r in result["rows"] if r["output"] == out and math.isfinite(r["S"])]
+        rows = sorted(rows, key=lambda r: abs(r["S"]), reverse=True)[:top][::-1]
+        yk = np.arange(len(rows))
+        colors = ["tab:blue" if r["kind"] == "inertial" else "tab:orange" for r in rows]
+        bars = ax.barh(yk, [r["S"] for r in rows], color=colors)
+        for b, r in zip(bars, rows):
+            if r["flag"]:
+                b.set_hatch("//")
+                b.set_edgecolor("red")
+        ax.set_yticks(yk, [r["parameter"] for r in rows], fontsize=8)
+        ax.axvline(0.0, color="k", lw=0.6)
+        ax.set_title(out, fontsize=9)
+        ax.tick_params(axis="x", labelsize=7)
+    for ax in axes.ravel()[len(outs):]:
+        ax.axis("off")
+    fig.suptitle("Normalised sensitivity S = (dy/dp)(p/y); blue inertial (regressor), orange geometric "
+                 "(central differences), hatched: step check flagged", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# =============================================================== CLI
+class _ArgumentError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise _ArgumentError(message)
+
+
+def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``sensitivity`` options to ``parser``."""
+    d = Setup()
+    parser.description = (parser.description or "") + (
+        "Normalised sensitivities S = (dy/dp)(p/y) of peak driving forces on the circle, mean MCI on a "
+        "workspace plane, and M_CI and F at a pose, to every numeric mechanism parameter.")
+    parser.add_argument("--params", metavar="TOML", help="mechanism parameter file (default: the paper's values)")
+    parser.add_argument("--pose", type=float, nargs=3, metavar=("X", "Y", "Z"), default=list(d.pose),
+                        help="pose r_A for M_CI and F, m (default: circle at t = 0)")
+    parser.add_argument("--vel", type=float, nargs=3, metavar=("VX", "VY", "VZ"), default=list(d.vel),
+                        help="velocity v_A at the pose, m/s (default: circle at t = 0)")
+    parser.add_argument("--acc", type=float, nargs=3, metavar=("AX", "AY", "AZ"), default=list(d.acc),
+                        help="acceleration vdot_A at the pose, m/s^2 (default: circle at t = 0)")
+    parser.add_argument("--circle-samples", type=int, default=d.circle_samples,
+                        help=f"samples of the circle for peak |F| (default {d.circle_samples})")
+    parser.add_argument("--plane-z", type=float, default=d.plane_z, help=f"plane for mean MCI, m (default {d.plane_z})")
+    parser.add_argument("--grid-step", type=float, default=d.grid_step, help=f"grid spacing, m (default {d.grid_step})")
+    parser.add_argument("--grid-extent", type=float, default=d.grid_extent,
+                        help=f"grid covers |X|, |Y| <= E, m (default {d.grid_extent})")
+    parser.add_argument("--only", metavar="LIST", help="comma list of parameters (default: all): " + ", ".join(ALL_PARAMS))
+    parser.add_argument("--rel-steps", type=float, nargs=2, metavar=("H1", "H2"), default=[1e-3, 1e-4],
+                        help="relative central-difference steps, H1 > H2 (default 1e-3 1e-4)")
+    parser.add_argument("--step-tol", type=float, default=1e-3, help="flag threshold of the step check (default 1e-3)")
+    parser.add_argument("--check", action="store_true",
+                        help="also differentiate inertial parameters by central differences and compare")
+    parser.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
+                        help="friction on (then every parameter by central differences; default off)")
+    parser.add_argument("--format", choices=("md", "csv", "json"), default=None,
+                        help="table format (default: from --out suffix, else md)")
+    parser.add_argument("--out", metavar="FILE", help="write the table here (default: stdout)")
+    parser.add_argument("--plot", metavar="PNG", help="write a tornado plot (PNG)")
+    parser.add_argument("--top", type=int, default=10, help="parameters per tornado panel (default 10)")
+    parser.add_argument("--quiet", action="store_true", help="no progress messages")
+    return parser
+
+
+def _error(msg) -> int:
+    print(f"pkm-xval sensitivity: error: {' '.join(str(msg).split())}", file=sys.stderr)
+    return 2
+
+
+def run_sensitivity(args: argparse.Namespace) -> int:
+    """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
+    try:
+        if args.circle_samples < 1:
+            raise SensitivityError(f"--circle-samples {args.circle_samples}: must be >= 1")
+        for nm in ("grid_step", "grid_extent", "plane_z", "step_tol"):
+            v = getattr(args, nm)
+            if not (math.isfinite(v) and v > 0):
+                raise SensitivityError(f"--{nm.replace('_', '-')} {v}: must be > 0")
+        if args.top < 1:
+            raise SensitivityError(f"--top {args.top}: must be >= 1")
+        for nm in ("pose", "vel", "acc"):
+            if not all(math.isfinite(x) for x in getattr(args, nm)):
+                raise SensitivityError(f"--{nm}: components must be finite")
+        names = ALL_PARAMS
+        if args.only:
+            names = tuple(n.strip() for n in args.only.split(",") if n.strip())
+            bad = [n for n in names if n not in ALL_PARAMS]
+            if bad or not names:
+                raise SensitivityError(f"--only: unknown parameter(s) {bad}; choose from {', '.join(ALL_PARAMS)}")
+        fmt = args.format
+        if fmt is None:
+            suffix = Path(args.out).suffix.lower().lstrip(".") if args.out else ""
+            fmt = {"csv": "csv", "json": "json"}.get(suffix, "md")
+        for target in (args.out, args.plot):
+            if target is not None:
+                parent = Path(target).resolve().parent
+                if not parent.is_dir():
+                    raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
+        params = load_params(args.params) if args.params is not None else default_params()
+        setup = Setup(circle_samples=args.circle_samples, plane_z=args.plane_z, grid_step=args.grid_step,
+                      grid_extent=args.grid_extent, pose=tuple(args.pose), vel=tuple(args.vel),
+                      acc=tuple(args.acc), friction=bool(args.friction))
+        progress = None
+        if not args.quiet and sys.stderr.isatty():
+            def progress(name):
+                print(f"  done {name}", file=sys.stderr)
+        result = sensitivity_table(params, setup, names=names, rel_steps=tuple(args.rel_steps),
+                                   step_tol=args.step_tol, check=args.check, progress=progress)
+        text = format_table(result, fmt)
+        if args.out:
+            Path(args.out).write_text(text, encoding="utf-8")
+        else:
+            sys.stdout.write(text)
+        if args.plot:
+            tornado_plot(result, args.plot, top=args.top)
+        if not args.quiet:
+            nflag = sum(r["flag"] for r in result["rows"])
+            print(f"{len(result['rows'])} sensitivities in {result['seconds']:.1f} s; {nflag} flagged"
+                  + (f"; table {args.out}" if args.out else "") + (f"; plot {args.plot}" if args.plot else ""),
+                  file=sys.stderr)
+        return 0
+    except PkmXvalError as exc:
+        return _error(exc)
+    except OSError as exc:
+        return _error(f"{exc.strerror or exc}: {exc.filename or ''}".strip(": "))
+
+
+def sensitivity_main(argv: list[str] | None = None) -> int:
+    """Entry point of ``pkm-xval sensitivity`` (own parser); returns the exit code."""
+    parser = build_sensitivity_parser(_Parser(prog="pkm-xval sensitivity"))
+    try:
+        args = parser.parse_args(argv)
+    except _ArgumentError as exc:
+        return _error(exc)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return run_sensitivity(args)
+
+
+if __name__ == "__main__":
+    with contextlib.suppress(BrokenPipeError):
+        sys.exit(sensitivity_main())

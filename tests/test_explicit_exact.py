@@ -1,0 +1,430 @@
+"""Tests of the exact explicit model (explicit/exact.py).
+
+Two kinds of evidence:
+
+- self-consistency that needs no reference: finite differences of the exact
+  position maps (Jacobians, Jdot v_A terms, angular velocities from Rdot R^T), the
+  kinetic-energy Hessian, the Lagrange equations and the power balance along the
+  Eq. 31 circle, dissipativity of friction, mirror symmetry, batch = one by one,
+  fast path = full evaluation;
+- term-by-term agreement with the Pinocchio reference (pinmodel) at 22 states
+  (12 random workspace poses with random v_A, vdot_A and 10 points of the Eq. 31
+  circle), every term, friction off and on, relative error <= 1e-9 where
+  relative = max|x - ref| / max|ref| over the states.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from explicit import geometry
+from explicit.exact import (
+    JOINT_NAMES,
+    FrictionConvergenceError,
+    evaluate_exact,
+    exact_forces,
+    kinetic_energy,
+    potential_energy,
+)
+from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
+from urdf.params import default_params
+
+TOL = 1e-9  # agreement with the reference, relative over states
+W31 = 0.4 * math.pi
+
+
+def circle(t):
+    """Eq. (31) in SI: X = 0.3 cos(0.4 pi t), Y = 0.3 sin(0.4 pi t), Z = 1.3 m; arrays (N, 3)."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    c, s = np.cos(W31 * t), np.sin(W31 * t)
+    z = np.zeros_like(t)
+    r = np.column_stack([0.3 * c, 0.3 * s, z + 1.3])
+    v = np.column_stack([-0.3 * W31 * s, 0.3 * W31 * c, z])
+    a = np.column_stack([-0.3 * W31**2 * c, -0.3 * W31**2 * s, z])
+    return r, v, a
+
+
+def rel(x, y):
+    x, y = np.asarray(x), np.asarray(y)
+    return float(np.abs(x - y).max() / np.abs(y).max())
+
+
+@pytest.fixture(scope="module")
+def P():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return default_params()
+
+
+@pytest.fixture(scope="module")
+def states(P):
+    """22 states: 12 random workspace poses (random v_A, vdot_A) + 10 on the Eq. 31 circle."""
+    rng = np.random.default_rng(31)
+    rs = []
+    while len(rs) < 12:
+        r = np.array([rng.uniform(-0.35, 0.35), rng.uniform(-0.35, 0.35), rng.uniform(1.1, 1.5)])
+        try:
+            geometry.pose(P, r[None], check_workspace=True)
+        except WorkspaceError:
+            continue
+        rs.append(r)
+    r1 = np.array(rs)
+    v1 = rng.normal(0.0, 0.3, (12, 3))
+    a1 = rng.normal(0.0, 1.0, (12, 3))
+    r2, v2, a2 = circle(np.linspace(0.0, 5.0, 10, endpoint=False) + 0.17)
+    return np.vstack([r1, r2]), np.vstack([v1, v2]), np.vstack([a1, a2])
+
+
+@pytest.fixture(scope="module")
+def wrenches(states):
+    rng = np.random.default_rng(5)
+    return rng.normal(0.0, 40.0, (len(states[0]), 6))
+
+
+# ============================================================================ reference
+@pytest.fixture(scope="module")
+def reference(P, states, wrenches):
+    """Every reference quantity at every state (friction off/on, with and without wrench)."""
+    pinmodel = pytest.importorskip("pinmodel")
+    ref = pinmodel.ReferenceModel.from_params(P)
+    vidx = np.array([ref.model.v_index(nm, "test") for nm in JOINT_NAMES])
+    r, v, a = states
+    out = {}
+
+    def put(key, val):
+        out.setdefault(key, []).append(np.array(val, dtype=float))
+
+    for k in range(len(r)):
+        st = ref.state(r[k], v[k], a[k])
+        put("q", st.q[vidx])
+        put("qdot", st.qdot[vidx])
+        put("qddot", st.qddot[vidx])
+        kin = ref.kinematics(st)
+        for name in ("J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v", "J_Cr", "Jdot_Cr_v",
+                     "J_Cu", "Jdot_Cu_v", "J_Cr4", "Jdot_Cr4_v"):
+            put(name, getattr(kin, name))
+        red = ref.reduced(st)
+        for name in ("M_red", "h", "g", "M_CI", "lam", "MCI"):
+            put(name, getattr(red, name))
+        off = ref.inverse_dynamics(st, friction=False)
+        on = ref.inverse_dynamics(st, friction=True)
+        won = ref.inverse_dynamics(st, friction=True, wrench=wrenches[k])
+        for tag, res in (("off", off), ("on", on), ("won", won)):
+            for name in ("F", "F_a", "F_b", "F_n", "tau_leg"):
+                put(f"{name}_{tag}", getattr(res, name))
+        put("tau_f", on.tau_leg - off.tau_leg)
+        put("f_red", red.J.T @ (on.F - off.F))
+        # per-leg split: C_i v_A (vdot = 0, no gravity), G_i (static), M_i (columns)
+        st0 = ref.state(r[k], v[k], np.zeros(3))
+        put("Cv_i", ref.inverse_dynamics(st0, gravity=False).tau_leg)
+        put("G_i", ref.inverse_dynamics(ref.state(r[k], np.zeros(3), np.zeros(3))).tau_leg)
+        Mi = np.zeros((3, 3, 3))
+        for c in range(3):
+            stc = ref.state(r[k], np.zeros(3), np.eye(3)[c])
+            Mi[:, :, c] = ref.inverse_dynamics(stc, gravity=False).tau_leg
+        put("M_i", Mi)
+        # canonical actuator-space form F = A vdot_A + b: A = J^-T M_red
+        put("A", np.linalg.solve(red.J.T, red.M_red))
+    return {key: np.array(val) for key, val in out.items()}
+
+
+@pytest.fixture(scope="module")
+def exact(P, states, wrenches):
+    r, v, a = states
+    return {
+        "off": evaluate_exact(P, r, v, a, friction=False),
+        "on": evaluate_exact(P, r, v, a, friction=True),
+        "won": evaluate_exact(P, r, v, a, friction=True, wrench=wrenches),
+    }
+
+
+KIN_TERMS = ("q", "qdot", "qddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v", "J_Cr",
+             "Jdot_Cr_v", "J_Cu", "Jdot_Cu_v", "J_Cr4", "Jdot_Cr4_v")
+
+
+@pytest.mark.parametrize("term", KIN_TERMS)
+def test_kinematics_match_reference(exact, reference, term):
+    assert rel(getattr(exact["off"], term), reference[term]) <= TOL
+
+
+@pytest.mark.parametrize("term", ("M_i", "Cv_i", "G_i"))
+def test_leg_terms_match_reference(exact, reference, term):
+    assert rel(getattr(exact["off"], term), reference[term]) <= TOL
+
+
+def test_leg_friction_term_matches_reference(exact, reference):
+    assert np.abs(reference["tau_f"]).max() > 0.1  # friction really acts at these states
+    assert rel(exact["on"].tau_fi, reference["tau_f"]) <= TOL
+
+
+@pytest.mark.parametrize("tag", ("off", "on", "won"))
+@pytest.mark.parametrize("term", ("F", "F_a", "F_b", "F_n", "tau_i"))
+def test_forces_match_reference(exact, reference, tag, term):
+    key = ("tau_leg" if term == "tau_i" else term) + "_" + tag
+    assert rel(getattr(exact[tag], term), reference[key]) <= TOL
+
+
+@pytest.mark.parametrize("term", ("M_red", "h", "g", "M_CI", "lam", "MCI"))
+def test_reduced_terms_match_reference(exact, reference, term):
+    assert rel(getattr(exact["off"], term), reference[term]) <= TOL
+
+
+def test_friction_split_matches_reference(exact, reference):
+    """The friction part of J^T F, and the friction change of F itself."""
+    assert rel(exact["on"].f, reference["f_red"]) <= TOL
+    assert rel(exact["on"].F - exact["off"].F, reference["F_on"] - reference["F_off"]) <= TOL
+
+
+def test_assembly_matches_reference(exact, reference):
+    """Eq. 27 form S F = M vdot + C v + G (+ tau_f + E): S^-1 M = J^-T M_red, and the
+    bias parts agree with the reference's h and g in actuator space."""
+    x = exact["off"]
+    A = np.linalg.solve(x.S, x.M)
+    assert rel(A, reference["A"]) <= TOL
+    b_ref = np.linalg.solve(np.swapaxes(reference["J"], 1, 2), (reference["h"] + reference["g"])[..., None])[..., 0]
+    assert rel(np.linalg.solve(x.S, (x.Cv + x.G)[..., None])[..., 0], b_ref) <= TOL
+    assert np.linalg.matrix_rank(x.S).min() == 3  # unlike the printed S (rank 2)
+
+
+def test_fast_path_matches_reference(P, states, wrenches, reference):
+    r, v, a = states
+    for tag, kw in (("off", {}), ("on", {"friction": True}), ("won", {"friction": True, "wrench": wrenches})):
+        ff = exact_forces(P, r, v, a, **kw)
+        for term in ("F", "F_a", "F_b", "F_n"):
+            assert rel(getattr(ff, term), reference[f"{term}_{tag}"]) <= TOL
+        assert rel(ff.tau_i, reference[f"tau_leg_{tag}"]) <= TOL
+    for term in ("J", "M_red", "M_CI", "MCI"):
+        assert rel(getattr(ff, term), reference[term]) <= TOL
+
+
+def test_omega_i_friction_mode_matches_reference(P, states):
+    pinmodel = pytest.importorskip("pinmodel")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 I_u violation
+        p = P.replace(spherical_friction_frame="omega_i")
+    ref = pinmodel.ReferenceModel.from_params(p)
+    r, v, a = (x[::4] for x in states)
+    x = evaluate_exact(p, r, v, a, friction=True)
+    xf = exact_forces(p, r, v, a, friction=True)
+    F_ref = np.array([ref.inverse_dynamics(ref.state(r[k], v[k], a[k]), friction=True).F for k in range(len(r))])
+    F_off = np.array([ref.inverse_dynamics(ref.state(r[k], v[k], a[k])).F for k in range(len(r))])
+    assert rel(x.F, F_ref) <= TOL and rel(xf.F, F_ref) <= TOL
+    assert rel(x.F - evaluate_exact(p, r, v, a).F, F_ref - F_off) <= TOL
+
+
+# ============================================================================ self-consistency
+def _fd(f, h):
+    """4th-order central first derivative of f(s) at s = 0."""
+    return (-f(2 * h) + 8 * f(h) - 8 * f(-h) + f(-2 * h)) / (12 * h)
+
+
+def _fd2(f, h):
+    return (-f(2 * h) + 16 * f(h) - 30 * f(0.0) + 16 * f(-h) - f(-2 * h)) / (12 * h * h)
+
+
+def _vee(W):
+    return 0.5 * np.stack([W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0],
+                           W[..., 1, 0] - W[..., 0, 1]], axis=-1)
+
+
+def test_jacobians_by_finite_differences(P, states):
+    """Position maps differentiated along the straight line r_A + s v_A (vdot_A = 0):
+    first derivatives give the Jacobians times v_A, second ones the Jdot v_A terms."""
+    r, v, _ = states
+    x = evaluate_exact(P, r, v, np.zeros_like(v))
+    h = 1e-4
+
+    def ps(s):
+        return geometry.pose(P, r + s * v, check_workspace=False)
+
+    checks = {
+        "L": (lambda s: ps(s).L, x.Ldot, x.Jdot_v),
+        "c_rod": (lambda s: ps(s).c_rod, np.einsum("nikj,nj->nik", x.J_Cr, v), x.Jdot_Cr_v),
+        "c_cyl": (lambda s: ps(s).c_cyl, np.einsum("nikj,nj->nik", x.J_Cu, v), x.Jdot_Cu_v),
+        "c_up": (lambda s: ps(s).c_up, np.einsum("nkj,nj->nk", x.J_Cr4, v), x.Jdot_Cr4_v),
+    }
+    for name, (f, vel, acc) in checks.items():
+        assert rel(_fd(f, h), vel) < 1e-9, name
+        assert rel(_fd2(f, h), acc) < 1e-6, name
+    assert rel(np.einsum("nij,nj->ni", x.J, v), x.Ldot) < 1e-14
+    # angular velocities: omega_cross = Rdot R^T
+    R0, Rl0 = ps(0.0).R, ps(0.0).R_leg
+    w_m = _vee(_fd(lambda s: ps(s).R, h) @ np.swapaxes(R0, -1, -2))
+    w_i = _vee(_fd(lambda s: ps(s).R_leg, h) @ np.swapaxes(Rl0, -1, -2))
+    assert rel(w_m, x.omega_m) < 1e-9 and rel(np.einsum("nij,nj->ni", x.J_w, v), x.omega_m) < 1e-14
+    assert rel(w_i, x.omega_i) < 1e-9
+    # the platform really spins about e4 (alphadot sin(beta)): not the paper's e4 x v_A / l4
+    spin = np.einsum("ni,ni->n", x.omega_m, x.e4)
+    assert np.abs(spin).max() > 1e-3
+    # angular accelerations at vdot_A = 0: derivative of J_w(r(s)) v_A
+    wd_m = _fd(lambda s: evaluate_exact(P, r + s * v, v, 0 * v, check_workspace=False).omega_m, h)
+    wd_i = _fd(lambda s: evaluate_exact(P, r + s * v, v, 0 * v, check_workspace=False).omega_i, h)
+    assert rel(wd_m, x.Jdot_w_v) < 1e-8 and rel(wd_i, x.Jdot_wi_v) < 1e-8
+
+
+def test_mass_matrix_is_kinetic_energy_hessian(P, states):
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a)
+    n = len(r)
+    E = np.eye(3)
+    H = np.zeros((n, 3, 3))
+    for i in range(3):
+        Ti = kinetic_energy(P, r, np.tile(E[i], (n, 1)))
+        H[:, i, i] = 2.0 * Ti
+        for j in range(i + 1, 3):
+            Tij = kinetic_energy(P, r, np.tile(E[i] + E[j], (n, 1)))
+            Tj = kinetic_energy(P, r, np.tile(E[j], (n, 1)))
+            H[:, i, j] = H[:, j, i] = Tij - Ti - Tj
+    assert rel(x.M_red, H) < 1e-12
+    # the Newton-Euler assembly gives the same inertia: M_red = G_m^-T M
+    q = x.q
+    cb, l4 = np.cos(q[:, 1]), q[:, 2]
+    Gm = np.stack([-(l4 * cb)[:, None] * x.R[..., 1], l4[:, None] * x.R[..., 0], x.e4], axis=-1)
+    assert rel(np.linalg.solve(np.swapaxes(Gm, 1, 2), x.M), x.M_red) < 1e-12
+    assert np.abs(x.M_red - np.swapaxes(x.M_red, 1, 2)).max() == 0.0
+    assert np.linalg.eigvalsh(x.M_red).min() > 0.0
+    assert np.linalg.eigvalsh(x.M_CI).min() > 0.0
+
+
+def test_lagrange_equations_and_power_balance(P):
+    """Along Eq. 31: d/dt (dT/dv) - dT/dr + dV/dr = J^T F and F . Ldot = d(T + V)/dt."""
+    t0 = np.linspace(0.0, 5.0, 7, endpoint=False) + 0.3
+    r, v, a = circle(t0)
+    x = evaluate_exact(P, r, v, a)
+    h = 1e-3
+
+    def p_of(s):
+        rs, vs, _ = circle(t0 + s)
+        return np.einsum("nij,nj->ni", evaluate_exact(P, rs, vs, 0 * vs).M_red, vs)
+
+    dp_dt = _fd(p_of, h)
+    hr = 1e-5
+    dT_dr = np.zeros_like(r)
+    dV_dr = np.zeros_like(r)
+    for k in range(3):
+        d = np.zeros(3)
+        d[k] = 1.0
+        dT_dr[:, k] = _fd(lambda s, d=d: kinetic_energy(P, r + s * d, v), hr)
+        dV_dr[:, k] = _fd(lambda s, d=d: potential_energy(P, r + s * d), hr)
+    lhs = dp_dt - dT_dr + dV_dr
+    JtF = np.einsum("nji,nj->ni", x.J, x.F)
+    assert rel(lhs, JtF) < 1e-9
+
+    def energy(s):
+        rs, vs, _ = circle(t0 + s)
+        return kinetic_energy(P, rs, vs) + potential_energy(P, rs)
+
+    power = np.einsum("ni,ni->n", x.F, x.Ldot)
+    assert rel(_fd(energy, h), power) < 1e-9
+
+
+def test_friction_is_dissipative(P, states):
+    r, v, a = states
+    off = evaluate_exact(P, r, v, a)
+    on = evaluate_exact(P, r, v, a, friction=True)
+    assert on.friction_iterations >= 2 and on.friction_change <= 1e-12
+    assert np.all(on.friction_power < 0.0)
+    # actuator power spent on friction: (F_on - F_off) . Ldot = -(friction power)
+    extra = np.einsum("ni,ni->n", on.F - off.F, on.Ldot)
+    assert rel(extra, -on.friction_power) < 1e-9
+    # and the friction generalised force in task space does negative work on v_A
+    assert np.all(np.einsum("ni,ni->n", on.f, v) > 0.0)
+    # at rest the Coulomb terms vanish (sgn(0) = 0) and the viscous ones too
+    rest = evaluate_exact(P, r, 0 * v, a, friction=True)
+    assert np.abs(rest.F - evaluate_exact(P, r, 0 * v, a).F).max() == 0.0
+
+
+def test_friction_convergence_error(P, states):
+    r, v, a = states
+    with pytest.raises(FrictionConvergenceError, match="did not converge"):
+        evaluate_exact(P, r, v, a, friction=True, friction_max_iter=1)
+    with pytest.raises(FrictionConvergenceError, match="did not converge"):
+        exact_forces(P, r, v, a, friction=True, friction_max_iter=1)
+
+
+def test_batch_equals_one_by_one(P, states, wrenches):
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a, friction=True, wrench=wrenches)
+    for k in (0, 7, 15, 21):
+        y = evaluate_exact(P, r[k:k + 1], v[k:k + 1], a[k:k + 1], friction=True, wrench=wrenches[k])
+        xk = x.take(k)
+        for name in ("F", "F_a", "F_b", "F_n", "tau_i", "M_i", "M", "S", "M_red", "M_CI", "MCI", "J_wi"):
+            np.testing.assert_allclose(getattr(xk, name), getattr(y, name), rtol=1e-13, atol=1e-12)
+
+
+def test_fast_path_equals_full_evaluation(P):
+    rng = np.random.default_rng(3)
+    r, v, a = circle(rng.uniform(0, 5, 3000))
+    v = v + rng.normal(0, 0.2, v.shape)
+    a = a + rng.normal(0, 1.0, a.shape)
+    w = rng.normal(0, 30, (3000, 6))
+    for fr in (False, True):
+        x = evaluate_exact(P, r, v, a, friction=fr, wrench=w)
+        f = exact_forces(P, r, v, a, friction=fr, wrench=w, chunk=1000)
+        for name in ("F", "F_a", "F_b", "F_n", "tau_i", "L", "Ldot", "Lddot", "J", "M_red", "M_CI", "lam", "MCI"):
+            assert rel(getattr(f, name), getattr(x, name)) < 1e-12, name
+
+
+def test_mirror_symmetry(P, states):
+    """Legs L2 and L3 mirror each other about the XZ plane (b_i, a_0i, x_i, gravity and
+    the diagonal inertias are all mirror symmetric), so y -> -y swaps F_2 and F_3."""
+    r, v, a = states
+    m = np.array([1.0, -1.0, 1.0])
+    for fr in (False, True):
+        x = evaluate_exact(P, r, v, a, friction=fr)
+        y = evaluate_exact(P, r * m, v * m, a * m, friction=fr)
+        assert rel(y.F[:, [0, 2, 1]], x.F) < 1e-12
+        assert rel(y.MCI[:, [0, 2, 1]], x.MCI) < 1e-12
+
+
+def test_spin_free_legs_when_axis_normal():
+    """Sanity of the U-joint kinematics: omega_i . e_i = theta1dot sin(theta2)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = default_params()
+    r, v, a = circle(np.array([0.4, 1.9]))
+    x = evaluate_exact(p, r, v, a)
+    spin = np.einsum("nij,nij->ni", x.omega_i, x.e)
+    t1d = x.qdot[:, [3, 6, 9]]
+    t2 = x.q[:, [4, 7, 10]]
+    np.testing.assert_allclose(spin, t1d * np.sin(t2), rtol=1e-12, atol=1e-15)
+
+
+# ============================================================================ errors
+def test_bad_inputs(P):
+    r, v, a = circle(np.array([0.0, 1.0]))
+    for fn in (evaluate_exact, exact_forces):
+        with pytest.raises(InputShapeError):
+            fn(P, r[0], v[0], a[0])  # (3,) is not (N, 3)
+        with pytest.raises(InputShapeError):
+            fn(P, r, v[:1], a)
+        with pytest.raises(InputShapeError):
+            fn(P, np.zeros((2, 4)), v, a)
+        bad = a.copy()
+        bad[1, 2] = np.nan
+        with pytest.raises(InputShapeError):
+            fn(P, r, v, bad)
+        with pytest.raises(InputShapeError):
+            fn(P, r, v, a, wrench=np.zeros(5))
+        with pytest.raises(InputShapeError):
+            fn(P, r, v, a, wrench=np.full(6, np.inf))
+
+
+def test_workspace_and_singular_errors(P):
+    r, v, a = circle(np.array([0.0, 1.0, 2.0]))
+    far = r.copy()
+    far[1] = [0.0, 0.0, 2.3]  # legs longer than l_max
+    for fn in (evaluate_exact, exact_forces):
+        with pytest.raises(WorkspaceError) as info:
+            fn(P, far, v, a)
+        assert info.value.element in ("L1", "L2", "L3") and "stroke" in info.value.limit
+        assert getattr(info.value, "state_index", 1) == 1
+        fn(P, far, v, a, check_workspace=False)  # evaluable outside Eq. 34
+        with pytest.raises(SingularPoseError):
+            fn(P, np.zeros((1, 3)), v[:1], a[:1], check_workspace=False)
+        with pytest.raises(SingularPoseError, match="gimbal lock"):
+            fn(P, np.array([[1.3, 0.0, 1e-10]]), v[:1], a[:1], check_workspace=False)

@@ -1,0 +1,176 @@
+"""pkm-xval sensitivity: exact regressor derivatives vs central differences of the full
+reference rebuilt with params.replace(...), homogeneity identities, routes, CLI.
+
+Tolerances: central differences with relative step h = 1e-4 have truncation error
+~h^2 ~ 1e-8 and round-off ~1e-13 / h ~ 1e-9 relative for parameters of order one;
+for the smallest parameters (I_l_zz ~ 0.03 kg m^2, whose effect is ~1e-4 of the
+output) round-off grows to ~1e-6, so derivatives are compared with
+rtol = 1e-5 relative to the largest derivative of that output group.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from compare import sensitivity as sens
+from pinmodel import ReferenceModel
+
+STATE = ([0.25, -0.15, 1.35], [0.2, 0.3, -0.1], [-0.8, 0.5, 0.4])  # r_A, v_A, vdot_A (SI)
+TOL = 1e-5
+
+
+def _perturbed(params, name, value):
+    """params with one parameter changed, through params.replace (independent of with_param)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if name.startswith("I_") and name != "I_mi":
+            base, k = name[:3], {"xx": 0, "yy": 1, "zz": 2}[name[4:]]
+            I = np.array(getattr(params, base))
+            I[k, k] = value
+            return params.replace(**{base: I})
+        return params.replace(**{name: value})
+
+
+def _value(params, name):
+    if name.startswith("I_") and name != "I_mi":
+        return float(np.array(getattr(params, name[:3]))[{"xx": 0, "yy": 1, "zz": 2}[name[4:]],
+                                                          {"xx": 0, "yy": 1, "zz": 2}[name[4:]]])
+    return float(getattr(params, name))
+
+
+@pytest.fixture(scope="module")
+def derivs(ref):
+    st = ref.state(*STATE)
+    return sens.inertial_derivatives(ref, st)
+
+
+@pytest.fixture(scope="module")
+def central(params):
+    """Central differences of F, M_CI, MCI of the rebuilt reference, every inertial parameter."""
+    out = {}
+    for name in sens.INERTIAL_PARAMS:
+        p0 = _value(params, name)
+        h = 1e-4 * p0
+        res = []
+        for v in (p0 + h, p0 - h):
+            ref = ReferenceModel.from_params(_perturbed(params, name, v))
+            st = ref.state(*STATE)
+            red = ref.reduced(st)
+            res.append((ref.inverse_dynamics(st).F, red.M_CI, red.MCI))
+        out[name] = tuple((a - b) / (2 * h) for a, b in zip(res[0], res[1]))
+    return out
+
+
+def test_regressor_driving_force_derivatives_equal_central_differences(derivs, central):
+    dF = derivs["dF"]
+    scale = np.abs(np.array([central[n][0] for n in sens.INERTIAL_PARAMS])).max()
+    for k, name in enumerate(sens.INERTIAL_PARAMS):
+        err = np.abs(dF[:, k] - central[name][0]).max()
+        assert err <= TOL * max(np.abs(central[name][0]).max(), 1e-6 * scale), (name, dF[:, k], central[name][0])
+
+
+def test_regressor_mci_derivatives_equal_central_differences(derivs, central):
+    for k, name in enumerate(sens.INERTIAL_PARAMS):
+        cd_M, cd_mci = central[name][1], central[name][2]
+        assert np.abs(derivs["dM_CI"][:, :, k] - cd_M).max() <= TOL * np.abs(cd_M).max() + 1e-12, name
+        assert np.abs(derivs["dMCI"][:, k] - cd_mci).max() <= TOL * np.abs(cd_mci).max() + 1e-14, name
+
+
+def test_regressor_reproduces_the_tree_torques(ref):
+    """Y(q, qdot, qddot) D phi + armature qddot = RNEA: the parameter map is complete."""
+    import pinocchio as pin
+
+    st = ref.state(*STATE)
+    model, data = ref.model.model, ref.model.data
+    D = sens.pi_map(ref)
+    phi = np.array([sens.param_value(ref.params, n) for n in sens.MASS_PARAMS + sens.INERTIA_PARAMS])
+    Y = pin.computeJointTorqueRegressor(model, data, st.q, st.qdot, st.qddot)
+    tau = pin.rnea(model, data, st.q, st.qdot, st.qddot)
+    M_s = (2 * math.pi / ref.params.p) ** 2 * ref.params.I_mi
+    arm = np.zeros(model.nv)
+    arm[ref.model.act_v] = M_s * st.qddot[ref.model.act_v]
+    assert np.allclose(Y @ D @ phi + arm, tau, rtol=0, atol=1e-9 * np.abs(tau).max())
+
+
+@pytest.fixture(scope="module")
+def small_table(params):
+    setup = sens.Setup(circle_samples=12, grid_step=0.4, grid_extent=0.8)
+    return sens.sensitivity_table(params, setup, names=sens.INERTIAL_PARAMS + ("p", "b"), check=False)
+
+
+def _S(table, out, par):
+    return next(r for r in table["rows"] if r["output"] == out and r["parameter"] == par)
+
+
+def test_homogeneity_of_the_inertial_sensitivities(small_table):
+    """F and M_CI are linear and homogeneous in all inertial parameters together (Euler:
+    the sensitivities sum to 1); MCI is a ratio of M_CI entries (they sum to 0)."""
+    for out in sens.OUTPUT_NAMES:
+        total = sum(_S(small_table, out, n)["S"] for n in sens.INERTIAL_PARAMS)
+        expected = 0.0 if "MCI" in out else 1.0
+        assert total == pytest.approx(expected, abs=1e-8), out
+
+
+def test_screw_lead_and_rotor_inertia_act_through_M_s_only(small_table):
+    """p enters only through M_s = (2 pi / p)^2 I_mi, so S_p = -2 S_Imi for every output:
+    a check of the central-difference route (p) against the regressor route (I_mi)."""
+    for out in sens.OUTPUT_NAMES:
+        s_p, s_i = _S(small_table, out, "p"), _S(small_table, out, "I_mi")
+        assert s_p["route"] == "central-difference" and s_i["route"].startswith("regressor")
+        assert s_p["S"] == pytest.approx(-2.0 * s_i["S"], rel=1e-5, abs=1e-8), out
+        assert s_p["step_diff"] < 1e-3 and not s_p["flag"]
+
+
+def test_routes_and_rows(small_table):
+    rows = small_table["rows"]
+    assert len(rows) == len(sens.OUTPUT_NAMES) * (len(sens.INERTIAL_PARAMS) + 2)
+    assert _S(small_table, "peak_abs_F1", "m_l")["route"] == "regressor+envelope"
+    assert _S(small_table, "mean_MCI", "m_u")["route"] == "regressor+chain"
+    assert _S(small_table, "F2", "I_c_xx")["route"] == "regressor"
+    b = _S(small_table, "Mci_11", "b")
+    assert b["route"] == "central-difference" and math.isfinite(b["S_h1"]) and math.isfinite(b["step_diff"])
+    for r in rows:
+        assert r["S"] == pytest.approx(r["dy_dp"] * r["p"] / r["y"], rel=1e-12)
+
+
+def test_check_option_compares_the_routes(params):
+    setup = sens.Setup(circle_samples=8, grid_step=0.5, grid_extent=0.5)
+    t = sens.sensitivity_table(params, setup, names=("m_c", "I_m_zz"), check=True)
+    for r in t["rows"]:
+        assert math.isfinite(r["check_S"]) and r["check_diff"] < 1e-4 and not r["flag"], r
+
+
+def test_cli_writes_table_and_plot(tmp_path, capsys):
+    base = ["--circle-samples", "6", "--grid-step", "0.5", "--grid-extent", "0.5", "--only", "m_l,a", "--quiet"]
+    j, c, m, png = (tmp_path / n for n in ("s.json", "s.csv", "s.md", "s.png"))
+    assert sens.sensitivity_main(base + ["--out", str(j), "--plot", str(png)]) == 0
+    doc = json.loads(j.read_text())
+    assert {r["parameter"] for r in doc["rows"]} == {"m_l", "a"}
+    assert len(doc["rows"]) == 2 * len(sens.OUTPUT_NAMES)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sens.sensitivity_main(base + ["--out", str(c)]) == 0
+    lines = c.read_text().splitlines()
+    assert lines[0].startswith("output,unit,parameter") and len(lines) == 1 + 2 * len(sens.OUTPUT_NAMES)
+    assert sens.sensitivity_main(base + ["--format", "md", "--out", str(m)]) == 0
+    assert "| output |" in m.read_text()
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--only", "m_l,warp"], "unknown parameter"),
+    (["--rel-steps", "1e-4", "1e-3", "--only", "a"], "--rel-steps"),
+    (["--pose", "0", "0", "3", "--only", "m"], "--pose"),
+    (["--circle-samples", "0"], "--circle-samples"),
+    (["--grid-step", "-1"], "--grid-step"),
+    (["--format", "xml"], "invalid choice"),
+    (["--params", "/nonexistent/p.toml"], "cannot read"),
+])
+def test_bad_arguments_exit_2(argv, fragment, capsys):
+    code = sens.sensitivity_main(argv + ["--circle-samples", "4", "--grid-step", "0.5", "--quiet"]
+                                 if "--circle-samples" not in argv and "--grid-step" not in argv else argv)
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -89,6 +89,12 @@ def attribute_mci(params: MechanismParams, ref: Batch) -> list[Attribution]:
     out.append(Attribution("J, M_i, P_i, M_m", err, (base - err) / base,
                            "all four from the reference; what remains is the e4_cross projection of "
                            "Eq. 25 (rank 2) and Eq. 32 treating M as a task-space inertia"))
+    Jinv = np.linalg.inv(ref["J"])
+    exact_structure = np.swapaxes(Jinv, 1, 2) @ (np.swapaxes(ref["J"], 1, 2) @ ref["A"]) @ Jinv
+    err = _rel(exact_structure, target)
+    out.append(Attribution("structure: M -> M_red = J^T A (task-space inertia)", err, (base - err) / base,
+                           "the whole assembled M replaced by the reference's task-space inertia: the "
+                           "error left by the four terms above is structural"))
     return out
 
 

@@ -147,9 +147,21 @@ def _states(name: str, x, n: int | None = None) -> np.ndarray:
 
 
 def _wrench(wrench, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(F_w, M_w), each (N, 3), from None, [F_w M_w] of shape (6,) or (N, 6), or a pair."""
     if wrench is None:
         z = np.zeros((n, 3))
         return z, z
+    if isinstance(wrench, (tuple, list)) and len(wrench) == 2:
+        out = []
+        for name, part in zip(("F_w", "M_w"), wrench, strict=True):
+            try:
+                arr = np.asarray(part, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise InputShapeError(f"wrench {name}: not a numeric array ({exc})") from exc
+            if arr.shape == (3,):
+                arr = np.broadcast_to(arr, (n, 3))
+            out.append(_states(f"wrench {name}", arr, n))
+        return out[0], out[1]
     try:
         w = np.asarray(wrench, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -158,7 +170,7 @@ def _wrench(wrench, n: int) -> tuple[np.ndarray, np.ndarray]:
         w = np.broadcast_to(w, (n, 6))
     if w.shape != (n, 6):
         raise InputShapeError(
-            f"wrench: shape {w.shape} is neither (6,) nor (N, 6) = ({n}, 6); "
+            f"wrench: shape {w.shape} is neither (6,) nor (N, 6) = ({n}, 6) nor a pair (F_w, M_w); "
             "layout [F_w (N), M_w (N*m)] at A, frame {B}"
         )
     if not np.all(np.isfinite(w)):
@@ -459,8 +471,8 @@ def evaluate_exact(
         own joints are frictionless). Reactions and friction are solved together by
         fixed-point iteration until the relative change of F (scaled by
         max(1 N, max|F|) per state) is <= ``friction_tol``.
-    wrench : None, (6,) or (N, 6): [F_w (N), M_w (N*m)] applied to the platform at
-        A, frame {B}.
+    wrench : None, (6,) or (N, 6) array [F_w (N), M_w (N*m)], or a pair (F_w, M_w) of
+        (3,) or (N, 3) arrays: external force and moment on the platform at A, frame {B}.
     check_workspace : raise :class:`~urdf.errors.WorkspaceError` (naming the leg) if
         a pose violates Eq. (34).
 
@@ -720,11 +732,16 @@ def _sb(a, b):
 def _lc(*terms):
     """Linear combination sum_k c_k a_k of (coefficient, vector) pairs."""
     (c0, a0), rest = terms[0], terms[1:]
-    out = [c0 * a0[0], c0 * a0[1], c0 * a0[2]]
-    for c, a in rest:
-        out[0] = out[0] + c * a[0]
-        out[1] = out[1] + c * a[1]
-        out[2] = out[2] + c * a[2]
+    out = []
+    for k in range(3):
+        acc = c0 * a0[k]
+        for c, a in rest:
+            t = c * a[k]
+            if isinstance(acc, np.ndarray) and isinstance(t, np.ndarray) and t.shape == acc.shape:
+                acc += t
+            else:
+                acc = acc + t
+        out.append(acc)
     return tuple(out)
 
 
@@ -772,11 +789,6 @@ class ExactForces:
     friction_change: float
 
 
-def _to_rows(vecs) -> np.ndarray:
-    """Tuple of 3 leg-vectors (3, N) -> array (N, 3 legs, 3 comps)."""
-    return np.stack(vecs, axis=-1).transpose(1, 0, 2)
-
-
 def exact_forces(
     params: MechanismParams,
     r_A,
@@ -803,27 +815,22 @@ def exact_forces(
     F_w, M_w = _wrench(wrench, n)
     if not (isinstance(chunk, int) and chunk >= 1):
         raise InputShapeError(f"chunk = {chunk!r}: must be a positive integer")
-    parts = [
-        _forces_block(params, r_A, slice(s0, min(s0 + chunk, n)), v_A, vdot_A, F_w, M_w, wrench is not None,
-                      friction, check_workspace, friction_tol, friction_max_iter)
-        for s0 in range(0, n, chunk)
-    ]
-    if len(parts) == 1:
-        return parts[0]
-    vals = {}
-    for f in fields(ExactForces):
-        xs = [getattr(b, f.name) for b in parts]
-        if f.name == "friction_iterations":
-            vals[f.name] = max(xs)
-        elif f.name == "friction_change":
-            vals[f.name] = float(max(xs))
-        else:
-            vals[f.name] = np.concatenate(xs, axis=0)
-    return ExactForces(**vals)
+    shapes = {"F": (n, 3), "F_a": (n, 3, 3), "F_b": (n, 3, 3), "F_n": (n, 3, 3), "tau_i": (n, 3, 3),
+              "L": (n, 3), "Ldot": (n, 3), "Lddot": (n, 3), "J": (n, 3, 3), "M_red": (n, 3, 3),
+              "M_CI": (n, 3, 3), "lam": (n, 3), "MCI": (n, 3)}
+    out = {k: np.empty(shp) for k, shp in shapes.items()}
+    iters, change = 0, 0.0
+    for s0 in range(0, n, chunk):
+        it, ch = _forces_block(params, r_A, slice(s0, min(s0 + chunk, n)), v_A, vdot_A, F_w, M_w,
+                               wrench is not None, friction, check_workspace, friction_tol,
+                               friction_max_iter, out)
+        iters, change = max(iters, it), max(change, ch)
+    return ExactForces(**out, friction_iterations=iters, friction_change=change)
 
 
 def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_workspace,
-                  friction_tol, friction_max_iter) -> ExactForces:
+                  friction_tol, friction_max_iter, out) -> tuple[int, float]:
+    """One block of :func:`exact_forces`: writes rows ``sl`` of ``out``."""
     off = sl.start
     r_A = r_A_all[sl]
     v_A, vdot_A, F_w, M_w = v_A[sl], vdot_A[sl], F_w[sl], M_w[sl]
@@ -1039,27 +1046,40 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
         wb_inv = _safe_unit_factor(np.sqrt(t1d * t1d + t2d * t2d))
         ws_inv = _safe_unit_factor(_norm(wsl))
         ra = (p.R_ax, p.R_ay, p.R_aw)
-        sg = np.sign(ld)
+        # Friction is affine in the three reaction norms of each leg: Q_f = Q_v + |F_b| Q_b
+        # + |F_a| Q_a + |F_n| Q_s. Precompute each part's tau_i and its image in F, then
+        # iterate on the norms only.
+        mlv = tuple(p.mu_vs * ra[c] ** 2 * wsl[c] for c in range(3))  # viscous spherical
+        mla = tuple(p.mu_cs * ra[c] * wsl[c] * ws_inv for c in range(3))  # Coulomb per |F_a|
+        # x_i = c2 u_i + s2 e_i, so x_i . (R_i m) = c2 m_u + s2 m_w
+        parts = {
+            "v": ((c2 * mlv[0] + s2 * mlv[2] + p.mu_vh * p.R_bx**2 * t1d, mlv[1] + p.mu_vh * p.R_by**2 * t2d,
+                   p.mu_vb * ld), mlv),
+            "a": ((c2 * mla[0] + s2 * mla[2], mla[1], 0.0), mla),
+            "b": ((p.mu_ch * p.R_bx * t1d * wb_inv, p.mu_ch * p.R_by * t2d * wb_inv, 0.0), None),
+            "s": ((0.0, 0.0, p.mu_cb * np.sign(ld)), None),
+        }
+        T, Phi = {}, {}
+        for key, (Q, ml) in parts.items():
+            T[key] = _lc((Q[0], h1), (Q[1], h2), (Q[2], e))
+            z = _c(a_i, T[key])
+            zx, zv = z[0], _d(v, z)
+            yl = [T[key][c] + g1[c] * zx + g2[c] * zv for c in range(3)]  # K_i^T tau, per leg
+            if ml is not None:  # platform couple R_i m (world) enters Q_m with a minus sign
+                Mp = _lc((ml[0], u_i), (ml[1], v_i), (ml[2], e))
+                mx, mv = Mp[0], _d(v, Mp)
+                yl = [yl[c] - g1[c] * mx - g2[c] * mv for c in range(3)]
+            Phi[key] = np.stack([_d(cc, yl) * idet for cc in cols], axis=0)  # (3 act, 3 legs, N)
+        F0 = F + Phi["v"].sum(axis=1)
+        tau0v = _ad(tau0, T["v"])
         for it in range(1, friction_max_iter + 1):
             iters = it
-            nb = p.mu_ch * _norm(Fb) * wb_inv
-            Mb1 = p.R_bx * (p.mu_vh * p.R_bx * t1d + nb * t1d)
-            Mb2 = p.R_by * (p.mu_vh * p.R_by * t2d + nb * t2d)
-            na = p.mu_cs * _norm(Fa) * ws_inv
-            ml = tuple(ra[c] * (p.mu_vs * ra[c] * wsl[c] + na * wsl[c]) for c in range(3))
-            fs = p.mu_vb * ld + p.mu_cb * _norm(Fn) * sg
-            # platform couple R_i m_loc; x_i = c2 u_i + s2 e_i
-            Qf1 = c2 * ml[0] + s2 * ml[2] + Mb1
-            Qf2 = ml[1] + Mb2
-            tau_f = _lc((Qf1, h1), (Qf2, h2), (fs, e))
-            Mpl = _lc((ml[0], u_i), (ml[1], v_i), (ml[2], e))
-            Mps = tuple(c.sum(axis=0) for c in Mpl)
-            yf = _ad(KT(tau_f), _lc((-Mps[0], g1), (-_d(v, Mps), g2)))
-            F_new = solve_F(_ad(y0, yf))
+            na, nb, ns = _norm(Fa), _norm(Fb), _norm(Fn)
+            F_new = F0 + (na * Phi["a"] + nb * Phi["b"] + ns * Phi["s"]).sum(axis=1)
             rel = np.abs(F_new - F).max(axis=0) / np.maximum(1.0, np.abs(F_new).max(axis=0))
             change = float(rel.max())
             F = F_new
-            tau = _ad(tau0, tau_f)
+            tau = _lc((1.0, tau0v), (na, T["a"]), (nb, T["b"]), (ns, T["s"]))
             Fa, Fb, Fn = reactions(F, tau)
             if change <= friction_tol:
                 break
@@ -1070,12 +1090,21 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
                 f"relative change {change:.3g} > tol {friction_tol:g} at state {s + off}, "
                 f"r_A = {r_A[s].tolist()} m"
             )
-    J = np.stack(j, axis=-1).transpose(1, 0, 2)  # (N, 3 legs, 3)
-    return ExactForces(
-        F=F.T.copy(), F_a=_to_rows(Fa), F_b=_to_rows(Fb), F_n=_to_rows(Fn), tau_i=_to_rows(tau),
-        L=L.T.copy(), Ldot=ld.T.copy(), Lddot=ldd.T.copy(), J=J, M_red=M_red, M_CI=M_CI, lam=lam, MCI=MCI,
-        friction_iterations=iters, friction_change=change,
-    )
+    out["F"][sl] = F.T
+    for c in range(3):
+        out["F_a"][sl, :, c] = Fa[c].T
+        out["F_b"][sl, :, c] = Fb[c].T
+        out["F_n"][sl, :, c] = Fn[c].T
+        out["tau_i"][sl, :, c] = tau[c].T
+        out["J"][sl, :, c] = j[c].T
+    out["L"][sl] = L.T
+    out["Ldot"][sl] = ld.T
+    out["Lddot"][sl] = ldd.T
+    out["M_red"][sl] = M_red
+    out["M_CI"][sl] = M_CI
+    out["lam"][sl] = lam
+    out["MCI"][sl] = MCI
+    return iters, change
 
 
 # --------------------------------------------------------------------- attribution

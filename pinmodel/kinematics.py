@@ -126,8 +126,15 @@ def cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
     return float(np.abs(A).sum(axis=0).max() * np.abs(Ainv).sum(axis=0).max())
 
 
-def _as_vec(name: str, v, n: int) -> np.ndarray:
-    arr = np.asarray(v, dtype=float) if v is not None else np.zeros(n)
+def _as_vec(name: str, v, n: int, required: bool = False) -> np.ndarray:
+    if v is None:
+        if required:
+            raise InputShapeError(f"{name}: required, got None")
+        return np.zeros(n)
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputShapeError(f"{name} = {v!r}: must be {n} numbers") from exc
     if arr.shape != (n,):
         raise InputShapeError(f"{name}: expected shape ({n},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -158,10 +165,10 @@ def _newton(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None):
             return q, r, K
         try:
             dq = np.linalg.solve(K, r)
-        except np.linalg.LinAlgError as exc:
-            raise SingularPoseError(
-                f"closure Jacobian singular while assembling x = {x.tolist()} (residual {err:.3g})"
-            ) from exc
+        except np.linalg.LinAlgError:
+            # a singular *iterate* says nothing about the target pose: take the
+            # least-squares step and let convergence (or not) decide
+            dq = np.linalg.lstsq(K, r, rcond=None)[0]
         # Damped step: the tree can flip branches on a full Newton step far from the solution.
         step = np.abs(dq).max()
         q = pin.integrate(m.model, q, -dq * min(1.0, 0.5 / step) if step > 0.5 else -dq)
@@ -218,7 +225,7 @@ def solve_state(
     InputShapeError, AssemblyError, WorkspaceError, SingularPoseError
     """
     nt = m.nt
-    x, xdot, xddot = _as_vec("x", x, nt), _as_vec("xdot", xdot, nt), _as_vec("xddot", xddot, nt)
+    x, xdot, xddot = _as_vec("x", x, nt, required=True), _as_vec("xdot", xdot, nt), _as_vec("xddot", xddot, nt)
     if previous is not None and q_guess is None:
         q_guess = pin.integrate(m.model, previous.q, previous.G @ (x - previous.x))
     q, r, K = _newton(m, x, q_guess)

@@ -103,6 +103,9 @@ class ClosedLoopModel:
         axes = np.array([[lim.axis1, lim.axis2] for lim in self.cone_limits], dtype=float).reshape(-1, 2, 3)
         self.cone_axes = axes / np.linalg.norm(axes, axis=2, keepdims=True) if len(axes) else axes
         self.cone_max = np.array([lim.max for lim in self.cone_limits])
+        for el in spec.friction:  # fail at load time, not at the first friction solve
+            for j in el.joints:
+                self.v_index(j, f"friction element {el.name!r}")
         self.q_home = pin.neutral(model)
         for jname, value in spec.home.items():
             self.q_home[self.v_index(jname, "home")] = value

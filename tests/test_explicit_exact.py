@@ -23,11 +23,13 @@ import pytest
 
 from explicit import geometry
 from explicit.exact import (
+    CORRECTIONS,
     JOINT_NAMES,
     FrictionConvergenceError,
     evaluate_exact,
     exact_forces,
     kinetic_energy,
+    paper_form,
     potential_energy,
 )
 from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
@@ -89,7 +91,8 @@ def wrenches(states):
 @pytest.fixture(scope="module")
 def reference(P, states, wrenches):
     """Every reference quantity at every state (friction off/on, with and without wrench)."""
-    pinmodel = pytest.importorskip("pinmodel")
+    import pinmodel  # the reference; a broken reference must fail these tests, not skip them
+
     ref = pinmodel.ReferenceModel.from_params(P)
     vidx = np.array([ref.model.v_index(nm, "test") for nm in JOINT_NAMES])
     r, v, a = states
@@ -185,7 +188,8 @@ def test_assembly_matches_reference(exact, reference):
     x = exact["off"]
     A = np.linalg.solve(x.S, x.M)
     assert rel(A, reference["A"]) <= TOL
-    b_ref = np.linalg.solve(np.swapaxes(reference["J"], 1, 2), (reference["h"] + reference["g"])[..., None])[..., 0]
+    JT = np.swapaxes(reference["J"], 1, 2)
+    b_ref = np.linalg.solve(JT, (reference["h"] + reference["g"])[..., None])[..., 0]
     assert rel(np.linalg.solve(x.S, (x.Cv + x.G)[..., None])[..., 0], b_ref) <= TOL
     assert np.linalg.matrix_rank(x.S).min() == 3  # unlike the printed S (rank 2)
 
@@ -202,7 +206,8 @@ def test_fast_path_matches_reference(P, states, wrenches, reference):
 
 
 def test_omega_i_friction_mode_matches_reference(P, states):
-    pinmodel = pytest.importorskip("pinmodel")
+    import pinmodel
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the documented Table 3 I_u violation
         p = P.replace(spherical_friction_frame="omega_i")
@@ -210,8 +215,9 @@ def test_omega_i_friction_mode_matches_reference(P, states):
     r, v, a = (x[::4] for x in states)
     x = evaluate_exact(p, r, v, a, friction=True)
     xf = exact_forces(p, r, v, a, friction=True)
-    F_ref = np.array([ref.inverse_dynamics(ref.state(r[k], v[k], a[k]), friction=True).F for k in range(len(r))])
-    F_off = np.array([ref.inverse_dynamics(ref.state(r[k], v[k], a[k])).F for k in range(len(r))])
+    sts = [ref.state(r[k], v[k], a[k]) for k in range(len(r))]
+    F_ref = np.array([ref.inverse_dynamics(st, friction=True).F for st in sts])
+    F_off = np.array([ref.inverse_dynamics(st).F for st in sts])
     assert rel(x.F, F_ref) <= TOL and rel(xf.F, F_ref) <= TOL
     assert rel(x.F - evaluate_exact(p, r, v, a).F, F_ref - F_off) <= TOL
 
@@ -365,7 +371,8 @@ def test_fast_path_equals_full_evaluation(P):
     for fr in (False, True):
         x = evaluate_exact(P, r, v, a, friction=fr, wrench=w)
         f = exact_forces(P, r, v, a, friction=fr, wrench=w, chunk=1000)
-        for name in ("F", "F_a", "F_b", "F_n", "tau_i", "L", "Ldot", "Lddot", "J", "M_red", "M_CI", "lam", "MCI"):
+        for name in ("F", "F_a", "F_b", "F_n", "tau_i", "L", "Ldot", "Lddot", "J", "M_red", "M_CI", "lam",
+                     "MCI"):
             assert rel(getattr(f, name), getattr(x, name)) < 1e-12, name
 
 
@@ -428,3 +435,45 @@ def test_workspace_and_singular_errors(P):
             fn(P, np.zeros((1, 3)), v[:1], a[:1], check_workspace=False)
         with pytest.raises(SingularPoseError, match="gimbal lock"):
             fn(P, np.array([[1.3, 0.0, 1e-10]]), v[:1], a[:1], check_workspace=False)
+
+
+def test_wrench_forms_agree(P, states, wrenches):
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a, wrench=wrenches)
+    y = evaluate_exact(P, r, v, a, wrench=(wrenches[:, :3], wrenches[:, 3:]))
+    np.testing.assert_array_equal(x.F, y.F)
+    z = exact_forces(P, r[:1], v[:1], a[:1], wrench=(wrenches[0, :3], wrenches[0, 3:]))
+    assert rel(z.F, x.F[:1]) < 1e-13
+    # J^T (F(w) - F(0)) = w_red, and a pure force at A (the task point) gives w_red = -F_w
+    pure = np.hstack([wrenches[:, :3], np.zeros((len(r), 3))])
+    xp = evaluate_exact(P, r, v, a, wrench=pure)
+    np.testing.assert_allclose(xp.w, -wrenches[:, :3], rtol=1e-12, atol=1e-9)
+    x0 = evaluate_exact(P, r, v, a)
+    np.testing.assert_allclose(np.einsum("nji,nj->ni", x0.J, xp.F - x0.F), xp.w, rtol=1e-9, atol=1e-8)
+
+
+# ============================================================================ attribution
+def test_paper_form_spans_exact_and_published(P, states):
+    """Eqs. 21-27/32 in the printed form with the CORRECTIONS applied reproduce the exact
+    model; with all of them put back, the printed model of explicit.published. So the
+    list of corrections in docs/exact_corrections.md is complete."""
+    from explicit import published
+
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a)
+    pf = paper_form(P, r, v, a)
+    for name in ("M_i", "Cv_i", "G_i", "M", "S", "Cv", "G", "F", "M_CI", "MCI"):
+        assert rel(pf[name], getattr(x, name)) < 1e-12, name
+    pub = published.evaluate_published(P, r, v, a)
+    pa = paper_form(P, r, v, a, revert=CORRECTIONS)
+    for name, ref in (("M_i", pub.M_i), ("Cv_i", pub.C_i_v), ("G_i", pub.G_i), ("M", pub.M), ("S", pub.S),
+                      ("Cv", pub.C_v), ("G", pub.G), ("J", pub.J), ("M_CI", pub.M_CI), ("MCI", pub.MCI)):
+        assert rel(pa[name], ref) < 1e-12, name
+    assert np.all(pa["S_rank"] == 2) and np.all(np.isnan(pa["F"]))
+    # every correction matters somewhere (or is a pure definition: screw_in_leg)
+    for c in CORRECTIONS:
+        pc = paper_form(P, r, v, a, revert=(c,))
+        changed = max(rel(pc[k], pf[k]) for k in ("M_i", "Cv_i", "G_i", "M", "Cv", "G", "S", "M_CI"))
+        assert changed > 1e-7, c
+    with pytest.raises(ValueError, match="unknown corrections"):
+        paper_form(P, r, v, a, revert=("nope",))

@@ -33,7 +33,7 @@ def _fd4(f, x, h):
 @pytest.mark.parametrize("case", ["frictionless", "friction", "wrench", "friction+wrench", "no gravity"])
 def test_forward_of_inverse_returns_the_acceleration(ref, random_states, traj, case):
     """forward_dynamics (Pinocchio constraintDynamics) of the inverse forces
-    (rnea + [S^T J_c^T] solve) returns a_A. Measured: <= 3e-14 relative."""
+    (rnea + [S^T J_c^T] solve) returns a_A. Measured: <= 7.3e-15 relative."""
     friction = "friction" in case
     wrench = WRENCH if "wrench" in case else None
     gravity = case != "no gravity"
@@ -99,7 +99,7 @@ def test_reduced_inertia_is_the_kinetic_energy_hessian(ref, indep, pin_tree, par
     energy summed body by body, by two routes: (a) the spec-formula model (complex-step
     Jacobians); (b) Pinocchio frame velocities of our own tree with qdot = (dq/dr_A) v_A,
     dq/dr_A by differences of the spec's closed-form inverse map (not the reference's G).
-    Measured: (a) <= 3e-16, (b) <= 3e-11 relative to ||M_red||."""
+    Measured: (a) <= 3.8e-15, (b) <= 2.3e-12 relative to max |M_red|; min eigenvalue ~227 kg."""
     names = _names_in_v_order(pin_tree[0])
     for r in workspace_points[:6]:
         st = ref.state(r)
@@ -114,7 +114,7 @@ def test_reduced_inertia_is_the_kinetic_energy_hessian(ref, indep, pin_tree, par
         Gq = indep.q_jacobian(r, names)
         H_b = _hessian_of_quadratic(
             lambda v, st=st, Gq=Gq: _kinetic_energy_pinocchio(pin_tree, params, st.q, Gq @ v))
-        np.testing.assert_allclose(M, H_b, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(M, H_b, rtol=0, atol=1e-10 * scale)
         # joint-space inertia of Eq. (32) with the exact M: J^-T M_red J^-1
         Jinv = np.linalg.inv(indep.jacobians(r)[2])
         np.testing.assert_allclose(red.M_CI, Jinv.T @ H_a @ Jinv, rtol=0, atol=1e-10 * np.abs(red.M_CI).max())
@@ -125,8 +125,8 @@ def test_power_balance_along_trajectory(ref, indep, traj):
     """Frictionless, no wrench: F . Ldot = d(T + V)/dt along Eq. (31), T and V from the
     spec-formula model, d/dt by a 4th-order central difference with h = 1e-3 s
     (truncation ~ (h w)^4 E / 30 ~ 1e-13 of the energy amplitude; rounding ~ 1e-16 |E| / h
-    ~ 1e-9 W for |E| ~ 1e4 J). Tolerance 1e-8 of the peak actuator power.
-    Measured: <= 5e-10 W, i.e. 2e-12 of the peak power (~290 W)."""
+    ~ 3e-10 W for |E| ~ 1.3e3 J). Tolerance 1e-10 of the peak actuator power.
+    Measured: 3.3e-10 W, i.e. 1.4e-12 of the peak power (241 W)."""
     h = 1e-3
 
     def energy(t):
@@ -141,7 +141,7 @@ def test_power_balance_along_trajectory(ref, indep, traj):
         errs.append(P - _fd4(energy, t, h))
     peak = np.abs(powers).max()
     assert peak > 10.0
-    assert np.abs(errs).max() <= 1e-8 * peak
+    assert np.abs(errs).max() <= 1e-10 * peak
 
 
 # ----------------------------------------------------------------------------- 8. Lagrange
@@ -161,7 +161,7 @@ def _lagrange_lhs(indep, r, v, a, h=1e-3):
 def test_lagrange_equations_in_task_space(ref, indep, pin_tree, random_states, traj, case):
     """Virtual work: J^T F (+ F_w + J_w^T M_w) (+ (dq/dr)^T tau_f) equals the Lagrange
     left side d/dt(dT/dv) - dT/dr + dV/dr built from our own T and V. J, J_w, dq/dr are
-    the spec model's. Measured: <= 3e-9 relative to ||J^T F||."""
+    the spec model's. Measured: <= 5.8e-14 relative to ||J^T F||."""
     names = _names_in_v_order(pin_tree[0])
     for r, v, a in random_states[:3] + [traj(2.2)]:
         st = ref.state(r, v, a)
@@ -174,7 +174,7 @@ def test_lagrange_equations_in_task_space(ref, indep, pin_tree, random_states, t
         if case == "friction":
             Q = Q + indep.q_jacobian(r, names).T @ out.raw.tau_f
         lhs = _lagrange_lhs(indep, r, v, a)
-        np.testing.assert_allclose(Q, lhs, rtol=0, atol=1e-7 * np.linalg.norm(Jl.T @ out.F))
+        np.testing.assert_allclose(Q, lhs, rtol=0, atol=1e-10 * np.linalg.norm(Jl.T @ out.F))
 
 
 # ----------------------------------------------------------------------------- 9. reactions
@@ -185,7 +185,7 @@ def test_newton_law_of_each_leg(ref, indep, params, random_states, traj, frictio
     (the screw drive's reflected inertia takes its share; plus the ball-screw friction),
     F_n is its normal part. Centroid accelerations from the spec
     model. Joint friction is internal to the leg or a couple, so the force balance
-    holds with friction as well. Measured: <= 2e-11 N."""
+    holds with friction as well. Measured: <= 1.6e-12 N (forces ~1e3 N)."""
     g = np.asarray(params.gravity)
     k = {n: j for j, n in enumerate(indep.names)}
     model = ref.model.model
@@ -199,19 +199,19 @@ def test_newton_law_of_each_leg(ref, indep, params, random_states, traj, frictio
             a_cu, a_cr = acc[k[f"{n}_cylinder"]], acc[k[f"{n}_rod"]]
             scale = max(1.0, np.abs(out.F_b[i]).max())
             np.testing.assert_allclose(out.F_b[i] - out.F_a[i] + (params.m_u + params.m_l) * g,
-                                       params.m_u * a_cu + params.m_l * a_cr, rtol=0, atol=1e-10 * scale)
+                                       params.m_u * a_cu + params.m_l * a_cr, rtol=0, atol=1e-12 * scale)
             f_p = out.raw.joint_force[f"{n}_prismatic"]
             np.testing.assert_allclose(f_p - out.F_a[i] + params.m_l * g, params.m_l * a_cr,
-                                       rtol=0, atol=1e-10 * scale)
+                                       rtol=0, atol=1e-12 * scale)
             e = legs[i][1]
             np.testing.assert_allclose(out.e[i], e, rtol=0, atol=1e-12)
             iv = model.joints[model.getJointId(f"{n}_prismatic")].idx_v
             # the screw's reflected inertia (armature) takes M_s Lddot of the driving force
             axial = out.F[i] - M_s * st.Lddot[i] + (out.raw.tau_f[iv] if friction else 0.0)
-            assert e @ f_p == pytest.approx(axial, abs=1e-10 * scale)
-            np.testing.assert_allclose(out.F_n[i], f_p - (e @ f_p) * e, rtol=0, atol=1e-10 * scale)
-            assert abs(out.F_n[i] @ e) <= 1e-10 * scale
-            np.testing.assert_allclose(out.tau_leg[i], out.F[i] * e - out.F_a[i], rtol=0, atol=1e-10 * scale)
+            assert e @ f_p == pytest.approx(axial, abs=1e-12 * scale)
+            np.testing.assert_allclose(out.F_n[i], f_p - (e @ f_p) * e, rtol=0, atol=1e-12 * scale)
+            assert abs(out.F_n[i] @ e) <= 1e-12 * scale
+            np.testing.assert_allclose(out.tau_leg[i], out.F[i] * e - out.F_a[i], rtol=0, atol=1e-12 * scale)
 
 
 @pytest.mark.parametrize("wrench", [None, WRENCH])
@@ -219,7 +219,7 @@ def test_platform_and_up_leg_balance(ref, indep, params, random_states, traj, wr
     """Moving platform + UP leg: along e4, where the UP prismatic pair transmits no force,
     e4 . (sum_i F_a_i + (m + m_c) g + F_w - m a_A - m_c a_C4) = 0; in full, with the
     force f_UP the reference reports for the UP prismatic joint, Newton's law holds
-    and f_UP . e4 = 0. Measured: <= 1e-11 N."""
+    and f_UP . e4 = 0. Measured: <= 1.9e-12 N."""
     g = np.asarray(params.gravity)
     k = indep.names.index("UP_leg")
     for r, v, a in random_states[:3] + [traj(4.4)]:
@@ -230,11 +230,11 @@ def test_platform_and_up_leg_balance(ref, indep, params, random_states, traj, wr
         Fw = np.zeros(3) if wrench is None else wrench[:3]
         resid = out.F_a.sum(axis=0) + (params.m + params.m_c) * g + Fw - params.m * a - params.m_c * a_c4
         scale = np.abs(out.F_a).max()
-        assert abs(e4 @ resid) <= 1e-10 * scale
+        assert abs(e4 @ resid) <= 1e-12 * scale
         assert np.linalg.norm(resid) > 1e-3 * scale  # the UP joint does carry a transverse force
         f_up = out.raw.joint_force["UP_prismatic"]
-        np.testing.assert_allclose(f_up + resid, 0.0, rtol=0, atol=1e-10 * scale)
-        assert abs(f_up @ e4) <= 1e-10 * scale
+        np.testing.assert_allclose(f_up + resid, 0.0, rtol=0, atol=1e-12 * scale)
+        assert abs(f_up @ e4) <= 1e-12 * scale
 
 
 # ----------------------------------------------------------------------------- 7. friction
@@ -278,8 +278,8 @@ def test_friction_dissipates_and_is_a_converged_fixed_point(ref, indep, params, 
     every element's power <= 0); the fixed point used > 0 iterations and ended with a
     change <= 1e-12; friction changes F by a small nonzero amount; and the friction
     force equals Eqs. (28)-(30) re-evaluated by us on the returned reactions, mapped to
-    r_A-space with our own dq/dr_A. Measured: |dF|/|F| in 0.2%..2%, power -0.5..-10 W,
-    re-evaluation <= 1e-9 N."""
+    r_A-space with our own dq/dr_A. Measured: |dF|/|F| 0.45 %..0.98 %, power -6.2..-0.92 W,
+    5 iterations, last change <= 8.8e-13, re-evaluation <= 2e-12 relative."""
     assert params.spherical_friction_frame == "relative"
     names = _names_in_v_order(pin_tree[0])
     for r, v, a in random_states[:4] + [traj(0.5), traj(3.3)]:
@@ -300,7 +300,7 @@ def test_friction_dissipates_and_is_a_converged_fixed_point(ref, indep, params, 
         Q_mine, qdot = _friction_task_space(indep, params, r, v, out, names)
         np.testing.assert_allclose(qdot, st.qdot, rtol=0, atol=1e-9)
         Q_ref = indep.q_jacobian(r, names).T @ raw.tau_f
-        np.testing.assert_allclose(Q_ref, Q_mine, rtol=0, atol=1e-8 * max(1.0, np.abs(Q_mine).max()))
+        np.testing.assert_allclose(Q_ref, Q_mine, rtol=0, atol=1e-10 * max(1.0, np.abs(Q_mine).max()))
         assert Q_mine @ v == pytest.approx(P, rel=1e-8)
 
 

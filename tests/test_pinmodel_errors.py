@@ -90,12 +90,15 @@ def test_spherical_joint_angle_limit(params):
 
 
 def test_singular_and_non_assembling_poses(ref, fourbar_text, fourbar_closure, fourbar_files):
-    """r_A = 0 (l4 = 0, e4 undefined): SingularPoseError. The four-bar at a change point
+    """r_A = 0 (l4 = 0, e4 undefined): a PoseError; with the limit check off,
+    SingularPoseError (K is singular there). The four-bar at a change point
     (parallelogram, theta = 0, all links collinear): SingularPoseError. A triple-rocker
     (a = 0.3, b = 0.3, c = 0.25, d = 0.35) at a crank angle where |O4 - A| > b + c cannot
     close: AssemblyError; where |O4 - A| < b + c it assembles."""
-    with pytest.raises(SingularPoseError):
+    with pytest.raises(PoseError):
         ref.state([0.0, 0.0, 0.0])
+    with pytest.raises(SingularPoseError):
+        ref.state([0.0, 0.0, 0.0], check=False)
     r, L = 0.15, 0.40
     m = ClosedLoopModel(fourbar_text(r, L, r, L, 1.0, 1.0, 1.0), parse_closure_spec(fourbar_closure(L, r)))
     with pytest.raises(SingularPoseError):
@@ -257,10 +260,9 @@ def test_closure_file_inconsistent_with_urdf(urdf_text, spec_dict, edit, needle)
         ClosedLoopModel(urdf_text, spec)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG (reported): duplicate actuated_joints are accepted by "
-                   "urdf/closure.py parse_closure_spec and pinmodel/model.py ClosedLoopModel; the error "
-                   "only surfaces later as a misleading SingularPoseError from solve_state")
 def test_duplicate_actuated_joints_are_a_description_error(urdf_text, spec_dict):
+    """Regression: duplicate actuated joints used to pass parsing and model building and
+    surface only as a SingularPoseError ("actuators do not control the platform")."""
     d = _edited(spec_dict, _set(["actuated_joints"], ["L1_prismatic", "L1_prismatic", "L2_prismatic"]))
     with pytest.raises(DescriptionError):
         ClosedLoopModel(urdf_text, parse_closure_spec(d))

@@ -23,7 +23,7 @@ import pytest
 
 from pinmodel import ClosedLoopModel, Dynamics, solve_state
 from urdf import parse_closure_spec
-from urdf.errors import AssemblyError, SingularPoseError
+from urdf.errors import AssemblyError
 
 G0 = 9.81  # gravity along world +z = textbook -Y ("down")
 
@@ -97,8 +97,8 @@ def test_crank_rocker_positions_velocities_accelerations(crank_rocker, fourbar_d
     Freudenstein's equation K1 cos t4 - K2 cos t2 + K3 = cos(t2 - t4) and equals its
     closed-form open-branch root; theta3 likewise; omega3/omega2, omega4/omega2 and
     alpha3, alpha4 equal the textbook loop-closure formulas; the rocker oscillates
-    between its textbook extreme angles. Measured: <= 3e-15 rad, 2e-15 (ratios),
-    2e-14 rad/s^2."""
+    between its textbook extreme angles. Measured: Freudenstein residual 1.7e-15,
+    angles 8.9e-16 rad, ratios 7.8e-16, accelerations 5.3e-15 rad/s^2."""
     a, b, c, d = (fourbar_dims[k] for k in "abcd")
     K1, K2, K3 = d / a, d / c, (a * a - b * b + c * c + d * d) / (2 * a * c)
     m = crank_rocker
@@ -152,7 +152,7 @@ def _crank_rocker_energy(dims, masses, t2, w2):
 def test_crank_rocker_torque_by_power_balance(crank_rocker, fourbar_dims, fourbar_masses):
     """tau omega2 = d(T + V)/dt with T, V from the textbook kinematics, theta2(t) =
     theta0 + w t + al t^2/2, d/dt by a 4th-order central difference (h = 1e-3 s);
-    forward dynamics returns the crank acceleration. Measured: <= 3e-10 relative."""
+    forward dynamics returns the crank acceleration. Measured: <= 4e-11 relative."""
     m = crank_rocker
     dyn = Dynamics(m)
     h = 1e-3
@@ -166,7 +166,7 @@ def test_crank_rocker_torque_by_power_balance(crank_rocker, fourbar_dims, fourba
         q = st.q
         tau = dyn.inverse(st).F[0]
         dE = (-E(2 * h) + 8 * E(h) - 8 * E(-h) + E(-2 * h)) / (12 * h)
-        assert tau * w == pytest.approx(dE, rel=1e-8, abs=1e-10)
+        assert tau * w == pytest.approx(dE, rel=1e-9, abs=1e-10)
         assert dyn.task_acceleration(st, dyn.forward(st, [tau]))[0] == pytest.approx(al, abs=1e-9)
 
 
@@ -180,7 +180,7 @@ def test_parallelogram_crank_torque_closed_form(fourbar_text, fourbar_closure, t
     end): the inertia is constant, so no velocity terms. Potential energy with gravity
     g "down" (-Y): V = g (m2 r/2 + m3 r + m4 r/2) sin(theta). Lagrange:
         tau = (I_O2 + I_O4 + m3 r^2) thetaddot + g r (m2/2 + m3 + m4/2) cos(theta).
-    Also M_red = I_O2 + I_O4 + m3 r^2. Measured: <= 4e-15 N m relative."""
+    Also M_red = I_O2 + I_O4 + m3 r^2. Measured: <= 5.6e-16 relative."""
     r, L = 0.15, 0.40
     m2, m3, m4 = 1.0, 2.0, 1.5
     spec = parse_closure_spec(fourbar_closure(L, r, home={"crank_joint": 1.0, "coupler_joint": -1.0,
@@ -204,14 +204,12 @@ def test_parallelogram_crank_torque_closed_form(fourbar_text, fourbar_closure, t
         assert dyn.task_acceleration(st, dyn.forward(st, [tau]))[0] == pytest.approx(thdd, abs=1e-9)
 
 
-@pytest.mark.xfail(strict=True, raises=SingularPoseError,
-                   reason="BUG (reported): pinmodel/kinematics.py _newton turns a LinAlgError at an exactly "
-                   "singular Newton *iterate* into SingularPoseError, although the requested pose is regular "
-                   "(cond K = 10.7 at theta = -1.5); the damped steps from the home theta = 1 land "
-                   "exactly on the change point theta = 0")
 def test_parallelogram_regular_pose_from_home_is_not_reported_singular(fourbar_text, fourbar_closure):
     """From the closure file's home (theta = 1), theta = -1.5 must either assemble (on
-    either branch) or fail with AssemblyError; the pose itself is regular."""
+    either branch) or fail with AssemblyError; the pose itself is regular. (Regression:
+    the damped Newton steps from theta = 1 land exactly on the change point theta = 0,
+    where K is exactly singular; _newton used to turn that LinAlgError of an *iterate*
+    into SingularPoseError.)"""
     r, L = 0.15, 0.40
     spec = parse_closure_spec(fourbar_closure(L, r, home={"crank_joint": 1.0, "coupler_joint": -1.0,
                                                           "rocker_joint": 1.0}))

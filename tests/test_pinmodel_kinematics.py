@@ -160,7 +160,7 @@ def test_urdf_joint_placements_equal_geometry(params, urdf_text):
 
 def test_yourdfpy_fk_equals_pinocchio_fk(ref, urdf_text):
     """Every link's placement: yourdfpy FK vs Pinocchio FK (the reference's model) at
-    random configurations. Measured: <= 4e-16 m, <= 7e-16 in rotation."""
+    random configurations (14 links x 10 configurations). Measured: 4.4e-16 m, 3.3e-16 in rotation."""
     robot = _yourdf(urdf_text)
     model = ref.model.model
     data = model.createData()
@@ -190,7 +190,7 @@ def test_closure_and_spec_inverse_kinematics(ref, indep, pin_tree, params, works
     """At 15 workspace poses: closure residual <= 1e-12 m (reported and recomputed by
     our FK), platform point A = r_A, and every tree coordinate equals the spec's
     closed-form inverse map (Eq. 2; alpha, beta, l4 of section 2). Measured: residual
-    <= 5e-16 m, |q - q_spec| <= 2e-15."""
+    <= 9.4e-14 m (Newton stops below its 1e-13 tolerance), |q - q_spec| <= 1.2e-13."""
     model = pin_tree[0]
     for r in workspace_points:
         st = ref.state(r)
@@ -216,7 +216,7 @@ def test_leg_rates_along_trajectory_vs_finite_differences(ref, indep, traj, t):
     """Ldot, Lddot vs 4th-order central differences in time (h = 2e-3 s) of the leg
     lengths along Eq. (31): of the reference's own L(t) (position solver only) and of
     the spec's closed form |r_A + a_i - b_i|. Truncation ~(h w)^4 ~ 1e-11 relative.
-    Measured: <= 3e-12 m/s and <= 2e-9 m/s^2."""
+    Measured: <= 2.7e-13 m/s and <= 2.8e-10 m/s^2."""
     h = 2e-3
     st = ref.state(*traj(t))
 
@@ -227,23 +227,23 @@ def test_leg_rates_along_trajectory_vs_finite_differences(ref, indep, traj, t):
         return indep.lengths(traj(s)[0])
 
     for f in (L_ref, L_spec):
-        np.testing.assert_allclose(st.Ldot, _fd4(f, t, h), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(st.Lddot, _fd4_2(f, t, h), rtol=0, atol=2e-7)
+        np.testing.assert_allclose(st.Ldot, _fd4(f, t, h), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(st.Lddot, _fd4_2(f, t, h), rtol=0, atol=3e-9)
     assert np.abs(st.Ldot).max() > 0.05 and np.abs(st.Lddot).max() > 0.05  # not trivially zero
 
 
 @pytest.mark.parametrize("t", [0.9, 2.6])
 def test_tree_rates_along_trajectory_vs_finite_differences(ref, traj, t):
     """qdot, qddot of all 12 tree joints vs 4th-order central differences in time of
-    q(t) from the position solver. Measured: <= 4e-12 rad/s, <= 3e-9 rad/s^2."""
+    q(t) from the position solver. Measured: <= 8.4e-13 rad/s, <= 2.2e-10 rad/s^2."""
     h = 2e-3
     st = ref.state(*traj(t))
 
     def q(s):
         return ref.state(traj(s)[0]).q
 
-    np.testing.assert_allclose(st.qdot, _fd4(q, t, h), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(st.qddot, _fd4_2(q, t, h), rtol=0, atol=2e-7)
+    np.testing.assert_allclose(st.qdot, _fd4(q, t, h), rtol=0, atol=1e-11)
+    np.testing.assert_allclose(st.qddot, _fd4_2(q, t, h), rtol=0, atol=3e-9)
 
 
 def _jacobians_by_fk_differences(ref, pin_tree, params, r, h=1e-5):
@@ -266,7 +266,7 @@ def _jacobians_by_fk_differences(ref, pin_tree, params, r, h=1e-5):
 def test_task_jacobians_vs_fk_differences(ref, indep, pin_tree, params, workspace_points):
     """kin.J_w, J_wi, J_Cr, J_Cu, J_Cr4 and J vs (a) central differences in r_A of our
     FK on the solved q and (b) the complex-step Jacobians of the spec's closed form.
-    Measured: (a) <= 2e-10, (b) <= 4e-16 (1/m or dimensionless)."""
+    Measured: (a) <= 2.9e-11, (b) <= 5.8e-15 (dimensionless or rad/m)."""
     for r in workspace_points[:4]:
         st = ref.state(r)
         kin = ref.kinematics(st)
@@ -279,19 +279,20 @@ def test_task_jacobians_vs_fk_differences(ref, indep, pin_tree, params, workspac
             pairs += [(kin.J_wi[i], f"{n}_rod", Jw_fd, Jw_cs), (kin.J_wi[i], f"{n}_cylinder", Jw_fd, Jw_cs),
                       (kin.J_Cr[i], f"{n}_rod", Jc_fd, Jc_cs), (kin.J_Cu[i], f"{n}_cylinder", Jc_fd, Jc_cs)]
         for got, link, fd, exact in pairs:
-            np.testing.assert_allclose(got, fd[link], rtol=0, atol=1e-8, err_msg=link)
-            np.testing.assert_allclose(got, exact[cs[link]], rtol=0, atol=1e-12, err_msg=link)
+            np.testing.assert_allclose(got, fd[link], rtol=0, atol=1e-9, err_msg=link)
+            np.testing.assert_allclose(got, exact[cs[link]], rtol=0, atol=1e-13, err_msg=link)
         np.testing.assert_allclose(st.J, Jl_cs, rtol=0, atol=1e-12)
         np.testing.assert_allclose(kin.J, Jl_cs, rtol=0, atol=1e-12)
         # the platform point A moves with v_A: its Jacobian is the identity
-        np.testing.assert_allclose(Jc_fd["platform"], np.eye(3), rtol=0, atol=1e-8)
+        np.testing.assert_allclose(Jc_fd["platform"], np.eye(3), rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("t", [0.4, 3.1])
 def test_body_accelerations_along_trajectory_vs_second_differences(ref, pin_tree, params, traj, t):
     """J a_A + Jdot v_A of every centroid and body angular acceleration vs second
     differences in time of our FK on q(t) (4th order, h = 2e-3 s; angular:
-    omegadot = vee(skew(Rddot R^T))). Measured: <= 5e-9 m/s^2, <= 5e-9 rad/s^2."""
+    omegadot = vee(skew(Rddot R^T))). Measured: <= 1.6e-10 m/s^2 or rad/s^2; body
+    angular velocities <= 9.2e-13 rad/s."""
     h = 2e-3
     r, v, a = traj(t)
     st = ref.state(r, v, a)
@@ -316,14 +317,14 @@ def test_body_accelerations_along_trajectory_vs_second_differences(ref, pin_tree
         Rd = (-R[2] + 8 * R[1] - 8 * R[-1] + R[-2]) / (12 * h)
         return _vee(Rd @ R[0].T)
 
-    tol = 2e-7
+    tol = 3e-9
     np.testing.assert_allclose(kin.J_w @ a + kin.Jdot_w_v, ang_acc("platform"), rtol=0, atol=tol)
-    np.testing.assert_allclose(kin.J_w @ v, ang_vel("platform"), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(kin.J_w @ v, ang_vel("platform"), rtol=0, atol=1e-11)
     np.testing.assert_allclose(kin.J_Cr4 @ a + kin.Jdot_Cr4_v, acc("UP_leg"), rtol=0, atol=tol)
     np.testing.assert_allclose(acc("platform"), a, rtol=0, atol=tol)
     for i, n in enumerate(LEGS):
         np.testing.assert_allclose(kin.J_wi[i] @ a + kin.Jdot_wi_v[i], ang_acc(f"{n}_rod"), rtol=0, atol=tol)
-        np.testing.assert_allclose(kin.J_wi[i] @ v, ang_vel(f"{n}_cylinder"), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(kin.J_wi[i] @ v, ang_vel(f"{n}_cylinder"), rtol=0, atol=1e-11)
         np.testing.assert_allclose(kin.J_Cr[i] @ a + kin.Jdot_Cr_v[i], acc(f"{n}_rod"), rtol=0, atol=tol)
         np.testing.assert_allclose(kin.J_Cu[i] @ a + kin.Jdot_Cu_v[i], acc(f"{n}_cylinder"), rtol=0, atol=tol)
     # the spin of the platform about e4 (alphadot sin beta, spec section 2) is kept
@@ -337,14 +338,14 @@ def test_body_accelerations_along_trajectory_vs_second_differences(ref, pin_tree
 def test_drift_terms_at_random_states_vs_spec_model(ref, indep, random_states):
     """Off the trajectory, with random v_A and a_A: every centroid and body angular
     acceleration J a_A + Jdot v_A of the reference vs the spec's closed form
-    (exact Jacobians, Jdot by 4th-order differences, h = 1e-3 m). Measured <= 2e-10."""
+    (exact Jacobians, Jdot by 4th-order differences, h = 1e-3 m). Measured <= 3.3e-13."""
     for r, v, a in random_states:
         st = ref.state(r, v, a)
         kin = ref.kinematics(st)
         ac = indep.centroid_accelerations(r, v, a)
         aw = indep.angular_accelerations(r, v, a)
         k = {n: j for j, n in enumerate(indep.names)}
-        tol = 1e-8
+        tol = 1e-11
         np.testing.assert_allclose(kin.J_w @ a + kin.Jdot_w_v, aw[k["platform"]], rtol=0, atol=tol)
         np.testing.assert_allclose(kin.J_Cr4 @ a + kin.Jdot_Cr4_v, ac[k["UP_leg"]], rtol=0, atol=tol)
         for i, n in enumerate(LEGS):

@@ -211,6 +211,8 @@ def parse_closure_spec(data: Any) -> ClosureSpec:
     if not isinstance(act, list) or not act:
         raise DescriptionError(f"closure file: actuated_joints = {act!r} must be a non-empty list")
     act = tuple(_str(j, "actuated_joints[]") for j in act)
+    if len(set(act)) != len(act):
+        raise DescriptionError(f"closure file: actuated_joints = {list(act)} has duplicates")
     ref = _req(data, "reference_point", "top level")
     armature = {
         _str(j, "armature key"): _num(v, f"armature[{j!r}]", 0.0)

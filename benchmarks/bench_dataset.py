@@ -73,13 +73,15 @@ def table(results: list[dict], args, cpu: str) -> str:
         + "Peak RSS: `ru_maxrss` of the driver process and of the largest worker process "
           "(with 1 worker the driver computes itself).",
         "",
-        "| rows | workers | wall time (s) | rows/s | candidates | peak RSS driver (MB) | peak RSS worker (MB) "
+        "| rows | workers | wall time (s) | rows/s | candidates | peak RSS driver (MB) "
+        "| peak RSS worker (MB) "
         "| file size (MB) |",
         "|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in results:
         lines.append(
-            f"| {r['rows']} | {r['workers']} | {r['seconds']:.1f} | {r['rows_per_s']:.0f} | {r['candidates']} | "
+            f"| {r['rows']} | {r['workers']} | {r['seconds']:.1f} | {r['rows_per_s']:.0f} "
+            f"| {r['candidates']} | "
             f"{r['maxrss_self_kb'] / 1024:.0f} | "
             f"{(r['maxrss_children_kb'] / 1024) if r['workers'] > 1 else float('nan'):.0f} | "
             f"{r['bytes'] / 1e6:.2f} |".replace("| nan |", "| - |"))
@@ -87,13 +89,15 @@ def table(results: list[dict], args, cpu: str) -> str:
     best = max(big, key=lambda r: r["rows_per_s"])
     one = next((r for r in big if r["workers"] == 1), best)
     small = [r for r in results if r["rows"] < best["rows"] and r["workers"] == one["workers"]]
-    lines += ["", "Extrapolation to 1e6 rows (not measured; linear in N, since every chunk costs the same): "
-              f"{1e6 / one['rows_per_s'] / 60:.0f} min with 1 worker, {1e6 / best['rows_per_s'] / 60:.0f} min "
-              f"with {best['workers']} workers; file size about {best['bytes'] / best['rows'] * 1e6 / 1e6:.0f} MB "
-              f"({best['bytes'] / best['rows']:.0f} bytes per row, zstd)."]
+    per = ", ".join(f"{1e6 / r['rows_per_s'] / 60:.0f} min with {r['workers']} "
+                    f"worker{'s' if r['workers'] > 1 else ''}" for r in big)
+    lines += ["", "Extrapolation to 1e6 rows (not measured; time is linear in N since every chunk costs the "
+              f"same): {per}; file size about {best['bytes'] / best['rows']:.0f} MB "
+              f"({best['bytes'] / best['rows']:.0f} bytes per row, zstd; random doubles barely compress)."]
     if small:
         s = small[0]
-        lines.append(f"Memory does not grow with N: peak RSS of the driver {s['maxrss_self_kb'] / 1024:.0f} MB at "
+        lines.append("Memory does not grow with N: peak RSS of the driver "
+                     f"{s['maxrss_self_kb'] / 1024:.0f} MB at "
                      f"{s['rows']} rows vs {one['maxrss_self_kb'] / 1024:.0f} MB at {one['rows']} rows "
                      f"(one chunk of {args.chunk_size} rows in memory, plus the in-flight chunks of the "
                      "workers), so 1e6 rows need the same few hundred MB.")

@@ -87,7 +87,7 @@ def _progress(enabled: bool):
 
 def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, friction: bool = False,
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
-        studies: bool = True) -> dict:
+        studies: bool = True, grid_step: float = 0.05) -> dict:
     """Run the whole check and return the JSON document (see the README's schema)."""
     from compare.attribution import ablations, attribute_mci
     from pinmodel import ReferenceModel
@@ -124,8 +124,9 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
             from compare.claims import evaluate_claims
             from compare.studies import run_studies, study_size
 
-            st = run_studies(params, ref, n_circle=samples, friction=friction,
-                             progress=task("studies (circle, lines, planes)", study_size(params, n_circle=samples)))
+            total = study_size(params, n_circle=samples, grid_step=grid_step)
+            st = run_studies(params, ref, n_circle=samples, friction=friction, grid_step=grid_step,
+                             progress=task("studies (circle, lines, planes)", total))
             doc["claims"] = [c.to_dict() for c in evaluate_claims(st)]
             if out_dir is not None:
                 from compare.figures import make_figures
@@ -202,6 +203,8 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=500, help="samples on the Eq. 31 circle (>= 10)")
     p.add_argument("--random", type=int, default=100, help="random workspace states added (>= 0)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--grid-step", type=float, default=0.05,
+                   help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -214,12 +217,14 @@ def run_check(args) -> int:
         raise ParameterError(f"--samples = {args.samples}: must be >= 10")
     if args.random < 0:
         raise ParameterError(f"--random = {args.random}: must be >= 0")
+    if not 0.005 <= args.grid_step <= 0.2:
+        raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
     params = _load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         doc = run(params, samples=args.samples, random_n=args.random, seed=args.seed, friction=args.friction,
                   out_dir=Path(args.out), json_path=Path(args.json) if args.json else None,
-                  progress=not args.no_progress and sys.stderr.isatty())
+                  progress=not args.no_progress and sys.stderr.isatty(), grid_step=args.grid_step)
     print_summary(doc)
     print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
           + (f", {args.json}" if args.json else ""))

@@ -16,6 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.check import build_check_parser, run_check
+from compare.dataset import build_dataset_parser, run_dataset
+from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
@@ -128,26 +131,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_inverse)
 
-    try:
-        from compare.check import build_check_parser, run_check
-    except ImportError:  # pragma: no cover - present in a complete install
-        pass
-    else:
-        p = sub.add_parser("check", help="term-by-term cross-check and report (the main job)")
-        build_check_parser(p)
-        p.set_defaults(func=run_check)
-    try:
-        from compare.dataset import build_dataset_parser, run_dataset
-        from compare.sensitivity import build_sensitivity_parser, run_sensitivity
-    except ImportError:  # pragma: no cover
-        pass
-    else:
-        p = sub.add_parser("dataset", help="generate a reference dataset (Parquet)")
-        build_dataset_parser(p)
-        p.set_defaults(func=run_dataset)
-        p = sub.add_parser("sensitivity", help="normalised parameter sensitivities")
-        build_sensitivity_parser(p)
-        p.set_defaults(func=run_sensitivity)
+    p = sub.add_parser("check", help="term-by-term cross-check and report (the main job)")
+    build_check_parser(p)
+    p.set_defaults(func=run_check)
+    p = sub.add_parser("dataset", help="generate a reference dataset (Parquet)")
+    build_dataset_parser(p)
+    p.set_defaults(func=run_dataset)
+    p = sub.add_parser("sensitivity", help="normalised parameter sensitivities")
+    build_sensitivity_parser(p)
+    p.set_defaults(func=run_sensitivity)
     return parser
 
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import glob
 import hashlib
 import importlib
 import inspect
@@ -167,6 +168,13 @@ class Sampling:
         d = dataclasses.asdict(self)
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
+    def describe(self) -> dict[str, Any]:
+        """The fields that matter for this mode (file metadata)."""
+        keep = {"trajectory": ("mode", "trajectory", "samples"),
+                "grid": ("mode", "planes", "box", "step", "z_step", "seed", "v_range", "a_range"),
+                "random": ("mode", "n_random", "box", "seed", "v_range", "a_range")}[self.mode]
+        return {k: v for k, v in self.to_dict().items() if k in keep}
+
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Sampling:
         return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
@@ -180,7 +188,10 @@ class Sampling:
     def grid_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x0, x1, y0, y1, z0, z1 = self.box
         xs, ys = self._axis(x0, x1, self.step), self._axis(y0, y1, self.step)
-        zs = np.asarray(self.planes, dtype=float) if self.planes is not None else self._axis(z0, z1, self.z_step)
+        if self.planes is not None:
+            zs = np.asarray(self.planes, dtype=float)
+        else:
+            zs = self._axis(z0, z1, self.z_step)
         return xs, ys, zs
 
     @property
@@ -539,10 +550,10 @@ class DatasetConfig:
 
 
 def _versions() -> dict[str, str]:
-    import pyarrow
-    import pinocchio
-
     from importlib.metadata import PackageNotFoundError, version
+
+    import pinocchio
+    import pyarrow
 
     try:
         own = version("pkm-xval")
@@ -776,9 +787,10 @@ def _prepare_work_dir(cfg: DatasetConfig) -> Path:
             raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
     if not manifest.exists():
         _atomic_write_bytes(manifest, json.dumps(ident, indent=1, sort_keys=True).encode())
-    for stale in wd.glob("*.tmp-*"):  # half-written files of a killed run
+    stale = list(wd.glob("*.tmp-*")) + list(cfg.out.parent.glob(glob.escape(cfg.out.name) + ".tmp-*"))
+    for path in stale:  # half-written parts or final file of a killed run
         with contextlib.suppress(OSError):
-            stale.unlink()
+            path.unlink()
     return wd
 
 
@@ -817,7 +829,8 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         t = pq.read_table(_part_path(wd, c))
         s = t.column("sample").to_numpy()
         if len(s) and (s[0] <= last or np.any(np.diff(s) <= 0)):
-            raise DatasetError(f"part {c}: sample indices not increasing (corrupt work directory {str(wd)!r})")
+            raise DatasetError(f"part {c}: sample indices not increasing "
+                               f"(corrupt work directory {str(wd)!r})")
         if len(s):
             last = int(s[-1])
         n_rows += t.num_rows
@@ -842,7 +855,8 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         "format": FORMAT,
         "parameters": cfg.params.to_dict(),
         "conventions": _conventions(),
-        "run": {"friction": cfg.friction, "seed": s.seed, "sampling": s.to_dict(), "models": list(cfg.models),
+        "run": {"friction": cfg.friction, "seed": s.seed, "sampling": s.describe(),
+                "models": list(cfg.models),
                 "chunk_size": cfg.chunk_size},
         "versions": _versions(),
         "stats": stats,
@@ -879,11 +893,30 @@ def _init_worker(params_json: str) -> None:
     _reference(params_json)  # build the model once per process
 
 
+_BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """Spawned workers inherit os.environ: one BLAS thread each (the matrices are 12 x 12;
+    spinning BLAS threads of several workers would oversubscribe the cores). Variables the
+    user has set are left alone."""
+    added = [k for k in _BLAS_ENV if k not in os.environ]
+    for k in added:
+        os.environ[k] = "1"
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
 def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dict]:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")  # no fork of a process that may hold threads (progress bar, dask)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+    with _single_threaded_blas(), ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                                       initializer=_init_worker,
                              initargs=(params_json,)) as ex:
         pending = set()
         it = iter(jobs)
@@ -1030,16 +1063,21 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         "Reference datasets (Parquet) of the 3UPS/UP manipulator: circle trajectory (Eq. 31), "
         "workspace grid (Eq. 34) or random states; see docs/datasets.md.")
     g = parser.add_argument_group("sampling (choose one)")
-    g.add_argument("--trajectory", metavar="NAME", help="trajectory sampling; NAME: circle (Eq. 31, one 5 s period)")
-    g.add_argument("--grid", action="store_true", help="grid over workspace plane(s) or a box, Eq. 34 poses only")
-    g.add_argument("--random", type=_int, metavar="N", help="N random states in --box, rejected outside Eq. 34")
-    g.add_argument("--samples", type=_int, metavar="N", help="trajectory: instants t = 5 k / N s (default 1000)")
+    g.add_argument("--trajectory", metavar="NAME",
+                   help="trajectory sampling; NAME: circle (Eq. 31, one 5 s period)")
+    g.add_argument("--grid", action="store_true",
+                   help="grid over workspace plane(s) or a box, Eq. 34 poses only")
+    g.add_argument("--random", type=_int, metavar="N",
+                   help="N random states in --box, rejected outside Eq. 34")
+    g.add_argument("--samples", type=_int, metavar="N",
+                   help="trajectory: instants t = 5 k / N s (default 1000)")
     g.add_argument("--planes", type=float, nargs="+", metavar="Z", help="grid: Z planes, m (default 1.3)")
     g.add_argument("--box", type=float, nargs=6, metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
                    help=f"grid/random region, m (default {' '.join(map(str, DEFAULT_BOX))})")
     g.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="DX",
                    help=f"grid spacing in X and Y, m (default {DEFAULT_STEP})")
-    g.add_argument("--z-step", type=float, metavar="DZ", help="grid: 3-D grid over the box Z range with this spacing")
+    g.add_argument("--z-step", type=float, metavar="DZ",
+                   help="grid: 3-D grid over the box Z range with this spacing")
     g.add_argument("--v-range", type=float, nargs=2, metavar=("LO", "HI"),
                    help="velocity components uniform in [LO, HI] m/s (random default "
                         f"{DEFAULT_V_RANGE[0]} {DEFAULT_V_RANGE[1]}; grid default v = 0)")
@@ -1057,7 +1095,8 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     m.add_argument("--verify", metavar="FILE", help="only recompute and check the checksum of FILE")
     x = parser.add_argument_group("execution")
     x.add_argument("--chunk-size", type=_int, default=DEFAULT_CHUNK,
-                   help=f"samples per chunk / part file (default {DEFAULT_CHUNK}); part of the resume identity")
+                   help=f"samples per chunk / part file (default {DEFAULT_CHUNK}); "
+                        "part of the resume identity")
     x.add_argument("--workers", type=_int, default=1, help="local worker processes (default 1)")
     x.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on this Dask distributed scheduler")
     x.add_argument("--quiet", action="store_true", help="no progress bar")

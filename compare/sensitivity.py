@@ -74,7 +74,8 @@ GEOMETRIC_PARAMS = ("a", "b", "l_r1", "l_u2", "l_c1", "l_m", "p")
 ALL_PARAMS = INERTIAL_PARAMS + GEOMETRIC_PARAMS
 _AX = {"xx": 0, "yy": 1, "zz": 2}
 # link of the generated URDF -> (mass parameter, inertia parameter)
-_LINK_PARAMS = {"cylinder": ("m_u", "I_u"), "rod": ("m_l", "I_l"), "UP_leg": ("m_c", "I_c"), "platform": ("m", "I_m")}
+_LINK_PARAMS = {"cylinder": ("m_u", "I_u"), "rod": ("m_l", "I_l"), "UP_leg": ("m_c", "I_c"),
+                "platform": ("m", "I_m")}
 
 OUTPUTS = (
     [(f"peak_abs_F{i}", "N", f"max over the circle of |F_{i}|") for i in (1, 2, 3)]
@@ -420,12 +421,14 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
             check_diff = _rel(S, check_S) if chk is not None else float("nan")
             flag = bool((math.isfinite(step_diff) and step_diff > step_tol)
                         or (math.isfinite(check_diff) and check_diff > step_tol))
-            rows.append({"output": out, "unit": unit, "parameter": name, "kind": kind, "p": p0, "y": float(y0[j]),
+            rows.append({"output": out, "unit": unit, "parameter": name, "kind": kind, "p": p0,
+                         "y": float(y0[j]),
                          "dy_dp": d, "S": S, "route": route, "S_h1": s1, "step_diff": step_diff,
                          "check_S": check_S, "check_diff": check_diff, "flag": flag})
         if progress is not None:
             progress(name)
-    return {"rows": rows, "outputs": [dict(zip(("name", "unit", "description"), o)) for o in OUTPUTS],
+    outputs = [dict(zip(("name", "unit", "description"), o, strict=True)) for o in OUTPUTS]
+    return {"rows": rows, "outputs": outputs,
             "setup": {**setup.__dict__, "grid_points_in_workspace": int(len(grid_pts)),
                       "peak_samples": info.get("peak_sample")},
             "rel_steps": [h1, h2], "step_tol": step_tol, "s_floor": S_FLOOR,
@@ -465,7 +468,8 @@ def format_table(result: dict[str, Any], fmt: str) -> str:
     lines = [
         "# Normalised sensitivities S = (dy/dp)(p/y) of the reference model", "",
         f"Circle (Eq. 31): {s['circle_samples']} samples; plane Z = {s['plane_z']} m, grid step "
-        f"{s['grid_step']} m over |X|, |Y| <= {s['grid_extent']} m ({s['grid_points_in_workspace']} points in "
+        f"{s['grid_step']} m over |X|, |Y| <= {s['grid_extent']} m "
+        f"({s['grid_points_in_workspace']} points in "
         f"the workspace); pose r_A = {list(s['pose'])} m, v_A = {[round(x, 6) for x in s['vel']]} m/s, "
         f"vdot_A = {[round(x, 6) for x in s['acc']]} m/s^2; friction {'on' if s['friction'] else 'off'}. "
         f"Central-difference steps h1 = {result['rel_steps'][0]:g}, h2 = {result['rel_steps'][1]:g} "
@@ -487,13 +491,13 @@ def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> Non
     ncol = 4
     nrow = math.ceil(len(outs) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 0.32 * top * nrow + 1.2 * nrow), squeeze=False)
-    for ax, out in zip(axes.ravel(), outs):
+    for ax, out in zip(axes.ravel()[: len(outs)], outs, strict=True):
         rows = [r for r in result["rows"] if r["output"] == out and math.isfinite(r["S"])]
         rows = sorted(rows, key=lambda r: abs(r["S"]), reverse=True)[:top][::-1]
         yk = np.arange(len(rows))
         colors = ["tab:blue" if r["kind"] == "inertial" else "tab:orange" for r in rows]
         bars = ax.barh(yk, [r["S"] for r in rows], color=colors)
-        for b, r in zip(bars, rows):
+        for b, r in zip(bars, rows, strict=True):
             if r["flag"]:
                 b.set_hatch("//")
                 b.set_edgecolor("red")
@@ -526,7 +530,8 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.description = (parser.description or "") + (
         "Normalised sensitivities S = (dy/dp)(p/y) of peak driving forces on the circle, mean MCI on a "
         "workspace plane, and M_CI and F at a pose, to every numeric mechanism parameter.")
-    parser.add_argument("--params", metavar="TOML", help="mechanism parameter file (default: the paper's values)")
+    parser.add_argument("--params", metavar="TOML",
+                        help="mechanism parameter file (default: the paper's values)")
     parser.add_argument("--pose", type=float, nargs=3, metavar=("X", "Y", "Z"), default=list(d.pose),
                         help="pose r_A for M_CI and F, m (default: circle at t = 0)")
     parser.add_argument("--vel", type=float, nargs=3, metavar=("VX", "VY", "VZ"), default=list(d.vel),
@@ -535,14 +540,18 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
                         help="acceleration vdot_A at the pose, m/s^2 (default: circle at t = 0)")
     parser.add_argument("--circle-samples", type=int, default=d.circle_samples,
                         help=f"samples of the circle for peak |F| (default {d.circle_samples})")
-    parser.add_argument("--plane-z", type=float, default=d.plane_z, help=f"plane for mean MCI, m (default {d.plane_z})")
-    parser.add_argument("--grid-step", type=float, default=d.grid_step, help=f"grid spacing, m (default {d.grid_step})")
+    parser.add_argument("--plane-z", type=float, default=d.plane_z,
+                        help=f"plane for mean MCI, m (default {d.plane_z})")
+    parser.add_argument("--grid-step", type=float, default=d.grid_step,
+                        help=f"grid spacing, m (default {d.grid_step})")
     parser.add_argument("--grid-extent", type=float, default=d.grid_extent,
                         help=f"grid covers |X|, |Y| <= E, m (default {d.grid_extent})")
-    parser.add_argument("--only", metavar="LIST", help="comma list of parameters (default: all): " + ", ".join(ALL_PARAMS))
+    parser.add_argument("--only", metavar="LIST",
+                        help="comma list of parameters (default: all): " + ", ".join(ALL_PARAMS))
     parser.add_argument("--rel-steps", type=float, nargs=2, metavar=("H1", "H2"), default=[1e-3, 1e-4],
                         help="relative central-difference steps, H1 > H2 (default 1e-3 1e-4)")
-    parser.add_argument("--step-tol", type=float, default=1e-3, help="flag threshold of the step check (default 1e-3)")
+    parser.add_argument("--step-tol", type=float, default=1e-3,
+                        help="flag threshold of the step check (default 1e-3)")
     parser.add_argument("--check", action="store_true",
                         help="also differentiate inertial parameters by central differences and compare")
     parser.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
@@ -580,7 +589,8 @@ def run_sensitivity(args: argparse.Namespace) -> int:
             names = tuple(n.strip() for n in args.only.split(",") if n.strip())
             bad = [n for n in names if n not in ALL_PARAMS]
             if bad or not names:
-                raise SensitivityError(f"--only: unknown parameter(s) {bad}; choose from {', '.join(ALL_PARAMS)}")
+                raise SensitivityError(f"--only: unknown parameter(s) {bad}; "
+                                       f"choose from {', '.join(ALL_PARAMS)}")
         fmt = args.format
         if fmt is None:
             suffix = Path(args.out).suffix.lower().lstrip(".") if args.out else ""
@@ -610,7 +620,8 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         if not args.quiet:
             nflag = sum(r["flag"] for r in result["rows"])
             print(f"{len(result['rows'])} sensitivities in {result['seconds']:.1f} s; {nflag} flagged"
-                  + (f"; table {args.out}" if args.out else "") + (f"; plot {args.plot}" if args.plot else ""),
+                  + (f"; table {args.out}" if args.out else "")
+                  + (f"; plot {args.plot}" if args.plot else ""),
                   file=sys.stderr)
         return 0
     except PkmXvalError as exc:

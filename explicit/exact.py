@@ -71,7 +71,7 @@ FRICTION_TOL = 1e-12  # relative change of F between fixed-point iterations (per
 FRICTION_MAX_ITER = 100
 SINGULAR_COS = 1e-8  # cos(beta) or cos(theta2_i) below this: U joint in gimbal lock
 SINGULAR_COND = 1e9  # Frobenius condition estimate of J or S above this: singular pose
-FAST_CHUNK = 8192  # states per block of the fast path (keeps temporaries in cache)
+FAST_CHUNK = 2048  # states per block of the fast path (keeps temporaries in cache)
 
 #: tree joint names in the order of the ``q``/``qdot``/``qddot`` columns (URDF order)
 JOINT_NAMES = (

@@ -177,7 +177,8 @@ def test_same_seed_same_file_and_workers_do_not_matter(tmp_path):
     assert ds.dataset_main(argv + ["--out", str(b)]) == 0
     assert ds.dataset_main(argv + ["--out", str(c), "--workers", "2"]) == 0
     assert a.read_bytes() == b.read_bytes() == c.read_bytes()
-    assert ds.dataset_main(["--random", "24", "--seed", "12", "--chunk-size", "8", "--quiet", "--out", str(d)]) == 0
+    assert ds.dataset_main(["--random", "24", "--seed", "12", "--chunk-size", "8", "--quiet",
+                            "--out", str(d)]) == 0
     assert ds.read_metadata(a)["checksum"]["value"] != ds.read_metadata(d)["checksum"]["value"]
     t = pq.read_table(a).to_pydict()
     assert t["sample"] == list(range(24))
@@ -231,24 +232,60 @@ def test_resume_with_different_arguments_is_refused(tmp_path, capsys):
     cfg = _cfg("--random", "12", "--seed", "1", "--chunk-size", "4", "--out", str(out))
     with pytest.raises(_Killed):
         ds.generate(cfg, after_chunk=_kill_after(1))
-    code = ds.dataset_main(["--random", "12", "--seed", "2", "--chunk-size", "4", "--out", str(out), "--quiet"])
+    code = ds.dataset_main(["--random", "12", "--seed", "2", "--chunk-size", "4", "--out", str(out),
+                            "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and "cannot resume" in err and "sampling" in err and len(err.strip().splitlines()) == 1
     # the original arguments still resume
-    assert ds.dataset_main(["--random", "12", "--seed", "1", "--chunk-size", "4", "--out", str(out), "--quiet"]) == 0
+    assert ds.dataset_main(["--random", "12", "--seed", "1", "--chunk-size", "4", "--out", str(out),
+                            "--quiet"]) == 0
     assert pq.read_table(out).column("sample").to_pylist() == list(range(12))
 
 
 # ------------------------------------------------------------------ Dask
-def test_dask_local_cluster_gives_the_same_file(tmp_path):
+@pytest.mark.parametrize("processes", [False, True])
+def test_dask_local_cluster_gives_the_same_file(tmp_path, processes):
     distributed = pytest.importorskip("distributed")
     argv = ["--trajectory", "circle", "--samples", "12", "--chunk-size", "5", "--quiet"]
     serial, viadask = tmp_path / "s.parquet", tmp_path / "d.parquet"
     assert ds.dataset_main(argv + ["--out", str(serial)]) == 0
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=processes,
                                   dashboard_address=None) as cluster:
         assert ds.dataset_main(argv + ["--out", str(viadask), "--scheduler", cluster.scheduler_address]) == 0
     assert serial.read_bytes() == viadask.read_bytes()
+
+
+# ------------------------------------------------------------------ friction
+def test_friction_option(tmp_path, ref):
+    on, off = tmp_path / "on.parquet", tmp_path / "off.parquet"
+    argv = ["--trajectory", "circle", "--samples", "4", "--quiet"]
+    assert ds.dataset_main(argv + ["--friction", "--out", str(on)]) == 0
+    assert ds.dataset_main(argv + ["--out", str(off)]) == 0
+    assert ds.read_metadata(on)["run"]["friction"] is True
+    t_on, t_off = pq.read_table(on).to_pydict(), pq.read_table(off).to_pydict()
+    k = 1
+    st = ref.state([t_on["x"][k], t_on["y"][k], t_on["z"][k]], [t_on["vx"][k], t_on["vy"][k], t_on["vz"][k]],
+                   [t_on["ax"][k], t_on["ay"][k], t_on["az"][k]])
+    F = ref.inverse_dynamics(st, friction=True).F
+    assert np.allclose([t_on[f"ref_F{i}"][k] for i in LEGS], F, rtol=1e-9)
+    assert not np.allclose([t_on[f"ref_F{i}"][k] for i in LEGS], [t_off[f"ref_F{i}"][k] for i in LEGS],
+                           rtol=1e-6, atol=0)
+
+
+def test_grid_with_velocity_range_and_stale_temp_output(tmp_path):
+    out = tmp_path / "g.parquet"
+    stale = tmp_path / "g.parquet.tmp-424242"  # final file half-written by a killed run
+    stale.write_bytes(b"junk")
+    assert ds.dataset_main(["--grid", "--box", "-0.2", "0.2", "-0.2", "0.2", "1", "1", "--step", "0.2",
+                            "--v-range", "-0.1", "0.3", "--out", str(out), "--quiet"]) == 0
+    assert not stale.exists()
+    t = pq.read_table(out).to_pydict()
+    assert len(t["sample"]) == 9
+    for ax in "xyz":
+        assert all(-0.1 <= v <= 0.3 for v in t["v" + ax]) and len(set(t["v" + ax])) == 9
+        assert all(v == 0.0 for v in t["a" + ax])
+    run = ds.read_metadata(out)["run"]["sampling"]
+    assert run["mode"] == "grid" and run["v_range"] == [-0.1, 0.3] and run["planes"] == [1.3]
 
 
 # ------------------------------------------------------------------ explicit models

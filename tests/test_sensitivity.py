@@ -62,7 +62,7 @@ def central(params):
             st = ref.state(*STATE)
             red = ref.reduced(st)
             res.append((ref.inverse_dynamics(st).F, red.M_CI, red.MCI))
-        out[name] = tuple((a - b) / (2 * h) for a, b in zip(res[0], res[1]))
+        out[name] = tuple((a - b) / (2 * h) for a, b in zip(res[0], res[1], strict=True))
     return out
 
 
@@ -71,7 +71,8 @@ def test_regressor_driving_force_derivatives_equal_central_differences(derivs, c
     scale = np.abs(np.array([central[n][0] for n in sens.INERTIAL_PARAMS])).max()
     for k, name in enumerate(sens.INERTIAL_PARAMS):
         err = np.abs(dF[:, k] - central[name][0]).max()
-        assert err <= TOL * max(np.abs(central[name][0]).max(), 1e-6 * scale), (name, dF[:, k], central[name][0])
+        bound = TOL * max(np.abs(central[name][0]).max(), 1e-6 * scale)
+        assert err <= bound, (name, dF[:, k], central[name][0])
 
 
 def test_regressor_mci_derivatives_equal_central_differences(derivs, central):
@@ -146,7 +147,8 @@ def test_check_option_compares_the_routes(params):
 
 
 def test_cli_writes_table_and_plot(tmp_path, capsys):
-    base = ["--circle-samples", "6", "--grid-step", "0.5", "--grid-extent", "0.5", "--only", "m_l,a", "--quiet"]
+    base = ["--circle-samples", "6", "--grid-step", "0.5", "--grid-extent", "0.5", "--only", "m_l,a",
+            "--quiet"]
     j, c, m, png = (tmp_path / n for n in ("s.json", "s.csv", "s.md", "s.png"))
     assert sens.sensitivity_main(base + ["--out", str(j), "--plot", str(png)]) == 0
     doc = json.loads(j.read_text())

@@ -52,6 +52,7 @@ from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
 from urdf.params import MechanismParams
 
 __all__ = [
+    "CORRECTIONS",
     "FAST_CHUNK",
     "FRICTION_MAX_ITER",
     "FRICTION_TOL",
@@ -64,6 +65,7 @@ __all__ = [
     "evaluate_exact",
     "exact_forces",
     "kinetic_energy",
+    "paper_form",
     "potential_energy",
 ]
 
@@ -134,12 +136,29 @@ def _inv3(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return inv, cond
 
 
-def _unit_or_zero(w: np.ndarray) -> np.ndarray:
-    """w / ||w|| over the last axis, := 0 where ||w|| = 0 (the paper's sgn(0) = 0)."""
+def _unit_or_zero(w: np.ndarray, smooth: float = 0.0, zero: float = 0.0) -> np.ndarray:
+    """w / ||w|| over the last axis, := 0 where ||w|| <= ``zero`` (the paper's sgn(0) = 0);
+    with ``smooth`` > 0: w / sqrt(||w||^2 + smooth^2) (the reference's smooth option)."""
     n = np.sqrt(_dot(w, w))
+    if smooth > 0:
+        return w / np.sqrt(n * n + smooth * smooth)[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         out = w / n[..., None]
-    return np.where((n > 0)[..., None], out, 0.0)
+    return np.where((n > zero)[..., None], out, 0.0)
+
+
+def _sgn(x: np.ndarray, smooth: float = 0.0, zero: float = 0.0) -> np.ndarray:
+    """sgn(x) with sgn = 0 for |x| <= ``zero``, or x / sqrt(x^2 + smooth^2)."""
+    if smooth > 0:
+        return x / np.sqrt(x * x + smooth * smooth)
+    return np.where(np.abs(x) > zero, np.sign(x), 0.0)
+
+
+def _check_smooth(smooth, name: str = "friction_smooth") -> float:
+    ok = isinstance(smooth, (int, float)) and not isinstance(smooth, bool)
+    if not (ok and np.isfinite(smooth) and smooth >= 0):
+        raise InputShapeError(f"{name} = {smooth!r}: must be a finite number >= 0 (m/s, rad/s)")
+    return float(smooth)
 
 
 def _states(name: str, x, n: int | None = None) -> np.ndarray:
@@ -420,7 +439,8 @@ def _world_inertia(Rm: np.ndarray, I: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------- friction
-def _friction(p: MechanismParams, k: _Kin, w_rel_loc, Fa_n, Fb_n, Fn_n):
+def _friction(p: MechanismParams, k: _Kin, w_rel_loc, Fa_n, Fb_n, Fn_n, smooth: float = 0.0,
+              zero: float = 0.0):
     """Friction of every leg from the reaction norms (N, 3) each.
 
     Returns Q_f (N, 3, 3) generalised friction terms of the leg equations, the
@@ -429,14 +449,15 @@ def _friction(p: MechanismParams, k: _Kin, w_rel_loc, Fa_n, Fb_n, Fn_n):
     # universal joint, Eq. (28): rates (theta1dot, theta2dot), radii (R_bx, R_by)
     wb = k.qd_i[..., :2]
     rb = np.array([p.R_bx, p.R_by])
-    M_fb = rb * (p.mu_vh * rb * wb + p.mu_ch * Fb_n[..., None] * _unit_or_zero(wb))
+    M_fb = rb * (p.mu_vh * rb * wb + p.mu_ch * Fb_n[..., None] * _unit_or_zero(wb, smooth, zero))
     # spherical joint, Eq. (29): moment on the rod -R_i m_loc, on the platform +R_i m_loc
     ra = np.array([p.R_ax, p.R_ay, p.R_aw])
-    m_loc = ra * (p.mu_vs * ra * w_rel_loc + p.mu_cs * Fa_n[..., None] * _unit_or_zero(w_rel_loc))
+    unit_a = _unit_or_zero(w_rel_loc, smooth, zero)
+    m_loc = ra * (p.mu_vs * ra * w_rel_loc + p.mu_cs * Fa_n[..., None] * unit_a)
     M_pl = _mv(k.ps.R_leg, m_loc)  # couple on the platform, world
     # ball screw, Eq. (30): force on the rod -(mu_vb ldot + mu_cb |F_n| sgn(ldot)) e_i
     ld = k.qd_i[..., 2]
-    F_fs = p.mu_vb * ld + p.mu_cb * Fn_n * np.sign(ld)
+    F_fs = p.mu_vb * ld + p.mu_cb * Fn_n * _sgn(ld, smooth, zero)
     # leg equations: the leg feels -M_pl (rod couple) and the U-joint torques -M_fb
     Q_f = np.stack((_dot(k.x, M_pl) + M_fb[..., 0], _dot(k.v_i, M_pl) + M_fb[..., 1], F_fs), axis=-1)
     power = -(M_fb * wb).sum(axis=(-2, -1)) - (m_loc * w_rel_loc).sum(axis=(-2, -1)) - (F_fs * ld).sum(-1)
@@ -459,6 +480,8 @@ def evaluate_exact(
     check_workspace: bool = True,
     friction_tol: float = FRICTION_TOL,
     friction_max_iter: int = FRICTION_MAX_ITER,
+    friction_smooth: float = 0.0,
+    friction_zero_rate: float = 1e-12,
 ) -> ExactResult:
     """Every term of the exact explicit model at N states (see :class:`ExactResult`).
 
@@ -470,7 +493,12 @@ def evaluate_exact(
     friction : include joint friction (Eqs. 28-30, spec conventions; the UP leg's
         own joints are frictionless). Reactions and friction are solved together by
         fixed-point iteration until the relative change of F (scaled by
-        max(1 N, max|F|) per state) is <= ``friction_tol``.
+        max(1 N, max|F|) per state) is <= ``friction_tol``. ``friction_smooth`` > 0
+        (m/s, rad/s) replaces w/||w|| and sgn(ldot) by w/sqrt(||w||^2 + s^2), as the
+        reference's ``FrictionOptions.smooth``; 0 (default) is the paper's sgn(0) = 0.
+        ``friction_zero_rate`` (m/s, rad/s, default 1e-12, as the reference): a joint rate (or rate vector)
+        whose magnitude is <= this counts as zero in the Coulomb terms, so that
+        round-off rates (e.g. 1e-32 m/s at a symmetric pose) do not switch sgn.
     wrench : None, (6,) or (N, 6) array [F_w (N), M_w (N*m)], or a pair (F_w, M_w) of
         (3,) or (N, 3) arrays: external force and moment on the platform at A, frame {B}.
     check_workspace : raise :class:`~urdf.errors.WorkspaceError` (naming the leg) if
@@ -493,6 +521,8 @@ def evaluate_exact(
     v_A = _states("v_A", v_A, n)
     vdot_A = _states("vdot_A", vdot_A, n)
     F_w, M_w = _wrench(wrench, n)
+    smooth = _check_smooth(friction_smooth)
+    zero = _check_smooth(friction_zero_rate, "friction_zero_rate")
     k = _kinematics(p, r_A, v_A, check_workspace)
     ps = k.ps
     e, e4, L = k.e, ps.e4, ps.L
@@ -597,9 +627,9 @@ def evaluate_exact(
         w_rel_loc = np.einsum("nikj,nik->nij", ps.R_leg, w_rel)  # R_i^T w
         for it in range(1, friction_max_iter + 1):
             iters = it
-            norm = np.linalg.norm
-            Q_f, M_pl, M_fb, M_fa, F_fs, power = _friction(p, k, w_rel_loc, norm(F_a, axis=-1),
-                                                           norm(F_b, axis=-1), norm(F_n, axis=-1))
+            nrm = np.linalg.norm
+            Q_f, M_pl, M_fb, M_fa, F_fs, power = _friction(
+                p, k, w_rel_loc, nrm(F_a, axis=-1), nrm(F_b, axis=-1), nrm(F_n, axis=-1), smooth, zero)
             tau_fi = _mv(GiT, Q_f)
             Mp = M_pl.sum(axis=1)
             tau_fm = -np.stack((Mp[:, 0], _dot(k.v, Mp), np.zeros(n)), axis=-1)
@@ -622,7 +652,7 @@ def evaluate_exact(
         # friction consistent with the final reactions (those of the returned F)
         Q_f, M_pl, M_fb, M_fa, F_fs, power = _friction(p, k, w_rel_loc, np.linalg.norm(F_a, axis=-1),
                                                        np.linalg.norm(F_b, axis=-1),
-                                                       np.linalg.norm(F_n, axis=-1))
+                                                       np.linalg.norm(F_n, axis=-1), smooth, zero)
     tau_f = tau_fm + _mv(P, tau_fi).sum(axis=1)
 
     # ---------------------------------------------------------- reduced terms
@@ -758,9 +788,9 @@ def _norm(a):
     return np.sqrt(_d(a, a))
 
 
-def _safe_unit_factor(nrm):
+def _safe_unit_factor(nrm, zero: float = 0.0):
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(nrm > 0, 1.0 / nrm, 0.0)
+        return np.where(nrm > zero, 1.0 / nrm, 0.0)
 
 
 @dataclass(frozen=True)
@@ -800,6 +830,8 @@ def exact_forces(
     check_workspace: bool = True,
     friction_tol: float = FRICTION_TOL,
     friction_max_iter: int = FRICTION_MAX_ITER,
+    friction_smooth: float = 0.0,
+    friction_zero_rate: float = 1e-12,
     chunk: int = FAST_CHUNK,
 ) -> ExactForces:
     """Driving forces, reactions, J, M_red, M_CI and MCI of the exact model, fast path.
@@ -813,6 +845,8 @@ def exact_forces(
     v_A = _states("v_A", v_A, n)
     vdot_A = _states("vdot_A", vdot_A, n)
     F_w, M_w = _wrench(wrench, n)
+    smooth = _check_smooth(friction_smooth)
+    zero = _check_smooth(friction_zero_rate, "friction_zero_rate")
     if not (isinstance(chunk, int) and chunk >= 1):
         raise InputShapeError(f"chunk = {chunk!r}: must be a positive integer")
     shapes = {"F": (n, 3), "F_a": (n, 3, 3), "F_b": (n, 3, 3), "F_n": (n, 3, 3), "tau_i": (n, 3, 3),
@@ -823,13 +857,13 @@ def exact_forces(
     for s0 in range(0, n, chunk):
         it, ch = _forces_block(params, r_A, slice(s0, min(s0 + chunk, n)), v_A, vdot_A, F_w, M_w,
                                wrench is not None, friction, check_workspace, friction_tol,
-                               friction_max_iter, out)
+                               friction_max_iter, smooth, zero, out)
         iters, change = max(iters, it), max(change, ch)
     return ExactForces(**out, friction_iterations=iters, friction_change=change)
 
 
 def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_workspace,
-                  friction_tol, friction_max_iter, out) -> tuple[int, float]:
+                  friction_tol, friction_max_iter, smooth, zero_rate, out) -> tuple[int, float]:
     """One block of :func:`exact_forces`: writes rows ``sl`` of ``out``."""
     off = sl.start
     r_A = r_A_all[sl]
@@ -1043,8 +1077,14 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
             wsl = (wl[0] - _d(u_i, om), wl[1] - _d(v_i, om), wl[2] - _d(e, om))
         else:
             wsl = wl
-        wb_inv = _safe_unit_factor(np.sqrt(t1d * t1d + t2d * t2d))
-        ws_inv = _safe_unit_factor(_norm(wsl))
+        if smooth > 0:
+            wb_inv = 1.0 / np.sqrt(t1d * t1d + t2d * t2d + smooth * smooth)
+            ws_inv = 1.0 / np.sqrt(_d(wsl, wsl) + smooth * smooth)
+            sgn = ld / np.sqrt(ld * ld + smooth * smooth)
+        else:
+            wb_inv = _safe_unit_factor(np.sqrt(t1d * t1d + t2d * t2d), zero_rate)
+            ws_inv = _safe_unit_factor(_norm(wsl), zero_rate)
+            sgn = _sgn(ld, 0.0, zero_rate)
         ra = (p.R_ax, p.R_ay, p.R_aw)
         # Friction is affine in the three reaction norms of each leg: Q_f = Q_v + |F_b| Q_b
         # + |F_a| Q_a + |F_n| Q_s. Precompute each part's tau_i and its image in F, then
@@ -1057,11 +1097,12 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
                    p.mu_vb * ld), mlv),
             "a": ((c2 * mla[0] + s2 * mla[2], mla[1], 0.0), mla),
             "b": ((p.mu_ch * p.R_bx * t1d * wb_inv, p.mu_ch * p.R_by * t2d * wb_inv, 0.0), None),
-            "s": ((0.0, 0.0, p.mu_cb * np.sign(ld)), None),
+            "s": ((0.0, 0.0, p.mu_cb * sgn), None),
         }
         T, Phi = {}, {}
         for key, (Q, ml) in parts.items():
-            T[key] = _lc((Q[0], h1), (Q[1], h2), (Q[2], e))
+            nonzero = [(q, vec) for q, vec in zip(Q, (h1, h2, e), strict=True) if not isinstance(q, float)]
+            T[key] = _lc(*nonzero)
             z = _c(a_i, T[key])
             zx, zv = z[0], _d(v, z)
             yl = [T[key][c] + g1[c] * zx + g2[c] * zv for c in range(3)]  # K_i^T tau, per leg

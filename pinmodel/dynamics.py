@@ -30,6 +30,7 @@ from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
 
 FRICTION_TOL = 1e-12  # relative change of the actuator forces between fixed-point iterations
 FRICTION_MAX_ITER = 200
+ZERO_RATE = 1e-12  # m/s or rad/s; see FrictionOptions.zero_rate
 
 
 class FrictionDivergedError(PkmXvalError, RuntimeError):
@@ -42,9 +43,14 @@ class FrictionOptions:
 
     ``smooth``: 0 gives the paper's sgn(0) = 0 and w/|w| (exact Coulomb); a positive
     value (rad/s or m/s) replaces w/|w| by w/sqrt(|w|^2 + smooth^2).
+    ``zero_rate``: rates (or rate-vector norms) at or below it count as zero in the
+    Coulomb direction, so that sgn(0) = 0 survives rounding: a rate that is zero by
+    symmetry comes out of the closed-loop solve as +-1e-31, whose sign is noise.
+    1e-12 m/s or rad/s is far below any physical stick-slip threshold.
     """
 
     smooth: float = 0.0
+    zero_rate: float = ZERO_RATE
     tol: float = FRICTION_TOL
     max_iter: int = FRICTION_MAX_ITER
 
@@ -92,11 +98,11 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _unit(w: np.ndarray, smooth: float) -> np.ndarray:
+def _unit(w: np.ndarray, smooth: float, zero_rate: float = 0.0) -> np.ndarray:
     n = float(np.linalg.norm(w))
     if smooth > 0:
         return w / math.sqrt(n * n + smooth * smooth)
-    return w / n if n > 0 else np.zeros_like(w)
+    return w / n if n > zero_rate else np.zeros_like(w)
 
 
 class Dynamics:
@@ -184,7 +190,7 @@ class Dynamics:
                 w = st.qdot[iv]
                 reaction = float(np.linalg.norm(forces[el.joints[0]]))
                 R = np.asarray(el.radii)
-                mom = R * (el.mu_v * R * w + el.mu_c * reaction * _unit(w, opts.smooth))  # Eq. (28)
+                mom = R * (el.mu_v * R * w + el.mu_c * reaction * _unit(w, opts.smooth, opts.zero_rate))  # Eq. (28)
                 tau[iv] -= mom
                 power[el.name] = -float(mom @ w)
             elif el.type == "spherical":
@@ -199,7 +205,7 @@ class Dynamics:
                 wl = R1.T @ w_world  # components on the link1 axes (u_i, v_i, w_i)
                 reaction = float(np.linalg.norm(self._closure_wrench(k, lam[self._rows[k]])[:3]))
                 rad = np.asarray(el.radii)
-                mom_l = -rad * (el.mu_v * rad * wl + el.mu_c * reaction * _unit(wl, opts.smooth))  # Eq. (29)
+                mom_l = -rad * (el.mu_v * rad * wl + el.mu_c * reaction * _unit(wl, opts.smooth, opts.zero_rate))  # Eq. (29)
                 mom = R1 @ mom_l  # couple on link1 (world); link2 gets -mom
                 tau += (J1 - J2).T @ mom
                 sph[k] = mom
@@ -211,7 +217,10 @@ class Dynamics:
                 f = forces[jn]
                 normal = float(np.linalg.norm(f - (f @ e) * e))
                 rate = float(st.qdot[iv])
-                sgn = (rate / math.sqrt(rate * rate + opts.smooth**2)) if opts.smooth > 0 else float(np.sign(rate))
+                if opts.smooth > 0:
+                    sgn = rate / math.sqrt(rate * rate + opts.smooth**2)
+                else:
+                    sgn = float(np.sign(rate)) if abs(rate) > opts.zero_rate else 0.0
                 ff = el.mu_v * rate + el.mu_c * normal * sgn
                 tau[iv] -= ff
                 power[el.name] = -ff * rate

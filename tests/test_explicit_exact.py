@@ -477,3 +477,37 @@ def test_paper_form_spans_exact_and_published(P, states):
         assert changed > 1e-7, c
     with pytest.raises(ValueError, match="unknown corrections"):
         paper_form(P, r, v, a, revert=("nope",))
+
+
+def test_smooth_friction_matches_reference(P):
+    """The smooth Coulomb option (w / sqrt(|w|^2 + s^2)) of the reference, also at the
+    mirror-symmetric states of Eq. 31 (t = 0, 2.5 s) where ldot_1 = 0 exactly: there
+    sgn(0) = 0 is decided by round-off (1e-32 m/s in one model, 0 in the other) and only
+    a smooth (or dead-band) Coulomb law is comparable."""
+    import pinmodel
+
+    ref = pinmodel.ReferenceModel.from_params(P)
+    opts = pinmodel.FrictionOptions(smooth=1e-3)
+    r, v, a = circle(np.array([0.0, 0.4, 2.5, 3.3]))
+    x = evaluate_exact(P, r, v, a, friction=True, friction_smooth=1e-3)
+    xf = exact_forces(P, r, v, a, friction=True, friction_smooth=1e-3)
+    out = [ref.inverse_dynamics(ref.state(r[k], v[k], a[k]), friction=True, options=opts) for k in range(4)]
+    F_ref = np.array([o.F for o in out])
+    assert rel(x.F, F_ref) <= TOL and rel(xf.F, F_ref) <= TOL
+    assert rel(x.F_b, np.array([o.F_b for o in out])) <= TOL
+    assert np.abs(x.F - evaluate_exact(P, r, v, a, friction=True).F).max() > 1e-3  # it does smooth
+    with pytest.raises(InputShapeError):
+        evaluate_exact(P, r, v, a, friction=True, friction_smooth=-1.0)
+
+
+def test_zero_rate_dead_band(P):
+    """friction_zero_rate: a round-off rate counts as zero in the Coulomb terms."""
+    r, v, a = circle(np.array([0.0, 0.7]))
+    v = v.copy()
+    x0 = evaluate_exact(P, r, v, a, friction=True)
+    v[0] += 1e-15 * np.array([0.3, 0.7, -0.2])  # perturbs the zero ldot_1 at t = 0 by round-off size
+    x1 = evaluate_exact(P, r, v, a, friction=True, friction_zero_rate=1e-12)
+    f1 = exact_forces(P, r, v, a, friction=True, friction_zero_rate=1e-12)
+    assert rel(x1.F, x0.F) < 1e-12 and rel(f1.F, x0.F) < 1e-12
+    x2 = evaluate_exact(P, r, v, a, friction=True, friction_zero_rate=0.0)  # no band: the sign switches on
+    assert np.abs(x2.F[0] - x0.F[0]).max() > 0.1

@@ -66,7 +66,7 @@ def as_states(r_A, v_A=None, vdot_A=None) -> tuple[np.ndarray, np.ndarray, np.nd
         if x.shape != r.shape:
             raise InputShapeError(f"{name}: expected shape {r.shape}, got {x.shape}")
         out.append(x)
-    for name, x in zip(("r_A", "v_A", "vdot_A"), out):
+    for name, x in zip(("r_A", "v_A", "vdot_A"), out, strict=True):
         if not np.all(np.isfinite(x)):
             raise InputShapeError(f"{name}: entries must be finite")
     return out[0], out[1], out[2]

@@ -118,7 +118,7 @@ class Dynamics:
         self._cid = {c.name: k for k, (c, *_) in enumerate(m.closure_frames)}
         self._rows = []
         start = 0
-        for c, _, _, axes in m.closure_frames:
+        for _, _, _, axes in m.closure_frames:
             self._rows.append(np.arange(start, start + len(axes)))
             start += len(axes)
         self._constraint_models = None
@@ -205,7 +205,8 @@ class Dynamics:
                 wl = R1.T @ w_world  # components on the link1 axes (u_i, v_i, w_i)
                 reaction = float(np.linalg.norm(self._closure_wrench(k, lam[self._rows[k]])[:3]))
                 rad = np.asarray(el.radii)
-                mom_l = -rad * (el.mu_v * rad * wl + el.mu_c * reaction * _unit(wl, opts.smooth, opts.zero_rate))  # Eq. (29)
+                direction = _unit(wl, opts.smooth, opts.zero_rate)
+                mom_l = -rad * (el.mu_v * rad * wl + el.mu_c * reaction * direction)  # Eq. (29)
                 mom = R1 @ mom_l  # couple on link1 (world); link2 gets -mom
                 tau += (J1 - J2).T @ mom
                 sph[k] = mom
@@ -275,7 +276,7 @@ class Dynamics:
             forces, moments = self._internal_wrenches(st, sol[self.na:], w, {})
             it, change, power = 0, 0.0, {}
             if friction and m.spec.friction:
-                for it in range(1, opts.max_iter + 1):
+                for it in range(1, opts.max_iter + 1):  # noqa: B007 - `it` is reported after the loop
                     tau_f, sph, power = self._friction(st, sol[self.na:], forces, opts)
                     new = lu @ (b0 - tau_f)
                     change = float(np.abs(new[: self.na] - sol[: self.na]).max()

@@ -7,7 +7,14 @@ import pytest
 
 from urdf.closure import load_closure_spec, parse_closure_spec
 from urdf.errors import DescriptionError
-from urdf.generate import CLOSURE_NAME, DEFAULT_DIR, URDF_NAME, make_closure_spec, make_urdf, write_description
+from urdf.generate import (
+    CLOSURE_NAME,
+    DEFAULT_DIR,
+    URDF_NAME,
+    make_closure_spec,
+    make_urdf,
+    write_description,
+)
 from urdf.params import default_params
 from urdf.validate import load_urdf_checked
 

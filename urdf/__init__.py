@@ -14,7 +14,14 @@ from urdf.errors import (
     SingularPoseError,
     WorkspaceError,
 )
-from urdf.generate import CLOSURE_NAME, DEFAULT_DIR, URDF_NAME, make_closure_spec, make_urdf, write_description
+from urdf.generate import (
+    CLOSURE_NAME,
+    DEFAULT_DIR,
+    URDF_NAME,
+    make_closure_spec,
+    make_urdf,
+    write_description,
+)
 from urdf.params import DEFAULT_PARAMS_FILE, MechanismParams, default_params, load_params
 
 __all__ = [

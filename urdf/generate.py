@@ -174,7 +174,7 @@ def write_description(p: MechanismParams, out_dir: str | Path) -> tuple[Path, Pa
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = (out_dir / URDF_NAME, out_dir / CLOSURE_NAME)
-    for path, text in zip(paths, (make_urdf(p), make_closure_spec(p).dumps())):
+    for path, text in zip(paths, (make_urdf(p), make_closure_spec(p).dumps()), strict=True):
         tmp = path.with_suffix(path.suffix + ".tmp")
         tmp.write_text(text, encoding="utf-8")
         tmp.replace(path)

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from explicit.exact import evaluate_exact
+from explicit.exact import evaluate_exact, exact_forces
 from explicit.published import evaluate_published
 from urdf.params import default_params
 
@@ -31,7 +31,9 @@ def main(argv=None) -> int:
     v, a = rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-2, 2, (n, 3))
     print("| model | N | best time [s] | states/s |")
     print("|---|---|---|---|")
-    for name, fn in (("exact", evaluate_exact), ("published", evaluate_published)):
+    for name, fn in (("exact, fast path (exact_forces: F, reactions, M_CI, MCI)", exact_forces),
+                     ("exact, every term (evaluate_exact)", evaluate_exact),
+                     ("published, every term (evaluate_published)", evaluate_published)):
         best = np.inf
         for _ in range(args.repeat):
             t0 = time.perf_counter()

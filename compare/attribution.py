@@ -23,14 +23,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from compare.models import Batch
+from explicit.geometry import skew as _skew
 from urdf.params import MechanismParams
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    z = np.zeros(v.shape[:-1])
-    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
-                     np.stack([v[..., 2], z, -v[..., 0]], -1),
-                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,10 @@ Equation of motion of the tree (generalised forces, SI):
 - ``w`` = (F_w, M_w) external wrench at the reference point, world frame.
 
 Inverse dynamics solves the square system [S^T J_c^T] [F; lambda] = rnea - tau_f - J_ref^T w.
-Joint reaction wrenches are the tree's internal wrenches (``data.f`` of RNEA) with the
-closure forces, friction moments and external wrench applied as external forces.
+Joint reaction wrenches are the tree's internal wrenches (``data.f`` of RNEA without
+external forces) minus, for each joint, the closure forces, spherical-friction
+couples and external wrench applied anywhere in the subtree it carries (the
+reactions are linear in the applied forces, so no second RNEA is needed).
 """
 
 from __future__ import annotations
@@ -93,9 +95,10 @@ def _vec(name: str, v, n: int) -> np.ndarray:
     return arr
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # np.cross costs ~10 us of axis handling per call; this sits in the per-joint loop
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross spends ~15 us on axis handling)."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 def _unit(w: np.ndarray, smooth: float, zero_rate: float = 0.0) -> np.ndarray:
@@ -114,7 +117,6 @@ class Dynamics:
         self.nv = model.nv
         self.na = len(m.act_v)
         self._joint_of_v = {int(model.idx_vs[j]): j for j in range(1, model.njoints)}
-        self._jid = {name: model.getJointId(name) for name in model.names[1:]}
         self._cid = {c.name: k for k, (c, *_) in enumerate(m.closure_frames)}
         self._rows = []
         start = 0
@@ -122,6 +124,25 @@ class Dynamics:
             self._rows.append(np.arange(start, start + len(axes)))
             start += len(axes)
         self._constraint_models = None
+        # Joint reactions are linear in the applied forces: the wrench a joint transmits is
+        # the tree's (no external forces) minus every applied force in the subtree below it.
+        # Applications: closure k on link1 (+), on link2 (-), then the reference wrench.
+        app_joints = [j for _, f1, f2, _ in m.closure_frames for j in (f1.joint_id, f2.joint_id)]
+        app_joints.append(m.ref.joint_id)
+        self._joint_ids = list(range(1, model.njoints))
+        subtree = [set(model.subtrees[j]) for j in self._joint_ids]
+        self._incidence = np.array([[1.0 if a in sub else 0.0 for a in app_joints] for sub in subtree])
+        self._joint_names = [model.names[j] for j in self._joint_ids]
+        # lam -> stacked (force, couple) of every application, signs included
+        n_app = len(app_joints)
+        self._scatter = np.zeros((n_app * 6, m.nc))
+        self._app_frames = []
+        for k, (_, f1, f2, axes) in enumerate(m.closure_frames):
+            for side, sign in ((0, 1.0), (1, -1.0)):
+                for r, ax in zip(self._rows[k], axes, strict=True):
+                    self._scatter[(2 * k + side) * 6 + ax, r] = sign
+            self._app_frames += [f1.frame_id, f2.frame_id]
+        self._app_frames.append(m.ref.frame_id)
 
     # ------------------------------------------------------------ helpers
     def _kinematics(self, st: ClosedLoopState) -> None:
@@ -146,37 +167,36 @@ class Dynamics:
         full[axes] = lam_k
         return full
 
-    def _world_force(self, f_lin: np.ndarray, f_ang: np.ndarray, point: np.ndarray) -> pin.Force:
-        # spatial force at the world origin of a force f_lin applied at `point` plus a couple
-        return pin.Force(f_lin, f_ang + _cross(point, f_lin))
+    def _tree_wrenches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint wrenches of the last RNEA without external forces: forces and moments
+        about each joint origin in world axes (njoints-1, 3), and the joint origins."""
+        data = self.m.data
+        H = np.array([data.oMi[j].homogeneous for j in self._joint_ids])
+        f = np.array([data.f[j].vector for j in self._joint_ids])  # local frame, about the origin
+        R = H[:, :3, :3]
+        return np.einsum("jab,jb->ja", R, f[:, :3]), np.einsum("jab,jb->ja", R, f[:, 3:]), H[:, :3, 3]
 
-    def _internal_wrenches(self, st, lam, wrench, sph_moments) -> tuple[dict, dict]:
-        model, data, m = self.m.model, self.m.data, self.m
-        world = {}
-        for k, (c, f1, f2, _) in enumerate(m.closure_frames):
-            full = self._closure_wrench(k, lam[self._rows[k]])
-            p1, p2 = data.oMf[f1.frame_id].translation, data.oMf[f2.frame_id].translation
-            couple = full[3:] if c.type == "6d" else np.zeros(3)
-            couple = couple + sph_moments.get(k, 0.0)
-            for j, f in ((f1.joint_id, self._world_force(full[:3], couple, p1)),
-                         (f2.joint_id, self._world_force(-full[:3], -couple, p2))):
-                world[j] = world[j] + f if j in world else f
+    def _internal_wrenches(self, tree, lam, wrench, sph_moments) -> tuple[dict, dict]:
+        """Force (world) and moment (world axes, about the joint origin) each joint
+        transmits from parent to child, with closure forces, spherical-friction couples
+        and the external wrench applied."""
+        data = self.m.data
+        F0, M0, O = tree
+        n_app = self._incidence.shape[1]
+        P = np.array([data.oMf[f].translation for f in self._app_frames])
+        W = (self._scatter @ lam).reshape(n_app, 6)
         if wrench is not None:
-            pr = data.oMf[m.ref.frame_id].translation
-            f = self._world_force(wrench[:3], wrench[3:], pr)
-            j = m.ref.joint_id
-            world[j] = world[j] + f if j in world else f
-        fext = [pin.Force.Zero() for _ in range(model.njoints)]
-        for j, f in world.items():  # only bodies that carry closure forces or the wrench
-            fext[j] = data.oMi[j].actInv(f)
-        pin.rnea(model, data, st.q, st.qdot, st.qddot, fext)
-        forces, moments = {}, {}
-        for name, j in self._jid.items():
-            R = data.oMi[j].rotation
-            f = data.f[j]  # local frame of joint j, about its origin
-            forces[name] = R @ f.linear
-            moments[name] = R @ f.angular
-        return forces, moments
+            W[-1] = wrench
+        for k, mom in sph_moments.items():
+            W[2 * k, 3:] += mom
+            W[2 * k + 1, 3:] -= mom
+        Fa, Ca = W[:, :3], W[:, 3:]
+        inc = self._incidence
+        F_sub = inc @ Fa
+        F = F0 - F_sub
+        M = M0 - (inc @ (_cross_rows(P, Fa) + Ca) - _cross_rows(O, F_sub))
+        names = self._joint_names
+        return dict(zip(names, F, strict=True)), dict(zip(names, M, strict=True))
 
     def _friction(self, st, lam, forces, opts: FrictionOptions):
         """Generalised friction forces (Eqs. 28-30) and spherical-joint couples (world)."""
@@ -271,9 +291,10 @@ class Dynamics:
             b0 = pin.rnea(model, data, st.q, st.qdot, st.qddot).copy()
             if w is not None:
                 b0 -= pin.getFrameJacobian(model, data, m.ref.frame_id, LWA).T @ w
+            tree = self._tree_wrenches()  # data.f of the RNEA above (no external forces)
             sol = lu @ b0
             tau_f = np.zeros(self.nv)
-            forces, moments = self._internal_wrenches(st, sol[self.na:], w, {})
+            forces, moments = self._internal_wrenches(tree, sol[self.na:], w, {})
             it, change, power = 0, 0.0, {}
             if friction and m.spec.friction:
                 for it in range(1, opts.max_iter + 1):  # noqa: B007 - `it` is reported after the loop
@@ -282,7 +303,7 @@ class Dynamics:
                     change = float(np.abs(new[: self.na] - sol[: self.na]).max()
                                    / max(1.0, np.abs(new[: self.na]).max()))
                     sol = new
-                    forces, moments = self._internal_wrenches(st, sol[self.na:], w, sph)
+                    forces, moments = self._internal_wrenches(tree, sol[self.na:], w, sph)
                     if change <= opts.tol:
                         tau_f, sph, power = self._friction(st, sol[self.na:], forces, opts)
                         break

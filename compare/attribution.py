@@ -12,8 +12,11 @@ space (moments about B, projected by e4_cross, Eq. 25) are
   platform angular-velocity and UP-leg centroid Jacobians (coefficient of vdot_A
   in the moment about B of the platform + UP-leg inertial forces).
 
-The published driving forces cannot be attributed: Eq. 27 is unsolvable at every
-state (S has rank 2), which the report states instead.
+The published driving forces are undefined (Eq. 27 is unsolvable at every state: S
+has rank 2), so their attribution starts from the printed model with only the
+projection of Eq. 25 repaired (the one change that makes F defined), then applies one
+further correction at a time (``explicit.exact.paper_form``; each corrected term is
+the reference's, as the exact variant's term-by-term agreement shows).
 """
 
 from __future__ import annotations
@@ -90,6 +93,31 @@ def attribute_mci(params: MechanismParams, ref: Batch) -> list[Attribution]:
                            "the whole assembled M replaced by the reference's task-space inertia: the "
                            "error left by the four terms above is structural"))
     return out
+
+
+def attribute_forces(params: MechanismParams, ref: Batch) -> list[Attribution]:
+    """Driving-force error of the printed model (projection repaired) with one
+    correction at a time applied; ``ref`` must be frictionless without a wrench."""
+    from explicit.exact import CORRECTIONS, paper_form
+
+    target = ref["F"]
+    keep = {"projection"}  # without it F does not exist
+    others = [c for c in CORRECTIONS if c not in keep]
+
+    def err(applied: set[str]) -> float:
+        out = paper_form(params, ref.r_A, ref.v_A, ref.vdot_A, revert=tuple(set(others) - applied),
+                         check_workspace=False)
+        return _rel(out["F"], target)
+
+    base = err(set())
+    rows = [Attribution("printed, projection of Eq. 25 repaired", base, 0.0,
+                        "F is undefined as printed (rank-2 S); this is the closest defined variant")]
+    for c in others:
+        e = err({c})
+        rows.append(Attribution(c, e, (base - e) / base, "this correction alone"))
+    e = err(set(others))
+    rows.append(Attribution("all corrections", e, (base - e) / base, "the exact variant"))
+    return rows
 
 
 @dataclass(frozen=True)

@@ -89,7 +89,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
         studies: bool = True, grid_step: float = 0.05) -> dict:
     """Run the whole check and return the JSON document (see the README's schema)."""
-    from compare.attribution import ablations, attribute_mci
+    from compare.attribution import ablations, attribute_forces, attribute_mci
     from pinmodel import ReferenceModel
 
     t_start = time.perf_counter()
@@ -118,6 +118,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         else:
             base, Rf = _take(R, samples), reference_batch(ref, rc, vc, ac, friction=True, decompose=False)
         doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf)]
+        doc["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
         figures: list[Path] = []
         doc["claims"] = []
         if studies:

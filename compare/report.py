@@ -49,6 +49,13 @@ def markdown(doc: dict, figures: list[Path]) -> str:
               _table(["substituted", "M_CI max rel err", "error removed", "note"],
                      [[a["substituted"], a["max_rel_err"], a["removed_fraction"], a["note"]]
                       for a in doc["attribution"]]), ""]
+    if doc.get("attribution_F"):
+        s += ["## Attribution of the published driving-force error", "",
+              "The printed Eq. 27 has no solution (rank-2 S); starting from the printed model with the "
+              "projection of Eq. 25 repaired, one correction at a time (Eq. 31 circle, friction off).", "",
+              _table(["applied", "F max rel err", "error removed", "note"],
+                     [[a["substituted"], a["max_rel_err"], a["removed_fraction"], a["note"]]
+                      for a in doc["attribution_F"]]), ""]
     if doc.get("ablations"):
         s += ["## Ablations (reference)", "",
               _table(["ingredient", "max rel change of F", "max rel change of M_CI"],

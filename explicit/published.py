@@ -301,7 +301,7 @@ def _kinematics(p: MechanismParams, ps: Pose, v: np.ndarray) -> _Kin:
     J = e - _row(e, ax @ Jw)
     # Eq. 6: ldot4 = J4 v_A, J4 = e4^T
     J_4 = e4.copy()
-    # centroid Jacobians, signs as printed
+    # centroid Jacobians J_Cri, J_Cui, J_Cr4 (Eq. 5 and spec section 5), signs as printed
     J_Cri = _outer(e, J) + (p.l_r1 - L)[..., None, None] * (ex @ J_wi)
     J_Cui = p.l_u2 * (ex @ J_wi)
     J_Cr4 = _outer(e4, J_4) - (1.0 - c / l4)[:, None, None] * P4
@@ -317,7 +317,7 @@ def _kinematics(p: MechanismParams, ps: Pose, v: np.ndarray) -> _Kin:
     Ldot_exact = _dot(e, v[:, None, :] + adot)
     edot = (v[:, None, :] + adot - Ldot_exact[..., None] * e) / L[..., None]
 
-    # chain rule on the printed expressions
+    # Jdot terms (Eq. 6): chain rule on the printed expressions of Eqs. 3-5
     Jdot_w = skew(e4dot) / l4_ - e4x * (l4dot / l4**2)[:, None, None]
     Jdw = Jdot_w[:, None]
     Jdot = edot - _row(edot, ax @ Jw) - _row(e, skew(adot) @ Jw) - _row(e, ax @ Jdw)
@@ -631,7 +631,7 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
     vl = v[:, None, :]
 
     # ---- per UPS leg, Eqs. 22-24
-    I_i = R_leg @ (p.inertia("I_l") + p.inertia("I_u")) @ _T(R_leg)  # ^B I_li + ^B I_ui
+    I_i = R_leg @ (p.inertia("I_l") + p.inertia("I_u")) @ _T(R_leg)  # ^B I_li + ^B I_ui (Eqs. 21-23)
     K = (L - p.l_r1) ** 2 * p.m_l + p.l_u2**2 * p.m_u  # K_i (Eq. 23)
     K_ = K[..., None, None]
     exJwi = ex @ k.J_wi
@@ -640,14 +640,14 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
     M_i = p.m_l * _outer(e, k.J) - (I_i @ exJwi + K_ * exJwi) / L_
     Jwiv = k.omega_i  # J_wi v_A
     Jiv = k.Ldot  # J_i v_A
-    # C_i = -[m_l (l_i-l_r1) e_i v^T J_wi^T J_wi - m_l e_i Jdot_i - (1/l_i){I_i e_i_cross Jdot_wi
+    # C_i (Eq. 24, from 22-23) = -[m_l (l_i-l_r1) e_i v^T J_wi^T J_wi - m_l e_i Jdot_i - (1/l_i){I_i e_i_cross Jdot_wi
     #        + K_i e_i_cross Jdot_wi + (J_wi v) e_i^T I_i J_wi + 2 (l_i-l_r1) m_l (J_i v) e_i_cross J_wi}]
     brace = (I_i @ exJdwi + K_ * exJdwi + _outer(Jwiv, e) @ I_i @ k.J_wi
              + (2.0 * (L - p.l_r1) * p.m_l * Jiv)[..., None, None] * exJwi)
     C_i = -(p.m_l * (L - p.l_r1)[..., None, None] * _outer(e, _mv(_T(k.J_wi), Jwiv))
             - p.m_l * _outer(e, k.Jdot) - brace / L_)
     C_i_v = _mv(C_i, vl)
-    # G_i = -(1/l_i)[l_u2 m_u - (l_i - l_r1) m_l] e_i_cross^2 g - m_l e_i e_i^T g
+    # G_i (Eq. 24, from 22-23) = -(1/l_i)[l_u2 m_u - (l_i - l_r1) m_l] e_i_cross^2 g - m_l e_i e_i^T g
     G_i = (-((p.l_u2 * p.m_u - (L - p.l_r1) * p.m_l) / L)[..., None] * _mv(ex2, g)
            - p.m_l * e * _dot(e, g)[..., None])
 
@@ -655,7 +655,7 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
     R = ps.R
     I_p = R @ (p.inertia("I_m") + p.inertia("I_c")) @ _T(R)  # ^B I_m + ^B I_c (Eq. 25)
     l4 = ps.l4
-    lc2 = l4 - p.l_m - p.l_c1  # l_c2: UP-leg centroid to B
+    lc2 = l4 - p.l_m - p.l_c1  # l_c2: UP-leg centroid to B (Eqs. 10, 25)
     # Eq. 25: M_m = e4_cross I_p J_w + (l4 - l_m) m e4_cross^2 + l_c2 m_c e4_cross^2 J_Cr4
     M_m = (e4x @ I_p @ k.J_w + ((l4 - p.l_m) * p.m)[:, None, None] * e4x2
            + (lc2 * p.m_c)[:, None, None] * (e4x2 @ k.J_Cr4))
@@ -677,7 +677,7 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
     C = C_m + np.einsum("nijk,nikl->njl", P, C_i) + S @ M_s @ k.Jdot
     C_v = _mv(C, v)
     G = G_m + np.einsum("nijk,nik->nj", P, G_i)  # Eq. 26
-    E = E_m
+    E = E_m  # Eq. 26
     Lddot = _mv(k.J, vd) + _mv(k.Jdot, v)
 
     S_rank, S_cond, _ = numerical_rank(S)

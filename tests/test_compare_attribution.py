@@ -34,3 +34,12 @@ def test_rotor_inertia_ablation_shifts_mci_by_exactly_m_s(params, circle):
     assert rotor.max_rel_change_M_CI == pytest.approx(expected, rel=1e-9)
     gravity = next(x for name, x in rows.items() if name.startswith("gravity"))
     assert gravity.max_rel_change_M_CI == 0.0 and gravity.max_rel_change_F > 0.1
+
+
+def test_force_attribution_ends_at_the_reference(params, circle):
+    from compare.attribution import attribute_forces
+
+    rows = attribute_forces(params, circle[3])
+    assert rows[0].max_rel_err > 0.1  # the printed model, projection repaired, is far off
+    assert rows[-1].max_rel_err < 1e-12  # every correction applied: the reference's F
+    assert all(np.isfinite(r.max_rel_err) for r in rows)

@@ -124,6 +124,9 @@ class Dynamics:
             self._rows.append(np.arange(start, start + len(axes)))
             start += len(axes)
         self._constraint_models = None
+        full = all(len(ax) == (3 if c.type == "point" else 6) for c, _, _, ax in m.closure_frames)
+        # Pinocchio would enforce the rows a closure file drops, which need not be redundant
+        self.forward_route = "pinocchio" if full else "kkt"
         # Joint reactions are linear in the applied forces: the wrench a joint transmits is
         # the tree's (no external forces) minus every applied force in the subtree below it.
         # Applications: closure k on link1 (+), on link2 (-), then the reference wrench.
@@ -338,6 +341,11 @@ class Dynamics:
         """Tree accelerations qddot under actuator forces ``F``, by Pinocchio's
         constrained dynamics (``pinocchio.constraintDynamics``, proximal KKT solve).
 
+        Pinocchio's constraints have no row selection: a closure that keeps only some
+        of its axes (e.g. a planar 6D weld) is solved instead by the KKT system
+        [M J_c^T; J_c 0] [qddot; -lambda] = [tau - c - g; -Jdot_c qdot] with the
+        selected rows (and said so by ``self.forward_route``).
+
         ``tau_extra`` (nv,) adds generalised forces (e.g. friction from an inverse
         solve); ``wrench`` (6,) the external wrench at the reference point.
         """
@@ -351,16 +359,32 @@ class Dynamics:
             pin.computeJointJacobians(model, data, st.q)
             pin.updateFramePlacements(model, data)
             tau += pin.getFrameJacobian(model, data, m.ref.frame_id, LWA).T @ _vec("wrench", wrench, 6)
-        cms, cds = self._constraints()
         g_saved = model.gravity.linear.copy()
         if not gravity:
             model.gravity.linear = np.zeros(3)
         try:
+            if self.forward_route == "kkt":
+                return self._forward_kkt(st, tau)
+            cms, cds = self._constraints()
             pin.initConstraintDynamics(model, data, cms, cds)
             prox = pin.ProximalSettings(1e-14, 1e-10, 50)
             return pin.constraintDynamics(model, data, st.q, st.qdot, tau, cms, cds, prox).copy()
         finally:
             model.gravity.linear = g_saved
+
+    def _forward_kkt(self, st: ClosedLoopState, tau: np.ndarray) -> np.ndarray:
+        model, data, m = self.m.model, self.m.data, self.m
+        from pinmodel.kinematics import _drift
+
+        M = self.mass_matrix(st.q)
+        nle = pin.rnea(model, data, st.q, st.qdot, np.zeros(self.nv))
+        pin.computeJointJacobians(model, data, st.q)
+        pin.updateFramePlacements(model, data)
+        Jc = self.constraint_jacobian()
+        drift = _drift(m, st.q, st.qdot)[: m.nc]
+        K = np.block([[M, Jc.T], [Jc, np.zeros((m.nc, m.nc))]])
+        sol = np.linalg.solve(K, np.concatenate([tau - nle, -drift]))
+        return sol[: self.nv]
 
     def task_acceleration(self, st: ClosedLoopState, qddot: np.ndarray) -> np.ndarray:
         """Task accelerations xddot = J_t qddot + Jdot_t qdot for tree accelerations qddot."""

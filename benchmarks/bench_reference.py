@@ -12,16 +12,8 @@ import time
 
 import numpy as np
 
+from compare.studies import circle_states
 from pinmodel import ReferenceModel
-
-
-def circle(n: int):
-    w = 0.4 * np.pi
-    t = np.arange(n) * 5.0 / n
-    r = np.stack([0.3 * np.cos(w * t), 0.3 * np.sin(w * t), np.full(n, 1.3)], 1)
-    v = np.stack([-0.3 * w * np.sin(w * t), 0.3 * w * np.cos(w * t), np.zeros(n)], 1)
-    a = np.stack([-(w**2) * r[:, 0], -(w**2) * r[:, 1], np.zeros(n)], 1)
-    return r, v, a
 
 
 def main(argv=None) -> int:
@@ -30,7 +22,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     ref = ReferenceModel.default()
-    r, v, a = circle(args.samples)
+    _, r, v, a = circle_states(args.samples)
     best = {"state": np.inf, "inverse": np.inf, "reduced": np.inf, "total": np.inf}
     for _ in range(args.repeat):
         tt = {"state": 0.0, "inverse": 0.0, "reduced": 0.0}

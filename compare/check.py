@@ -20,6 +20,7 @@ import numpy as np
 
 from compare.models import evaluate_batch, reference_batch
 from compare.registry import DEFAULT_RTOL, TERMS, compare_batches
+from compare.studies import circle_states
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
 PACKAGES = ("pkm-xval", "pin", "numpy", "yourdfpy", "example-robot-data", "matplotlib", "pyarrow", "rich")
@@ -34,16 +35,6 @@ def versions() -> dict[str, str]:
         except importlib.metadata.PackageNotFoundError:
             out[name] = "not installed"
     return out
-
-
-def circle_states(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (31): X = 0.3 cos(0.4 pi t), Y = 0.3 sin(0.4 pi t), Z = 1.3 m, t in [0, 5) s."""
-    w = 0.4 * np.pi
-    t = np.arange(n) * 5.0 / n
-    r = np.stack([0.3 * np.cos(w * t), 0.3 * np.sin(w * t), np.full(n, 1.3)], 1)
-    v = np.stack([-0.3 * w * np.sin(w * t), 0.3 * w * np.cos(w * t), np.zeros(n)], 1)
-    a = np.stack([-(w**2) * r[:, 0], -(w**2) * r[:, 1], np.zeros(n)], 1)
-    return t, r, v, a
 
 
 def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from compare.attribution import ablations, attribute_mci
-from compare.check import circle_states
 from compare.models import reference_batch
+from compare.studies import circle_states
 from explicit.published import evaluate_published
 
 

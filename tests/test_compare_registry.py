@@ -5,9 +5,10 @@ import copy
 import numpy as np
 import pytest
 
-from compare.check import circle_states, random_states
+from compare.check import random_states
 from compare.models import Batch, evaluate_batch, reference_batch
 from compare.registry import TERM_BY_NAME, TERMS, compare_batches, compare_term
+from compare.studies import circle_states
 
 
 @pytest.fixture(scope="module")

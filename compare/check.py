@@ -42,11 +42,11 @@ def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np
     accelerations up to 2 m/s^2 per component: states with vertical motion, which the
     planar circle never exercises."""
     from explicit.geometry import pose
-    from urdf.errors import PoseError
+    from urdf.errors import PoseError, WorkspaceError
 
     rng = np.random.default_rng(seed)
     keep = []
-    while len(keep) < n:
+    for _ in range(50):  # bounded: a mechanism whose workspace misses the box must not hang
         cand = rng.uniform([-0.35, -0.35, 1.1], [0.35, 0.35, 1.55], size=(4 * n, 3))
         for c in cand:
             try:
@@ -56,6 +56,11 @@ def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np
             keep.append(c)
             if len(keep) == n:
                 break
+        if len(keep) == n:
+            break
+    else:
+        raise WorkspaceError("random states", "workspace points found in the box X, Y in [-0.35, 0.35] m, "
+                             "Z in [1.1, 1.55] m", len(keep), (n, n))
     r = np.array(keep)
     return r, rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-2.0, 2.0, (n, 3))
 

@@ -61,3 +61,11 @@ def test_usage_error_exits_2(capsys):
 def test_urdf_command_writes_both_files(tmp_path, capsys):
     assert main(["urdf", "--out", str(tmp_path)]) == 0
     assert (tmp_path / URDF_NAME).is_file() and (tmp_path / CLOSURE_NAME).is_file()
+
+
+def test_check_on_a_mechanism_without_the_papers_workspace_exits_2(tmp_path, params, capsys):
+    f = tmp_path / "narrow.toml"
+    f.write_text(params.replace(l_min=1.76, l_max=1.77).to_toml())
+    assert main(["check", "--params", str(f), "--out", str(tmp_path / "r"), "--samples", "10", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "outside the valid range" in err and "Traceback" not in err

@@ -110,9 +110,9 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         doc["attribution"] = [x.to_dict() for x in attribute_mci(params, R)]
         # ablations on the circle: one friction-off and one friction-on reference, one reused from R
         if friction:
-            Rf, base = _take(R, samples), reference_batch(ref, rc, vc, ac, decompose=False)
+            Rf, base = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, decompose=False)
         else:
-            base, Rf = _take(R, samples), reference_batch(ref, rc, vc, ac, friction=True, decompose=False)
+            base, Rf = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False)
         doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf)]
         doc["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
         figures: list[Path] = []
@@ -142,13 +142,6 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
 
         write_reports(doc, out_dir if out_dir is not None else json_path.parent, figures, json_path)
     return doc
-
-
-def _take(b, k: int):
-    from compare.models import Batch
-
-    return Batch(b.model, b.r_A[:k], b.v_A[:k], b.vdot_A[:k], {key: x[:k] for key, x in b.values.items()},
-                 {key: m[:k] for key, m in b.defined.items()}, b.diagnostics)
 
 
 def print_summary(doc: dict, file=sys.stdout) -> None:

@@ -33,6 +33,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from urdf.errors import PkmXvalError
+
 __all__ = ["CLAIM_IDS", "CLAIM_TEXT", "Claim", "evaluate_claims", "spearman", "sinusoid_r2"]
 
 CLAIM_TEXT = {
@@ -204,7 +206,7 @@ def _c_lambda(S, model):
 
 def _c_mean(S, model):
     cid = "mean_mci_0405"
-    b = _models_on_plane(S, 1.3).get(model)
+    b = S.plane_batch(1.3, model) if model in S.models else None
     mci, m = _defined(b, "MCI")
     if mci is None or not m.any():
         return _undefined(cid, model, "MCI undefined on the plane Z = 1.3 m")
@@ -219,11 +221,6 @@ def _c_mean(S, model):
                  f"per-leg plane means {_legs(per_leg)} ({int(m.sum())} grid points, step {S.grid_step} m)",
                  model, {"mean": mean, "map_min": lo, "map_max": hi, "per_leg_mean": per_leg,
                          "n": int(m.sum())})
-
-
-def _models_on_plane(S, z):
-    z0 = min(S.plane_batches, key=lambda k: abs(k - z))
-    return S.plane_batches[z0]
 
 
 def _c_mirror(S, model):
@@ -261,6 +258,8 @@ def _c_mirror(S, model):
 
 def _mirror_other_convention(S):
     """Mirror check of the exact model under the other U-joint axis convention (cheap)."""
+    if S.params is None:
+        return None
     try:
         import warnings
 
@@ -277,7 +276,7 @@ def _mirror_other_convention(S):
         mci = exact_batch(q, g.r)["MCI"]
         ia, ib = np.array(pairs).T
         return other, float(np.max(np.abs(mci[ia, 1] - mci[ib, 2])))
-    except Exception:  # noqa: BLE001 - a diagnostic only
+    except PkmXvalError:  # a diagnostic only
         return None
 
 
@@ -403,7 +402,7 @@ def _circle_arrays(S, model, keys):
         m &= mk
     if not m.any():
         return None, None
-    return {k: v[m] for k, v in out.items()} | {"t": S.t[m], "n": int(m.sum())}, None
+    return {k: v[m] for k, v in out.items()} | {"t": S.t[m], "n": int(m.sum()), "mask": m}, None
 
 
 def _f_undefined_note(S, model):
@@ -413,13 +412,13 @@ def _f_undefined_note(S, model):
             "Eq. 27 cannot be solved for tau)" + (f"; diagnostics: {diag}" if diag else ""))
 
 
-def _dynamic_part(S, model, F):
-    """F minus its static (rest) value on the circle, from the exact model (diagnostic)."""
-    try:
-        from compare.models import exact_batch
+def _dynamic_part(S, F, mask):
+    """F minus its static (rest) value at the circle states ``mask``, from the exact model."""
+    from compare.models import exact_batch
 
-        return F - exact_batch(S.params, S.circle_r)["F"]
-    except Exception:  # noqa: BLE001 - a diagnostic only
+    try:
+        return F - exact_batch(S.params, S.circle_r[mask])["F"]
+    except PkmXvalError:  # a diagnostic only: a pose the exact model rejects drops it
         return None
 
 
@@ -443,7 +442,7 @@ def _c_force(S, model):
     if not holds and all(r >= SINE_R2_MIN for r in r2) and all(c >= CORR_THRESHOLD for c in cFL) \
             and all(c <= -CORR_THRESHOLD for c in cFA):
         note += "; with the opposite sign convention (F_i > 0 pulling) the correlation rule would hold"
-    dyn = _dynamic_part(S, model, F) if S.params is not None else None
+    dyn = _dynamic_part(S, F, arrs["mask"]) if S.params is not None else None
     data = {"corr_F_L": cFL, "corr_F_Lddot": cFA, "sine_R2": r2, "n": arrs["n"]}
     if dyn is not None:
         stat = F - dyn

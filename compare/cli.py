@@ -160,6 +160,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except Exception as exc:  # noqa: BLE001 - a defect of ours: one line, not a traceback
+        print(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {exc} "
+              "(a bug in pkm-xval; please report it with the command line)", file=sys.stderr)
+        return EXIT_FAIL
 
 
 if __name__ == "__main__":  # pragma: no cover

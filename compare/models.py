@@ -54,6 +54,12 @@ class Batch:
         """(N,) True where ``key`` is defined."""
         return self.defined.get(key, np.ones(self.n, bool))
 
+    def take(self, idx) -> Batch:
+        """The batch restricted to states ``idx`` (index array or slice)."""
+        return Batch(self.model, self.r_A[idx], self.v_A[idx], self.vdot_A[idx],
+                     {k: v[idx] for k, v in self.values.items()},
+                     {k: np.asarray(m)[idx] for k, m in self.defined.items()}, list(self.diagnostics))
+
 
 def as_states(r_A, v_A=None, vdot_A=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Validate (N, 3) state arrays (zeros for missing rates)."""

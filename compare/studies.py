@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from compare.models import MODELS, Batch, exact_batch, published_batch, reference_batch
-from explicit.geometry import pose, workspace_values
+from explicit.geometry import pose, workspace_mask
 from urdf.errors import InputShapeError, PoseError
 from urdf.params import MechanismParams
 
@@ -89,12 +89,7 @@ def circle_states(n: int = 500) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
 def in_workspace(params: MechanismParams, r: np.ndarray) -> np.ndarray:
     """(N,) bool: pose r (N, 3) satisfies every limit of Eq. (34) (numpy, no Pinocchio)."""
     r = np.asarray(r, float)
-    ps = pose(params, r, check_workspace=False)
-    w = workspace_values(params, ps)
-    ok = (w["stroke"] >= params.l_min) & (w["stroke"] <= params.l_max)
-    ok &= w["alpha_A"] <= params.alpha_A_max
-    ok &= w["beta_B"] <= params.beta_B_max
-    return np.all(ok, axis=1) & (r[:, 2] > 0)
+    return workspace_mask(params, pose(params, r, check_workspace=False)) & (r[:, 2] > 0)
 
 
 def _default_params(params):
@@ -254,11 +249,13 @@ def _reference_robust(ref, r, v, a, *, friction, progress, chunk=64):
     for s0 in range(0, n, chunk):
         sl = slice(s0, min(n, s0 + chunk))
         try:
-            parts.append(reference_batch(ref, r[sl], v[sl], a[sl], friction=friction, decompose=False,
-                                         progress=progress))
-            continue
+            parts.append(reference_batch(ref, r[sl], v[sl], a[sl], friction=friction, decompose=False))
         except PoseError:
             pass
+        else:  # counted only once the chunk succeeded: the fallback below counts its own states
+            if progress is not None:
+                progress(sl.stop - sl.start)
+            continue
         for k in range(sl.start, sl.stop):  # fall back to one state at a time
             try:
                 parts.append(reference_batch(ref, r[k:k + 1], v[k:k + 1], a[k:k + 1], friction=friction,
@@ -389,7 +386,7 @@ def run_studies(params: MechanismParams, ref=None, *, n_circle: int = 500,
         g = g.restrict(ok_orig)
         # back to the grid's row-major order: batch rows follow order[ok]
         idx = np.argsort(order[ok], kind="stable")
-        bt = {m: _take(b, idx) for m, b in bt.items()}
+        bt = {m: b.take(idx) for m, b in bt.items()}
         planes[z] = g
         plane_batches[z] = bt
     timings["planes"] = time.perf_counter() - t0
@@ -414,8 +411,3 @@ def run_studies(params: MechanismParams, ref=None, *, n_circle: int = 500,
                    skipped=skipped, timings=timings, n_reference=n_ref)
 
 
-def _take(b: Batch, idx: np.ndarray) -> Batch:
-    """Rows ``idx`` of a Batch."""
-    values = {k: v[idx] for k, v in b.values.items()}
-    defined = {k: np.asarray(m)[idx] for k, m in b.defined.items()}
-    return Batch(b.model, b.r_A[idx], b.v_A[idx], b.vdot_A[idx], values, defined, list(b.diagnostics))

@@ -219,6 +219,23 @@ def workspace_values(params: MechanismParams, ps: Pose) -> dict[str, np.ndarray]
     return {"stroke": ps.L, "alpha_A": np.arccos(cos_a), "beta_B": np.arccos(cos_b)}
 
 
+def _limits(p: MechanismParams):
+    return (
+        ("stroke", "stroke l_i [m]", (p.l_min, p.l_max)),
+        ("alpha_A", "spherical-joint angle alpha_A [rad]", (0.0, p.alpha_A_max)),
+        ("beta_B", "universal-joint angle beta_B [rad]", (0.0, p.beta_B_max)),
+    )
+
+
+def workspace_mask(params: MechanismParams, ps: Pose) -> np.ndarray:
+    """(N,) bool: state satisfies every limit of Eq. (34) (the rule of :func:`check_workspace`)."""
+    vals = workspace_values(params, ps)
+    ok = np.ones(ps.n, bool)
+    for key, _, (lo, hi) in _limits(params):
+        ok &= np.all((vals[key] >= lo) & (vals[key] <= hi), axis=1)
+    return ok
+
+
 def check_workspace(params: MechanismParams, ps: Pose) -> None:
     """Raise :class:`WorkspaceError` at the first state and leg violating Eq. (34).
 
@@ -227,14 +244,8 @@ def check_workspace(params: MechanismParams, ps: Pose) -> None:
     angle <= beta_B_max (``"universal-joint angle beta_B"``, rad). The error's
     ``element`` is the leg name ("L1".."L3"); ``state_index`` the offending state.
     """
-    p = params
-    vals = workspace_values(p, ps)
-    checks = (
-        ("stroke", "stroke l_i [m]", (p.l_min, p.l_max)),
-        ("alpha_A", "spherical-joint angle alpha_A [rad]", (0.0, p.alpha_A_max)),
-        ("beta_B", "universal-joint angle beta_B [rad]", (0.0, p.beta_B_max)),
-    )
-    for key, label, (lo, hi) in checks:
+    vals = workspace_values(params, ps)
+    for key, label, (lo, hi) in _limits(params):
         v = vals[key]
         bad = (v < lo) | (v > hi)
         if np.any(bad):

@@ -186,19 +186,20 @@ def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = F
         pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
     if m.cone_frames.size:
-        R1 = np.array([data.oMf[f].rotation for f in m.cone_frames[:, 0].tolist()])
-        R2 = np.array([data.oMf[f].rotation for f in m.cone_frames[:, 1].tolist()])
-        a1 = np.einsum("kij,kj->ki", R1, m.cone_axes[:, 0])
-        a2 = np.einsum("kij,kj->ki", R2, m.cone_axes[:, 1])
-        ang = np.arccos(np.clip(np.einsum("ki,ki->k", a1, a2), -1.0, 1.0))
-        bad = np.flatnonzero(ang > m.cone_max)
+        # each frame's rotation once (frames are shared between limits); compare cosines
+        R = np.array([data.oMf[f].rotation for f in m.cone_unique])
+        a1 = np.einsum("kij,kj->ki", R[m.cone_index[:, 0]], m.cone_axes[:, 0])
+        a2 = np.einsum("kij,kj->ki", R[m.cone_index[:, 1]], m.cone_axes[:, 1])
+        cos = np.einsum("ki,ki->k", a1, a2)
+        bad = np.flatnonzero(cos < m.cone_cos_max)
         if len(bad):
             k = int(bad[0])
-            raise WorkspaceError(m.cone_limits[k].name, "angle (rad)", ang[k], (0.0, m.cone_max[k]))
+            ang = math.acos(max(-1.0, min(1.0, float(cos[k]))))
+            raise WorkspaceError(m.cone_limits[k].name, "angle (rad)", ang, (0.0, m.cone_max[k]))
     for lim, iv in m.joint_limits:
         if not lim.min <= q[iv] <= lim.max:
             raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max))
-    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    lo, hi = m.q_lower, m.q_upper
     bad = np.flatnonzero((q < lo) | (q > hi))
     if len(bad):
         k = int(bad[0])

@@ -103,6 +103,11 @@ class ClosedLoopModel:
         axes = np.array([[lim.axis1, lim.axis2] for lim in self.cone_limits], dtype=float).reshape(-1, 2, 3)
         self.cone_axes = axes / np.linalg.norm(axes, axis=2, keepdims=True) if len(axes) else axes
         self.cone_max = np.array([lim.max for lim in self.cone_limits])
+        self.cone_cos_max = np.cos(self.cone_max)
+        self.cone_unique = sorted(set(self.cone_frames.ravel().tolist()))
+        self.cone_index = np.searchsorted(self.cone_unique, self.cone_frames)
+        self.q_lower = model.lowerPositionLimit.copy()
+        self.q_upper = model.upperPositionLimit.copy()
         for el in spec.friction:  # fail at load time, not at the first friction solve
             for j in el.joints:
                 self.v_index(j, f"friction element {el.name!r}")

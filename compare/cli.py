@@ -16,11 +16,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from compare.check import build_check_parser, run_check
-from compare.dataset import build_dataset_parser, run_dataset
+from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity")
 
 
 def _load_params(path: str | None):
@@ -104,7 +105,8 @@ def _cmd_inverse(args) -> int:
 # ------------------------------------------------------------------ parser
 def build_parser() -> argparse.ArgumentParser:
     """The ``pkm-xval`` argument parser (testable without running anything)."""
-    parser = argparse.ArgumentParser(
+    # _Parser raises instead of printing the usage text: main() prints one line
+    parser = _Parser(
         prog="pkm-xval",
         description="Cross-validate explicit dynamic models of the 3UPS/UP parallel manipulator "
         "against an exact Pinocchio loop-closure reference.",
@@ -147,7 +149,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
+    except _ArgumentError as exc:
+        words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+        cmd = f" {words[0]}" if words and words[0] in _COMMANDS else ""
+        print(f"pkm-xval{cmd}: error: {exc} (see pkm-xval{cmd} --help)", file=sys.stderr)
+        return EXIT_USAGE
+    except SystemExit as exc:  # --help and --version exit 0
         return int(exc.code or 0)
     try:
         return int(args.func(args))

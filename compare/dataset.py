@@ -4,14 +4,15 @@ Every row is one state (r_A, v_A, vdot_A) of the platform point A in the base fr
 {B} (SI units) with the exact reference outputs of :class:`pinmodel.ReferenceModel`
 (leg kinematics, driving forces, joint-space inertia M_CI, coupling index MCI and
 the joint reaction forces) and, on request, the same outputs of the explicit models
-(``explicit.exact``, ``explicit.published``). Column list, units, metadata and the
-checksum definition: ``docs/datasets.md`` (and :data:`COLUMN_DOCS`).
+(``explicit.exact``, ``explicit.published``, through :func:`compare.models.evaluate_batch`).
+Column list, units, metadata and the checksum definition: ``docs/datasets.md`` (and
+:data:`COLUMN_DOCS`).
 
 Sampling (exactly one of):
 
 - ``--trajectory circle``: Eq. (31), X = 0.3 cos(0.4 pi t), Y = 0.3 sin(0.4 pi t),
   Z = 1.3 m, ``--samples N`` instants t_k = 5 k / N s (k = 0..N-1, one period, 5 s
-  excluded), v and a analytic.
+  excluded), v and a analytic (:func:`compare.studies.circle_states`).
 - ``--grid``: points of the planes ``--planes`` (default Z = 1.3 m) or of the 3-D box
   (``--z-step``), X/Y (and Z) from ``--box`` with spacing ``--step``; poses that
   violate Eq. (34) (or cannot be assembled) are skipped. v = a = 0 unless
@@ -24,7 +25,9 @@ indices. Each finished chunk is written to its own part file in the work directo
 ``<out>.work`` (temporary name, fsync, atomic rename); when every chunk is done the
 parts are streamed into ``<out>`` (again temp + rename) and the work directory is
 removed. A run that is killed resumes from the finished parts when started again
-with the same arguments (a different argument set is refused). Chunks run in this
+with the same arguments (a different argument set is refused). A run first takes the
+lock ``<out>.work/lock`` (O_CREAT | O_EXCL; a dead process's lock is taken over) and
+only then deletes temporary files, and only those of dead processes. Chunks run in this
 process, in ``--workers`` local processes (each builds its own ReferenceModel once)
 or on a Dask cluster (``--scheduler``). The output does not depend on how it was
 run: random draws are seeded per chunk (``SeedSequence(seed, spawn_key=(chunk,))``).
@@ -38,33 +41,36 @@ import dataclasses
 import glob
 import hashlib
 import importlib
-import inspect
 import json
 import math
 import os
+import re
 import shutil
 import socket
 import sys
 import threading
+import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from compare.models import evaluate_batch
+from compare.studies import CIRCLE_Z, circle_states
 from urdf.errors import PkmXvalError, PoseError
 from urdf.params import MechanismParams, default_params, load_params
 
 FORMAT = "pkm-xval-dataset/1"
-CHECKSUM_ALGORITHM = "sha256-columns-v1"
+CHECKSUM_ALGORITHM = "sha256-columns-v2"
+CHECKSUM_METADATA_KEYS = ("parameters", "run", "conventions")  # metadata covered by the checksum
 DEFAULT_CHUNK = 2000
 KNOWN_MODELS = ("exact", "published")
-CIRCLE_PERIOD = 5.0  # s, Eq. (31): omega = 0.4 pi rad/s
-CIRCLE_RADIUS = 0.3  # m
-CIRCLE_Z = 1.3  # m
-CIRCLE_OMEGA = 0.4 * math.pi  # rad/s
+MAX_SAMPLE_INDICES = 50_000_000  # grid points / random rows of one file
+MAX_TRAJECTORY_SAMPLES = 1_000_000  # circle instants (each process holds all of them: 80 bytes each)
 DEFAULT_BOX = (-1.0, 1.0, -1.0, 1.0, 0.9, 1.8)  # m: encloses the whole workspace of the default
 DEFAULT_STEP = 0.02  # m
 DEFAULT_V_RANGE = (-0.5, 0.5)  # m/s, per component (random sampling)
@@ -74,8 +80,8 @@ _CANONICAL_NAN = np.frombuffer(np.array([0x7FF8000000000000], dtype="<u8").tobyt
 
 __all__ = [
     "CHECKSUM_ALGORITHM", "COLUMN_DOCS", "DatasetError", "FORMAT", "Sampling", "build_dataset_parser",
-    "column_names", "compute_chunk", "config_from_args", "content_checksum", "dataset_main",
-    "generate", "read_metadata", "run_dataset", "verify_file",
+    "canonical_json", "circle", "column_names", "compute_chunk", "config_from_args", "content_checksum",
+    "dataset_main", "generate", "read_metadata", "run_dataset", "verify_file",
 ]
 
 
@@ -169,30 +175,43 @@ class Sampling:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
     def describe(self) -> dict[str, Any]:
-        """The fields that matter for this mode (file metadata)."""
+        """The fields that determine the rows of this mode (file metadata and resume identity);
+        the seed of a grid only with a velocity or acceleration range."""
         keep = {"trajectory": ("mode", "trajectory", "samples"),
-                "grid": ("mode", "planes", "box", "step", "z_step", "seed", "v_range", "a_range"),
+                "grid": ("mode", "planes", "box", "step", "z_step", "v_range", "a_range"),
                 "random": ("mode", "n_random", "box", "seed", "v_range", "a_range")}[self.mode]
+        if self.mode == "grid" and (self.v_range is not None or self.a_range is not None):
+            keep += ("seed",)
         return {k: v for k, v in self.to_dict().items() if k in keep}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Sampling:
         return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
 
-    # ---------------------------------------------------------- grid axes
+    # ---------------------------------------------------------- grid (arithmetic, nothing allocated)
     @staticmethod
-    def _axis(lo: float, hi: float, step: float) -> np.ndarray:
-        n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-        return lo + step * np.arange(n)
+    def _axis_len(lo: float, hi: float, step: float, option: str, axis: str) -> int:
+        q = (hi - lo) / step
+        if not (math.isfinite(q) and q < MAX_SAMPLE_INDICES):
+            raise DatasetError(f"--grid: {option} {step:g} gives more than {MAX_SAMPLE_INDICES} points along "
+                               f"{axis} ({lo:g}..{hi:g} m); increase {option}")
+        return int(math.floor(q + 1e-9)) + 1
 
-    def grid_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def grid_shape(self) -> tuple[int, int, int]:
+        """(nz, ny, nx) of the grid; sample = (iz * ny + iy) * nx + ix."""
         x0, x1, y0, y1, z0, z1 = self.box
-        xs, ys = self._axis(x0, x1, self.step), self._axis(y0, y1, self.step)
-        if self.planes is not None:
-            zs = np.asarray(self.planes, dtype=float)
-        else:
-            zs = self._axis(z0, z1, self.z_step)
-        return xs, ys, zs
+        nx = self._axis_len(x0, x1, self.step, "--step", "X")
+        ny = self._axis_len(y0, y1, self.step, "--step", "Y")
+        nz = len(self.planes) if self.planes is not None else self._axis_len(z0, z1, self.z_step, "--z-step", "Z")
+        return nz, ny, nx
+
+    def grid_point(self, k: int) -> np.ndarray:
+        """r_A of grid sample k: X = XMIN + ix DX, Y = YMIN + iy DX, Z = plane iz or ZMIN + iz DZ."""
+        _, ny, nx = self.grid_shape()
+        iz, rem = divmod(k, nx * ny)
+        iy, ix = divmod(rem, nx)
+        z = self.planes[iz] if self.planes is not None else self.box[4] + self.z_step * iz
+        return np.array([self.box[0] + self.step * ix, self.box[2] + self.step * iy, z], dtype=float)
 
     @property
     def n_indices(self) -> int:
@@ -201,20 +220,30 @@ class Sampling:
             return int(self.samples)
         if self.mode == "random":
             return int(self.n_random)
-        xs, ys, zs = self.grid_axes()
-        return len(xs) * len(ys) * len(zs)
+        nz, ny, nx = self.grid_shape()
+        return nz * ny * nx
 
 
-def circle_state(t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (31): r_A, v_A, vdot_A (each (..., 3), SI) on the circle at time(s) t (s)."""
-    t = np.asarray(t, dtype=float)
-    w, R = CIRCLE_OMEGA, CIRCLE_RADIUS
-    c, s = np.cos(w * t), np.sin(w * t)
-    z = np.zeros_like(t)
-    r = np.stack([R * c, R * s, z + CIRCLE_Z], axis=-1)
-    v = np.stack([-R * w * s, R * w * c, z], axis=-1)
-    a = np.stack([-R * w * w * c, -R * w * w * s, z], axis=-1)
-    return r, v, a
+def circle(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (31) at t_k = 5 k / n s, k = 0..n-1: (t, r, v, a) of :func:`compare.studies.circle_states`.
+
+    circle_states needs n >= 2; for n = 1 the only instant is t_0 = 0, which is the first
+    sample of every n, so it is taken from circle_states(2) (no second copy of Eq. 31).
+    """
+    if n >= 2:
+        return circle_states(n)
+    if n == 1:
+        t, r, v, a = circle_states(2)
+        return t[:1], r[:1], v[:1], a[:1]
+    raise DatasetError(f"--samples {n}: must be >= 1")
+
+
+def _circle_cached(n: int):
+    """circle(n), computed once per process (or thread) and trajectory length."""
+    cached = getattr(_LOCAL, "circle", None)
+    if cached is None or cached[0] != n:
+        _LOCAL.circle = (n, circle(n))
+    return _LOCAL.circle[1]
 
 
 def _rng(seed: int, chunk: int) -> np.random.Generator:
@@ -222,21 +251,16 @@ def _rng(seed: int, chunk: int) -> np.random.Generator:
 
 
 def _candidates(s: Sampling, chunk: int, start: int, stop: int) -> Iterator[tuple]:
-    """(sample, t, r, v, a) candidates of one chunk, in order. Random: endless stream."""
+    """(sample, r, v, a) candidates of one chunk, in order. Random: an endless stream whose
+    sample index is None (the chunk loop numbers the accepted rows)."""
     if s.mode == "trajectory":
+        _, r, v, a = _circle_cached(s.samples)
         for k in range(start, stop):
-            t = CIRCLE_PERIOD * k / s.samples
-            r, v, a = circle_state(t)
-            yield k, t, r, v, a
+            yield k, r[k], v[k], a[k]
         return
     if s.mode == "grid":
-        xs, ys, zs = s.grid_axes()
-        nx, ny = len(xs), len(ys)
         rng = _rng(s.seed, chunk) if (s.v_range is not None or s.a_range is not None) else None
         for k in range(start, stop):
-            iz, rem = divmod(k, nx * ny)
-            iy, ix = divmod(rem, nx)
-            r = np.array([xs[ix], ys[iy], zs[iz]])
             v, a = np.zeros(3), np.zeros(3)
             if rng is not None:  # one draw of 6 numbers per grid point, inside or outside the workspace
                 u = rng.random(6)
@@ -244,95 +268,93 @@ def _candidates(s: Sampling, chunk: int, start: int, stop: int) -> Iterator[tupl
                     v = s.v_range[0] + (s.v_range[1] - s.v_range[0]) * u[:3]
                 if s.a_range is not None:
                     a = s.a_range[0] + (s.a_range[1] - s.a_range[0]) * u[3:]
-            yield k, None, r, v, a
+            yield k, s.grid_point(k), v, a
         return
     # random: candidate j draws 9 uniforms (position, velocity, acceleration)
     rng = _rng(s.seed, chunk)
     lo = np.array(s.box[0::2], dtype=float)
     hi = np.array(s.box[1::2], dtype=float)
     vr, ar = s.v_range or DEFAULT_V_RANGE, s.a_range or DEFAULT_A_RANGE
-    k = start
     while True:
         u = rng.random(9)
-        yield (k, None, lo + (hi - lo) * u[:3], vr[0] + (vr[1] - vr[0]) * u[3:6],
+        yield (None, lo + (hi - lo) * u[:3], vr[0] + (vr[1] - vr[0]) * u[3:6],
                ar[0] + (ar[1] - ar[0]) * u[6:])
-        k += 1  # provisional; the chunk loop renumbers accepted rows
 
 
-# =============================================================== explicit models
-_FIELD_CANDIDATES = {  # output group -> (attribute names tried in order, mask names tried in order)
-    "F": (("F",), ("F_defined",)),
-    "Mci": (("M_CI",), ("M_CI_defined",)),
-    "MCI": (("MCI",), ("M_CI_defined",)),
-    "Fa": (("F_a", "F_ai"), ("F_a_defined", "F_defined")),
-    "Fb": (("F_b", "F_bi"), ("F_b_defined", "F_defined")),
-    "Fn": (("F_n", "F_nci"), ("F_n_defined", "F_defined")),
-}
+# =============================================================== outputs of one model
+#: (column group, Batch key / reference attribute, per-state shape)
+_GROUPS = (("F", "F", (3,)), ("Mci", "M_CI", (3, 3)), ("MCI", "MCI", (3,)),
+           ("Fa", "F_a", (3, 3)), ("Fb", "F_b", (3, 3)), ("Fn", "F_n", (3, 3)))
 
 
-def load_model(name: str) -> Callable:
-    """The batched evaluator ``explicit.<name>.evaluate_<name>`` (DatasetError if missing)."""
+def _check_model(name: str) -> None:
+    """Clear error before any work for an unknown or unimportable explicit model."""
     if name not in KNOWN_MODELS:
         raise DatasetError(f"--models: unknown model {name!r}; choose from {', '.join(KNOWN_MODELS)}")
     try:
-        mod = importlib.import_module(f"explicit.{name}")
-    except ImportError as exc:
-        raise DatasetError(f"--models {name}: explicit/{name}.py cannot be imported ({exc})") from exc
-    fn = getattr(mod, f"evaluate_{name}", None)
-    if not callable(fn):
-        raise DatasetError(f"--models {name}: explicit/{name}.py has no function evaluate_{name}")
-    return fn
+        importlib.import_module(f"explicit.{name}")
+    except Exception as exc:  # noqa: BLE001 - ImportError or an error raised while importing it
+        raise DatasetError(f"--models {name}: explicit/{name}.py cannot be imported "
+                           f"({type(exc).__name__}: {exc})") from exc
 
 
-def _call_model(fn: Callable, params, r, v, a, friction: bool):
-    kw = {"friction": friction}
-    with contextlib.suppress(TypeError, ValueError):
-        if "check_workspace" in inspect.signature(fn).parameters:
-            kw["check_workspace"] = False  # the reference already applied Eq. (34)
-    return fn(params, r, v, a, **kw)
-
-
-def _model_groups(res, n: int) -> dict[str, np.ndarray]:
-    """Output groups of one explicit result as (n, 3) / (n, 3, 3) float arrays, NaN = undefined."""
+def _batch_groups(name: str, b, n: int) -> dict[str, np.ndarray]:
+    """Output groups of one :class:`compare.models.Batch`, NaN (null) where ``b.mask`` is False.
+    A missing key or an unexpected shape is a DatasetError, never silently null."""
     out = {}
-    for group, (names, masks) in _FIELD_CANDIDATES.items():
-        shape = (n, 3) if group in ("F", "MCI") else (n, 3, 3)
-        val = next((getattr(res, nm) for nm in names if getattr(res, nm, None) is not None), None)
-        arr = np.full(shape, np.nan)
-        if val is not None:
-            val = np.asarray(val, dtype=float)
-            if val.shape == shape:
-                arr = val.copy()
-        mask = next((getattr(res, mk) for mk in masks if getattr(res, mk, None) is not None), None)
-        if mask is not None:
-            mask = np.asarray(mask, dtype=bool)
-            if mask.shape == (n,):
-                arr[~mask] = np.nan
-            elif mask.shape == shape[:2]:
-                arr[~mask] = np.nan
-        arr[~np.isfinite(arr)] = np.nan
-        out[group] = arr
+    for group, key, shape in _GROUPS:
+        try:
+            val = np.array(b[key], dtype=float)
+            mask = np.asarray(b.mask(key))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DatasetError(f"--models {name}: output {key} missing or not numeric "
+                               f"({type(exc).__name__}: {exc})") from exc
+        if val.shape != (n,) + shape:
+            raise DatasetError(f"--models {name}: output {key} has shape {val.shape}; "
+                               f"expected {(n,) + shape} (one {shape} value per state)")
+        if mask.shape != (n,) or mask.dtype != bool:
+            raise DatasetError(f"--models {name}: mask of {key} has shape {mask.shape} and dtype {mask.dtype}; "
+                               f"expected ({n},) bool")
+        val[~mask] = np.nan
+        out[group] = val
     return out
 
 
-def _evaluate_model(name: str, params, r, v, a, friction: bool) -> dict[str, np.ndarray]:
+def _model_failure(name: str, chunk: int, samples, exc: Exception) -> DatasetError:
+    where = f"sample {samples[0]}" if len(samples) == 1 else f"chunk {chunk}"
+    return DatasetError(f"--models {name}: the explicit model failed at {where} with "
+                        f"{type(exc).__name__}: {exc} (not a pose error of the model: a bug to report)")
+
+
+def _evaluate_model(name: str, params, r, v, a, friction: bool, chunk: int, samples) -> dict[str, np.ndarray]:
+    """One explicit model over the accepted states of a chunk (compare.models.evaluate_batch).
+    A pkm-xval error of the batch (e.g. a pose the model rejects) is retried state by state
+    and only the failing states stay null; any other exception is a DatasetError."""
     n = r.shape[0]
-    empty = {g: np.full((n, 3) if g in ("F", "MCI") else (n, 3, 3), np.nan) for g in _FIELD_CANDIDATES}
+    groups = {g: np.full((n,) + shape, np.nan) for g, _, shape in _GROUPS}
     if n == 0:
-        return empty
-    fn = load_model(name)
+        return groups
     try:
-        return _model_groups(_call_model(fn, params, r, v, a, friction), n)
+        return _batch_groups(name, evaluate_batch(name, params, r, v, a, friction=friction), n)
+    except DatasetError:
+        raise
     except PkmXvalError:
-        pass  # one state failed the whole batch: evaluate row by row, failures stay null
+        pass  # one state failed the whole batch: evaluate state by state, failures stay null
+    except Exception as exc:  # noqa: BLE001 - reported as one line with the model and chunk
+        raise _model_failure(name, chunk, samples, exc) from exc
     for k in range(n):
         try:
-            one = _model_groups(_call_model(fn, params, r[k:k + 1], v[k:k + 1], a[k:k + 1], friction), 1)
+            one = _batch_groups(name, evaluate_batch(name, params, r[k:k + 1], v[k:k + 1], a[k:k + 1],
+                                                     friction=friction), 1)
+        except DatasetError:
+            raise
         except PkmXvalError:
             continue
-        for g in empty:
-            empty[g][k] = one[g][0]
-    return empty
+        except Exception as exc:  # noqa: BLE001
+            raise _model_failure(name, chunk, samples[k:k + 1], exc) from exc
+        for g in groups:
+            groups[g][k] = one[g][0]
+    return groups
 
 
 # =============================================================== chunk computation
@@ -358,12 +380,16 @@ def _reference(params_json: str):
     return _LOCAL.ref[1], _LOCAL.ref[2]
 
 
+NON_FINITE = "NonFiniteReference"  # skip reason: the reference returned NaN or inf
+
+
 def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     """Rows of one chunk. ``job``: params_json, sampling (dict), friction, models, chunk,
     start, stop. Returns {"chunk", "columns": {name: ndarray}, "rows", "skipped": {reason: n}}.
 
-    Poses that raise a PoseError (Eq. 34, assembly, singular) or whose friction fixed
-    point diverges are skipped (trajectory, grid) or redrawn (random) and counted.
+    Poses that raise a PoseError (Eq. 34, assembly, singular), whose friction fixed point
+    diverges or whose reference outputs are not all finite (reason ``NonFiniteReference``)
+    are skipped (trajectory, grid) or redrawn (random) and counted.
     """
     from pinmodel.dynamics import FrictionDivergedError
 
@@ -371,23 +397,24 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     ref, params = _reference(job["params_json"])
     friction, chunk, start, stop = bool(job["friction"]), job["chunk"], job["start"], job["stop"]
     want = stop - start
-    rows: dict[str, list] = {k: [] for k in ("sample", "t", "r", "v", "a", "L", "Ld", "Ldd",
-                                             "F", "Mci", "MCI", "Fa", "Fb", "Fn")}
+    keys = ("r", "v", "a", "L", "Ld", "Ldd") + tuple(g for g, _, _ in _GROUPS)
+    rows: dict[str, list] = {k: [] for k in keys}
+    samples: list[int] = []
     skipped: dict[str, int] = {}
     prev_q = None
     tried = 0
     limit = MAX_REJECT_FACTOR * want + 1000
-    for k, t, r, v, a in _candidates(s, chunk, start, stop):
+    for k, r, v, a in _candidates(s, chunk, start, stop):
         if s.mode == "random":
-            if len(rows["sample"]) == want:
+            if len(samples) == want:
                 break
             tried += 1
-            if tried > limit or (tried > 2000 and not rows["sample"]):
+            if tried > limit or (tried > 2000 and not samples):
                 raise DatasetError(
-                    f"random sampling: only {len(rows['sample'])} of {want} poses of chunk {chunk} "
+                    f"random sampling: only {len(samples)} of {want} poses of chunk {chunk} "
                     f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "
                     "the workspace of Eq. (34)")
-            k = start + len(rows["sample"])
+            k = start + len(samples)
         try:
             st = ref.state(r, v, a, q_guess=prev_q)
             out = ref.inverse_dynamics(st, friction=friction)
@@ -396,22 +423,25 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
             key = type(exc).__name__
             skipped[key] = skipped.get(key, 0) + 1
             continue
+        vals = {"r": r, "v": v, "a": a, "L": st.L, "Ld": st.Ldot, "Ldd": st.Lddot, "F": out.F,
+                "Mci": red.M_CI, "MCI": red.MCI, "Fa": out.F_a, "Fb": out.F_b, "Fn": out.F_n}
+        vals = {key: np.array(val, dtype=float) for key, val in vals.items()}
+        if not all(np.all(np.isfinite(x)) for x in vals.values()):
+            skipped[NON_FINITE] = skipped.get(NON_FINITE, 0) + 1  # never a null reference value
+            continue
         if s.mode != "random":
             prev_q = st.q  # warm start along the path / grid row
-        rows["sample"].append(k)
-        rows["t"].append(np.nan if t is None else t)
-        for key, val in (("r", r), ("v", v), ("a", a), ("L", st.L), ("Ld", st.Ldot), ("Ldd", st.Lddot),
-                         ("F", out.F), ("Mci", red.M_CI), ("MCI", red.MCI), ("Fa", out.F_a),
-                         ("Fb", out.F_b), ("Fn", out.F_n)):
-            rows[key].append(np.array(val, dtype=float))
-    n = len(rows["sample"])
+        samples.append(k)
+        for key in keys:
+            rows[key].append(vals[key])
+    n = len(samples)
 
     def arr(key, shape):
         return np.array(rows[key], dtype=float).reshape((n,) + shape)
 
-    cols: dict[str, np.ndarray] = {"sample": np.array(rows["sample"], dtype=np.int64)}
+    cols: dict[str, np.ndarray] = {"sample": np.array(samples, dtype=np.int64)}
     if s.mode == "trajectory":
-        cols["t"] = np.array(rows["t"], dtype=float)
+        cols["t"] = _circle_cached(s.samples)[0][cols["sample"]]
     r_, v_, a_ = arr("r", (3,)), arr("v", (3,)), arr("a", (3,))
     for j, ax in enumerate(_XYZ):
         cols[ax], cols[f"v{ax}"], cols[f"a{ax}"] = r_[:, j], v_[:, j], a_[:, j]
@@ -419,9 +449,9 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
         x = arr(key, (3,))
         for i in range(3):
             cols[f"l{i + 1}{suffix}"] = x[:, i]
-    groups = {"ref": {g: arr(g, (3,) if g in ("F", "MCI") else (3, 3)) for g in _FIELD_CANDIDATES}}
+    groups = {"ref": {g: arr(g, shape) for g, _, shape in _GROUPS}}
     for name in job["models"]:
-        groups[name] = _evaluate_model(name, params, r_, v_, a_, friction)
+        groups[name] = _evaluate_model(name, params, r_, v_, a_, friction, chunk, cols["sample"])
     for prefix, g in groups.items():
         for i in range(3):
             cols[f"{prefix}_F{i + 1}"] = g["F"][:, i]
@@ -448,17 +478,32 @@ def _hash_values(h, col) -> None:
     h.update(a.tobytes())
 
 
+def canonical_json(value: Any) -> bytes:
+    """The canonical JSON of a metadata value, as hashed by the checksum."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=True).encode("ascii")
+
+
 CHECKSUM_DEFINITION = (
     "rows in file order (sample ascending); per column, d_c = sha256 of its values as little-endian "
-    "int64 (sample) or float64 (all others; null and every NaN encoded as 0x7FF8000000000000); "
-    "checksum = hex sha256 over, for each column in file order, utf8(name) + 0x00 + d_c (32 bytes)")
+    "int64 (sample) or float64 (all others; null and every NaN encoded as 0x7FF8000000000000); per "
+    "metadata key k in (parameters, run, conventions), m_k = sha256 of canonical_json(value of "
+    "pkm_xval:k) = json.dumps(value, sort_keys=True, separators=(',', ':'), ensure_ascii=True) as ASCII "
+    "(a missing key hashes as null); checksum = hex sha256 over, for each column in file order, "
+    "utf8(name) + 0x00 + utf8(unit field metadata, empty if missing) + 0x00 + d_c (32 bytes), then for "
+    "each k in that order, utf8('pkm_xval:' + k) + 0x00 + m_k (32 bytes)")
 
 
 class _Checksum:
-    """Streaming :data:`CHECKSUM_DEFINITION` (sha256-columns-v1)."""
+    """Streaming :data:`CHECKSUM_DEFINITION` (:data:`CHECKSUM_ALGORITHM`).
 
-    def __init__(self, names: list[str]):
+    ``units``: unit of each column (same order as ``names``); ``metadata``: the pkm-xval
+    metadata values (keys without prefix); only :data:`CHECKSUM_METADATA_KEYS` are used.
+    """
+
+    def __init__(self, names: list[str], units: list[str], metadata: dict[str, Any]):
         self.names = list(names)
+        self.units = list(units)
+        self.meta = {k: metadata.get(k) for k in CHECKSUM_METADATA_KEYS}
         self.h = {n: hashlib.sha256() for n in self.names}
 
     def update(self, table) -> None:
@@ -469,55 +514,90 @@ class _Checksum:
 
     def hexdigest(self) -> str:
         total = hashlib.sha256()
-        for n in self.names:
-            total.update(n.encode("utf-8") + b"\0" + self.h[n].digest())
+        for n, u in zip(self.names, self.units, strict=True):
+            total.update(n.encode("utf-8") + b"\0" + u.encode("utf-8") + b"\0" + self.h[n].digest())
+        for k in CHECKSUM_METADATA_KEYS:
+            total.update(f"pkm_xval:{k}".encode() + b"\0" + hashlib.sha256(canonical_json(self.meta[k])).digest())
         return total.hexdigest()
 
 
-def content_checksum(tables: Iterable, names: list[str]) -> str:
-    """Checksum (:data:`CHECKSUM_ALGORITHM`) of the rows of ``tables`` (in order)."""
-    c = _Checksum(names)
+def _units(schema) -> list[str]:
+    return [((f.metadata or {}).get(b"unit") or b"").decode("utf-8", "replace") for f in schema]
+
+
+def content_checksum(tables: Iterable, schema, metadata: dict[str, Any]) -> str:
+    """Checksum (:data:`CHECKSUM_ALGORITHM`) of the rows of ``tables`` (in order) with the
+    column names and units of ``schema`` and the pkm-xval ``metadata`` (keys without prefix)."""
+    c = _Checksum(schema.names, _units(schema), metadata)
     for t in tables:
         c.update(t)
     return c.hexdigest()
 
 
-def read_metadata(path: str | Path) -> dict[str, Any]:
-    """The pkm-xval metadata of a dataset file (keys without the ``pkm_xval:`` prefix)."""
-    import pyarrow.parquet as pq
-
-    try:
-        md = pq.read_schema(path).metadata or {}
-    except (OSError, ValueError) as exc:
-        raise DatasetError(f"cannot read Parquet file {str(path)!r}: {exc}") from exc
+def _pkm_metadata(md: dict | None, path: str) -> dict[str, Any]:
     out = {}
-    for k, v in md.items():
-        k = k.decode()
+    for k, v in (md or {}).items():
+        try:
+            k = k.decode("utf-8")
+        except UnicodeDecodeError:
+            continue  # not one of ours
         if k.startswith("pkm_xval:"):
-            out[k[len("pkm_xval:"):]] = json.loads(v.decode())
+            try:
+                out[k[len("pkm_xval:"):]] = json.loads(v.decode("utf-8"))
+            except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError
+                raise DatasetError(f"{path!r}: metadata {k} is not valid JSON ({exc}); the file was damaged "
+                                   "or edited") from exc
     return out
 
 
-def verify_file(path: str | Path) -> tuple[bool, str, str]:
-    """Recompute the content checksum of ``path`` (streaming, by row group) and compare it
-    with the stored one; also checks that ``sample`` strictly increases. Returns
-    (ok, stored, computed)."""
+def _read_schema(path: str | Path):
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    md = read_metadata(path)
-    stored = md.get("checksum", {}).get("value", "")
-    pf = pq.ParquetFile(path)
-    names = pf.schema_arrow.names
-    c = _Checksum(names)
+    try:
+        return pq.read_schema(path)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise DatasetError(f"cannot read Parquet file {str(path)!r}: {exc}") from exc
+
+
+def read_metadata(path: str | Path) -> dict[str, Any]:
+    """The pkm-xval metadata of a dataset file (keys without the ``pkm_xval:`` prefix)."""
+    return _pkm_metadata(_read_schema(path).metadata, str(path))
+
+
+def verify_file(path: str | Path) -> tuple[bool, str, str]:
+    """Recompute the checksum of ``path`` (streaming, by row group) and compare it with the
+    stored one; also checks that ``sample`` strictly increases. Returns (ok, stored, computed).
+    DatasetError if the file is not a readable pkm-xval dataset or uses another algorithm."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    p = str(path)
+    schema = _read_schema(path)
+    md = _pkm_metadata(schema.metadata, p)
+    if "sample" not in schema.names:
+        raise DatasetError(f"--verify {p!r}: no 'sample' column; not a pkm-xval dataset file")
+    ck = md.get("checksum")
+    stored = ck.get("value", "") if isinstance(ck, dict) else ""
+    stored = stored if isinstance(stored, str) else ""
+    algorithm = ck.get("algorithm") if isinstance(ck, dict) else None
+    if ck is not None and algorithm != CHECKSUM_ALGORITHM:
+        raise DatasetError(f"--verify {p!r}: checksum algorithm {algorithm!r} is not {CHECKSUM_ALGORITHM!r}, "
+                           "the only one this version verifies")
+    c = _Checksum(schema.names, _units(schema), md)
     last = -1
     monotone = True
-    for rg in range(pf.num_row_groups):
-        t = pf.read_row_group(rg)
-        s = t.column("sample").to_numpy()
-        if len(s):
-            monotone &= bool(s[0] > last and np.all(np.diff(s) > 0))
-            last = int(s[-1])
-        c.update(t)
+    try:
+        pf = pq.ParquetFile(path)
+        for rg in range(pf.num_row_groups):
+            t = pf.read_row_group(rg)
+            s = t.column("sample").to_numpy(zero_copy_only=False)
+            if len(s):
+                monotone &= bool(s[0] > last and np.all(np.diff(s) > 0))
+                last = s[-1]
+            c.update(t)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise DatasetError(f"--verify {p!r}: cannot read the rows ({type(exc).__name__}: {exc})") from exc
     computed = c.hexdigest()
     return (computed == stored and monotone), stored, computed
 
@@ -543,8 +623,9 @@ class DatasetConfig:
         return [(c, s, min(s + self.chunk_size, n)) for c, s in enumerate(range(0, n, self.chunk_size))]
 
     def identity(self) -> dict[str, Any]:
-        """The arguments a resumed run must share with the interrupted one."""
-        return {"format": FORMAT, "parameters": self.params.to_dict(), "sampling": self.sampling.to_dict(),
+        """What determines the rows, which a resumed run must share with the interrupted one
+        (the sampling fields of :meth:`Sampling.describe`: e.g. not the seed of a trajectory)."""
+        return {"format": FORMAT, "parameters": self.params.to_dict(), "sampling": self.sampling.describe(),
                 "friction": self.friction, "models": list(self.models), "chunk_size": self.chunk_size,
                 "columns": column_names(self.trajectory, self.models), "versions": _versions()}
 
@@ -593,10 +674,10 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     if args.planes is not None and args.z_step is not None:
         raise DatasetError("--planes and --z-step exclude each other (planes, or the box's Z range)")
     samples = 1000 if args.samples is None else args.samples
-    if mode == "trajectory" and samples < 1:
-        raise DatasetError(f"--samples {samples}: must be >= 1")
-    if mode == "random" and args.random < 1:
-        raise DatasetError(f"--random {args.random}: must be >= 1")
+    if mode == "trajectory" and not 1 <= samples <= MAX_TRAJECTORY_SAMPLES:
+        raise DatasetError(f"--samples {samples}: must be in 1..{MAX_TRAJECTORY_SAMPLES}")
+    if mode == "random" and not 1 <= args.random <= MAX_SAMPLE_INDICES:
+        raise DatasetError(f"--random {args.random}: must be in 1..{MAX_SAMPLE_INDICES}")
     if args.chunk_size < 1:
         raise DatasetError(f"--chunk-size {args.chunk_size}: must be >= 1")
     if args.workers < 1:
@@ -610,7 +691,7 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     if not step > 0 or not math.isfinite(step):
         raise DatasetError(f"--step {args.step}: must be > 0 (m)")
     z_step = None if args.z_step is None else float(args.z_step)
-    if z_step is not None and not z_step > 0:
+    if z_step is not None and not (z_step > 0 and math.isfinite(z_step)):
         raise DatasetError(f"--z-step {args.z_step}: must be > 0 (m)")
     planes = None
     if mode == "grid":
@@ -619,22 +700,21 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
             raise DatasetError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
     models = tuple(m.strip() for m in (args.models or "").split(",") if m.strip())
     for m in models:
-        load_model(m)  # unknown or missing model: clear error before any work
+        _check_model(m)  # unknown or missing model: clear error before any work
     if len(set(models)) != len(models):
         raise DatasetError(f"--models {args.models!r}: a model is listed twice")
     params = load_params(args.params) if args.params is not None else default_params()
     sampling = Sampling(
         mode=mode, samples=samples if mode == "trajectory" else None,
         trajectory="circle" if mode == "trajectory" else None, planes=planes,
-        box=box, step=step if mode == "grid" else DEFAULT_STEP, z_step=z_step,
+        box=box, step=step, z_step=z_step,
         n_random=args.random if mode == "random" else None, seed=int(args.seed),
         v_range=_range_arg("--v-range", args.v_range) or (DEFAULT_V_RANGE if mode == "random" else None),
         a_range=_range_arg("--a-range", args.a_range) or (DEFAULT_A_RANGE if mode == "random" else None),
     )
-    if mode == "grid" and sampling.n_indices > 50_000_000:
-        raise DatasetError(f"--grid: {sampling.n_indices} grid points; increase --step")
-    if mode != "grid":  # the box is used by random only; keep the trajectory identity independent of it
-        sampling = dataclasses.replace(sampling, box=box if mode == "random" else DEFAULT_BOX)
+    if mode == "grid" and sampling.n_indices > MAX_SAMPLE_INDICES:  # counted, nothing allocated
+        raise DatasetError(f"--grid: {sampling.n_indices} grid points, more than {MAX_SAMPLE_INDICES}; "
+                           "increase --step (or --z-step)")
     out = Path(args.out)
     _check_out(out)
     return DatasetConfig(params=params, sampling=sampling, friction=bool(args.friction), models=models,
@@ -731,67 +811,158 @@ def _part_ok(path: Path, schema, chunk_info) -> dict[str, Any] | None:
 
 
 def _pid_alive(pid: int) -> bool:
+    """True if a process with this id exists on this host (os.kill(pid, 0))."""
+    if pid <= 0:
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True
+        return True  # exists, owned by someone else
+    except OverflowError:
+        return False
     return True
+
+
+def _read_lock(lock: Path) -> tuple[bytes, dict | None]:
+    """(raw bytes, parsed {"pid", "host"} or None if empty/garbled); FileNotFoundError if gone.
+    A lock is created empty and written right away: garbled content is re-read for up to 1 s."""
+    raw = b""
+    for _ in range(20):
+        raw = lock.read_bytes()
+        try:
+            info = json.loads(raw.decode("utf-8"))
+        except ValueError:
+            time.sleep(0.05)
+            continue
+        if isinstance(info, dict) and isinstance(info.get("pid"), int) and isinstance(info.get("host"), str):
+            return raw, info
+        break
+    return raw, None
+
+
+def _remove_stale_lock(lock: Path, me: dict[str, Any]) -> None:
+    """Remove ``lock`` if its process is gone; DatasetError if it belongs to a live run (or to
+    another host, whose processes cannot be checked). Returns also when the lock vanished."""
+    try:
+        raw, other = _read_lock(lock)
+    except FileNotFoundError:
+        return
+    if other is not None:
+        if other["host"] != me["host"]:
+            raise DatasetError(f"work directory {str(lock.parent)!r} is locked by process {other['pid']} on host "
+                               f"{other['host']!r}; wait for it, or delete {str(lock)!r} if no such run is active")
+        if _pid_alive(other["pid"]):
+            raise DatasetError(f"work directory {str(lock.parent)!r} is in use by process {other['pid']}; wait "
+                               f"for it, or delete {str(lock)!r} if no such run is active")
+    # stale (dead process, or garbled for 1 s): move it aside atomically, and make sure what was
+    # moved is the stale lock and not the fresh one of a process that took it over meanwhile
+    aside = lock.with_name(f"{lock.name}.stale-{os.getpid()}")
+    try:
+        os.rename(lock, aside)
+    except FileNotFoundError:
+        return
+    try:
+        if aside.read_bytes() != raw:
+            with contextlib.suppress(OSError):
+                os.link(aside, lock)  # give it back (fails if yet another run holds a lock now)
+            raise DatasetError(f"work directory {str(lock.parent)!r} was just locked by another run; "
+                               "wait for it and try again")
+    finally:
+        with contextlib.suppress(OSError):
+            aside.unlink()
 
 
 @contextlib.contextmanager
 def _lock(wd: Path):
+    """Exclusive use of a work directory: ``lock`` created atomically (O_CREAT | O_EXCL) with
+    {"pid", "host"}; a lock of a dead process of this host is taken over."""
     lock = wd / "lock"
     me = {"pid": os.getpid(), "host": socket.gethostname()}
-    if lock.exists():
+    for _ in range(10):
         try:
-            other = json.loads(lock.read_text())
-        except (OSError, ValueError):
-            other = {}
-        if (other.get("host") == me["host"] and other.get("pid") not in (None, me["pid"])
-                and _pid_alive(int(other["pid"]))):
-            raise DatasetError(f"work directory {str(wd)!r} is in use by process {other['pid']}; wait for "
-                               f"it, or delete {str(lock)!r} if no such run is active")
-    _atomic_write_bytes(lock, json.dumps(me).encode())
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            _remove_stale_lock(lock, me)
+            continue
+        try:
+            os.write(fd, json.dumps(me).encode())
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        break
+    else:
+        raise DatasetError(f"cannot take the lock {str(lock)!r}: other runs keep taking it")
     try:
         yield
     finally:
-        with contextlib.suppress(OSError):
-            lock.unlink()
+        with contextlib.suppress(OSError, ValueError):
+            if json.loads(lock.read_text()) == me:
+                lock.unlink()
 
 
-def _prepare_work_dir(cfg: DatasetConfig) -> Path:
-    wd = work_dir(cfg.out)
-    ident = cfg.identity()
-    manifest = wd / "manifest.json"
-    if wd.exists():
-        if not wd.is_dir():
-            raise DatasetError(f"{str(wd)!r} exists and is not a directory; remove it")
-        try:
-            old = json.loads(manifest.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            old = None
-        except (OSError, ValueError) as exc:
-            raise DatasetError(f"unreadable resume manifest {str(manifest)!r} ({exc}); remove {str(wd)!r} "
-                               "to start afresh") from exc
-        if old is not None and old != ident:
-            diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
-            raise DatasetError(
-                f"cannot resume: {str(wd)!r} holds an interrupted run with different arguments "
-                f"(differs in: {', '.join(diff)}); rerun with the same arguments, or remove {str(wd)!r}")
-    else:
-        try:
-            wd.mkdir()
-        except OSError as exc:
-            raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
-    if not manifest.exists():
-        _atomic_write_bytes(manifest, json.dumps(ident, indent=1, sort_keys=True).encode())
-    stale = list(wd.glob("*.tmp-*")) + list(cfg.out.parent.glob(glob.escape(cfg.out.name) + ".tmp-*"))
-    for path in stale:  # half-written parts or final file of a killed run
-        with contextlib.suppress(OSError):
-            path.unlink()
+def _open_work_dir(out: Path) -> Path:
+    wd = work_dir(out)
+    if wd.exists() and not wd.is_dir():
+        raise DatasetError(f"{str(wd)!r} exists and is not a directory; remove it")
+    try:
+        wd.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
     return wd
+
+
+def _check_manifest(cfg: DatasetConfig, wd: Path) -> None:
+    """Refuse a resume with different arguments; write the manifest of a new run (lock held)."""
+    ident = json.loads(json.dumps(cfg.identity()))
+    manifest = wd / "manifest.json"
+    try:
+        old = json.loads(manifest.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        old = None
+    except (OSError, ValueError) as exc:
+        raise DatasetError(f"unreadable resume manifest {str(manifest)!r} ({exc}); remove {str(wd)!r} "
+                           "to start afresh") from exc
+    if old is None:
+        _atomic_write_bytes(manifest, json.dumps(ident, indent=1, sort_keys=True).encode())
+        return
+    if not isinstance(old, dict):
+        old = {"manifest": old}
+    if old != ident:
+        diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
+        raise DatasetError(
+            f"cannot resume: {str(wd)!r} holds an interrupted run with different arguments "
+            f"(differs in: {', '.join(diff)}); rerun with the same arguments, or remove {str(wd)!r}")
+
+
+_TMP_PID = re.compile(r"\.tmp-(\d+)$")
+
+
+def _remove_dead_temps(cfg: DatasetConfig, wd: Path) -> None:
+    """Delete half-written parts / final files of killed runs (lock held): only ``*.tmp-PID``
+    files whose process is not alive (or is this one, which has written nothing yet)."""
+    stale = list(wd.glob("*.tmp-*")) + list(cfg.out.parent.glob(glob.escape(cfg.out.name) + ".tmp-*"))
+    for path in stale:
+        m = _TMP_PID.search(path.name)
+        if m is None:
+            continue
+        pid = int(m.group(1))
+        if pid == os.getpid() or not _pid_alive(pid):
+            with contextlib.suppress(OSError):
+                path.unlink()
+
+
+def _clear_work_dir(wd: Path) -> None:
+    """Remove everything of a finished run but the lock (lock held)."""
+    for path in wd.iterdir():
+        if path.name == "lock":
+            continue
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                path.unlink()
 
 
 def _conventions() -> dict[str, Any]:
@@ -806,8 +977,9 @@ def _conventions() -> dict[str, Any]:
         "M_CI": "J^-T M_red J^-1 (Eq. 32 with the model's inertia); published: J^-T M J^-1 as printed",
         "MCI": "ln(1 + lambda_i), lambda_i = sum_{k != i} |M_CI(i,k)| / (2 |M_CI(i,i)|) (Eq. 33)",
         "null": "undefined output (e.g. published F where S is singular); reference outputs are never null",
-        "skipping": "grid/trajectory poses that violate Eq. (34), cannot be assembled, are singular or "
-                    "whose friction fixed point diverges are omitted (gaps in `sample`); random poses "
+        "skipping": "grid/trajectory poses that violate Eq. (34), cannot be assembled, are singular, "
+                    "whose friction fixed point diverges or whose reference outputs are not all finite "
+                    "are omitted (gaps in `sample`; counted by reason in stats.skipped); random poses "
                     "are redrawn",
         "random": "per chunk c: numpy Generator(PCG64(SeedSequence(seed, spawn_key=(c,)))); candidate "
                   "draws 9 uniforms: position in the box, velocity in v_range, acceleration in a_range",
@@ -821,18 +993,27 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
     import pyarrow.parquet as pq
 
     chunks = cfg.chunks()
-    names = schema.names
-    ck = _Checksum(names)
+    s = cfg.sampling
+    meta: dict[str, Any] = {
+        "format": FORMAT,
+        "parameters": cfg.params.to_dict(),
+        "conventions": _conventions(),
+        "run": {"friction": cfg.friction, "sampling": s.describe(), "models": list(cfg.models),
+                "chunk_size": cfg.chunk_size},
+        "versions": _versions(),
+    }
+    meta = json.loads(json.dumps(meta))  # exactly what a reader of the file gets back
+    ck = _Checksum(schema.names, _units(schema), meta)
     last = -1
     n_rows = 0
     for c, _, _ in chunks:
         t = pq.read_table(_part_path(wd, c))
-        s = t.column("sample").to_numpy()
-        if len(s) and (s[0] <= last or np.any(np.diff(s) <= 0)):
+        smp = t.column("sample").to_numpy()
+        if len(smp) and (smp[0] <= last or np.any(np.diff(smp) <= 0)):
             raise DatasetError(f"part {c}: sample indices not increasing "
                                f"(corrupt work directory {str(wd)!r})")
-        if len(s):
-            last = int(s[-1])
+        if len(smp):
+            last = int(smp[-1])
         n_rows += t.num_rows
         ck.update(t)
     skipped: dict[str, int] = {}
@@ -841,27 +1022,16 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         candidates += m["candidates"]
         for k, v in m["skipped"].items():
             skipped[k] = skipped.get(k, 0) + v
-    s = cfg.sampling
     stats = {"rows": n_rows, "sample_indices": s.n_indices, "skipped": dict(sorted(skipped.items())),
              "candidates": candidates, "chunks": len(chunks)}
     if s.mode == "grid":
-        xs, ys, zs = s.grid_axes()
-        stats["grid_shape"] = {"nz": len(zs), "ny": len(ys), "nx": len(xs),
-                               "index": "sample = (iz * ny + iy) * nx + ix"}
-    checksum = {"algorithm": CHECKSUM_ALGORITHM, "value": ck.hexdigest(),
-                "definition": CHECKSUM_DEFINITION,
-                "verify": "python -m compare.dataset --verify FILE"}
-    meta = {
-        "format": FORMAT,
-        "parameters": cfg.params.to_dict(),
-        "conventions": _conventions(),
-        "run": {"friction": cfg.friction, "seed": s.seed, "sampling": s.describe(),
-                "models": list(cfg.models),
-                "chunk_size": cfg.chunk_size},
-        "versions": _versions(),
-        "stats": stats,
-        "checksum": checksum,
-    }
+        nz, ny, nx = s.grid_shape()
+        stats["grid_shape"] = {"nz": nz, "ny": ny, "nx": nx, "index": "sample = (iz * ny + iy) * nx + ix"}
+    meta["stats"] = stats
+    meta["checksum"] = {"algorithm": CHECKSUM_ALGORITHM, "value": ck.hexdigest(),
+                        "definition": CHECKSUM_DEFINITION, "covers": ["rows", "column names and units"]
+                        + [f"pkm_xval:{k}" for k in CHECKSUM_METADATA_KEYS],
+                        "verify": "python -m compare.dataset --verify FILE"}
     full = schema.with_metadata({f"pkm_xval:{k}": json.dumps(v, sort_keys=True) for k, v in meta.items()})
     out = cfg.out
     tmp = out.with_name(f"{out.name}.tmp-{os.getpid()}")
@@ -932,6 +1102,11 @@ def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dic
                     nxt = next(it, None)
                     if nxt is not None:
                         pending.add(ex.submit(compute_chunk, nxt))
+        except BrokenProcessPool as exc:
+            raise DatasetError(
+                f"--workers {workers}: a worker process died ({exc or 'BrokenProcessPool'}); the finished "
+                "chunks are kept: run the same command again to resume (with fewer --workers or a smaller "
+                "--chunk-size if memory ran out)") from exc
         finally:
             for fut in pending:
                 fut.cancel()
@@ -985,8 +1160,10 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
 
 
 def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, Any]:
-    wd = _prepare_work_dir(cfg)
-    with _lock(wd):
+    wd = _open_work_dir(cfg.out)
+    with _lock(wd):  # first: a refused run touches nothing of a live one
+        _check_manifest(cfg, wd)
+        _remove_dead_temps(cfg, wd)
         chunks = cfg.chunks()
         metas: dict[int, dict] = {}
         todo = []
@@ -1022,7 +1199,9 @@ def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, 
                 if after_chunk is not None:
                     after_chunk(written)
         meta = _assemble(cfg, wd, schema, [metas[c] for c, _, _ in chunks])
-    shutil.rmtree(wd, ignore_errors=True)
+        _clear_work_dir(wd)
+    with contextlib.suppress(OSError):
+        wd.rmdir()  # unless another run has locked it again meanwhile
     return meta
 
 
@@ -1103,13 +1282,20 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     return parser
 
 
-def _error(msg: str) -> int:
-    print(f"pkm-xval dataset: error: {' '.join(str(msg).split())}", file=sys.stderr)
+def _error(msg, prog: str = "pkm-xval dataset") -> int:
+    """Print ``prog: error: msg`` as one line on stderr; return exit status 2."""
+    print(f"{prog}: error: {' '.join(str(msg).split())}", file=sys.stderr)
     return 2
 
 
+def _unexpected(exc: BaseException, hint: str = "") -> str:
+    return f"unexpected {type(exc).__name__}: {exc or '(no message)'}{hint}"
+
+
 def run_dataset(args: argparse.Namespace) -> int:
-    """Run ``pkm-xval dataset`` with parsed arguments; 0 on success, 2 on a usage/input error."""
+    """Run ``pkm-xval dataset`` with parsed arguments; 0 on success, 1 on a checksum mismatch
+    (--verify), 2 on any error (one line on stderr, never a traceback), 130 on Ctrl-C."""
+    resume = ""
     try:
         if getattr(args, "verify", None):
             if not Path(args.verify).is_file():
@@ -1122,6 +1308,7 @@ def run_dataset(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 1
         cfg = config_from_args(args)
+        resume = f"; finished chunks are kept in {str(work_dir(cfg.out))!r}: run the same command again to resume"
         show = not args.quiet and sys.stderr.isatty()
         meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show)
         if not args.quiet:
@@ -1137,6 +1324,10 @@ def run_dataset(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("pkm-xval dataset: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
+    except MemoryError:
+        return _error(f"out of memory{resume} (with a smaller --chunk-size or fewer --workers)")
+    except Exception as exc:  # noqa: BLE001 - never a traceback: one line, exit 2
+        return _error(_unexpected(exc, resume))
 
 
 def dataset_main(argv: list[str] | None = None) -> int:

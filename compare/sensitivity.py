@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
 from urdf.errors import PkmXvalError, PoseError
 from urdf.params import MechanismParams, default_params, load_params
 
@@ -239,24 +240,25 @@ def inertial_derivatives(ref, st) -> dict[str, Any]:
 
 
 # =============================================================== outputs
+_CIRCLE_T0 = tuple(tuple(float(c) + 0.0 for c in x[0]) for x in circle(1)[1:])  # Eq. (31) at t = 0 (+0.0: no -0.0)
+
+
 @dataclass(frozen=True)
 class Setup:
-    """Sampling of the outputs (SI)."""
+    """Sampling of the outputs (SI). Default pose: the Eq. (31) circle at t = 0."""
 
     circle_samples: int = 100
     plane_z: float = 1.3
     grid_step: float = 0.1
     grid_extent: float = 1.0
-    pose: tuple = (0.3, 0.0, 1.3)
-    vel: tuple = (0.0, 0.3 * 0.4 * math.pi, 0.0)
-    acc: tuple = (-0.3 * (0.4 * math.pi) ** 2, 0.0, 0.0)
+    pose: tuple = _CIRCLE_T0[0]
+    vel: tuple = _CIRCLE_T0[1]
+    acc: tuple = _CIRCLE_T0[2]
     friction: bool = False
 
     def circle(self):
-        from compare.dataset import circle_state
-
-        t = 5.0 * np.arange(self.circle_samples) / self.circle_samples
-        return circle_state(t)
+        """(r, v, a) of Eq. (31) at t_k = 5 k / N s, k = 0..N-1 (N = circle_samples)."""
+        return circle(self.circle_samples)[1:]
 
     def grid(self) -> np.ndarray:
         n = int(math.floor(2 * self.grid_extent / self.grid_step + 1e-9)) + 1
@@ -383,9 +385,8 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
     except PoseError as exc:
         raise SensitivityError(f"--pose {list(setup.pose)}: {exc}") from exc
     use_reg = not setup.friction
+    # once: with friction the nominal outputs (no derivatives) are all that is needed
     y0, dy_reg, info = evaluate(params, setup, grid_pts, derivs=use_reg, ref=ref0)
-    if not use_reg:
-        y0, _, info = evaluate(params, setup, grid_pts, ref=ref0)
 
     cd_cache: dict[tuple[str, float], np.ndarray] = {}
 
@@ -480,8 +481,25 @@ def format_table(result: dict[str, Any], fmt: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> None:
-    """One tornado panel per output: the ``top`` largest |S|, bars sorted, flagged rows hatched."""
+_ROUTE_WORDS = {"central-difference": "central differences", "regressor": "regressor",
+                "regressor+envelope": "regressor", "regressor+chain": "regressor"}
+
+
+def _legend(result: dict[str, Any]) -> str:
+    """Title of the tornado plot: the colours and the routes actually used for each kind."""
+    parts = []
+    for kind, colour in (("inertial", "blue"), ("geometric", "orange")):
+        used = sorted({_ROUTE_WORDS.get(r["route"], r["route"]) for r in result["rows"] if r["kind"] == kind})
+        if used:
+            parts.append(f"{colour} {kind} ({', '.join(used)})")
+    friction = " with friction" if result.get("setup", {}).get("friction") else ""
+    return (f"Normalised sensitivity S = (dy/dp)(p/y){friction}; " + ", ".join(parts)
+            + "; hatched: step check flagged")
+
+
+def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> str:
+    """One tornado panel per output: the ``top`` largest |S|, bars sorted, flagged rows hatched.
+    Returns the figure title (colours and the differentiation routes used)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -507,21 +525,16 @@ def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> Non
         ax.tick_params(axis="x", labelsize=7)
     for ax in axes.ravel()[len(outs):]:
         ax.axis("off")
-    fig.suptitle("Normalised sensitivity S = (dy/dp)(p/y); blue inertial (regressor), orange geometric "
-                 "(central differences), hatched: step check flagged", fontsize=10)
+    title = _legend(result)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return title
 
 
 # =============================================================== CLI
-class _ArgumentError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise _ArgumentError(message)
+_PROG = "pkm-xval sensitivity"
 
 
 def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -563,11 +576,6 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--top", type=int, default=10, help="parameters per tornado panel (default 10)")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")
     return parser
-
-
-def _error(msg) -> int:
-    print(f"pkm-xval sensitivity: error: {' '.join(str(msg).split())}", file=sys.stderr)
-    return 2
 
 
 def run_sensitivity(args: argparse.Namespace) -> int:
@@ -625,18 +633,23 @@ def run_sensitivity(args: argparse.Namespace) -> int:
                   file=sys.stderr)
         return 0
     except PkmXvalError as exc:
-        return _error(exc)
+        return _error(exc, _PROG)
     except OSError as exc:
-        return _error(f"{exc.strerror or exc}: {exc.filename or ''}".strip(": "))
+        return _error(f"{exc.strerror or exc}: {exc.filename or ''}".strip(": "), _PROG)
+    except KeyboardInterrupt:
+        print(f"{_PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - never a traceback: one line, exit 2
+        return _error(_unexpected(exc), _PROG)
 
 
 def sensitivity_main(argv: list[str] | None = None) -> int:
     """Entry point of ``pkm-xval sensitivity`` (own parser); returns the exit code."""
-    parser = build_sensitivity_parser(_Parser(prog="pkm-xval sensitivity"))
+    parser = build_sensitivity_parser(_Parser(prog=_PROG))
     try:
         args = parser.parse_args(argv)
     except _ArgumentError as exc:
-        return _error(exc)
+        return _error(exc, _PROG)
     except SystemExit as exc:
         return int(exc.code or 0)
     return run_sensitivity(args)

@@ -53,9 +53,12 @@ def test_bad_input_exits_2_with_one_line(argv, fragment, capsys):
     assert fragment in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
-def test_usage_error_exits_2(capsys):
-    assert main(["inverse"]) == 2
-    assert main(["frobnicate"]) == 2
+@pytest.mark.parametrize("argv", [["inverse"], ["frobnicate"], ["inverse", "--pose", "a", "b", "c"],
+                                  ["dataset", "--random", "four", "--out", "x.parquet"], []])
+def test_usage_error_exits_2_with_one_line(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "error:" in err and "usage:" not in err
 
 
 def test_urdf_command_writes_both_files(tmp_path, capsys):

@@ -1,23 +1,31 @@
-"""pkm-xval dataset: schema, metadata, determinism, checksum, kill-and-resume, Dask, bad arguments.
+"""pkm-xval dataset: schema, metadata, determinism, checksum, kill-and-resume, locking, Dask,
+bad arguments and failures.
 
-Expected values come from the spec (Eq. 31 trajectory, Eq. 33 coupling index, the
-documented checksum definition and grid index rule), or from calling the reference
-model directly, never from numbers produced by compare.dataset itself.
+Expected values come from the spec (Eq. 31 trajectory, Eq. 33 coupling index, Eq. 34
+workspace, the documented checksum definition and grid index rule), or from calling the
+reference model directly, never from numbers produced by compare.dataset itself.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from compare import dataset as ds
 from pinmodel import ReferenceModel
-from urdf.errors import PoseError
 
 LEGS = (1, 2, 3)
 
@@ -44,20 +52,45 @@ def _expected_columns(trajectory: bool, prefixes=("ref",)) -> list[str]:
 
 
 def _independent_checksum(path) -> str:
-    """The checksum exactly as docs/datasets.md defines it, written independently."""
+    """The checksum exactly as docs/datasets.md defines it (sha256-columns-v2), written independently."""
     table = pq.read_table(path)
     total = hashlib.sha256()
-    for name in table.column_names:
-        col = table.column(name).combine_chunks()
-        if name == "sample":
+    for field in table.schema:
+        col = table.column(field.name).combine_chunks()
+        if field.name == "sample":
             data = np.asarray(col.to_numpy(), dtype="<i8").tobytes()
         else:
             vals = np.asarray(col.to_numpy(zero_copy_only=False), dtype="<f8")
             bits = vals.view("<u8").copy()
             bits[np.isnan(vals)] = 0x7FF8000000000000
             data = bits.tobytes()
-        total.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+        unit = field.metadata[b"unit"]
+        total.update(field.name.encode() + b"\0" + unit + b"\0" + hashlib.sha256(data).digest())
+    md = table.schema.metadata
+    for key in (b"pkm_xval:parameters", b"pkm_xval:run", b"pkm_xval:conventions"):
+        canon = json.dumps(json.loads(md[key]), sort_keys=True, separators=(",", ":")).encode()
+        total.update(key + b"\0" + hashlib.sha256(canon).digest())
     return total.hexdigest()
+
+
+def _dead_pid() -> int:
+    """The id of a process that has exited (and been reaped)."""
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def _sleeper() -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+
+
+def _one_line_error(capsys, code, *fragments):
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for f in fragments:
+        assert f in err, err
+    return err
 
 
 @pytest.fixture(scope="module")
@@ -113,8 +146,9 @@ def test_metadata(circle_file, params):
     md = ds.read_metadata(circle_file)
     assert md["format"] == ds.FORMAT
     assert md["parameters"] == json.loads(json.dumps(params.to_dict()))
-    assert md["run"]["friction"] is False and md["run"]["seed"] == 0
-    assert md["run"]["sampling"]["mode"] == "trajectory" and md["run"]["sampling"]["samples"] == 16
+    assert md["run"]["friction"] is False
+    # only what determines the rows: no seed, box or step for a trajectory
+    assert md["run"]["sampling"] == {"mode": "trajectory", "trajectory": "circle", "samples": 16}
     import pinocchio
     import pyarrow
 
@@ -122,7 +156,7 @@ def test_metadata(circle_file, params):
     assert md["versions"]["numpy"] == np.__version__ and md["versions"]["pyarrow"] == pyarrow.__version__
     assert "frame" in md["conventions"]
     assert md["stats"]["rows"] == 16
-    assert md["checksum"]["algorithm"] == "sha256-columns-v1"
+    assert md["checksum"]["algorithm"] == "sha256-columns-v2"
     # the stored checksum follows the documented definition
     assert md["checksum"]["value"] == _independent_checksum(circle_file)
     assert ds.verify_file(circle_file)[0]
@@ -143,8 +177,68 @@ def test_checksum_detects_a_changed_value(circle_file, tmp_path):
     assert ds.dataset_main(["--verify", str(circle_file)]) == 0
 
 
+def _edit(md, key, change):
+    doc = json.loads(md[key])
+    change(doc)
+    return {**md, key: json.dumps(doc).encode()}
+
+
+@pytest.mark.parametrize("what", ["parameters", "run", "conventions", "unit", "none"])
+def test_checksum_covers_parameters_run_conventions_and_units(circle_file, tmp_path, what):
+    t = pq.read_table(circle_file)
+    md = dict(t.schema.metadata)
+    schema = t.schema
+    if what == "parameters":
+        md = _edit(md, b"pkm_xval:parameters", lambda d: d.update(m=d["m"] * 1.01))
+    elif what == "run":
+        md = _edit(md, b"pkm_xval:run", lambda d: d.update(friction=True))
+    elif what == "conventions":
+        md = _edit(md, b"pkm_xval:conventions", lambda d: d.update(frame="some other frame"))
+    elif what == "unit":
+        i = schema.get_field_index("ref_F1")
+        schema = schema.set(i, schema.field(i).with_metadata({"unit": "kN", "description": "edited"}))
+    else:  # rewritten with the same content: still verifies (the check is not on the bytes)
+        md = _edit(md, b"pkm_xval:run", lambda d: None)
+    edited = tmp_path / "edited.parquet"
+    pq.write_table(pa.Table.from_arrays(t.columns, schema=schema.with_metadata(md)), edited)
+    assert ds.dataset_main(["--verify", str(edited)]) == (0 if what == "none" else 1)
+
+
 # ------------------------------------------------------------------ grid
-def test_grid_rows_are_the_workspace_points(tmp_path, ref):
+def _rx(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _ry(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _eq34(r) -> bool:
+    """Workspace of Eq. (34) written from the spec (Table 1 geometry, sections 2-3): leg
+    length l_i = |r_A + R a0i - b_i|, R = Rx(alpha) Ry(beta) with e4 = r / |r|, beta =
+    asin(e4.x), alpha = atan2(-e4.y, e4.z); stroke 0.95..1.77 m; angle between e_i and
+    the platform normal R e_z <= pi/4 (spherical joint); angle between e_i and Z <= pi/4
+    (universal joint)."""
+    a, b = 0.150, 0.400
+    s, c = math.sin(math.pi / 6), math.cos(math.pi / 6)
+    unit = np.array([[-1.0, 0.0, 0.0], [s, -c, 0.0], [s, c, 0.0]])
+    r = np.asarray(r, dtype=float)
+    e4 = r / np.linalg.norm(r)
+    R = _rx(math.atan2(-e4[1], e4[2])) @ _ry(math.asin(e4[0]))
+    for i in range(3):
+        d = r + R @ (a * unit[i]) - b * unit[i]
+        li = np.linalg.norm(d)
+        e = d / li
+        if not 0.95 <= li <= 1.77:
+            return False
+        if math.acos(np.clip(e @ R[:, 2], -1, 1)) > math.pi / 4 or math.acos(np.clip(e[2], -1, 1)) > math.pi / 4:
+            return False
+    return True
+
+
+def test_grid_rows_are_the_workspace_points(tmp_path):
     out = tmp_path / "g.parquet"
     box = [0.5, 1.0, -0.2, 0.2, 1.0, 1.0]  # straddles the workspace boundary at Z = 1.3
     assert ds.dataset_main(["--grid", "--planes", "1.3", "1.4", "--box", *map(str, box), "--step", "0.1",
@@ -155,11 +249,8 @@ def test_grid_rows_are_the_workspace_points(tmp_path, ref):
     for iz, z in enumerate(zs):
         for iy, y in enumerate(ys):
             for ix, x in enumerate(xs):
-                try:
-                    ref.state([x, y, z])
-                except PoseError:
-                    continue
-                expected.append(((iz * len(ys) + iy) * len(xs) + ix, x, y, z))
+                if _eq34([x, y, z]):
+                    expected.append(((iz * len(ys) + iy) * len(xs) + ix, x, y, z))
     assert 0 < len(expected) < 60  # some points inside, some outside
     assert t["sample"] == [e[0] for e in expected]
     assert np.allclose(t["x"], [e[1] for e in expected]) and np.allclose(t["y"], [e[2] for e in expected])
@@ -215,7 +306,8 @@ def test_kill_and_resume_gives_every_row_once(tmp_path):
     assert parts == ["part-000000.parquet", "part-000001.parquet", "part-000002.parquet"]
     assert not out.exists()
     # a half-written temp part of the killed run, and a truncated "finished" part
-    (wd / "part-000003.parquet.tmp-99999").write_bytes(b"PAR1 half written")
+    half = wd / f"part-000003.parquet.tmp-{_dead_pid()}"
+    half.write_bytes(b"PAR1 half written")
     (wd / "part-000004.parquet").write_bytes(b"PAR1 truncated")
     calls = []
     ds.generate(cfg, after_chunk=calls.append)
@@ -240,6 +332,250 @@ def test_resume_with_different_arguments_is_refused(tmp_path, capsys):
     assert ds.dataset_main(["--random", "12", "--seed", "1", "--chunk-size", "4", "--out", str(out),
                             "--quiet"]) == 0
     assert pq.read_table(out).column("sample").to_pylist() == list(range(12))
+
+
+def test_trajectory_resume_with_another_seed_box_and_step_is_accepted(tmp_path):
+    """--seed, --box and --step do not change a trajectory's rows, so they are not part of its
+    resume identity: the resumed file is the clean run's, byte for byte."""
+    argv = ["--trajectory", "circle", "--samples", "10", "--chunk-size", "3", "--quiet"]
+    clean = tmp_path / "clean.parquet"
+    assert ds.dataset_main(argv + ["--out", str(clean)]) == 0
+    out = tmp_path / "resumed.parquet"
+    with pytest.raises(_Killed):
+        ds.generate(_cfg(*argv, "--seed", "7", "--out", str(out)), after_chunk=_kill_after(2))
+    calls = []
+    ds.generate(_cfg(*argv, "--seed", "8", "--step", "0.05", "--box", "-1", "1", "-1", "1", "1", "2",
+                     "--out", str(out)), after_chunk=calls.append)
+    assert len(calls) == 4 - 2  # the two finished chunks were kept
+    assert out.read_bytes() == clean.read_bytes()
+
+
+# ------------------------------------------------------------------ locking
+def test_refused_second_run_keeps_the_live_runs_temp_files(tmp_path, capsys):
+    out = tmp_path / "x.parquet"
+    argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "3", "--out", str(out), "--quiet"]
+    wd = ds.work_dir(out)
+    wd.mkdir()
+    live = _sleeper()
+    try:
+        (wd / "lock").write_text(json.dumps({"pid": live.pid, "host": socket.gethostname()}))
+        part_tmp = wd / f"part-000001.parquet.tmp-{live.pid}"
+        out_tmp = tmp_path / f"x.parquet.tmp-{live.pid}"
+        dead_tmp = tmp_path / f"x.parquet.tmp-{_dead_pid()}"
+        for f in (part_tmp, out_tmp, dead_tmp):
+            f.write_bytes(b"being written")
+        _one_line_error(capsys, ds.dataset_main(argv), f"in use by process {live.pid}")
+        # the refused run touched nothing: not even the temp file of a dead process
+        assert part_tmp.exists() and out_tmp.exists() and dead_tmp.exists() and not out.exists()
+        assert json.loads((wd / "lock").read_text())["pid"] == live.pid
+    finally:
+        live.kill()
+        live.wait()
+    # the live run is gone: its lock is stale and taken over, its temp files are deleted
+    assert ds.dataset_main(argv) == 0
+    assert not out_tmp.exists() and not dead_tmp.exists() and not wd.exists()
+    assert ds.verify_file(out)[0]
+
+
+def test_temp_files_of_live_processes_survive_a_takeover(tmp_path):
+    out = tmp_path / "x.parquet"
+    wd = ds.work_dir(out)
+    wd.mkdir()
+    (wd / "lock").write_text(json.dumps({"pid": _dead_pid(), "host": socket.gethostname()}))
+    live = _sleeper()
+    try:
+        live_tmp = tmp_path / f"x.parquet.tmp-{live.pid}"
+        live_tmp.write_bytes(b"not ours to delete")
+        seen = []
+
+        def during(n):
+            seen.append(json.loads((wd / "lock").read_text()))
+        ds.generate(_cfg("--trajectory", "circle", "--samples", "4", "--out", str(out)), after_chunk=during)
+        assert seen == [{"pid": os.getpid(), "host": socket.gethostname()}]  # the stale lock was taken over
+        assert live_tmp.exists() and not wd.exists()
+    finally:
+        live.kill()
+        live.wait()
+
+
+def test_lock_is_created_atomically(tmp_path):
+    """Contenders that start together: exactly one gets the lock, even within one process
+    (where the lock's pid is alive), because creation is O_CREAT | O_EXCL."""
+    wd = tmp_path / "w"
+    wd.mkdir()
+    n = 8
+    barrier = threading.Barrier(n)
+    got, refused = [], []
+
+    def contender():
+        barrier.wait()
+        try:
+            with ds._lock(wd):
+                got.append(1)
+                time.sleep(0.5)
+        except ds.DatasetError as exc:
+            refused.append(str(exc))
+
+    threads = [threading.Thread(target=contender) for _ in range(n)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert len(got) == 1 and len(refused) == n - 1
+    assert all("in use by process" in m or "just locked" in m for m in refused)
+    assert not (wd / "lock").exists()
+
+
+def test_lock_of_another_host_is_not_taken_over(tmp_path, capsys):
+    out = tmp_path / "x.parquet"
+    wd = ds.work_dir(out)
+    wd.mkdir()
+    (wd / "lock").write_text(json.dumps({"pid": 1, "host": socket.gethostname() + "-elsewhere"}))
+    code = ds.dataset_main(["--trajectory", "circle", "--samples", "4", "--out", str(out), "--quiet"])
+    _one_line_error(capsys, code, "on host", "delete")
+    assert (wd / "lock").exists() and not out.exists()
+
+
+# ------------------------------------------------------------------ failures: one line, exit 2
+def test_verify_of_files_that_are_not_datasets(circle_file, tmp_path, capsys):
+    text = tmp_path / "text.parquet"
+    text.write_bytes(b"this is not a Parquet file, only some text of a few dozen bytes" * 4)
+    _one_line_error(capsys, ds.dataset_main(["--verify", str(text)]), "Parquet")
+    other = tmp_path / "other.parquet"
+    pq.write_table(pa.table({"a": [1.0, 2.0]}), other)
+    _one_line_error(capsys, ds.dataset_main(["--verify", str(other)]), "'sample' column")
+    t = pq.read_table(circle_file)
+    broken = tmp_path / "broken.parquet"
+    pq.write_table(t.replace_schema_metadata({**t.schema.metadata, b"pkm_xval:run": b"{not json"}), broken)
+    _one_line_error(capsys, ds.dataset_main(["--verify", str(broken)]), "pkm_xval:run", "not valid JSON")
+    truncated = tmp_path / "truncated.parquet"
+    truncated.write_bytes(circle_file.read_bytes()[:-100])
+    _one_line_error(capsys, ds.dataset_main(["--verify", str(truncated)]))
+
+
+def test_tiny_grid_step_is_rejected_before_allocating(tmp_path, capsys):
+    t0 = time.perf_counter()
+    for step in ("1e-9", "1e-320"):
+        code = ds.dataset_main(["--grid", "--step", step, "--out", str(tmp_path / "x.parquet")])
+        _one_line_error(capsys, code, "--step", str(ds.MAX_SAMPLE_INDICES))
+    code = ds.dataset_main(["--grid", "--z-step", "1e-12", "--out", str(tmp_path / "x.parquet")])
+    _one_line_error(capsys, code, "--z-step")
+    assert time.perf_counter() - t0 < 5 and not ds.work_dir(tmp_path / "x.parquet").exists()
+
+
+def test_a_dead_worker_process_is_one_line(monkeypatch, tmp_path, capsys):
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    class DeadPool:  # every worker "dies": what ProcessPoolExecutor reports when one is killed
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def submit(self, fn, *args):
+            fut = Future()
+            fut.set_exception(BrokenProcessPool("A process in the process pool was terminated abruptly"))
+            return fut
+
+    monkeypatch.setattr(ds, "ProcessPoolExecutor", DeadPool)
+    out = tmp_path / "x.parquet"
+    code = ds.dataset_main(["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--workers", "2",
+                            "--out", str(out), "--quiet"])
+    _one_line_error(capsys, code, "worker process died", "resume")
+    monkeypatch.undo()
+    assert ds.dataset_main(["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--workers",
+                            "2", "--out", str(out), "--quiet"]) == 0
+
+
+def test_unexpected_error_of_an_explicit_model_is_one_line(monkeypatch, tmp_path, capsys):
+    exact = pytest.importorskip("explicit.exact")
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(exact, "evaluate_exact", broken)
+    code = ds.dataset_main(["--trajectory", "circle", "--samples", "4", "--models", "exact",
+                            "--out", str(tmp_path / "x.parquet"), "--quiet"])
+    _one_line_error(capsys, code, "--models exact", "ZeroDivisionError", "chunk 0")
+
+
+def test_explicit_output_of_unexpected_shape_is_an_error_not_null(monkeypatch, tmp_path, capsys):
+    pytest.importorskip("explicit.exact")
+    real = ds.evaluate_batch
+
+    def two_legs(model, *args, **kwargs):
+        b = real(model, *args, **kwargs)
+        b.values["F"] = b["F"][:, :2]
+        return b
+
+    monkeypatch.setattr(ds, "evaluate_batch", two_legs)
+    code = ds.dataset_main(["--trajectory", "circle", "--samples", "4", "--models", "exact",
+                            "--out", str(tmp_path / "x.parquet"), "--quiet"])
+    _one_line_error(capsys, code, "--models exact", "output F has shape (4, 2)", "expected (4, 3)")
+    assert not (tmp_path / "x.parquet").exists()
+
+
+def test_any_other_exception_is_one_line_and_the_run_resumes(monkeypatch, tmp_path, capsys):
+    out = tmp_path / "x.parquet"
+    argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--out", str(out), "--quiet"]
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(ds, "_assemble", boom)
+    _one_line_error(capsys, ds.dataset_main(argv), "RuntimeError", "disk on fire", "resume")
+    monkeypatch.undo()
+    assert len(list(ds.work_dir(out).glob("part-*.parquet"))) == 3  # nothing lost
+    assert ds.dataset_main(argv) == 0 and ds.verify_file(out)[0]
+
+
+def test_keyboard_interrupt_exits_130_and_resumes(monkeypatch, tmp_path, capsys):
+    out, clean = tmp_path / "x.parquet", tmp_path / "clean.parquet"
+    argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--quiet"]
+    assert ds.dataset_main(argv + ["--out", str(clean)]) == 0
+    real = ds._write_part
+    written = []
+
+    def interrupted(*args):
+        if written:
+            raise KeyboardInterrupt
+        real(*args)
+        written.append(1)
+
+    monkeypatch.setattr(ds, "_write_part", interrupted)
+    assert ds.dataset_main(argv + ["--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert "resume" in err and "Traceback" not in err
+    monkeypatch.undo()
+    assert [p.name for p in ds.work_dir(out).glob("part-*.parquet")] == ["part-000000.parquet"]
+    assert not (ds.work_dir(out) / "lock").exists()
+    assert ds.dataset_main(argv + ["--out", str(out)]) == 0
+    assert out.read_bytes() == clean.read_bytes()
+
+
+def test_non_finite_reference_outputs_are_skipped_and_counted(monkeypatch, tmp_path):
+    real = ReferenceModel.inverse_dynamics
+
+    def nan_where_y_positive(self, st, **kwargs):
+        out = real(self, st, **kwargs)
+        return dataclasses.replace(out, F=np.full(3, np.nan)) if st.x[1] > 1e-9 else out
+
+    monkeypatch.setattr(ReferenceModel, "inverse_dynamics", nan_where_y_positive)
+    out = tmp_path / "x.parquet"
+    assert ds.dataset_main(["--trajectory", "circle", "--samples", "8", "--out", str(out), "--quiet"]) == 0
+    t = pq.read_table(out)
+    # Eq. (31): y = 0.3 sin(0.4 pi t_k) > 0 for t_k = 0.625, 1.25, 1.875 s (k = 1, 2, 3)
+    assert t.column("sample").to_pylist() == [0, 4, 5, 6, 7]
+    assert ds.read_metadata(out)["stats"]["skipped"] == {"NonFiniteReference": 3}
+    for name in t.column_names:
+        if name.startswith("ref_"):
+            col = t.column(name)
+            assert col.null_count == 0 and np.all(np.isfinite(col.to_numpy())), name
 
 
 # ------------------------------------------------------------------ Dask
@@ -274,7 +610,7 @@ def test_friction_option(tmp_path, ref):
 
 def test_grid_with_velocity_range_and_stale_temp_output(tmp_path):
     out = tmp_path / "g.parquet"
-    stale = tmp_path / "g.parquet.tmp-424242"  # final file half-written by a killed run
+    stale = tmp_path / f"g.parquet.tmp-{_dead_pid()}"  # final file half-written by a killed run
     stale.write_bytes(b"junk")
     assert ds.dataset_main(["--grid", "--box", "-0.2", "0.2", "-0.2", "0.2", "1", "1", "--step", "0.2",
                             "--v-range", "-0.1", "0.3", "--out", str(out), "--quiet"]) == 0
@@ -330,6 +666,8 @@ def test_missing_model_module_is_a_clear_error(monkeypatch, tmp_path, capsys):
     (["--random", "5", "--out", "{d}"], "directory"),
     (["--trajectory", "spiral", "--out", "{d}/x.parquet"], "circle"),
     (["--grid", "--step", "-0.1", "--out", "{d}/x.parquet"], "--step"),
+    (["--trajectory", "circle", "--samples", "100000000", "--out", "{d}/x.parquet"], "--samples"),
+    (["--random", str(10 ** 12), "--out", "{d}/x.parquet"], "--random"),
     (["--random", "4", "--box", "1", "0", "0", "1", "1", "2", "--out", "{d}/x.parquet"], "--box"),
     (["--random", "4", "--chunk-size", "0", "--out", "{d}/x.parquet"], "--chunk-size"),
     (["--random", "4", "--params", "{d}/missing.toml", "--out", "{d}/x.parquet"], "cannot read"),
@@ -367,7 +705,21 @@ def test_random_box_outside_the_workspace_is_reported(tmp_path, capsys):
     assert code == 2 and "hardly intersects" in capsys.readouterr().err
 
 
-def test_reference_fixture_is_independent_of_dataset_cache(ref):
-    # compute_chunk's per-thread model cache must not hand out the session fixture
-    ref2, _ = ds._reference(json.dumps(ref.params.to_dict(), sort_keys=True))
-    assert isinstance(ref2, ReferenceModel) and ref2 is not ref
+def test_reference_cache_per_parameters_and_thread(params):
+    """compute_chunk's model cache: built once per thread, rebuilt when the parameters change."""
+    pj = json.dumps(params.to_dict(), sort_keys=True)
+    first, p1 = ds._reference(pj)
+    again, _ = ds._reference(pj)
+    assert isinstance(first, ReferenceModel) and again is first and p1 == params
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 I_u violation
+        heavier = params.replace(m=params.m * 1.5)
+    other, p2 = ds._reference(json.dumps(heavier.to_dict(), sort_keys=True))
+    assert other is not first and p2.m == other.params.m == pytest.approx(1.5 * params.m)
+    box = []
+    th = threading.Thread(target=lambda: box.append(ds._reference(pj)[0]))
+    th.start()
+    th.join()
+    assert box[0] is not first and box[0] is not other and box[0].params.m == params.m

@@ -10,6 +10,7 @@ rtol = 1e-5 relative to the largest derivative of that output group.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import warnings
@@ -127,16 +128,49 @@ def test_screw_lead_and_rotor_inertia_act_through_M_s_only(small_table):
         assert s_p["step_diff"] < 1e-3 and not s_p["flag"]
 
 
-def test_routes_and_rows(small_table):
+def test_rows(small_table):
     rows = small_table["rows"]
     assert len(rows) == len(sens.OUTPUT_NAMES) * (len(sens.INERTIAL_PARAMS) + 2)
-    assert _S(small_table, "peak_abs_F1", "m_l")["route"] == "regressor+envelope"
-    assert _S(small_table, "mean_MCI", "m_u")["route"] == "regressor+chain"
-    assert _S(small_table, "F2", "I_c_xx")["route"] == "regressor"
+    assert {(r["output"], r["parameter"]) for r in rows} == {
+        (o, p) for o in sens.OUTPUT_NAMES for p in sens.INERTIAL_PARAMS + ("p", "b")}
     b = _S(small_table, "Mci_11", "b")
-    assert b["route"] == "central-difference" and math.isfinite(b["S_h1"]) and math.isfinite(b["step_diff"])
-    for r in rows:
-        assert r["S"] == pytest.approx(r["dy_dp"] * r["p"] / r["y"], rel=1e-12)
+    assert math.isfinite(b["S_h1"]) and math.isfinite(b["step_diff"])
+
+
+def test_default_pose_is_the_circle_at_t0():
+    """Eq. (31) at t = 0: r = (0.3, 0, 1.3) m, v = (0, 0.3 w, 0), a = (-0.3 w^2, 0, 0), w = 0.4 pi."""
+    w = 0.4 * math.pi
+    d = sens.Setup()
+    assert np.allclose(d.pose, [0.3, 0.0, 1.3], rtol=0, atol=1e-15)
+    assert np.allclose(d.vel, [0.0, 0.3 * w, 0.0], rtol=0, atol=1e-15)
+    assert np.allclose(d.acc, [-0.3 * w * w, 0.0, 0.0], rtol=0, atol=1e-15)
+    r, v, a = sens.Setup(circle_samples=1).circle()  # one sample: t = 0 only
+    assert r.shape == v.shape == a.shape == (1, 3)
+    assert np.allclose(r[0], d.pose, rtol=0, atol=1e-15) and np.allclose(a[0], d.acc, rtol=0, atol=1e-15)
+    r, _, _ = sens.Setup(circle_samples=4).circle()  # t_k = 5 k / 4 s: quarter turns
+    assert np.allclose(r[:, :2], [[0.3, 0], [0, 0.3], [-0.3, 0], [0, -0.3]], rtol=0, atol=1e-15)
+
+
+def test_friction_evaluates_the_nominal_outputs_once_and_says_so_in_the_plot(params, monkeypatch, tmp_path):
+    setup = sens.Setup(circle_samples=6, grid_step=0.5, grid_extent=0.5, friction=True)
+    calls = []
+    real = sens.evaluate
+
+    def counting(p, *args, **kwargs):
+        calls.append(p == params)
+        return real(p, *args, **kwargs)
+
+    monkeypatch.setattr(sens, "evaluate", counting)
+    t = sens.sensitivity_table(params, setup, names=("m", "a"))
+    # nominal once, then 2 parameters x 2 relative steps x (+h, -h)
+    assert calls.count(True) == 1 and len(calls) == 1 + 2 * 2 * 2
+    assert all(math.isfinite(r["S"]) for r in t["rows"])
+    title = sens.tornado_plot(t, tmp_path / "f.png", top=2)
+    assert "regressor" not in title and "blue inertial (central differences)" in title and "friction" in title
+    # without friction the inertial bars come from the regressor
+    t0 = sens.sensitivity_table(params, dataclasses.replace(setup, friction=False), names=("m", "a"))
+    title0 = sens.tornado_plot(t0, tmp_path / "n.png", top=2)
+    assert "blue inertial (regressor)" in title0 and "orange geometric (central differences)" in title0
 
 
 def test_check_option_compares_the_routes(params):

@@ -116,7 +116,6 @@ class Dynamics:
         model = m.model
         self.nv = model.nv
         self.na = len(m.act_v)
-        self._joint_of_v = {int(model.idx_vs[j]): j for j in range(1, model.njoints)}
         self._cid = {c.name: k for k, (c, *_) in enumerate(m.closure_frames)}
         self._rows = []
         start = 0

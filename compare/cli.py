@@ -66,22 +66,10 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     ``L`` [m], ``Ldot`` [m/s], ``Lddot`` [m/s^2], ``F_a`` 3x3 [N] (force of leg i on
     the platform, {B}), ``diagnostics`` (list of strings).
     """
-    r = np.asarray(pose, float)
-    v = np.asarray(velocity, float)
-    a = np.asarray(acceleration, float)
-    if model == "reference":
-        from pinmodel import ReferenceModel
+    from compare.models import inverse_outputs
 
-        ref = ReferenceModel.from_params(params)
-        st = ref.state(r, v, a)
-        out = ref.inverse_dynamics(st, friction=friction)
-        red = ref.reduced(st)
-        return {"model": model, "F": out.F, "Mci": red.M_CI, "MCI": red.MCI, "L": st.L,
-                "Ldot": st.Ldot, "Lddot": st.Lddot, "F_a": out.F_a, "F_b": out.F_b, "F_n": out.F_n,
-                "diagnostics": []}
-    from compare.models import evaluate_explicit
-
-    res = evaluate_explicit(model, params, r[None], v[None], a[None], friction=friction)
+    r, v, a = (np.asarray(x, float)[None] for x in (pose, velocity, acceleration))
+    res = inverse_outputs(model, params, r, v, a, friction=friction)
     return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
 
 

@@ -208,13 +208,13 @@ def published_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, fric
 
 
 def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=None, *,
-                   friction: bool = False, wrench=None, ref=None) -> Batch:
-    """Dispatch to one of :data:`MODELS`."""
+                   friction: bool = False, wrench=None, ref=None, decompose: bool = True) -> Batch:
+    """Dispatch to one of :data:`MODELS` (``decompose``: the reference's per-leg term split)."""
     if model == "reference":
         from pinmodel import ReferenceModel
 
         ref = ref or ReferenceModel.from_params(params)
-        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
+        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench, decompose=decompose)
     if model == "exact":
         return exact_batch(params, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
     if model == "published":
@@ -222,9 +222,9 @@ def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=No
     raise InputShapeError(f"model {model!r}: must be one of {MODELS}")
 
 
-def evaluate_explicit(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> dict:
-    """The CLI's ``inverse`` keys for an explicit model (batched; None where undefined)."""
-    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction)
+def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> dict:
+    """The CLI's ``inverse`` keys for any model (batched; None where undefined)."""
+    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction, decompose=False)
     out = {"model": model, "diagnostics": list(b.diagnostics)}
     for key, name in (("F", "F"), ("M_CI", "Mci"), ("MCI", "MCI"), ("L", "L"), ("Ldot", "Ldot"),
                       ("Lddot", "Lddot"), ("F_a", "F_a"), ("F_b", "F_b"), ("F_n", "F_n")):

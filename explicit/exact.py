@@ -161,6 +161,15 @@ def _check_smooth(smooth, name: str = "friction_smooth") -> float:
     return float(smooth)
 
 
+def _inputs(r_A, v_A, vdot_A, wrench, friction_smooth, friction_zero_rate):
+    """Validated inputs of both entry points: states (N, 3), wrench parts, friction options."""
+    r_A = _states("r_A", r_A)
+    n = r_A.shape[0]
+    F_w, M_w = _wrench(wrench, n)
+    return (r_A, _states("v_A", v_A, n), _states("vdot_A", vdot_A, n), F_w, M_w,
+            _check_smooth(friction_smooth), _check_smooth(friction_zero_rate, "friction_zero_rate"))
+
+
 def _states(name: str, x, n: int | None = None) -> np.ndarray:
     return geometry.as_states(name, x, n)
 
@@ -516,13 +525,9 @@ def evaluate_exact(
         The friction fixed point did not converge in ``friction_max_iter`` iterations.
     """
     p = params
-    r_A = _states("r_A", r_A)
+    r_A, v_A, vdot_A, F_w, M_w, smooth, zero = _inputs(r_A, v_A, vdot_A, wrench, friction_smooth,
+                                                       friction_zero_rate)
     n = r_A.shape[0]
-    v_A = _states("v_A", v_A, n)
-    vdot_A = _states("vdot_A", vdot_A, n)
-    F_w, M_w = _wrench(wrench, n)
-    smooth = _check_smooth(friction_smooth)
-    zero = _check_smooth(friction_zero_rate, "friction_zero_rate")
     k = _kinematics(p, r_A, v_A, check_workspace)
     ps = k.ps
     e, e4, L = k.e, ps.e4, ps.L
@@ -840,13 +845,9 @@ def exact_forces(
     round-off); computes only what the outputs of :class:`ExactForces` need, in
     component form, in blocks of ``chunk`` states (cache friendly), for large batches.
     """
-    r_A = _states("r_A", r_A)
+    r_A, v_A, vdot_A, F_w, M_w, smooth, zero = _inputs(r_A, v_A, vdot_A, wrench, friction_smooth,
+                                                       friction_zero_rate)
     n = r_A.shape[0]
-    v_A = _states("v_A", v_A, n)
-    vdot_A = _states("vdot_A", vdot_A, n)
-    F_w, M_w = _wrench(wrench, n)
-    smooth = _check_smooth(friction_smooth)
-    zero = _check_smooth(friction_zero_rate, "friction_zero_rate")
     if not (isinstance(chunk, int) and chunk >= 1):
         raise InputShapeError(f"chunk = {chunk!r}: must be a positive integer")
     shapes = {"F": (n, 3), "F_a": (n, 3, 3), "F_b": (n, 3, 3), "F_n": (n, 3, 3), "tau_i": (n, 3, 3),

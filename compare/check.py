@@ -185,6 +185,8 @@ def print_summary(doc: dict, file=sys.stdout) -> None:
 
 
 def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    p.add_argument("--mechanism", default=None, metavar="NAME",
+                   help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--out", default="report", help="report directory (report.md, report.html, figures)")
     p.add_argument("--json", help="also write the JSON document here")
@@ -209,6 +211,11 @@ def run_check(args) -> int:
         raise ParameterError(f"--random = {args.random}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
+    from compare.mechanisms import DEFAULT, get
+
+    mech = get(args.mechanism)
+    if mech.name != DEFAULT:
+        return _run_check_mechanism(mech, args)
     params = _load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -220,3 +227,102 @@ def run_check(args) -> int:
           + (f", {args.json}" if args.json else ""))
     exact = doc["summary"].get("exact", {})
     return 0 if exact.get("differs", 0) == 0 else 1
+
+
+# ------------------------------------------------------------------ any mechanism
+def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed: int = 0,
+                  friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
+                  progress: bool = False) -> dict:
+    """The check of any :class:`compare.mechanisms.Mechanism`: every declared variant against
+    the generic reference at the trajectory plus random workspace states, with root causes.
+
+    Same JSON keys as :func:`run` where they apply, plus ``mechanism_name``,
+    ``lowest_differing`` (variant -> terms) and ``input_attribution``.
+    """
+    from compare.engine import compare_variant
+
+    t_start = time.perf_counter()
+    ref = mech.reference(params)
+    states = mech.check_states(params, samples, random_n, seed, ref)
+    doc: dict = {"mechanism": f"{mech.title} ({mech.citation})" if mech.citation else mech.title,
+                 "mechanism_name": mech.name, "friction": friction, "rtol": DEFAULT_RTOL,
+                 "states": {"n": states.n, "description": states.description}}
+    batches = {}
+    with _progress(progress) as task:
+        R = mech.reference_batch(params, states.x, states.xdot, states.xddot, friction=friction, ref=ref,
+                                 progress=task("reference (Pinocchio)", states.n))
+        terms, lowest, shares, diagnostics = [], {}, [], []
+        for name in mech.variants:
+            B = mech.evaluate(name, params, states.x, states.xdot, states.xddot, friction=friction)
+            batches[name] = B
+            res = compare_variant(B, R, mech.terms, params)
+            terms += res["terms"]
+            lowest[name] = res["lowest_differing"]
+            shares += res["input_attribution"]
+            diagnostics += B.diagnostics
+    doc.update(terms=terms, lowest_differing=lowest, input_attribution=shares,
+               diagnostics=sorted(set(diagnostics)), claims=[])
+    figures: list[Path] = []
+    if out_dir is not None:
+        from compare.plots import trajectory_figures
+
+        figures = trajectory_figures(mech, states, {"reference": R, **batches}, out_dir)
+    doc["parameters"] = mech.params_dict(params)
+    doc["versions"] = versions()
+    summary: dict = {}
+    for t in doc["terms"]:
+        s = summary.setdefault(t["variant"], {"agrees": 0, "differs": 0, "undefined": 0})
+        s[t["verdict"]] += 1
+    doc["summary"] = summary
+    doc["elapsed_s"] = round(time.perf_counter() - t_start, 2)
+    if out_dir is not None or json_path is not None:
+        from compare.report import write_reports
+
+        write_reports(doc, out_dir if out_dir is not None else json_path.parent, figures, json_path)
+    return doc
+
+
+def _run_check_mechanism(mech, args) -> int:
+    params = mech.load_params(args.params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        doc = run_mechanism(mech, params, samples=args.samples, random_n=args.random, seed=args.seed,
+                            friction=args.friction, out_dir=Path(args.out),
+                            json_path=Path(args.json) if args.json else None,
+                            progress=not args.no_progress and sys.stderr.isatty())
+    print_mechanism_summary(mech, doc)
+    print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
+          + (f", {args.json}" if args.json else ""))
+    own = doc["summary"].get(mech.check_variant, {}) if mech.check_variant else {}
+    return 0 if own.get("differs", 0) == 0 else 1
+
+
+def print_mechanism_summary(mech, doc: dict, file=sys.stdout) -> None:
+    """Terminal summary of :func:`run_mechanism`: verdict per term and variant, root causes."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(file=file, width=min(100, Console(file=file).width))
+    by = {(t["term"], t["variant"]): t for t in doc["terms"]}
+    table = Table(title=f"{mech.name}: terms vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
+    table.add_column("term")
+    for v in mech.variants:
+        table.add_column(v)
+    for term in mech.terms:
+        cells = []
+        for v in mech.variants:
+            t = by.get((term.name, v))
+            rel = None if t is None else t["max_rel_err"]
+            if t is None or t["verdict"] == "undefined":
+                cells.append("[yellow]undefined[/]")
+            elif t["verdict"] == "agrees":
+                cells.append("[green]agrees[/]" + (f" {rel:.1e}" if rel is not None else ""))
+            else:
+                cells.append("[red]differs[/]" + (f" {rel:.2g}" if rel is not None else ""))
+        table.add_row(term.name, *cells)
+    console.print(table)
+    for v, names in doc["lowest_differing"].items():
+        if names:
+            console.print(f"{v}: the error enters at {', '.join(names)} (lowest differing terms)")
+    for v, s in doc["summary"].items():
+        console.print(f"{v}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")

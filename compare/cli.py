@@ -21,7 +21,7 @@ from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity")
+_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms")
 
 
 def _load_params(path: str | None):
@@ -48,11 +48,53 @@ def _jsonable(x):
     return x
 
 
+def _mechanism(args):
+    from compare.mechanisms import get
+
+    return get(getattr(args, "mechanism", None))
+
+
+def _add_mechanism(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mechanism", default=None, metavar="NAME",
+                   help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
+
+
+# ------------------------------------------------------------------ mechanisms
+def _cmd_mechanisms(args) -> int:
+    from compare.mechanisms import available, broken
+
+    mechs = available()
+    if args.terms is not None:
+        from compare.mechanisms import get
+
+        m = get(args.terms)
+        d = m.describe()
+        if args.json:
+            print(json.dumps(d["terms"]))
+            return EXIT_OK
+        for t in d["terms"]:
+            print(f"{t['name']:<12} [{t['units'] or '-'}] {t['meaning']} ({t['eq']})")
+        return EXIT_OK
+    if args.json:
+        print(json.dumps({"mechanisms": [m.describe() for m in mechs.values()], "broken": broken()}))
+        return EXIT_OK
+    for m in mechs.values():
+        coords = ", ".join(f"{c.name} [{c.unit}]" for c in m.coordinates)
+        print(f"{m.name}: {m.title}")
+        if m.citation:
+            print(f"  citation:    {m.citation}")
+        print(f"  coordinates: {coords}")
+        print(f"  variants:    {', '.join(m.variants) or '-'}")
+        print(f"  terms:       {', '.join(t.name for t in m.terms)}")
+    for name, why in broken().items():
+        print(f"{name}: cannot be loaded ({why})")
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------ urdf
 def _cmd_urdf(args) -> int:
-    from urdf.generate import write_description
-
-    paths = write_description(_load_params(args.params), args.out)
+    mech = _mechanism(args)
+    paths = mech.write_description(mech.load_params(args.params), args.out)
     for p in paths:
         print(p)
     return EXIT_OK
@@ -73,9 +115,47 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
 
 
+def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool) -> dict:
+    """One state of any mechanism through one model: its declared terms, SI (None where undefined)."""
+    x, xd, xdd = mech.as_states(x, xdot, xddot)
+    if model == "reference":
+        b = mech.reference_batch(params, x, xd, xdd, friction=friction)
+    elif model in mech.variants:
+        b = mech.evaluate(model, params, x, xd, xdd, friction=friction)
+    else:
+        from urdf.errors import InputShapeError
+
+        raise InputShapeError(f"--model {model!r}: {mech.name} has 'reference' and the variants {list(mech.variants)}")
+    out = {"model": model, "mechanism": mech.name, "diagnostics": list(b.diagnostics)}
+    for t in mech.terms:
+        if t.key in b.values:
+            out[t.name] = b[t.key][0] if b.mask(t.key)[0] else None
+    return out
+
+
 def _cmd_inverse(args) -> int:
-    params = _load_params(args.params)
-    out = inverse_one(args.model, params, args.pose, args.velocity, args.acceleration, args.friction)
+    mech = _mechanism(args)
+    params = mech.load_params(args.params)
+    if mech.name != "3ups_up":
+        out = _jsonable(inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
+                                        args.acceleration or None, args.friction))
+        if args.json:
+            print(json.dumps(out))
+        else:
+            for k, v in out.items():
+                if k != "diagnostics":
+                    print(f"{k}: {v}")
+        return EXIT_OK
+    n = len(mech.coordinates)
+    for name in ("pose", "velocity", "acceleration"):
+        v = getattr(args, name)
+        if v is not None and len(v) != n:
+            from urdf.errors import InputShapeError
+
+            coords = " ".join(c.name.upper() for c in mech.coordinates)
+            raise InputShapeError(f"--{name}: {mech.name} takes {n} numbers ({coords}), got {len(v)}")
+    out = inverse_one(args.model, params, args.pose, args.velocity or [0.0] * n, args.acceleration or [0.0] * n,
+                      args.friction)
     out = _jsonable(out)
     if args.json:
         print(json.dumps(out))
@@ -101,21 +181,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
+    p = sub.add_parser("mechanisms", help="list the installed mechanisms (coordinates, variants, terms)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--terms", metavar="NAME", help="list the terms of mechanism NAME (name, units, meaning, Eq.)")
+    p.set_defaults(func=_cmd_mechanisms)
+
     p = sub.add_parser("urdf", help="write the URDF of the open tree and its loop-closure file")
+    _add_mechanism(p)
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=_cmd_urdf)
 
     p = sub.add_parser("inverse", help="inverse dynamics of one state (SI in and out)")
-    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
-                   help="platform position r_A in {B}, m")
-    p.add_argument("--velocity", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("VX", "VY", "VZ"),
-                   help="platform velocity v_A in {B}, m/s")
-    p.add_argument("--acceleration", nargs=3, type=float, default=[0.0, 0.0, 0.0],
-                   metavar=("AX", "AY", "AZ"), help="platform acceleration in {B}, m/s^2")
+    _add_mechanism(p)
+    p.add_argument("--pose", nargs="+", type=float, required=True, metavar="X",
+                   help="task coordinates (3UPS/UP: platform position r_A = X Y Z in {B}, m; "
+                   "other mechanisms: `pkm-xval mechanisms`)")
+    p.add_argument("--velocity", nargs="+", type=float, default=None, metavar="V",
+                   help="their rates (3UPS/UP: v_A in {B}, m/s; default 0)")
+    p.add_argument("--acceleration", nargs="+", type=float, default=None, metavar="A",
+                   help="their accelerations (3UPS/UP: m/s^2; default 0)")
     p.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
                    help="joint friction (Eqs. 28-30)")
-    p.add_argument("--model", choices=("reference", "exact", "published"), default="reference")
+    p.add_argument("--model", default="reference",
+                   help="reference or one of the mechanism's explicit variants (3UPS/UP: exact, published)")
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_inverse)

@@ -14,7 +14,9 @@ with the reason). Only states where the variant defines the term are compared.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -28,44 +30,77 @@ ZERO_ATOL = 1e-9
 
 @dataclass(frozen=True)
 class Term:
-    """A comparable term: name in reports, key in :class:`Batch`, meaning, paper Eq."""
+    """A comparable term: name in reports, key in :class:`Batch`, meaning, paper Eq.
+
+    ``units``: SI units of the term's entries (of its absolute error).
+    ``depends``: names of the terms it is computed from in the hand derivation (for
+    root causes: a differing term whose inputs all agree is where an error enters).
+    ``ref``: for mechanisms evaluated by the generic reference, a callable
+    :class:`pinmodel.terms.StateTerms` -> the term's value at one state.
+    ``formula``: the term as a batched function of its inputs and the parameters,
+    ``formula({input key: (N, ...) array over depends}, params) -> (N, ...) array``; lets
+    :func:`compare.engine.attribute_inputs` repair one input at a time.
+    """
 
     name: str
     key: str
     meaning: str
     eq: str
     rtol: float = DEFAULT_RTOL
+    units: str = ""
+    depends: tuple[str, ...] = ()
+    ref: Callable[[Any], Any] | None = None
+    formula: Callable[[dict, Any], Any] | None = None
 
 
+# what Eqs. 22-24 are written in (the printed M_i, C_i use J and J_wi, not the centroid Jacobians)
+_LEG_KIN = ("J", "J_wi")
+_LEG_DRIFT = ("Jdot_v", "Jdot_wi_v")
 TERMS: tuple[Term, ...] = (
-    Term("L", "L", "leg lengths l_i, m", "Eq. 2"),
-    Term("J", "J", "Ldot = J v_A (rows J_i)", "Eqs. 3, 5"),
-    Term("Jdot_v", "Jdot_v", "Jdot v_A: leg accelerations at vdot_A = 0, m/s^2", "Eq. 6"),
-    Term("J_w", "J_w", "platform angular velocity omega_m = J_w v_A", "Eq. 4"),
-    Term("Jdot_w_v", "Jdot_w_v", "platform angular acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_wi", "J_wi", "leg angular velocity omega_i = J_wi v_A", "Eq. 4"),
-    Term("Jdot_wi_v", "Jdot_wi_v", "leg angular acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_Cri", "J_Cri", "rod centroid velocity Jacobian", "Eq. 5"),
-    Term("Jdot_Cri_v", "Jdot_Cri_v", "rod centroid acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_Cui", "J_Cui", "cylinder centroid velocity Jacobian", "Eq. 5"),
-    Term("Jdot_Cui_v", "Jdot_Cui_v", "cylinder centroid acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_Cr4", "J_Cr4", "UP-leg centroid velocity Jacobian", "Eq. 5"),
-    Term("Jdot_Cr4_v", "Jdot_Cr4_v", "UP-leg centroid acceleration at vdot_A = 0", "Eq. 6"),
-    Term("M_i", "M_i", "d tau_i / d vdot_A per leg (nut force, no screw inertia), kg", "Eqs. 22-24"),
-    Term("C_i", "C_i", "C_i v_A: tau_i at vdot_A = 0 without gravity and friction, N", "Eqs. 22-24"),
-    Term("G_i", "G_i", "tau_i at rest (gravity part), N", "Eqs. 22-24"),
-    Term("tau_fi", "tau_fi", "friction part of tau_i, N", "Eqs. 24, 28-30"),
-    Term("tau_i", "tau_i", "tau_i = F_i e_i - F_ai, F_i the nut force, N", "Eq. 24"),
-    Term("F_a", "F_a", "force of leg i on the platform at A_i, N", "Eqs. 22-24"),
-    Term("F_a_normal", "F_a_normal", "part of F_ai normal to e_i, N", "Eq. 23"),
-    Term("F_b", "F_b", "force of the base on leg i through its U joint, N", "Eqs. 16-21"),
-    Term("F_n", "F_n", "rod-cylinder force normal to e_i (F^n_ci), N", "Eqs. 16-21, 30"),
-    Term("M", "A", "canonical tau = A vdot_A + b: A = S^-1 M vs J^-T M_red, kg", "Eqs. 26-27"),
-    Term("S", "b", "canonical bias b = S^-1 (C v + G + tau_f + E) vs F - A vdot_A, N", "Eq. 27"),
-    Term("tau", "F", "driving forces F_1..F_3, N", "Eq. 27"),
-    Term("M_CI", "M_CI", "joint-space inertia J^-T M J^-1, kg", "Eq. 32"),
-    Term("lambda", "lam", "coupling ratios lambda_i", "Eq. 33"),
-    Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33"),
+    Term("L", "L", "leg lengths l_i, m", "Eq. 2", units="m"),
+    Term("J", "J", "Ldot = J v_A (rows J_i)", "Eqs. 3, 5", units="1"),
+    Term("Jdot_v", "Jdot_v", "Jdot v_A: leg accelerations at vdot_A = 0, m/s^2", "Eq. 6", units="m/s^2",
+         depends=("J",)),
+    Term("J_w", "J_w", "platform angular velocity omega_m = J_w v_A", "Eq. 4", units="rad/m"),
+    Term("Jdot_w_v", "Jdot_w_v", "platform angular acceleration at vdot_A = 0", "Eq. 6", units="rad/s^2",
+         depends=("J_w",)),
+    Term("J_wi", "J_wi", "leg angular velocity omega_i = J_wi v_A", "Eq. 4", units="rad/m",
+         depends=("J_w", "L")),
+    Term("Jdot_wi_v", "Jdot_wi_v", "leg angular acceleration at vdot_A = 0", "Eq. 6", units="rad/s^2",
+         depends=("J_wi", "J")),
+    Term("J_Cri", "J_Cri", "rod centroid velocity Jacobian", "Eq. 5", units="1", depends=("J", "J_wi", "L")),
+    Term("Jdot_Cri_v", "Jdot_Cri_v", "rod centroid acceleration at vdot_A = 0", "Eq. 6", units="m/s^2",
+         depends=("J_Cri", "Jdot_wi_v", "Jdot_v")),
+    Term("J_Cui", "J_Cui", "cylinder centroid velocity Jacobian", "Eq. 5", units="1", depends=("J_wi",)),
+    Term("Jdot_Cui_v", "Jdot_Cui_v", "cylinder centroid acceleration at vdot_A = 0", "Eq. 6", units="m/s^2",
+         depends=("J_Cui", "Jdot_wi_v")),
+    Term("J_Cr4", "J_Cr4", "UP-leg centroid velocity Jacobian", "Eq. 5", units="1"),
+    Term("Jdot_Cr4_v", "Jdot_Cr4_v", "UP-leg centroid acceleration at vdot_A = 0", "Eq. 6", units="m/s^2",
+         depends=("J_Cr4", "Jdot_w_v")),
+    Term("M_i", "M_i", "d tau_i / d vdot_A per leg (nut force, no screw inertia), kg", "Eqs. 22-24", units="kg",
+         depends=_LEG_KIN),
+    Term("C_i", "C_i", "C_i v_A: tau_i at vdot_A = 0 without gravity and friction, N", "Eqs. 22-24", units="N",
+         depends=_LEG_KIN + _LEG_DRIFT),
+    Term("G_i", "G_i", "tau_i at rest (gravity part), N", "Eqs. 22-24", units="N", depends=("L",)),
+    # friction magnitudes come from the reactions (a fixed point): not declared, the graph stays acyclic
+    Term("tau_fi", "tau_fi", "friction part of tau_i, N", "Eqs. 24, 28-30", units="N", depends=("J_wi", "J")),
+    Term("tau_i", "tau_i", "tau_i = F_i e_i - F_ai, F_i the nut force, N", "Eq. 24", units="N",
+         depends=("M_i", "C_i", "G_i", "tau_fi")),
+    Term("F_a", "F_a", "force of leg i on the platform at A_i, N", "Eqs. 22-24", units="N",
+         depends=("tau_i", "tau")),
+    Term("F_a_normal", "F_a_normal", "part of F_ai normal to e_i, N", "Eq. 23", units="N", depends=("tau_i",)),
+    Term("F_b", "F_b", "force of the base on leg i through its U joint, N", "Eqs. 16-21", units="N",
+         depends=("F_a", "J_Cri", "J_Cui")),
+    Term("F_n", "F_n", "rod-cylinder force normal to e_i (F^n_ci), N", "Eqs. 16-21, 30", units="N",
+         depends=("F_a", "J_Cri")),
+    Term("M", "A", "canonical tau = A vdot_A + b: A = S^-1 M vs J^-T M_red, kg", "Eqs. 26-27", units="kg",
+         depends=("M_i", "J", "J_w", "J_Cr4")),
+    Term("S", "b", "canonical bias b = S^-1 (C v + G + tau_f + E) vs F - A vdot_A, N", "Eq. 27", units="N",
+         depends=("C_i", "G_i", "tau_fi", "Jdot_w_v", "Jdot_Cr4_v", "Jdot_v")),
+    Term("tau", "F", "driving forces F_1..F_3, N", "Eq. 27", units="N", depends=("M", "S")),
+    Term("M_CI", "M_CI", "joint-space inertia J^-T M J^-1, kg", "Eq. 32", units="kg", depends=("M", "J")),
+    Term("lambda", "lam", "coupling ratios lambda_i", "Eq. 33", units="1", depends=("M_CI",)),
+    Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", units="1", depends=("lambda",)),
 )
 TERM_BY_NAME = {t.name: t for t in TERMS}
 

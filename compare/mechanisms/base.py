@@ -1,0 +1,261 @@
+"""The mechanism interface: what a closed-loop mechanism declares to go through every command.
+
+A :class:`Mechanism` is one declarative object: its name and citation, its parameter
+dataclass and TOML loader, its URDF + closure generator, its task coordinates, its
+state samplers and workspace test, its hand-derived explicit variants and its term
+registry. The generic engine (reference evaluation, term-by-term comparison, root
+causes, reports, ``inverse``, ``urdf``) is written once here, against that
+declaration; a concrete mechanism implements three methods:
+
+- :meth:`Mechanism.default_params` (and optionally :meth:`Mechanism.load_params`),
+- :meth:`Mechanism.description`: parameters -> (URDF text, closure spec),
+- :meth:`Mechanism.evaluate`: one explicit variant at N states -> :class:`Batch`.
+
+Everything is SI; the task coordinates x are those of the closure file (world frame
+unless a coordinate says otherwise); rates are xdot, xddot.
+
+Mechanisms are found through the entry-point group ``pkm_xval.mechanisms``: a third
+party's installed package adds one by declaring, in its ``pyproject.toml``::
+
+    [project.entry-points."pkm_xval.mechanisms"]
+    fivebar = "my_package.fivebar:MECHANISM"
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from compare.models import Batch
+from compare.registry import Term
+from urdf.errors import InputShapeError, PkmXvalError, PoseError, WorkspaceError
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """One task coordinate: ``name`` (a column/option name), SI ``unit``, ``meaning`` with its frame."""
+
+    name: str
+    unit: str
+    meaning: str
+
+    def rate_units(self) -> tuple[str, str]:
+        """Units of the coordinate's first and second time derivatives."""
+        return f"{self.unit}/s", f"{self.unit}/s^2"
+
+
+@dataclass(frozen=True)
+class States:
+    """N states of a mechanism: task coordinates, rates and accelerations (N, nt), SI.
+
+    ``t`` (N,) is the time of trajectory samples (NaN for states not on a trajectory);
+    ``description`` says where the states come from.
+    """
+
+    x: np.ndarray
+    xdot: np.ndarray
+    xddot: np.ndarray
+    t: np.ndarray
+    description: str
+
+    @property
+    def n(self) -> int:
+        return self.x.shape[0]
+
+    def concat(self, other: States) -> States:
+        return States(np.vstack([self.x, other.x]), np.vstack([self.xdot, other.xdot]),
+                      np.vstack([self.xddot, other.xddot]), np.concatenate([self.t, other.t]),
+                      f"{self.description} + {other.description}")
+
+
+class Mechanism(abc.ABC):
+    """A closed-loop mechanism as every pkm-xval command sees it (see the module docstring).
+
+    Class attributes to declare
+    ---------------------------
+    name : short identifier used by ``--mechanism`` (lower case, no spaces).
+    title, citation : one line each, for listings and reports.
+    coordinates : the task coordinates, in order.
+    variants : names of the explicit variants :meth:`evaluate` accepts.
+    terms : the term registry (:class:`compare.registry.Term`); a term's ``ref`` builds
+        the reference value from :class:`pinmodel.terms.StateTerms` (generic builders),
+        unless the mechanism overrides :meth:`reference_batch`.
+    check_variant : the variant whose disagreement with the reference is a failure of
+        the tool itself (``check`` exits 1); the others' disagreements are findings.
+    figure_terms : names of terms ``check`` plots along the trajectory (one figure each).
+    """
+
+    name: ClassVar[str]
+    title: ClassVar[str]
+    citation: ClassVar[str] = ""
+    coordinates: ClassVar[tuple[Coordinate, ...]]
+    variants: ClassVar[tuple[str, ...]] = ()
+    terms: ClassVar[tuple[Term, ...]] = ()
+    check_variant: ClassVar[str | None] = None
+    figure_terms: ClassVar[tuple[str, ...]] = ()
+
+    # ------------------------------------------------------------ to implement
+    @abc.abstractmethod
+    def default_params(self) -> Any:
+        """The mechanism's default parameters (a frozen, validated dataclass)."""
+
+    @abc.abstractmethod
+    def description(self, params) -> tuple[str, Any]:
+        """(URDF text of the open tree, :class:`urdf.closure.ClosureSpec`) for ``params``."""
+
+    @abc.abstractmethod
+    def evaluate(self, variant: str, params, x, xdot, xddot, *, friction: bool = False) -> Batch:
+        """Explicit variant ``variant`` at N states (arrays (N, nt), SI) -> :class:`Batch`
+        whose ``values`` are keyed by the terms' ``key``; ``defined`` masks where a
+        variant cannot evaluate a term."""
+
+    # ------------------------------------------------------------ parameters
+    def load_params(self, path: str | Path | None):
+        """Parameters from a TOML file (``None``: the defaults). Override for a TOML loader;
+        the default accepts only ``None``."""
+        if path is None:
+            return self.default_params()
+        raise PkmXvalError(f"mechanism {self.name!r} takes no parameter file (got {str(path)!r})")
+
+    def params_dict(self, params) -> dict:
+        """Every parameter, SI, JSON-serialisable (for reports and dataset metadata)."""
+        to_dict = getattr(params, "to_dict", None)
+        if to_dict is not None:
+            return to_dict()
+        import dataclasses
+
+        return dataclasses.asdict(params) if dataclasses.is_dataclass(params) else {}
+
+    # ------------------------------------------------------------ description
+    def write_description(self, params, out_dir: str | Path) -> list[Path]:
+        """Write ``<name>.urdf`` and ``<name>.closures.json`` into ``out_dir``; returns the paths."""
+        text, spec = self.description(params)
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [out / f"{self.name}.urdf", out / f"{self.name}.closures.json"]
+        paths[0].write_text(text, encoding="utf-8")
+        paths[1].write_text(spec.dumps(), encoding="utf-8")
+        return paths
+
+    def reference(self, params):
+        """The generic reference (:class:`pinmodel.Dynamics` of the generated description)."""
+        from pinmodel import ClosedLoopModel, Dynamics
+
+        text, spec = self.description(params)
+        return Dynamics(ClosedLoopModel(text, spec))
+
+    # ------------------------------------------------------------ states
+    @property
+    def nt(self) -> int:
+        return len(self.coordinates)
+
+    def as_states(self, x, xdot=None, xddot=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validate (N, nt) state arrays (zeros for missing rates); the error names the coordinates."""
+        names = ", ".join(f"{c.name} [{c.unit}]" for c in self.coordinates)
+        out = []
+        for label, v in (("x", x), ("xdot", xdot), ("xddot", xddot)):
+            if v is None:
+                out.append(np.zeros_like(out[0]))
+                continue
+            a = np.asarray(v, dtype=float)
+            if a.ndim == 1:
+                a = a[None]
+            if a.ndim != 2 or a.shape[1] != self.nt:
+                raise InputShapeError(f"{label}: {self.name} has {self.nt} task coordinates ({names}), "
+                                      f"got shape {np.shape(v)}")
+            if not np.all(np.isfinite(a)):
+                raise InputShapeError(f"{label} = {a.tolist()}: entries must be finite")
+            out.append(a)
+        if not out[0].shape == out[1].shape == out[2].shape:
+            raise InputShapeError(f"x, xdot, xddot: shapes {[o.shape for o in out]} differ")
+        return out[0], out[1], out[2]
+
+    def trajectory(self, n: int) -> States:
+        """The mechanism's reference trajectory, ``n`` samples (override; default: none)."""
+        raise PkmXvalError(f"mechanism {self.name!r} declares no trajectory")
+
+    def random_box(self, params) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """(lower, upper) of the random-pose box (nt,), and the rate and acceleration bounds
+        per component; override to change."""
+        raise PkmXvalError(f"mechanism {self.name!r} declares no random-state box")
+
+    def in_workspace(self, params, x: np.ndarray, ref=None) -> np.ndarray:
+        """(N,) True where pose x (N, nt) assembles within every limit of the reference.
+        Override with a closed-form test where one exists (it must apply the same rule)."""
+        from pinmodel import solve_state
+
+        dyn = ref if ref is not None else self.reference(params)
+        ok = np.zeros(len(x), bool)
+        for k, xk in enumerate(np.asarray(x, float)):
+            try:
+                solve_state(dyn.m, xk)
+            except PoseError:
+                continue
+            ok[k] = True
+        return ok
+
+    def random_states(self, params, n: int, seed: int, ref=None) -> States:
+        """``n`` random workspace states: poses uniform in :meth:`random_box` (rejected outside
+        the workspace, bounded tries), rates and accelerations uniform per component."""
+        lo, hi, vmax, amax = self.random_box(params)
+        rng = np.random.default_rng(seed)
+        keep: list[np.ndarray] = []
+        for _ in range(50):  # bounded: a workspace that misses the box must not hang
+            cand = rng.uniform(lo, hi, size=(4 * max(n, 1), self.nt))
+            keep += list(cand[self.in_workspace(params, cand, ref)])
+            if len(keep) >= n:
+                break
+        if len(keep) < n:
+            raise WorkspaceError("random states", f"workspace points found in the box {lo.tolist()}..{hi.tolist()}",
+                                 len(keep), (n, n))
+        x = np.array(keep[:n]).reshape(n, self.nt)
+        return States(x, rng.uniform(-vmax, vmax, (n, self.nt)), rng.uniform(-amax, amax, (n, self.nt)),
+                      np.full(n, math.nan), f"{n} random workspace states (seed {seed})")
+
+    def check_states(self, params, samples: int, random_n: int, seed: int, ref=None) -> States:
+        """The states ``check`` compares at: the trajectory, then random workspace states."""
+        st = self.trajectory(samples)
+        return st.concat(self.random_states(params, random_n, seed, ref)) if random_n else st
+
+    # ------------------------------------------------------------ reference
+    def reference_batch(self, params, x, xdot=None, xddot=None, *, friction: bool = False, ref=None,
+                        progress: Callable[[int], None] | None = None) -> Batch:
+        """The reference value of every declared term at N states (generic builders).
+
+        States are solved in order, each Newton solve started from the previous state's
+        first-order prediction when it is near (paths), from the home pose otherwise.
+        """
+        from pinmodel import solve_state
+        from pinmodel.terms import StateTerms
+
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        dyn = ref if ref is not None else self.reference(params)
+        keys = {t.key: t.ref for t in self.terms if t.ref is not None}
+        out: dict[str, list] = {k: [] for k in keys}
+        prev = None
+        for k in range(len(x)):
+            near = prev is not None and np.abs(x[k] - prev.x).max() < 0.05
+            prev = solve_state(dyn.m, x[k], xd[k], xdd[k], previous=prev if near else None)
+            s = StateTerms.at(dyn, prev, friction=friction)
+            for key, build in keys.items():
+                out[key].append(np.asarray(build(s), dtype=float))
+            if progress is not None:
+                progress(1)
+        return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
+
+    # ------------------------------------------------------------ listing
+    def describe(self) -> dict:
+        """Name, citation, coordinates, variants and terms (``pkm-xval mechanisms --json``)."""
+        return {
+            "name": self.name, "title": self.title, "citation": self.citation,
+            "coordinates": [{"name": c.name, "unit": c.unit, "meaning": c.meaning} for c in self.coordinates],
+            "variants": list(self.variants), "check_variant": self.check_variant,
+            "terms": [{"name": t.name, "key": t.key, "meaning": t.meaning, "units": t.units, "eq": t.eq,
+                       "depends": list(t.depends)} for t in self.terms],
+        }

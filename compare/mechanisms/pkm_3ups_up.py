@@ -1,0 +1,98 @@
+"""The paper's mechanism: the 3UPS/UP parallel manipulator of [Guo2022].
+
+Everything here delegates to the modules written for it before the interface existed
+(``urdf.params``/``urdf.generate``, ``explicit.exact``/``explicit.published``,
+``compare.models``, ``compare.studies``), so its outputs are those of the original
+commands byte for byte. Task coordinates: the platform point A, r_A = (x, y, z) in the
+base frame {B}, m.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.models import Batch
+from compare.registry import TERMS
+
+
+class Pkm3UpsUp(Mechanism):
+    """3UPS/UP parallel manipulator (Guo, Cheng, Pang, Mech. Mach. Theory 167 (2022) 104509)."""
+
+    name = "3ups_up"
+    title = "3UPS/UP parallel manipulator of a 5-DOF hybrid mirror-polishing robot"
+    citation = "Guo, Cheng, Pang, Mech. Mach. Theory 167 (2022) 104509"
+    coordinates = (
+        Coordinate("x", "m", "X of the platform point A in the base frame {B}"),
+        Coordinate("y", "m", "Y of the platform point A in {B}"),
+        Coordinate("z", "m", "Z of the platform point A in {B} (towards the platform)"),
+    )
+    variants = ("exact", "published")
+    terms = TERMS
+    check_variant = "exact"
+
+    def default_params(self):
+        from urdf.params import default_params
+
+        with warnings.catch_warnings():  # the shipped Table 3 inertia warning is documented
+            warnings.simplefilter("ignore")
+            return default_params()
+
+    def load_params(self, path):
+        if path is None:
+            return self.default_params()
+        from urdf.params import load_params
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return load_params(path)
+
+    def description(self, params):
+        from urdf.generate import make_closure_spec, make_urdf
+
+        return make_urdf(params), make_closure_spec(params)
+
+    def write_description(self, params, out_dir) -> list[Path]:
+        from urdf.generate import write_description
+
+        return [Path(p) for p in write_description(params, out_dir)]
+
+    def reference(self, params):
+        from pinmodel import ReferenceModel
+
+        return ReferenceModel.from_params(params)
+
+    def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
+        from compare.models import evaluate_batch
+
+        return evaluate_batch(variant, params, x, xdot, xddot, friction=friction)
+
+    def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None,
+                        progress=None, decompose: bool = True) -> Batch:
+        from compare.models import reference_batch
+
+        return reference_batch(ref if ref is not None else self.reference(params), x, xdot, xddot,
+                               friction=friction, decompose=decompose, progress=progress)
+
+    def trajectory(self, n: int) -> States:
+        from compare.studies import circle_states
+
+        t, r, v, a = circle_states(n)
+        return States(r, v, a, t, f"{n} samples of the Eq. 31 circle (one period)")
+
+    def in_workspace(self, params, x, ref=None) -> np.ndarray:
+        from compare.studies import in_workspace
+
+        return in_workspace(params, np.asarray(x, float))
+
+    def random_states(self, params, n: int, seed: int, ref=None) -> States:
+        from compare.check import random_states
+
+        r, v, a = random_states(params, n, seed)
+        return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
+
+
+MECHANISM = Pkm3UpsUp()

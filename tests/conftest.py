@@ -344,3 +344,30 @@ def fourbar_text():
 @pytest.fixture(scope="session")
 def fourbar_closure():
     return fourbar_closure_dict
+
+
+# ----------------------------------------------------------------------------- mechanism plugins
+FIVEBAR = Path(__file__).resolve().parents[1] / "docs" / "examples" / "fivebar"
+
+
+def install_fake_distribution(tmp: Path, dist: str, entry: str) -> Path:
+    """Make ``importlib.metadata`` see an installed distribution with one
+    ``pkm_xval.mechanisms`` entry point, exactly as ``pip install`` leaves it."""
+    info = tmp / f"{dist}-0.1.0.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1.0\n")
+    (info / "entry_points.txt").write_text(f"[pkm_xval.mechanisms]\n{entry}\n")
+    return tmp
+
+
+@pytest.fixture
+def fivebar_installed(tmp_path, monkeypatch):
+    """The worked example docs/examples/fivebar as an installed plugin, for one test."""
+    import compare.mechanisms as mechanisms
+
+    monkeypatch.syspath_prepend(str(FIVEBAR))
+    monkeypatch.syspath_prepend(str(install_fake_distribution(tmp_path, "pkm_xval_fivebar",
+                                                              "fivebar = pkm_xval_fivebar.mechanism:MECHANISM")))
+    mechanisms.refresh()
+    yield mechanisms.get("fivebar")
+    mechanisms.refresh()

@@ -19,28 +19,9 @@ import compare.mechanisms as mechanisms
 from compare.cli import main
 from compare.engine import attribute_inputs, lowest_differing
 from compare.registry import Term, TermResult
+from tests.conftest import install_fake_distribution
 
-ROOT = Path(__file__).resolve().parents[1]
-FIVEBAR = ROOT / "docs" / "examples" / "fivebar"
 GOLDEN = Path(__file__).with_name("data") / "golden_check_3ups_up.json"
-
-
-def _install_fake(tmp: Path, dist: str, entry: str) -> Path:
-    info = tmp / f"{dist}-0.1.0.dist-info"
-    info.mkdir(parents=True)
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1.0\n")
-    (info / "entry_points.txt").write_text(f"[pkm_xval.mechanisms]\n{entry}\n")
-    return tmp
-
-
-@pytest.fixture
-def fivebar_installed(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(FIVEBAR))
-    monkeypatch.syspath_prepend(str(_install_fake(tmp_path, "pkm_xval_fivebar",
-                                                  "fivebar = pkm_xval_fivebar.mechanism:MECHANISM")))
-    mechanisms.refresh()
-    yield mechanisms.get("fivebar")
-    mechanisms.refresh()
 
 
 # ------------------------------------------------------------------ discovery
@@ -58,7 +39,7 @@ def test_unknown_name_suggests_the_closest(capsys):
 
 
 def test_a_broken_plugin_is_reported_not_fatal(tmp_path, monkeypatch, capsys):
-    monkeypatch.syspath_prepend(str(_install_fake(tmp_path, "broken_plugin", "broken = no_such_module:X")))
+    monkeypatch.syspath_prepend(str(install_fake_distribution(tmp_path, "broken_plugin", "broken = no_such_module:X")))
     mechanisms.refresh()
     try:
         assert "3ups_up" in mechanisms.available()

@@ -196,13 +196,19 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--grid-step", type=float, default=0.05,
                    help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p
+    from compare.own_terms import add_terms_options
+
+    return add_terms_options(p)
 
 
 def run_check(args) -> int:
     from compare.cli import _load_params
     from urdf.errors import ParameterError
 
+    if getattr(args, "terms", None) is not None:  # the values of the user's own model
+        from compare.own_terms import run_terms_check
+
+        return run_terms_check(args)
     if args.samples < 10:
         raise ParameterError(f"--samples = {args.samples}: must be >= 10")
     if args.random < 0:

@@ -21,7 +21,7 @@ from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity")
+_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "states")
 
 
 def _load_params(path: str | None):
@@ -129,6 +129,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sensitivity", help="normalised parameter sensitivities")
     build_sensitivity_parser(p)
     p.set_defaults(func=run_sensitivity)
+    from compare.own_terms import build_states_parser, run_states
+
+    p = sub.add_parser("states", help="write states to evaluate your own model on (docs/own-terms.md)")
+    build_states_parser(p)
+    p.set_defaults(func=run_states)
     return parser
 
 

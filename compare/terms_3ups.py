@@ -1,0 +1,174 @@
+"""The 3UPS/UP declarations for checking one's own model from values (:mod:`compare.own_terms`).
+
+Per-mechanism part: the task coordinates, each term's axes (which index is the
+leg, the row, the column), SI unit and dependencies, the reference evaluator and
+the state sampler. To be absorbed by the mechanism interface.
+
+Coordinates: the platform point A in the base frame {B}: ``x, y, z`` [m], rates
+``vx, vy, vz`` [m/s], accelerations ``ax, ay, az`` [m/s^2] (the columns of
+``pkm-xval dataset``).
+
+Axes: ``leg`` is the UPS leg i = 1..3 (Eq. 1 numbering); a *component* index is an
+x, y, z component in {B}; the last index of every Jacobian and of M_i is the
+component of v_A (of vdot_A for M_i) it multiplies; ``actuator`` indices (M, S,
+tau, M_CI, lambda, MCI) number the driven legs 1..3. So ``J_Cri_2_3_1`` is leg 2,
+row z (component of the rod-centroid velocity), column x (of v_A); ``M_CI_1_2`` is
+row 1, column 2 of the joint-space inertia. Term meanings and Eq. numbers:
+:data:`compare.registry.TERMS`.
+
+Dependencies (:data:`TERM_DEPENDS`, "is computed from", the chain of the paper's
+Newton-Euler derivation, Eqs. 2-33; used to find the lowest differing term):
+
+- pose maps: ``L`` and ``J_w`` (Eq. 4: e4, l4) and ``J_Cr4`` (Eq. 5: e4, l4) from the pose only;
+  ``J`` from L and J_w (J_i = e_i^T (E3 - a_i x J_w)); ``J_wi`` from L and J_w (Eq. 4);
+  ``J_Cri`` from L, J, J_wi; ``J_Cui`` from J_wi (Eq. 5);
+- each ``Jdot_X_v`` from its Jacobian X and the Jdot terms of X's own dependencies (Eq. 6);
+- per-leg dynamics (Eqs. 16-24): ``M_i`` from the leg bodies' maps J, J_Cri, J_Cui, J_wi;
+  ``C_i`` from those and their Jdot terms; ``G_i`` from L; ``tau_fi`` from J and J_wi
+  (joint rates; the reaction-force magnitudes of the Coulomb terms are left out so
+  that the graph stays acyclic); ``tau_i`` from M_i, C_i, G_i, tau_fi; ``F_a_normal``
+  from tau_i (Eq. 23, the normal part of tau_i); ``F_a`` from tau_i and tau
+  (F_ai = F_i e_i - tau_i); ``F_b`` and ``F_n`` from F_a and the leg centroid maps;
+- assembly (Eqs. 25-27): ``M`` (canonical A) from M_i, J, J_w, J_Cr4 (legs + platform
+  and UP leg); ``S`` (canonical b) from C_i, G_i, tau_fi and the platform's Jacobians
+  and Jdot terms; ``tau`` from M and S (F = A vdot_A + b);
+- joint space (Eqs. 32-33): ``M_CI`` from M and J; ``lambda`` from M_CI; ``MCI`` from lambda.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from compare.check import MECHANISM
+from compare.models import Batch, evaluate_batch
+from compare.own_terms import Coordinate, OwnTermsError, TermInfo, TermsSpec
+from compare.registry import TERM_BY_NAME
+from urdf.params import MechanismParams, default_params
+
+__all__ = ["AXES", "COORDINATES", "SPEC", "TERM_DEPENDS", "UNITS", "reference", "sample"]
+
+COORDINATES = tuple(
+    Coordinate(ax, "m", f"v{ax}", "m/s", f"a{ax}", "m/s^2", f"platform point A, {ax} in {{B}}") for ax in "xyz"
+)
+
+_LEG = ("leg", 3)
+_C = ("component in {B}", 3)  # x, y, z
+_V = ("v_A component", 3)
+_ACT = ("actuator", 3)
+AXES: dict[str, tuple[tuple[str, int], ...]] = {
+    "L": (_LEG,), "J": (_LEG, _V), "Jdot_v": (_LEG,),
+    "J_w": (_C, _V), "Jdot_w_v": (_C,),
+    "J_wi": (_LEG, _C, _V), "Jdot_wi_v": (_LEG, _C),
+    "J_Cri": (_LEG, _C, _V), "Jdot_Cri_v": (_LEG, _C),
+    "J_Cui": (_LEG, _C, _V), "Jdot_Cui_v": (_LEG, _C),
+    "J_Cr4": (_C, _V), "Jdot_Cr4_v": (_C,),
+    "M_i": (_LEG, _C, ("vdot_A component", 3)), "C_i": (_LEG, _C), "G_i": (_LEG, _C), "tau_fi": (_LEG, _C),
+    "tau_i": (_LEG, _C), "F_a": (_LEG, _C), "F_a_normal": (_LEG, _C), "F_b": (_LEG, _C), "F_n": (_LEG, _C),
+    "M": (_ACT, ("vdot_A component", 3)), "S": (_ACT,), "tau": (_ACT,),
+    "M_CI": (("actuator row", 3), ("actuator column", 3)), "lambda": (_ACT,), "MCI": (_ACT,),
+}
+"""Per-state axes (meaning, length) of every term, C order."""
+
+UNITS = {
+    "L": "m", "J": "1", "Jdot_v": "m/s^2", "J_w": "rad/m", "Jdot_w_v": "rad/s^2", "J_wi": "rad/m",
+    "Jdot_wi_v": "rad/s^2", "J_Cri": "1", "Jdot_Cri_v": "m/s^2", "J_Cui": "1", "Jdot_Cui_v": "m/s^2",
+    "J_Cr4": "1", "Jdot_Cr4_v": "m/s^2", "M_i": "kg", "C_i": "N", "G_i": "N", "tau_fi": "N", "tau_i": "N",
+    "F_a": "N", "F_a_normal": "N", "F_b": "N", "F_n": "N", "M": "kg", "S": "N", "tau": "N", "M_CI": "kg",
+    "lambda": "1", "MCI": "1",
+}
+"""SI unit of every term (a velocity Jacobian maps m/s to m/s: 1; an angular one m/s to rad/s: rad/m)."""
+
+_LEG_MAPS = ("J", "J_Cri", "J_Cui", "J_wi")
+_LEG_JDOTS = ("Jdot_v", "Jdot_Cri_v", "Jdot_Cui_v", "Jdot_wi_v")
+TERM_DEPENDS: dict[str, tuple[str, ...]] = {
+    "L": (), "J_w": (), "J_Cr4": (),
+    "J": ("L", "J_w"), "J_wi": ("L", "J_w"), "J_Cri": ("L", "J", "J_wi"), "J_Cui": ("J_wi",),
+    "Jdot_w_v": ("J_w",), "Jdot_v": ("J", "Jdot_w_v"), "Jdot_wi_v": ("J_wi", "Jdot_w_v"),
+    "Jdot_Cri_v": ("J_Cri", "Jdot_v", "Jdot_wi_v"), "Jdot_Cui_v": ("J_Cui", "Jdot_wi_v"),
+    "Jdot_Cr4_v": ("J_Cr4",),
+    "M_i": _LEG_MAPS, "C_i": _LEG_MAPS + _LEG_JDOTS, "G_i": ("L",), "tau_fi": ("J", "J_wi"),
+    "tau_i": ("M_i", "C_i", "G_i", "tau_fi"), "F_a_normal": ("tau_i",), "F_a": ("tau_i", "tau"),
+    "F_b": ("F_a", "J_Cri", "J_Cui", "Jdot_Cri_v", "Jdot_Cui_v"),
+    "F_n": ("F_a", "J_Cri", "J_wi", "Jdot_Cri_v", "Jdot_wi_v"),
+    "M": ("M_i", "J", "J_w", "J_Cr4"),
+    "S": ("C_i", "G_i", "tau_fi", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_Cr4", "Jdot_Cr4_v"),
+    "tau": ("M", "S"), "M_CI": ("M", "J"), "lambda": ("M_CI",), "MCI": ("lambda",),
+}
+"""Declared dependencies ("is computed from") of the paper's terms; see the module docstring."""
+
+_DECOMPOSED = {"M_i", "C_i", "G_i", "tau_fi"}  # keys the reference has only with its per-leg term split
+
+
+def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, keys=None) -> Batch:
+    """The Pinocchio reference at states (N, 3) each; the per-leg split only if a key needs it.
+
+    A pose outside Eq. (34) is reported with its row before any work (numpy check).
+    """
+    from compare.studies import in_workspace
+
+    q = np.asarray(q, float)
+    bad = np.flatnonzero(~in_workspace(params, q))
+    if bad.size:
+        k = bad[0]
+        raise OwnTermsError(f"state in row {k + 1} (x, y, z = {q[k].tolist()} m) is outside the workspace (Eq. 34); "
+                            "the reference cannot be evaluated there")
+    decompose = keys is None or bool(_DECOMPOSED & set(keys))
+    return evaluate_batch("reference", params, q, qd, qdd, friction=friction, decompose=decompose)
+
+
+def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """States to hand out: ``trajectory`` (circle, Eq. 31), ``grid`` (Z planes, at rest), ``random``."""
+    from compare.check import random_states
+    from compare.studies import CIRCLE_Z, circle_states, plane_grid
+
+    if mode == "trajectory":
+        if opt["trajectory"] != "circle":
+            raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: only 'circle' (Eq. 31) is available")
+        n = opt["samples"]
+        if not 2 <= n <= 1_000_000:
+            raise OwnTermsError(f"--samples {n}: must be in 2..1000000")
+        _, r, v, a = circle_states(n)
+        return r, v, a, f"{n} instants t = 5 k / {n} s of the Eq. 31 circle (Z = {CIRCLE_Z} m)"
+    if mode == "grid":
+        step = float(opt["step"])
+        if not 0.005 <= step <= 0.5:
+            raise OwnTermsError(f"--step {step} m: must lie in [0.005, 0.5]")
+        planes = opt["planes"] or (CIRCLE_Z,)
+        if not all(np.isfinite(z) and z > 0 for z in planes):
+            raise OwnTermsError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
+        r = np.vstack([plane_grid(z, step, params).r for z in planes])
+        if len(r) == 0:
+            raise OwnTermsError(f"--grid: no workspace point (Eq. 34) on the planes Z = {list(planes)} m")
+        zero = np.zeros_like(r)
+        return r, zero, zero.copy(), (f"grid step {step} m on Z = {', '.join(f'{z:g}' for z in planes)} m, "
+                                      "Eq. 34 poses only, at rest (v = a = 0)")
+    if mode == "random":
+        n = opt["n"]
+        if not 1 <= n <= 1_000_000:
+            raise OwnTermsError(f"--random {n}: must be in 1..1000000")
+        if opt["seed"] < 0:
+            raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
+        r, v, a = random_states(params, n, opt["seed"])
+        return r, v, a, (f"{n} random workspace states (seed {opt['seed']}): X, Y in [-0.35, 0.35] m, Z in "
+                         "[1.1, 1.55] m, v in [-0.5, 0.5] m/s, a in [-2, 2] m/s^2 per component")
+    raise OwnTermsError(f"sampling {mode!r}: must be trajectory, grid or random")
+
+
+def _params_from_dict(d: dict) -> MechanismParams:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 inertia warning of the default
+        return MechanismParams(**d)
+
+
+SPEC = TermsSpec(
+    name="3ups-up",
+    mechanism=MECHANISM,
+    coordinates=COORDINATES,
+    terms=tuple(TermInfo(TERM_BY_NAME[n], AXES[n], UNITS[n], TERM_DEPENDS[n]) for n in TERM_BY_NAME),
+    reference=reference,
+    sample=sample,
+    params_from_dict=_params_from_dict,
+    default_params=default_params,
+)

@@ -205,7 +205,7 @@ def run_check(args) -> int:
     from compare.cli import _load_params
     from urdf.errors import ParameterError
 
-    if getattr(args, "terms", None) is not None:  # the values of the user's own model
+    if any(getattr(args, k, None) is not None for k in ("terms", "states", "name")):  # the user's own values
         from compare.own_terms import run_terms_check
 
         return run_terms_check(args)

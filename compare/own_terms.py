@@ -33,6 +33,7 @@ carries it, must be the SI unit of each column.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import math
 import sys
@@ -107,8 +108,9 @@ class TermInfo:
 class TermsSpec:
     """What this module needs of a mechanism.
 
-    ``reference(params, q, qd, qdd, *, friction, keys)`` returns the reference
-    :class:`Batch` at the (N, n) states (at least the Batch ``keys``);
+    ``reference(params, q, qd, qdd, *, friction, keys, progress)`` returns the reference
+    :class:`Batch` at the (N, n) states (at least the Batch ``keys``; ``progress(1)``
+    after each state, or None);
     ``sample(params, mode, **options)`` returns ``(q, qd, qdd, description)``;
     ``params_from_dict`` rebuilds parameters from their ``to_dict()`` (file metadata).
     """
@@ -565,6 +567,20 @@ def resolve_params(spec: TermsSpec, given, sources: Sequence[tuple[object, Mappi
     return params if params is not None else spec.default_params()
 
 
+@contextlib.contextmanager
+def _progress_bar(enabled: bool, description: str, total: int):
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress(description, BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda k=1: bar.advance(task, k)
+
+
 def _version(name: str) -> str:
     import importlib.metadata
 
@@ -575,7 +591,8 @@ def _version(name: str) -> str:
 
 
 def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | None = None, params=None,
-                  friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None) -> dict:
+                  friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
+                  progress: bool = False) -> dict:
     """Read a terms file, evaluate the reference at its states, compare; the JSON document.
 
     The document has the keys of the built-in check's (``terms``, ``summary``, ...; the
@@ -590,7 +607,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     params = resolve_params(spec, params, sources)
     keys = tuple(spec.term(n).term.key for n in own.supplied)
     st = own.states
-    ref = spec.reference(params, st.q, st.qd, st.qdd, friction=friction, keys=keys)
+    with _progress_bar(progress, "reference (Pinocchio)", st.n) as step:
+        ref = spec.reference(params, st.q, st.qd, st.qdd, friction=friction, keys=keys, progress=step)
     results = check_terms(own, ref, spec)
     roots = lowest_differing(results, {t.name: t.depends for t in spec.terms})
     by_term = {c.term: c for c in roots}
@@ -676,6 +694,8 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
     from compare.cli import _load_params
 
     spec = spec or _default_spec()
+    if args.terms is None:
+        raise OwnTermsError("--states and --name apply to --terms FILE only (the check of your own values)")
     if args.states is not None and not Path(args.states).is_file():
         raise OwnTermsError(f"--states {args.states!r}: no such file")
     params = _load_params(args.params) if args.params is not None else None
@@ -683,7 +703,8 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
         warnings.simplefilter("ignore")
         doc = run_own_check(spec, args.terms, states_path=args.states, name=args.name, params=params,
                             friction=args.friction, out_dir=Path(args.out),
-                            json_path=Path(args.json) if args.json else None)
+                            json_path=Path(args.json) if args.json else None,
+                            progress=not args.no_progress and sys.stderr.isatty())
     print_own_summary(doc)
     print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
           + (f", {args.json}" if args.json else ""))

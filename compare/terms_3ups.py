@@ -42,7 +42,7 @@ import warnings
 import numpy as np
 
 from compare.check import MECHANISM
-from compare.models import Batch, evaluate_batch
+from compare.models import Batch, reference_batch
 from compare.own_terms import Coordinate, OwnTermsError, TermInfo, TermsSpec
 from compare.registry import TERM_BY_NAME
 from urdf.params import MechanismParams, default_params
@@ -101,12 +101,14 @@ TERM_DEPENDS: dict[str, tuple[str, ...]] = {
 _DECOMPOSED = {"M_i", "C_i", "G_i", "tau_fi"}  # keys the reference has only with its per-leg term split
 
 
-def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, keys=None) -> Batch:
+def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, keys=None, progress=None) -> Batch:
     """The Pinocchio reference at states (N, 3) each; the per-leg split only if a key needs it.
 
-    A pose outside Eq. (34) is reported with its row before any work (numpy check).
+    A pose outside Eq. (34) is reported with its row before any work (numpy check);
+    ``progress(1)`` is called after each state.
     """
     from compare.studies import in_workspace
+    from pinmodel import ReferenceModel
 
     q = np.asarray(q, float)
     bad = np.flatnonzero(~in_workspace(params, q))
@@ -115,7 +117,8 @@ def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, ke
         raise OwnTermsError(f"state in row {k + 1} (x, y, z = {q[k].tolist()} m) is outside the workspace (Eq. 34); "
                             "the reference cannot be evaluated there")
     decompose = keys is None or bool(_DECOMPOSED & set(keys))
-    return evaluate_batch("reference", params, q, qd, qdd, friction=friction, decompose=decompose)
+    return reference_batch(ReferenceModel.from_params(params), q, qd, qdd, friction=friction, decompose=decompose,
+                           progress=progress)
 
 
 def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:

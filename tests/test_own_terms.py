@@ -340,6 +340,7 @@ def test_states_command_in_every_format(tmp_path, capsys):
     (["states", "--grid", "--planes", "3.0", "--out", "x.csv"], "no workspace point"),
     (["check", "--terms", "missing.csv"], "'missing.csv': no such file"),
     (["check", "--terms", "t.csv", "--states", "missing.csv"], "--states 'missing.csv': no such file"),
+    (["check", "--states", "t.csv"], "apply to --terms FILE only"),
 ])
 def test_cli_bad_input_exits_2_with_one_line(tmp_path, monkeypatch, capsys, argv, fragment):
     monkeypatch.chdir(tmp_path)
@@ -393,3 +394,27 @@ def test_octave_script_computes_m_ci_that_agrees(tmp_path, params):
     doc = run_own_check(SPEC, out, states_path=states)
     (t,) = doc["terms"]
     assert t["term"] == "M_CI" and t["verdict"] == "agrees" and t["max_rel_err"] < 1e-12
+
+
+@pytest.mark.skipif(shutil.which("octave-cli") is None, reason="GNU Octave (octave-cli) is not installed")
+def test_octave_leg_kinematics_example(tmp_path, params):
+    """docs/examples/legs_example.m codes the printed Eqs. 2, 4, 5 in Octave from the .mat states file:
+    its L, J, J_w equal the published variant's, and the check finds J_w where the error enters."""
+    states = tmp_path / "states.mat"
+    assert main(["states", "--trajectory", "circle", "--samples", "12", "--out", str(states)]) == 0
+    out = tmp_path / "legs.mat"
+    script = f"addpath('{EXAMPLES}'); legs_example('{states}', '{out}')"
+    proc = subprocess.run(["octave-cli", "--no-gui", "--quiet", "--no-init-file", "--eval", script],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    own = read_terms(out, SPEC, states=states)
+    assert own.supplied == ("L", "J", "J_w")
+    st = own.states
+    published = evaluate_batch("published", params, st.q, st.qd, st.qdd)
+    for key in own.supplied:
+        assert np.allclose(own.batch[key], published[key], rtol=1e-12, atol=1e-15), key
+    doc = run_own_check(SPEC, out, states_path=states)
+    assert [(t["term"], t["verdict"]) for t in doc["terms"]] == [("L", "agrees"), ("J", "differs"),
+                                                                   ("J_w", "differs")]
+    causes = {c["term"]: c for c in doc["root_causes"]}
+    assert causes["J_w"]["lowest"] and list(causes["J"]["explained_by"]) == ["J_w"]

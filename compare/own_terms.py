@@ -267,6 +267,8 @@ def _state_ids(table: Table) -> np.ndarray:
         raise OwnTermsError(f"{table.path}: missing column {STATE_ID!r} (one identifier per row, copied from "
                             "the states file)" + _closest(STATE_ID, [c for c in table.columns if c != STATE_ID]))
     ids = table.columns[STATE_ID]
+    if ids.size == 0:
+        raise OwnTermsError(f"{table.path}: no rows (a header without values)")
     bad = np.flatnonzero(~np.isfinite(ids) | (ids != np.round(ids)) | (ids < 0))
     if bad.size:
         raise OwnTermsError(f"{table.path}: {STATE_ID} in row {bad[0] + 1} is {float(ids[bad[0]])!r}; must be a "

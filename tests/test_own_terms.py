@@ -257,6 +257,7 @@ def _write(tmp_path, cols, name="bad.csv", meta=None):
     (lambda c: c["J_1_1"].__setitem__(0, np.inf), "J_1_1 is inf at state_id 0"),
     (lambda c: c.update(M_CI_12=c["M_CI_1_2"]), "columns 'M_CI_1_2' and 'M_CI_12' are the same element of M_CI"),
     (lambda c: [c.pop(k) for k in list(c) if k.startswith(("M_CI", "J_"))], "no term columns"),
+    (lambda c: [c.__setitem__(k, v[:0]) for k, v in list(c.items())], "no rows"),
 ])
 def test_bad_terms_files(tmp_path, setup, states_file, edit, fragment):
     cols = _exact_csv(tmp_path, setup)

@@ -226,7 +226,7 @@ def test_unrepresentable_parts_of_the_other_files():
         lax = sdf_to_urdf(cassie_sdf(name), "pelvis", strict=False)
         kinds = " ".join(e for e, _ in lax.not_represented)
         assert kinds.count("(revolute, loop)") == 2 and kinds.count("(ball, tree)") == 2
-        assert "<joint name='static'> (prismatic, world -> pelvis)" in kinds
+        assert "<joint name='static'> (prismatic, world -> pelvis)" in " ".join(e for e, _ in lax.notes)
 
 
 # ----------------------------------------------------------------------------- malformed input

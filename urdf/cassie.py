@@ -25,7 +25,11 @@ Choices (reasons in docs/cassie.md):
 
 from __future__ import annotations
 
+import argparse
+import os
+import sys
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
 
@@ -143,3 +147,89 @@ def stance() -> list[float]:
     and the knee spring at 0."""
     srdf = srdf_state()
     return [srdf[j] if j.split("-", 1)[1] in SRDF_MOTORS else 0.0 for j in coordinate_joints()]
+
+
+# ----------------------------------------------------------------------------- command line
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line and exit 2 (main), not argparse's usage dump
+        raise _UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """``python -m urdf.cassie``: write Cassie's URDF + closure file, or report what
+    of each shipped Cassie SDF the project's format can represent."""
+    p = _Parser(prog="python -m urdf.cassie", description=build_parser.__doc__)
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--out", metavar="DIR", help="write SDF_NAME.urdf and SDF_NAME.closures.json into DIR")
+    g.add_argument("--report", action="store_true",
+                   help="list, for every Cassie SDF of example-robot-data, the tree, loops and unrepresented parts")
+    p.add_argument("--sdf", default=CASSIE_SDF, metavar="NAME", help=f"Cassie SDF file name (default {CASSIE_SDF})")
+    return p
+
+
+def _write_new(path: Path, text: str) -> None:
+    # exclusive create: never overwrite a file this run did not create
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "x", encoding="utf-8") as fh:
+        fh.write(text)
+    try:
+        os.link(tmp, path)  # fails if path exists
+    finally:
+        tmp.unlink()
+
+
+def report_lines() -> list[str]:
+    """One block per shipped Cassie SDF: counts, loop joints, what is not represented."""
+    out = []
+    for path in cassie_files():
+        model = load_sdf(path)
+        desc = sdf_to_urdf(model, ROOT, strict=False)
+        refused = desc.not_represented
+        out.append(f"{path.name}: SDFormat {model.version}, {len(model.links)} links, "
+                   f"{len(desc.tree.tree_joints)} tree joints, loops closed by "
+                   + ", ".join(f"{n} ({model.joint(n).type})" for n in desc.tree.loop_joints))
+        rows = sum(len(c.get("axes", range(3 if c["type"] == "point" else 6))) for c in desc.closures)
+        out.append(f"  closures: {len(desc.closures)} ({rows} rows); springs: "
+                   + ", ".join(f"{j} {k:g}" for j, (k, _) in desc.springs.items()))
+        out.append("  representable: " + ("yes" if not refused else f"no ({len(refused)} parts)"))
+        out += [f"  - {e}: {r}" for e, r in refused]
+        out += [f"  note: {e}: {r}" for e, r in desc.notes if "damping" not in e and "spring_stiffness" not in e]
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (0 ok, 2 bad input or unrepresentable SDF)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except _UsageError as exc:
+        print(f"python -m urdf.cassie: error: {exc}", file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)
+    try:
+        if args.report:
+            print("\n".join(report_lines()))
+            return 0
+        desc, spec = cassie_description(args.sdf)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        stem = Path(args.sdf).stem
+        targets = (out / f"{stem}.urdf", out / f"{stem}.closures.json")
+        for t in targets:
+            if t.exists():
+                raise DescriptionError(f"{str(t)!r} exists; choose another --out (files are never overwritten)")
+        for t, text in zip(targets, (desc.urdf, spec.dumps()), strict=True):
+            _write_new(t, text)
+            print(t)
+        return 0
+    except (DescriptionError, OSError) as exc:
+        print(f"python -m urdf.cassie: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -546,6 +546,9 @@ class SdfDescription:
     tree : the spanning tree.
     not_represented : (element, reason) for every part of the SDF left out
         (only when built with ``strict=False``; with ``strict=True`` they raise).
+    notes : (element, what) for modelling choices that are not errors: the joint
+        from ``world`` to the fixed root, damping and springs (not part of the
+        reference dynamics), redundant rows of planar loops left out.
     springs : joint -> (stiffness N*m/rad or N/m, reference) of tree joints with a
         spring, which neither URDF nor the closure file can hold.
     planar_loops : loop joint -> (normal at zero (3,), dropped world row) for ball
@@ -556,6 +559,7 @@ class SdfDescription:
     closures: tuple[dict, ...]
     tree: SpanningTree
     not_represented: tuple[tuple[str, str], ...] = ()
+    notes: tuple[tuple[str, str], ...] = ()
     springs: dict = field(default_factory=dict)
     planar_loops: dict = field(default_factory=dict)
 
@@ -585,6 +589,7 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
     """
     tree = spanning_tree(model, root)
     dropped: list[tuple[str, str]] = []
+    notes: list[tuple[str, str]] = []
 
     def refuse(element: str, reason: str) -> None:
         if strict:
@@ -593,7 +598,7 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
 
     for name in tree.root_joints:
         j = model.joint(name)
-        dropped.append((f"<joint name={name!r}> ({j.type}, world -> {root})",
+        notes.append((f"<joint name={name!r}> ({j.type}, world -> {root})",
                         f"the root {root!r} is fixed to the world at its model pose; this joint's freedom is "
                         "not modelled"))
 
@@ -632,11 +637,11 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
         if j.extra:
             refuse(f"<joint name={name!r}>", f"elements {list(j.extra)} are not interpreted")
         if j.damping:
-            dropped.append((f"<joint name={name!r}>/<dynamics>/<damping>",
+            notes.append((f"<joint name={name!r}>/<dynamics>/<damping>",
                             f"{j.damping} (viscous damping) is not part of the reference dynamics"))
     out.append("</robot>\n")
     for name, (k, ref) in springs.items():
-        dropped.append((f"<joint name={name!r}>/<dynamics>/<spring_stiffness>",
+        notes.append((f"<joint name={name!r}>/<dynamics>/<spring_stiffness>",
                         f"{k} (reference {ref}): URDF and the closure file have no joint springs; the spring's "
                         "generalised force is what inverse dynamics returns at this joint"))
 
@@ -656,7 +661,7 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
                 drop = int(np.argmax(np.abs(normal)))
                 entry["axes"] = [k for k in range(3) if k != drop]
                 planar[name] = (normal, drop)
-                dropped.append((f"<joint name={name!r}> (ball, loop)",
+                notes.append((f"<joint name={name!r}> (ball, loop)",
                                 f"closes a planar loop (revolute axes parallel to {np.round(normal, 6).tolist()} "
                                 f"within {PLANAR_TOL:g} rad at zero): its residual along the normal is identically "
                                 f"zero, so the redundant world row {'xyz'[drop]} is left out"))
@@ -682,7 +687,8 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
         if j.type in SUPPORTED_LOOP_TYPES and j.extra:
             refuse(f"<joint name={name!r}>", f"elements {list(j.extra)} are not interpreted")
     return SdfDescription(urdf="".join(out), closures=tuple(closures), tree=tree,
-                          not_represented=tuple(dropped), springs=springs, planar_loops=planar)
+                          not_represented=tuple(dropped), notes=tuple(notes), springs=springs,
+                          planar_loops=planar)
 
 
 def tree_path(model: SdfModel, tree: SpanningTree, link_a: str, link_b: str) -> tuple[str, ...]:

@@ -222,6 +222,9 @@ def test_unrepresentable_parts_of_the_other_files():
     kinds = " ".join(e for e, _ in lax.not_represented)
     assert kinds.count("(gearbox, loop)") == 10 and kinds.count("(prismatic, loop)") == 2
     assert kinds.count("(revolute, loop)") == 2 and kinds.count("(ball, tree)") == 2
+    # the rotor stand-ins of cassie.sdf: the foot ones are no rigid body's inertia
+    bad = [e for e, r in lax.notes if "triangle inequality" in r]
+    assert bad == [f"<link name='{s}-foot-reference'>/<inertial>/<inertia>" for s in ("left", "right")]
     for name in ("cassie_simple.sdf", "cassie_wo_gearbox_spring.sdf"):
         lax = sdf_to_urdf(cassie_sdf(name), "pelvis", strict=False)
         kinds = " ".join(e for e, _ in lax.not_represented)

@@ -600,14 +600,14 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
     for name in tree.root_joints:
         j = model.joint(name)
         notes.append((f"<joint name={name!r}> ({j.type}, world -> {root})",
-                        f"the root {root!r} is fixed to the world at its model pose; this joint's freedom is "
-                        "not modelled"))
+                      f"the root {root!r} is fixed to the world at its model pose; this joint's freedom is "
+                      "not modelled"))
 
     links = {lk.name: lk for lk in model.links}
     for lk in model.links:
         if lk.inertial is not None:
             ev = np.linalg.eigvalsh(lk.inertial.inertia)
-            if ev[2] > ev[0] + ev[1] * (1 + 1e-12):
+            if ev[2] > (ev[0] + ev[1]) * (1 + 1e-12):
                 notes.append((f"<link name={lk.name!r}>/<inertial>/<inertia>",
                               f"principal moments {ev.tolist()} kg*m^2 violate the triangle inequality (no rigid "
                               "body has this tensor); kept as given"))
@@ -646,12 +646,12 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
             refuse(f"<joint name={name!r}>", f"elements {list(j.extra)} are not interpreted")
         if j.damping:
             notes.append((f"<joint name={name!r}>/<dynamics>/<damping>",
-                            f"{j.damping} (viscous damping) is not part of the reference dynamics"))
+                          f"{j.damping} (viscous damping) is not part of the reference dynamics"))
     out.append("</robot>\n")
     for name, (k, ref) in springs.items():
         notes.append((f"<joint name={name!r}>/<dynamics>/<spring_stiffness>",
-                        f"{k} (reference {ref}): URDF and the closure file have no joint springs; the spring's "
-                        "generalised force is what inverse dynamics returns at this joint"))
+                      f"{k} (reference {ref}): URDF and the closure file have no joint springs; the spring's "
+                      "generalised force is what inverse dynamics returns at this joint"))
 
     closures = []
     planar = {}
@@ -670,9 +670,9 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
                 entry["axes"] = [k for k in range(3) if k != drop]
                 planar[name] = (normal, drop)
                 notes.append((f"<joint name={name!r}> (ball, loop)",
-                                f"closes a planar loop (revolute axes parallel to {np.round(normal, 6).tolist()} "
-                                f"within {PLANAR_TOL:g} rad at zero): its residual along the normal is identically "
-                                f"zero, so the redundant world row {'xyz'[drop]} is left out"))
+                              f"closes a planar loop (revolute axes parallel to {np.round(normal, 6).tolist()} "
+                              f"within {PLANAR_TOL:g} rad at zero): its residual along the normal is identically "
+                              f"zero, so the redundant world row {'xyz'[drop]} is left out"))
             closures.append(entry)
         elif j.type == "fixed" and np.allclose(X_child[:3, :3], X_parent[:3, :3], atol=1e-12, rtol=0):
             # the closure file places 6D frames by offset only (orientation = link frame)

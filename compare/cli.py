@@ -66,14 +66,14 @@ def _cmd_mechanisms(args) -> int:
     mechs = available()
     if args.terms is not None:
         from compare.mechanisms import get
+        from compare.own_terms import describe_columns
 
         m = get(args.terms)
         d = m.describe()
         if args.json:
             print(json.dumps(d["terms"]))
             return EXIT_OK
-        for t in d["terms"]:
-            print(f"{t['name']:<12} [{t['units'] or '-'}] {t['meaning']} ({t['eq']})")
+        print(describe_columns(m.terms_spec()))
         return EXIT_OK
     if args.json:
         print(json.dumps({"mechanisms": [m.describe() for m in mechs.values()], "broken": broken()}))

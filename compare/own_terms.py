@@ -691,11 +691,16 @@ def add_terms_options(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return p
 
 
+def _spec_and_loader(args, spec):
+    from compare.mechanisms import get
+
+    mech = get(getattr(args, "mechanism", None))
+    return spec or mech.terms_spec(), mech.load_params
+
+
 def run_terms_check(args, spec: TermsSpec | None = None) -> int:
     """``pkm-xval check --terms``: 0 every supplied term agrees, 1 some term differs, 2 bad input."""
-    from compare.cli import _load_params
-
-    spec = spec or _default_spec()
+    spec, _load_params = _spec_and_loader(args, spec)
     if args.terms is None:
         raise OwnTermsError("--states and --name apply to --terms FILE only (the check of your own values)")
     if args.states is not None and not Path(args.states).is_file():
@@ -719,6 +724,47 @@ def _default_spec() -> TermsSpec:
     return SPEC
 
 
+def mechanism_spec(mech) -> TermsSpec:
+    """The :class:`TermsSpec` of any :class:`compare.mechanisms.Mechanism`.
+
+    Coordinates ``c`` get the rate and acceleration columns ``c_dot``, ``c_ddot``; each
+    term's per-state shape is read off a reference evaluation at the first trajectory
+    state (axes named ``index``); units and dependencies are the terms' own. Sampling:
+    ``trajectory`` (the mechanism's, ``--trajectory`` is its name or ``default``) and
+    ``random``; a grid is not generic.
+    """
+    coords = tuple(Coordinate(c.name, c.unit, f"{c.name}_dot", c.rate_units()[0], f"{c.name}_ddot",
+                              c.rate_units()[1], c.meaning) for c in mech.coordinates)
+    params0 = mech.default_params()
+    first = mech.trajectory(2)
+    probe = mech.reference_batch(params0, first.x[:1], first.xdot[:1], first.xddot[:1])
+    terms = tuple(TermInfo(t, tuple(("index", n) for n in probe[t.key].shape[1:]), t.units, t.depends)
+                  for t in mech.terms if t.key in probe.values)
+
+    def reference(params, q, qd, qdd, *, friction=False, keys=None, progress=None):
+        return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)
+
+    def sample(params, mode, **opt):
+        if mode == "trajectory":
+            if opt["trajectory"] not in ("default", mech.name):
+                raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: {mech.name} declares one trajectory, "
+                                    f"'default'")
+            st = mech.trajectory(opt["samples"])
+        elif mode == "random":
+            if opt["seed"] < 0:
+                raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
+            st = mech.random_states(params, opt["n"], opt["seed"])
+        else:
+            raise OwnTermsError(f"--grid: {mech.name} declares no grid; use --trajectory default or --random N")
+        return st.x, st.xdot, st.xddot, st.description
+
+    def params_from_dict(d):
+        return type(params0)(**d)
+
+    return TermsSpec(name=mech.name, mechanism=mech.title, coordinates=coords, terms=terms, reference=reference,
+                     sample=sample, params_from_dict=params_from_dict, default_params=mech.default_params)
+
+
 def _int(text: str) -> int:
     try:
         return int(text)
@@ -730,8 +776,11 @@ def build_states_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Options of ``pkm-xval states``."""
     p.description = ("Write the states at which to evaluate your own model (state_id, task coordinates, rates "
                      "and accelerations, SI; mechanism parameters in the metadata); see docs/own-terms.md.")
+    p.add_argument("--mechanism", default=None, metavar="NAME",
+                   help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
     g = p.add_argument_group("sampling (choose one)")
-    g.add_argument("--trajectory", metavar="NAME", help="trajectory: circle (Eq. 31, one 5 s period)")
+    g.add_argument("--trajectory", metavar="NAME", help="trajectory: circle (3UPS/UP, Eq. 31, one 5 s period); "
+                   "other mechanisms: default")
     g.add_argument("--grid", action="store_true", help="workspace grid on Z planes (Eq. 34), at rest")
     g.add_argument("--random", type=_int, metavar="N", help="N random workspace states with velocities and "
                    "accelerations")
@@ -748,9 +797,7 @@ def build_states_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run_states(args, spec: TermsSpec | None = None) -> int:
     """``pkm-xval states``: write the states file; 0 on success, 2 on bad input."""
-    from compare.cli import _load_params
-
-    spec = spec or _default_spec()
+    spec, _load_params = _spec_and_loader(args, spec)
     modes = [m for m, on in (("trajectory", args.trajectory is not None), ("grid", args.grid),
                              ("random", args.random is not None)) if on]
     if len(modes) != 1:

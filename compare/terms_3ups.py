@@ -16,15 +16,16 @@ row z (component of the rod-centroid velocity), column x (of v_A); ``M_CI_1_2`` 
 row 1, column 2 of the joint-space inertia. Term meanings and Eq. numbers:
 :data:`compare.registry.TERMS`.
 
-Dependencies (:data:`TERM_DEPENDS`, "is computed from", the chain of the paper's
-Newton-Euler derivation, Eqs. 2-33; used to find the lowest differing term):
+Units and dependencies are the registry's (:data:`compare.registry.TERMS`, ``units``
+and ``depends``: "is computed from", the chain of the paper's Newton-Euler derivation,
+Eqs. 2-33, used to find the lowest differing term):
 
 - pose maps: ``L`` and ``J_w`` (Eq. 4: e4, l4) and ``J_Cr4`` (Eq. 5: e4, l4) from the pose only;
   ``J`` from L and J_w (J_i = e_i^T (E3 - a_i x J_w)); ``J_wi`` from L and J_w (Eq. 4);
   ``J_Cri`` from L, J, J_wi; ``J_Cui`` from J_wi (Eq. 5);
 - each ``Jdot_X_v`` from its Jacobian X and the Jdot terms of X's own dependencies (Eq. 6);
-- per-leg dynamics (Eqs. 16-24): ``M_i`` from the leg bodies' maps J, J_Cri, J_Cui, J_wi;
-  ``C_i`` from those and their Jdot terms; ``G_i`` from L; ``tau_fi`` from J and J_wi
+- per-leg dynamics (Eqs. 16-24): ``M_i`` from J and J_wi, the maps the printed Eq. 23 is
+  written in; ``C_i`` from those and their Jdot terms; ``G_i`` from L; ``tau_fi`` from J and J_wi
   (joint rates; the reaction-force magnitudes of the Coulomb terms are left out so
   that the graph stays acyclic); ``tau_i`` from M_i, C_i, G_i, tau_fi; ``F_a_normal``
   from tau_i (Eq. 23, the normal part of tau_i); ``F_a`` from tau_i and tau
@@ -32,6 +33,7 @@ Newton-Euler derivation, Eqs. 2-33; used to find the lowest differing term):
 - assembly (Eqs. 25-27): ``M`` (canonical A) from M_i, J, J_w, J_Cr4 (legs + platform
   and UP leg); ``S`` (canonical b) from C_i, G_i, tau_fi and the platform's Jacobians
   and Jdot terms; ``tau`` from M and S (F = A vdot_A + b);
+- ``J_Cr4`` (Eq. 5), ``Jdot_Cr4_v`` from J_Cr4 and Jdot_w_v;
 - joint space (Eqs. 32-33): ``M_CI`` from M and J; ``lambda`` from M_CI; ``MCI`` from lambda.
 """
 
@@ -47,7 +49,7 @@ from compare.own_terms import Coordinate, OwnTermsError, TermInfo, TermsSpec
 from compare.registry import TERM_BY_NAME
 from urdf.params import MechanismParams, default_params
 
-__all__ = ["AXES", "COORDINATES", "SPEC", "TERM_DEPENDS", "UNITS", "reference", "sample"]
+__all__ = ["AXES", "COORDINATES", "SPEC", "reference", "sample"]
 
 COORDINATES = tuple(
     Coordinate(ax, "m", f"v{ax}", "m/s", f"a{ax}", "m/s^2", f"platform point A, {ax} in {{B}}") for ax in "xyz"
@@ -71,32 +73,6 @@ AXES: dict[str, tuple[tuple[str, int], ...]] = {
 }
 """Per-state axes (meaning, length) of every term, C order."""
 
-UNITS = {
-    "L": "m", "J": "1", "Jdot_v": "m/s^2", "J_w": "rad/m", "Jdot_w_v": "rad/s^2", "J_wi": "rad/m",
-    "Jdot_wi_v": "rad/s^2", "J_Cri": "1", "Jdot_Cri_v": "m/s^2", "J_Cui": "1", "Jdot_Cui_v": "m/s^2",
-    "J_Cr4": "1", "Jdot_Cr4_v": "m/s^2", "M_i": "kg", "C_i": "N", "G_i": "N", "tau_fi": "N", "tau_i": "N",
-    "F_a": "N", "F_a_normal": "N", "F_b": "N", "F_n": "N", "M": "kg", "S": "N", "tau": "N", "M_CI": "kg",
-    "lambda": "1", "MCI": "1",
-}
-"""SI unit of every term (a velocity Jacobian maps m/s to m/s: 1; an angular one m/s to rad/s: rad/m)."""
-
-_LEG_MAPS = ("J", "J_Cri", "J_Cui", "J_wi")
-_LEG_JDOTS = ("Jdot_v", "Jdot_Cri_v", "Jdot_Cui_v", "Jdot_wi_v")
-TERM_DEPENDS: dict[str, tuple[str, ...]] = {
-    "L": (), "J_w": (), "J_Cr4": (),
-    "J": ("L", "J_w"), "J_wi": ("L", "J_w"), "J_Cri": ("L", "J", "J_wi"), "J_Cui": ("J_wi",),
-    "Jdot_w_v": ("J_w",), "Jdot_v": ("J", "Jdot_w_v"), "Jdot_wi_v": ("J_wi", "Jdot_w_v"),
-    "Jdot_Cri_v": ("J_Cri", "Jdot_v", "Jdot_wi_v"), "Jdot_Cui_v": ("J_Cui", "Jdot_wi_v"),
-    "Jdot_Cr4_v": ("J_Cr4",),
-    "M_i": _LEG_MAPS, "C_i": _LEG_MAPS + _LEG_JDOTS, "G_i": ("L",), "tau_fi": ("J", "J_wi"),
-    "tau_i": ("M_i", "C_i", "G_i", "tau_fi"), "F_a_normal": ("tau_i",), "F_a": ("tau_i", "tau"),
-    "F_b": ("F_a", "J_Cri", "J_Cui", "Jdot_Cri_v", "Jdot_Cui_v"),
-    "F_n": ("F_a", "J_Cri", "J_wi", "Jdot_Cri_v", "Jdot_wi_v"),
-    "M": ("M_i", "J", "J_w", "J_Cr4"),
-    "S": ("C_i", "G_i", "tau_fi", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_Cr4", "Jdot_Cr4_v"),
-    "tau": ("M", "S"), "M_CI": ("M", "J"), "lambda": ("M_CI",), "MCI": ("lambda",),
-}
-"""Declared dependencies ("is computed from") of the paper's terms; see the module docstring."""
 
 _DECOMPOSED = {"M_i", "C_i", "G_i", "tau_fi"}  # keys the reference has only with its per-leg term split
 
@@ -169,7 +145,7 @@ SPEC = TermsSpec(
     name="3ups-up",
     mechanism=MECHANISM,
     coordinates=COORDINATES,
-    terms=tuple(TermInfo(TERM_BY_NAME[n], AXES[n], UNITS[n], TERM_DEPENDS[n]) for n in TERM_BY_NAME),
+    terms=tuple(TermInfo(t, AXES[n], t.units, t.depends) for n, t in TERM_BY_NAME.items()),
     reference=reference,
     sample=sample,
     params_from_dict=_params_from_dict,

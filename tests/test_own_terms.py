@@ -34,7 +34,9 @@ from compare.own_terms import (
 )
 from compare.registry import TERMS, Term, TermResult, compare_batches
 from compare.tables import read_table, write_table
-from compare.terms_3ups import AXES, SPEC, TERM_DEPENDS, UNITS
+from compare.terms_3ups import AXES, SPEC
+
+TERM_DEPENDS = {t.name: t.depends for t in TERMS}
 
 FORMATS = (".csv", ".parquet", ".mat")
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
@@ -70,7 +72,7 @@ def test_declared_shapes_units_and_dependencies_match_the_models(setup):
     assert [t.name for t in SPEC.terms] == [t.name for t in TERMS]
     for info in SPEC.terms:
         assert ref[info.term.key].shape[1:] == info.shape, info.name
-        assert info.unit == UNITS[info.name]
+        assert info.unit and info.unit == next(t.units for t in TERMS if t.name == info.name)
     names = set(AXES)
     for name, deps in TERM_DEPENDS.items():
         assert set(deps) <= names - {name}, name
@@ -215,7 +217,8 @@ def test_an_error_that_propagates_is_traced_to_its_lowest_term(tmp_path, setup, 
     assert [(r.term, r.verdict) for r in res] == [("J", "agrees"), ("M_i", "differs"), ("M", "differs"),
                                                     ("tau", "differs")]
     causes = {c.term: c for c in lowest_differing(res, TERM_DEPENDS)}
-    assert causes["M_i"].lowest and set(causes["M_i"].unchecked) >= {"J_Cri", "J_Cui", "J_wi"}
+    # M_i is written in J (compared, agrees) and J_wi (not compared, nor its own inputs J_w, L)
+    assert causes["M_i"].lowest and set(causes["M_i"].unchecked) == {"J_wi", "J_w", "L"}
     assert not causes["M"].lowest and causes["M"].explained_by == ("M_i",)
     assert causes["tau"].explained_by == ("M_i",)  # M is explained by M_i itself, so only M_i is listed
 

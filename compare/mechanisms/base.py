@@ -249,6 +249,12 @@ class Mechanism(abc.ABC):
                 progress(1)
         return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
 
+    def terms_spec(self):
+        """The declarations of :mod:`compare.own_terms` (states and terms files of one's own model)."""
+        from compare.own_terms import mechanism_spec
+
+        return mechanism_spec(self)
+
     # ------------------------------------------------------------ listing
     def describe(self) -> dict:
         """Name, citation, coordinates, variants and terms (``pkm-xval mechanisms --json``)."""

@@ -95,4 +95,10 @@ class Pkm3UpsUp(Mechanism):
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
 
 
+    def terms_spec(self):
+        from compare.terms_3ups import SPEC
+
+        return SPEC
+
+
 MECHANISM = Pkm3UpsUp()

@@ -1,0 +1,271 @@
+"""The 6-UPS Gough-Stewart reference: the generic closed-loop solver on its description.
+
+This module only names things (which tree joint is which leg joint, which closure is
+which spherical joint) and assembles the named terms; all mechanics is in
+:mod:`pinmodel.kinematics` and :mod:`pinmodel.dynamics`, unchanged.
+
+Task coordinates x = (x, y, z, roll, pitch, yaw): position of the platform centre P
+in {B} (m) and ZYX angles of R = Rz(yaw) Ry(pitch) Rx(roll) (rad); xdot, xddot are
+their time derivatives (the angle rates, not the angular velocity). Every vector is
+in the base frame {B}, SI units. Leg j = 0..5 is L1..L6, in axis 1 of per-leg arrays.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from pinmodel.dynamics import Dynamics, InverseDynamicsResult, ReducedTerms
+from pinmodel.kinematics import ClosedLoopState, solve_state
+from pinmodel.model import LWA, ClosedLoopModel
+from urdf.errors import InputShapeError
+from urdf.stewart import LEG_NAMES, StewartParams, default_stewart_params, make_stewart_closure_spec, make_stewart_urdf
+
+N_TASK = 6
+#: keys of :meth:`StewartReference.evaluate` (the explicit variants return the same)
+KINEMATIC_KEYS = ("L", "Ldot", "Lddot", "J", "Jdot_v", "J_tw", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
+                  "J_Cri", "Jdot_Cri_v", "J_Cui", "Jdot_Cui_v", "J_Cp", "Jdot_Cp_v")
+DYNAMIC_KEYS = ("tau_i", "F_a", "F_b", "F_n", "F", "M_red", "h", "g", "M_CI", "lam", "MCI")
+DECOMPOSITION_KEYS = ("M_i", "C_i", "G_i")
+
+
+@dataclass(frozen=True)
+class StewartInverseResult:
+    """Inverse dynamics of the Stewart platform at one state, base frame {B}, SI.
+
+    Attributes
+    ----------
+    F : (6,) actuator forces along e_j on the leg coordinate l_j, N (> 0 extends the
+        leg); includes the reflected drive inertia M_s lddot_j.
+    F_nut : (6,) F - M_s lddot_j: axial force of the cylinder (nut) on the rod, N.
+    F_a : (6, 3) row j: force of leg j on the platform at A_j, N.
+    F_b : (6, 3) row j: force of the base on leg j through its universal joint at B_j, N.
+    F_n : (6, 3) row j: force of the cylinder on the rod through the prismatic pair,
+        part normal to e_j, N.
+    tau_leg : (6, 3) row j: tau_j = F_nut_j e_j - F_a_j, N (zero for a massless leg).
+    e : (6, 3) row j: unit leg axis e_j (from B_j to A_j).
+    raw : the generic :class:`InverseDynamicsResult`.
+    """
+
+    F: np.ndarray
+    F_nut: np.ndarray
+    F_a: np.ndarray
+    F_b: np.ndarray
+    F_n: np.ndarray
+    tau_leg: np.ndarray
+    e: np.ndarray
+    raw: InverseDynamicsResult
+
+
+@dataclass(frozen=True)
+class StewartKinematics:
+    """Velocity Jacobians w.r.t. xdot (6 columns) and their Jdot xdot terms, frame {B}.
+
+    ``J`` (6, 6): Ldot = J xdot; ``J_tw`` (6, 6): Ldot = J_tw [v_P; omega] (twist of
+    the platform at P); ``J_w`` (3, 6): platform angular velocity; ``J_wi`` (6, 3, 6):
+    leg j (cylinder and rod share it); ``J_Cri``, ``J_Cui`` (6, 3, 6): rod and cylinder
+    centroid velocities; ``J_Cp`` (3, 6): platform centroid. Drift terms ``*_v`` are
+    accelerations at xddot = 0 (m/s^2, rad/s^2).
+    """
+
+    J: np.ndarray
+    Jdot_v: np.ndarray
+    J_tw: np.ndarray
+    J_w: np.ndarray
+    Jdot_w_v: np.ndarray
+    J_wi: np.ndarray
+    Jdot_wi_v: np.ndarray
+    J_Cri: np.ndarray
+    Jdot_Cri_v: np.ndarray
+    J_Cui: np.ndarray
+    Jdot_Cui_v: np.ndarray
+    J_Cp: np.ndarray
+    Jdot_Cp_v: np.ndarray
+
+
+def _task_states(x, xdot, xddot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != N_TASK or arr.shape[0] < 1:
+        raise InputShapeError(f"x: expected shape (N, 6) (x, y, z, roll, pitch, yaw), got {arr.shape}")
+    out = [arr]
+    for name, v in (("xdot", xdot), ("xddot", xddot)):
+        v = np.zeros_like(arr) if v is None else np.asarray(v, dtype=float)
+        if v.shape != arr.shape:
+            raise InputShapeError(f"{name}: expected shape {arr.shape}, got {v.shape}")
+        out.append(v)
+    for name, v in zip(("x", "xdot", "xddot"), out, strict=True):
+        if not np.all(np.isfinite(v)):
+            bad = np.argwhere(~np.isfinite(v))[0]
+            raise InputShapeError(f"{name}: entry [{bad[0]}, {bad[1]}] = {v[tuple(bad)]!r} is not finite")
+    return out[0], out[1], out[2]
+
+
+class StewartReference:
+    """Exact closed-loop reference of the 6-UPS Gough-Stewart platform (Pinocchio).
+
+    Examples
+    --------
+    >>> ref = StewartReference.default()
+    >>> st = ref.state([0.0, 0.0, 0.8, 0.0, 0.0, 0.0])
+    >>> ref.inverse_dynamics(st).F.shape
+    (6,)
+    """
+
+    def __init__(self, model: ClosedLoopModel, params: StewartParams | None = None):
+        self.model = model
+        self.params = params
+        self.dyn = Dynamics(model)
+        self.M_s = float(model.spec.armature.get(f"{LEG_NAMES[0]}_prismatic", 0.0))
+
+    @classmethod
+    def from_params(cls, params: StewartParams) -> StewartReference:
+        """Build from parameters (URDF and closure file generated in memory)."""
+        return cls(ClosedLoopModel(make_stewart_urdf(params), make_stewart_closure_spec(params)), params)
+
+    @classmethod
+    def default(cls) -> StewartReference:
+        """The shipped default platform."""
+        return cls.from_params(default_stewart_params())
+
+    # ------------------------------------------------------------ one state
+    def state(self, x, xdot=None, xddot=None, *, q_guess=None, check: bool = True,
+              previous: ClosedLoopState | None = None) -> ClosedLoopState:
+        """Closed-loop state at task coordinates x (6,), rates xdot, accelerations xddot.
+
+        Raises WorkspaceError (stroke, joint cones, naming the leg), AssemblyError,
+        SingularPoseError, InputShapeError.
+        """
+        return solve_state(self.model, x, xdot, xddot, q_guess=q_guess, check=check, previous=previous)
+
+    def inverse_dynamics(self, st: ClosedLoopState, *, wrench=None, gravity: bool = True) -> StewartInverseResult:
+        """Actuator forces and joint reactions (see :class:`StewartInverseResult`).
+
+        ``wrench`` (6,): external force (N) and moment (N*m) on the platform at P, {B}.
+        """
+        raw = self.dyn.inverse(st, wrench=wrench, gravity=gravity)
+        data = self.model.data
+        # leg axis e_j = z axis of the rod frame (placements are current after inverse())
+        e = np.array([data.oMf[self.model.body_frames[f"{n}_rod"].frame_id].rotation[:, 2] for n in LEG_NAMES])
+        F_a = -raw.lam.reshape(len(LEG_NAMES), 3)  # lam: force of the platform on the rod
+        F_b = np.array([raw.joint_force[f"{n}_u1"] for n in LEG_NAMES])
+        f_p = np.array([raw.joint_force[f"{n}_prismatic"] for n in LEG_NAMES])
+        F_n = f_p - np.einsum("ij,ij->i", f_p, e)[:, None] * e
+        F_nut = raw.F - self.M_s * st.qddot[self.model.act_v]  # (replace() drops st._act_v)
+        return StewartInverseResult(F=raw.F, F_nut=F_nut, F_a=F_a, F_b=F_b, F_n=F_n,
+                                    tau_leg=F_nut[:, None] * e - F_a, e=e, raw=raw)
+
+    def forward_dynamics(self, st: ClosedLoopState, F, *, wrench=None, gravity: bool = True) -> np.ndarray:
+        """Task accelerations xddot (6,) under actuator forces F (N), by Pinocchio's
+        constrained dynamics (``pinocchio.constraintDynamics``)."""
+        qdd = self.dyn.forward(st, F, wrench=wrench, gravity=gravity)
+        return self.dyn.task_acceleration(st, qdd)
+
+    def reduced(self, st: ClosedLoopState) -> ReducedTerms:
+        """J^T F = M_red xddot + h + g; M_CI = J^-T M_red J^-1, lambda, MCI."""
+        return self.dyn.reduced(st)
+
+    def energies(self, st: ClosedLoopState) -> tuple[float, float]:
+        """Kinetic energy 0.5 qdot^T M qdot (with the drive armature) and potential energy
+        -sum m_b g . c_b (zero at the base plane), J."""
+        model, data = self.model.model, self.model.data
+        T = 0.5 * float(st.qdot @ self.dyn.mass_matrix(st.q) @ st.qdot)
+        V = float(pin.computePotentialEnergy(model, data, st.q))
+        return T, V
+
+    def kinematics(self, st: ClosedLoopState) -> StewartKinematics:
+        """Angular-velocity and centroid Jacobians w.r.t. xdot, and their Jdot xdot terms."""
+        m = self.model
+        model, data = m.model, m.data
+        pin.computeJointJacobians(model, data, st.q)
+        pin.forwardKinematics(model, data, st.q, st.qdot, st.gamma)  # xddot = 0
+        pin.updateFramePlacements(model, data)
+
+        def ang(link):
+            fid = m.body_frames[link].frame_id
+            J = pin.getFrameJacobian(model, data, fid, LWA)[3:] @ st.G
+            return J, pin.getFrameAcceleration(model, data, fid, LWA).angular.copy()
+
+        def point(fid):
+            J = pin.getFrameJacobian(model, data, fid, LWA)[:3] @ st.G
+            return J, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear.copy()
+
+        J_w, Jw_v = ang("platform")
+        J_P, _ = point(m.body_frames["platform"].frame_id)
+        wi = [ang(f"{n}_rod") for n in LEG_NAMES]
+        cr = [point(m.com_points[f"{n}_rod"].frame_id) for n in LEG_NAMES]
+        cu = [point(m.com_points[f"{n}_cylinder"].frame_id) for n in LEG_NAMES]
+        cp = point(m.com_points["platform"].frame_id)
+        J_tw = st.J @ np.linalg.inv(np.vstack([J_P, J_w]))  # twist = [J_P; J_w] xdot
+        return StewartKinematics(
+            J=st.J, Jdot_v=st.gamma[m.act_v].copy(), J_tw=J_tw, J_w=J_w, Jdot_w_v=Jw_v,
+            J_wi=np.array([w[0] for w in wi]), Jdot_wi_v=np.array([w[1] for w in wi]),
+            J_Cri=np.array([c[0] for c in cr]), Jdot_Cri_v=np.array([c[1] for c in cr]),
+            J_Cui=np.array([c[0] for c in cu]), Jdot_Cui_v=np.array([c[1] for c in cu]),
+            J_Cp=cp[0], Jdot_Cp_v=cp[1],
+        )
+
+    def decompose(self, st: ClosedLoopState) -> dict[str, np.ndarray]:
+        """Per-leg split tau_j = M_j xddot + C_j + G_j by linearity of the inverse dynamics:
+        M_j (6, 3, 6) from unit task accelerations at rest without gravity, C_j (6, 3) at
+        xddot = 0 without gravity, G_j (6, 3) at rest with gravity."""
+        zero = np.zeros(st.qdot.shape)
+        rest = dataclasses.replace(st, xdot=np.zeros(N_TASK), qdot=zero, gamma=zero)
+        cols = []
+        for k in range(N_TASK):
+            unit = np.eye(N_TASK)[k]
+            s_k = dataclasses.replace(rest, xddot=unit, qddot=st.G @ unit)
+            cols.append(self.inverse_dynamics(s_k, gravity=False).tau_leg)
+        s_v = dataclasses.replace(st, xddot=np.zeros(N_TASK), qddot=st.gamma)
+        C = self.inverse_dynamics(s_v, gravity=False).tau_leg
+        G = self.inverse_dynamics(dataclasses.replace(rest, xddot=np.zeros(N_TASK), qddot=zero)).tau_leg
+        return {"M_i": np.stack(cols, axis=-1), "C_i": C, "G_i": G}
+
+    # ------------------------------------------------------------ N states
+    def evaluate(self, x, xdot=None, xddot=None, *, decompose: bool = True, check: bool = True,
+                 progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
+        """Every named term at N states (arrays with the state in axis 0).
+
+        Parameters
+        ----------
+        x, xdot, xddot : (N, 6) task coordinates, rates and accelerations (SI, {B}).
+        decompose : add the per-leg split M_i, C_i, G_i (8 more inverse solves per state).
+        check : raise :class:`~urdf.errors.WorkspaceError` outside the workspace.
+        progress : called with 1 after each state.
+
+        Returns
+        -------
+        dict with the keys :data:`KINEMATIC_KEYS` + :data:`DYNAMIC_KEYS` (+
+        :data:`DECOMPOSITION_KEYS`); shapes and units in ``docs/stewart.md``.
+        """
+        x, xd, xdd = _task_states(x, xdot, xddot)
+        keys = KINEMATIC_KEYS + DYNAMIC_KEYS + (DECOMPOSITION_KEYS if decompose else ())
+        out: dict[str, list] = {k: [] for k in keys}
+        st = None
+        for k in range(x.shape[0]):
+            # the previous sample predicts the next pose only along a path; random batches jump
+            near = st is not None and np.abs(x[k] - st.x).max() < 0.05
+            st = self.state(x[k], xd[k], xdd[k], check=check, previous=st if near else None,
+                            q_guess=None if near or st is None else st.q)
+            kin = self.kinematics(st)
+            inv = self.inverse_dynamics(st)
+            red = self.reduced(st)
+            out["L"].append(st.L)
+            out["Ldot"].append(st.Ldot)
+            out["Lddot"].append(st.Lddot)
+            for key in KINEMATIC_KEYS[3:]:
+                out[key].append(getattr(kin, key))
+            out["tau_i"].append(inv.tau_leg)
+            for key in ("F_a", "F_b", "F_n", "F"):
+                out[key].append(getattr(inv, key))
+            for key in ("M_red", "h", "g", "M_CI", "lam", "MCI"):
+                out[key].append(getattr(red, key))
+            if decompose:
+                for key, val in self.decompose(st).items():
+                    out[key].append(val)
+            if progress is not None:
+                progress(1)
+        return {k: np.array(v) for k, v in out.items()}

@@ -1,0 +1,85 @@
+"""Stewart check building blocks: study states, error table, figures, command line."""
+
+import numpy as np
+import pytest
+import stewart_cases as sc
+
+from compare.stewart_studies import (
+    in_workspace,
+    main,
+    random_states,
+    slice_states,
+    term_errors,
+    trajectory_at,
+    trajectory_states,
+)
+from pinmodel.stewart import StewartReference
+from urdf.errors import WorkspaceError
+from urdf.stewart import default_stewart_params
+
+
+@pytest.fixture(scope="module")
+def p():
+    return default_stewart_params()
+
+
+def test_trajectory_rates_are_the_time_derivatives(p):
+    t, x, xd, xdd = trajectory_states(p, 50)
+    assert t[-1] < 2.0 and np.allclose(np.diff(t), 2.0 / 50)
+    h = 1e-4
+    for k in (0, 17, 33):
+        assert np.abs(sc.d_dt(lambda s, k=k: trajectory_at(p, t[k] + s)[0][0], h) - xd[k]).max() < 1e-10
+        assert np.abs(sc.d_dt(lambda s, k=k: trajectory_at(p, t[k] + s)[1][0], h) - xdd[k]).max() < 1e-9
+    # one period: the path closes on itself
+    assert np.abs(trajectory_at(p, 2.0)[0][0] - x[0]).max() < 1e-15
+
+
+def test_states_lie_in_the_reference_workspace(p):
+    ref = StewartReference.from_params(p)
+    _, x, _, _ = trajectory_states(p, 40)
+    xr, _, _ = random_states(p, 20, seed=4)
+    for xk in np.vstack([x[::8], xr[::4]]):
+        ref.state(xk)  # raises WorkspaceError outside
+    a, b = random_states(p, 5, seed=4), random_states(p, 5, seed=4)
+    assert all(np.array_equal(u, v) for u, v in zip(a, b, strict=True))
+
+
+def test_slice_mask_matches_the_reference_limits(p):
+    sl = slice_states(p, step=0.05)
+    ref = StewartReference.from_params(p)
+    assert sl.x.shape[0] == int(sl.mask.sum()) and np.all(sl.x[:, 2] == p.home_height)
+    inside = np.argwhere(sl.mask)
+    outside = np.argwhere(~sl.mask)
+    for i, j in inside[:: max(1, len(inside) // 6)]:
+        ref.state([sl.X[i, j], sl.Y[i, j], p.home_height, 0, 0, 0])
+    for i, j in outside[:: max(1, len(outside) // 6)]:
+        with pytest.raises(WorkspaceError):
+            ref.state([sl.X[i, j], sl.Y[i, j], p.home_height, 0, 0, 0])
+    m = sl.to_map(np.arange(len(sl.x), dtype=float))
+    assert np.isnan(m[~sl.mask]).all() and np.array_equal(m[sl.mask], np.arange(len(sl.x)))
+    assert in_workspace(p, sl.x).all()
+
+
+def test_term_errors_definition():
+    ref = {"F": np.array([[1.0, -4.0, 0, 0, 0, 0], [2.0, 0, 0, 0, 0, 0]])}
+    var = {"F": ref["F"] + np.array([[0.0, 0.2, 0, 0, 0, 0], [0.5, 0, 0, 0, 0, 0]])}
+    (row,) = term_errors(var, ref)
+    assert row["term"] == "F" and row["peak_state"] == 1
+    assert row["max_abs_err"] == pytest.approx(0.5) and row["max_rel_err"] == pytest.approx(0.5 / 4.0)
+
+
+def test_command_line(tmp_path, capsys):
+    keep = tmp_path / "notes.txt"
+    keep.write_text("not ours")
+    assert main(["--samples", "20", "--random", "5", "--step", "0.1", "--figures", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "exact" in out and "massless_legs" in out
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted(
+        ["notes.txt", "stewart_F_slice.png", "stewart_F_trajectory.png", "stewart_MCI_slice.png",
+         "stewart_MCI_trajectory.png"])
+    assert keep.read_text() == "not ours"
+    assert main(["--params", str(tmp_path / "missing.toml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: cannot read parameter file") and err.count("\n") == 1
+    assert main(["--random", "-1"]) == 2
+    assert main(["--samples", "x"]) == 2

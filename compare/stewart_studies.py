@@ -81,7 +81,7 @@ def random_states(p: StewartParams, n: int, seed: int = 0, *, max_draws: int = 1
     rates up to 0.3 m/s / 1 rad/s, accelerations up to 3 m/s^2 / 8 rad/s^2."""
     rng = np.random.default_rng(seed)
     reach = np.array([0.15, 0.15, 0.15, 0.3, 0.3, 0.3])
-    keep: list[np.ndarray] = []
+    keep: list[np.ndarray] = [np.zeros((0, 6))]
     drawn = 0
     while sum(len(k) for k in keep) < n:
         if drawn >= max_draws:
@@ -232,8 +232,17 @@ def print_table(doc: dict, file=None) -> None:
                   file=file)
 
 
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, not argparse's usage block
+        raise _UsageError(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m compare.stewart_studies",
+    ap = _Parser(prog="python -m compare.stewart_studies",
                                  description="Stewart platform: explicit variants vs the Pinocchio reference.")
     ap.add_argument("--params", help="parameter TOML file (default: the shipped Stewart platform)")
     ap.add_argument("--samples", type=int, default=400, help="trajectory samples (one period)")
@@ -249,7 +258,10 @@ def main(argv=None) -> int:
     ap = build_parser()
     try:
         args = ap.parse_args(argv)
-    except SystemExit as exc:
+    except _UsageError as exc:
+        print(f"error: {exc} (see --help)", file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help
         return int(exc.code or 0)
     try:
         p = default_stewart_params() if args.params is None else load_stewart_params(args.params)
@@ -261,9 +273,12 @@ def main(argv=None) -> int:
 
             for path in make_stewart_figures(study, args.figures):
                 print(f"wrote {path}")
-    except PkmXvalError as exc:
+    except (PkmXvalError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
     print_table(measure(study))
     return 0
 

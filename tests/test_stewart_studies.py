@@ -83,3 +83,5 @@ def test_command_line(tmp_path, capsys):
     assert err.startswith("error: cannot read parameter file") and err.count("\n") == 1
     assert main(["--random", "-1"]) == 2
     assert main(["--samples", "x"]) == 2
+    err = capsys.readouterr().err
+    assert "--samples" in err and err.count("\n") == 2  # one line each for --random and --samples

@@ -270,9 +270,7 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
                diagnostics=sorted(set(diagnostics)), claims=[])
     figures: list[Path] = []
     if out_dir is not None:
-        from compare.plots import trajectory_figures
-
-        figures = trajectory_figures(mech, states, {"reference": R, **batches}, out_dir)
+        figures = mech.figures(params, states, {"reference": R, **batches}, out_dir)
     doc["parameters"] = mech.params_dict(params)
     doc["versions"] = versions()
     summary: dict = {}

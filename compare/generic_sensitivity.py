@@ -102,8 +102,8 @@ def inertial_direction(mech, params, name: str, dyn0) -> tuple[np.ndarray, np.nd
     p0 = param_value(params, name)
     h = LINEARITY_STEP * (abs(p0) if p0 != 0 else 1.0)
     try:
-        plus = mech.reference(with_param(params, name, p0 + h))
-        minus = mech.reference(with_param(params, name, p0 - h))
+        plus = mech.dynamics(with_param(params, name, p0 + h))
+        minus = mech.dynamics(with_param(params, name, p0 - h))
     except PkmXvalError:
         return None
     sig0 = _kinematic_signature(dyn0)
@@ -218,8 +218,8 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
                       seed: int = 0, progress=None) -> dict[str, Any]:
     """Rows {output, parameter, kind, p, y, dy_dp, S, route} for every output x parameter."""
     t0 = time.perf_counter()
-    dyn0 = mech.reference(params)
-    traj = mech.trajectory(circle_samples)
+    dyn0 = mech.dynamics(params)
+    traj = mech.trajectory(circle_samples, params)
     pts = mech.random_states(params, workspace_states, seed, dyn0).x
     allowed = parameter_names(params)
     names = allowed if names is None else tuple(names)
@@ -244,8 +244,8 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
             route, kind = "regressor", "inertial"
         else:
             h = REL_STEP * (abs(p0) if p0 != 0 else 1.0)
-            yp, _ = _outputs(mech, mech.reference(with_param(params, name, p0 + h)), traj, pts)
-            ym, _ = _outputs(mech, mech.reference(with_param(params, name, p0 - h)), traj, pts)
+            yp, _ = _outputs(mech, mech.dynamics(with_param(params, name, p0 + h)), traj, pts)
+            ym, _ = _outputs(mech, mech.dynamics(with_param(params, name, p0 - h)), traj, pts)
             d = (yp - ym) / (2 * h)
             route, kind = "central-difference", "other"
         for j, (out, _) in enumerate(outs):

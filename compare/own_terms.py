@@ -736,7 +736,7 @@ def mechanism_spec(mech) -> TermsSpec:
     coords = tuple(Coordinate(c.name, c.unit, f"{c.name}_dot", c.rate_units()[0], f"{c.name}_ddot",
                               c.rate_units()[1], c.meaning) for c in mech.coordinates)
     params0 = mech.default_params()
-    first = mech.trajectory(2)
+    first = mech.trajectory(2, params0)
     probe = mech.reference_batch(params0, first.x[:1], first.xdot[:1], first.xddot[:1])
     terms = tuple(TermInfo(t, tuple(("index", n) for n in probe[t.key].shape[1:]), t.units, t.depends)
                   for t in mech.terms if t.key in probe.values)
@@ -749,7 +749,7 @@ def mechanism_spec(mech) -> TermsSpec:
             if opt["trajectory"] not in ("default", mech.name):
                 raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: {mech.name} declares one trajectory, "
                                     f"'default'")
-            st = mech.trajectory(opt["samples"])
+            st = mech.trajectory(opt["samples"], params)
         elif mode == "random":
             if opt["seed"] < 0:
                 raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")

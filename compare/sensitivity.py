@@ -543,6 +543,9 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.description = (parser.description or "") + (
         "Normalised sensitivities S = (dy/dp)(p/y) of peak driving forces on the circle, mean MCI on a "
         "workspace plane, and M_CI and F at a pose, to every numeric mechanism parameter.")
+    parser.add_argument("--mechanism", default=None, metavar="NAME",
+                        help="mechanism (default: the paper's 3ups_up; others: every parameter of its dataclass, "
+                        "outputs on its trajectory and random workspace states)")
     parser.add_argument("--params", metavar="TOML",
                         help="mechanism parameter file (default: the paper's values)")
     parser.add_argument("--pose", type=float, nargs=3, metavar=("X", "Y", "Z"), default=list(d.pose),
@@ -578,9 +581,48 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     return parser
 
 
+def _run_generic(args: argparse.Namespace, mech) -> int:
+    """``sensitivity --mechanism NAME`` for a mechanism other than the paper's."""
+    from compare import generic_sensitivity as gs
+
+    params = mech.load_params(args.params)
+    names = tuple(n.strip() for n in args.only.split(",") if n.strip()) if args.only else None
+    progress = None
+    if not args.quiet and sys.stderr.isatty():
+        def progress(name):
+            print(f"  done {name}", file=sys.stderr)
+    result = gs.sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples,
+                                  progress=progress)
+    fmt = args.format or {"csv": "csv", "json": "json"}.get(Path(args.out).suffix.lower().lstrip(".")
+                                                            if args.out else "", "md")
+    if fmt == "json":
+        text = json.dumps(result, indent=1) + "\n"
+    elif fmt == "csv":
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(result["rows"][0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(result["rows"])
+        text = buf.getvalue()
+    else:
+        text = gs.format_table(result)
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    if not args.quiet:
+        print(f"{len(result['rows'])} sensitivities of {mech.name} in {result['seconds']:.1f} s"
+              + (f"; table {args.out}" if args.out else ""), file=sys.stderr)
+    return 0
+
+
 def run_sensitivity(args: argparse.Namespace) -> int:
     """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
     try:
+        from compare.mechanisms import DEFAULT, get
+
+        mech = get(getattr(args, "mechanism", None))
+        if mech.name != DEFAULT:
+            return _run_generic(args, mech)
         if args.circle_samples < 1:
             raise SensitivityError(f"--circle-samples {args.circle_samples}: must be >= 1")
         for nm in ("grid_step", "grid_extent", "plane_z", "step_tol"):

@@ -18,8 +18,8 @@ from compare import generic_sensitivity as gs
 def setup(fivebar_installed):
     mech = fivebar_installed
     p = mech.default_params()
-    dyn = mech.reference(p)
-    return mech, p, dyn, mech.trajectory(12), mech.random_states(p, 4, 0, dyn).x
+    dyn = mech.dynamics(p)
+    return mech, p, dyn, mech.trajectory(12, p), mech.random_states(p, 4, 0, dyn).x
 
 
 def test_routes_follow_the_model(setup):
@@ -38,8 +38,8 @@ def test_regressor_route_matches_rebuilt_models(setup, name):
     y0, dy = gs._outputs(mech, dyn, traj, pts, d_pi[0][:, None], d_pi[1][:, None])
     p0 = gs.param_value(p, name)
     h = 1e-4 * p0
-    yp, _ = gs._outputs(mech, mech.reference(gs.with_param(p, name, p0 + h)), traj, pts)
-    ym, _ = gs._outputs(mech, mech.reference(gs.with_param(p, name, p0 - h)), traj, pts)
+    yp, _ = gs._outputs(mech, mech.dynamics(gs.with_param(p, name, p0 + h)), traj, pts)
+    ym, _ = gs._outputs(mech, mech.dynamics(gs.with_param(p, name, p0 - h)), traj, pts)
     cd = (yp - ym) / (2 * h)
     np.testing.assert_allclose(dy[:, 0], cd, rtol=1e-6, atol=1e-8 * np.abs(y0).max())
 

@@ -191,3 +191,57 @@ def test_fivebar_explicit_jacobians_match_finite_differences(fivebar_installed):
     assert math.isfinite(float(vals["F"].sum()))
 
 
+
+
+# ------------------------------------------------------------------ the second mechanism
+def test_stewart_is_installed_with_six_coordinates():
+    m = mechanisms.get("stewart")
+    assert [c.name for c in m.coordinates] == ["x", "y", "z", "roll", "pitch", "yaw"]
+    assert m.variants == ("exact", "massless_legs")
+
+
+def test_stewart_check_finds_what_massless_legs_leave_out(tmp_path):
+    """The simplification drops the legs' own inertia and weight: every kinematic term must
+    agree, and the lowest differing terms must be exactly the per-leg dynamics."""
+    out = tmp_path / "st.json"
+    code = main(["check", "--mechanism", "stewart", "--samples", "24", "--random", "8",
+                 "--out", str(tmp_path / "rep"), "--json", str(out), "--no-progress"])
+    assert code == 0
+    doc = json.loads(out.read_text())
+    exact = [t for t in doc["terms"] if t["variant"] == "exact"]
+    assert len(exact) == len(mechanisms.get("stewart").terms) and all(t["verdict"] == "agrees" for t in exact)
+    ml = {t["term"]: t["verdict"] for t in doc["terms"] if t["variant"] == "massless_legs"}
+    kinematic = [n for n in ml if n.startswith(("L", "J"))]
+    assert kinematic and all(ml[n] == "agrees" for n in kinematic)
+    assert set(doc["lowest_differing"]["massless_legs"]) == {"M_i", "C_i", "G_i"}
+    assert ml["tau"] == ml["M_CI"] == "differs"
+    for name in ("stewart_F_trajectory", "stewart_MCI_trajectory", "stewart_F_slice", "stewart_MCI_slice"):
+        assert (tmp_path / "rep" / f"{name}.png").stat().st_size > 1000
+
+
+def test_stewart_inverse_takes_six_numbers(capsys):
+    pose = ["0.02", "-0.01", "0.8", "0.05", "-0.04", "0.1"]
+    assert main(["inverse", "--mechanism", "stewart", "--pose", *pose, "--json"]) == 0
+    ref = json.loads(capsys.readouterr().out)
+    assert main(["inverse", "--mechanism", "stewart", "--model", "exact", "--pose", *pose, "--json"]) == 0
+    ex = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(ex["tau"], ref["tau"], rtol=1e-9)
+    assert main(["inverse", "--mechanism", "stewart", "--pose", "0", "0", "0.8"]) == 2
+    assert "6 task coordinates" in capsys.readouterr().err
+
+
+def test_stewart_sensitivity_regressor_matches_rebuilt_models():
+    from compare import generic_sensitivity as gs
+
+    mech = mechanisms.get("stewart")
+    p = mech.default_params()
+    dyn = mech.dynamics(p)
+    traj, pts = mech.trajectory(4, p), mech.random_states(p, 2, 0).x
+    d_pi = gs.inertial_direction(mech, p, "m_rod", dyn)
+    assert d_pi is not None
+    y0, dy = gs._outputs(mech, dyn, traj, pts, d_pi[0][:, None], d_pi[1][:, None])
+    h = 1e-4 * p.m_rod
+    yp, _ = gs._outputs(mech, mech.dynamics(gs.with_param(p, "m_rod", p.m_rod + h)), traj, pts)
+    ym, _ = gs._outputs(mech, mech.dynamics(gs.with_param(p, "m_rod", p.m_rod - h)), traj, pts)
+    np.testing.assert_allclose(dy[:, 0], (yp - ym) / (2 * h), rtol=1e-6, atol=1e-8 * np.abs(y0).max())
+    assert gs.inertial_direction(mech, p, "rod_com", dyn) is None  # a centroid offset is not linear in pi

@@ -143,12 +143,17 @@ class Mechanism(abc.ABC):
         paths[1].write_text(spec.dumps(), encoding="utf-8")
         return paths
 
-    def reference(self, params):
-        """The generic reference (:class:`pinmodel.Dynamics` of the generated description)."""
+    def dynamics(self, params):
+        """The generic reference: :class:`pinmodel.Dynamics` of the generated description."""
         from pinmodel import ClosedLoopModel, Dynamics
 
         text, spec = self.description(params)
         return Dynamics(ClosedLoopModel(text, spec))
+
+    def reference(self, params):
+        """The object :meth:`reference_batch` evaluates (default: :meth:`dynamics`); a mechanism
+        with its own reference glue returns that."""
+        return self.dynamics(params)
 
     # ------------------------------------------------------------ states
     @property
@@ -176,8 +181,9 @@ class Mechanism(abc.ABC):
             raise InputShapeError(f"x, xdot, xddot: shapes {[o.shape for o in out]} differ")
         return out[0], out[1], out[2]
 
-    def trajectory(self, n: int) -> States:
-        """The mechanism's reference trajectory, ``n`` samples (override; default: none)."""
+    def trajectory(self, n: int, params=None) -> States:
+        """The mechanism's reference trajectory, ``n`` samples (override; default: none).
+        ``params`` (None: the defaults) for trajectories that depend on the geometry."""
         raise PkmXvalError(f"mechanism {self.name!r} declares no trajectory")
 
     def random_box(self, params) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -220,7 +226,7 @@ class Mechanism(abc.ABC):
 
     def check_states(self, params, samples: int, random_n: int, seed: int, ref=None) -> States:
         """The states ``check`` compares at: the trajectory, then random workspace states."""
-        st = self.trajectory(samples)
+        st = self.trajectory(samples, params)
         return st.concat(self.random_states(params, random_n, seed, ref)) if random_n else st
 
     # ------------------------------------------------------------ reference
@@ -248,6 +254,13 @@ class Mechanism(abc.ABC):
             if progress is not None:
                 progress(1)
         return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
+
+    def figures(self, params, states: States, batches: dict, out_dir) -> list[Path]:
+        """The figures of ``check`` (PNG paths): by default each of :attr:`figure_terms` along
+        the trajectory, every model overlaid (``batches``: model name -> :class:`Batch`)."""
+        from compare.plots import trajectory_figures
+
+        return trajectory_figures(self, states, batches, out_dir)
 
     def terms_spec(self):
         """The declarations of :mod:`compare.own_terms` (states and terms files of one's own model)."""

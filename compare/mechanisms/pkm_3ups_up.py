@@ -77,7 +77,7 @@ class Pkm3UpsUp(Mechanism):
         return reference_batch(ref if ref is not None else self.reference(params), x, xdot, xddot,
                                friction=friction, decompose=decompose, progress=progress)
 
-    def trajectory(self, n: int) -> States:
+    def trajectory(self, n: int, params=None) -> States:
         from compare.studies import circle_states
 
         t, r, v, a = circle_states(n)

@@ -102,7 +102,7 @@ class FiveBar(Mechanism):
         vals = explicit.evaluate(params, x, xd, xdd, sign_error=variant == "sign_error")
         return Batch(variant, x, xd, xdd, vals)
 
-    def trajectory(self, n: int) -> States:
+    def trajectory(self, n: int, params=None) -> States:
         """A circle of radius 0.05 m about (0, 0.35) m, one revolution in 2 s."""
         t = np.arange(n) * (2.0 / n)
         w = math.pi

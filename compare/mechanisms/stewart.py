@@ -1,0 +1,151 @@
+"""The 6-UPS Gough-Stewart platform (docs/stewart.md) as a :class:`Mechanism`.
+
+Task coordinates x = (x, y, z, roll, pitch, yaw): the platform centre P in the base
+frame {B} (m) and ZYX angles of R = Rz(yaw) Ry(pitch) Rx(roll) (rad); xdot, xddot are
+their time derivatives. Variants: ``exact`` (full Newton-Euler with leg inertia,
+:mod:`explicit.stewart.exact`) and ``massless_legs`` (the controllers' simplification,
+:mod:`explicit.stewart.massless_legs`). The reference is :class:`pinmodel.stewart.StewartReference`
+on the generated description; its per-leg split (M_i, C_i, G_i) is included.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.models import Batch
+from compare.registry import Term
+
+_DESCRIPTION = {t.key: t for t in __import__("explicit.stewart", fromlist=["TERMS"]).TERMS}
+# report names of the keys that have a 3UPS/UP counterpart of another name
+_NAMES = {"F": "tau", "lam": "lambda"}
+# "is computed from" in the hand derivation (explicit/stewart): leg maps from the actuator
+# Jacobian's rows e_j, body maps from the leg maps, the per-leg Newton-Euler from the body
+# maps, the platform equation and the actuator solve from everything per leg
+_LEG_BODY = ("J_wi", "J_Cri", "J_Cui")
+_LEG_DRIFT = ("Jdot_wi_v", "Jdot_Cri_v", "Jdot_Cui_v")
+DEPENDS = {
+    "L": (), "Ldot": ("J",), "Lddot": ("J", "Jdot_v"), "J": ("J_tw", "J_w"), "Jdot_v": ("J", "Jdot_w_v"),
+    "J_tw": (), "J_w": (), "Jdot_w_v": ("J_w",), "J_wi": ("J", "L"), "Jdot_wi_v": ("J_wi", "Jdot_v"),
+    "J_Cri": ("J_wi", "J", "L"), "Jdot_Cri_v": ("J_Cri", "Jdot_wi_v", "Jdot_v"), "J_Cui": ("J_wi",),
+    "Jdot_Cui_v": ("J_Cui", "Jdot_wi_v"), "J_Cp": ("J_w",), "Jdot_Cp_v": ("J_Cp", "Jdot_w_v"),
+    "M_i": _LEG_BODY, "C_i": _LEG_BODY + _LEG_DRIFT, "G_i": ("J_Cri", "J_Cui"),
+    "tau_i": ("M_i", "C_i", "G_i"), "F_a": ("tau_i", "tau"), "F_b": ("F_a", "J_Cri", "J_Cui"),
+    "F_n": ("F_a", "J_Cri"), "M_red": ("M_i", "J_w", "J_Cp", "J"), "h": ("C_i", "Jdot_w_v", "Jdot_Cp_v", "J"),
+    "g": ("G_i", "J_Cp", "J"), "tau": ("M_red", "h", "g", "J"), "M_CI": ("M_red", "J"), "lambda": ("M_CI",),
+    "MCI": ("lambda",),
+}
+
+
+def _units(u: str) -> str:
+    return u.replace(" per x6", "/x")
+
+
+TERMS = tuple(
+    Term(_NAMES.get(k, k), k, d.meaning, "docs/stewart.md", units=_units(d.unit), depends=DEPENDS[_NAMES.get(k, k)])
+    for k, d in _DESCRIPTION.items()
+)
+
+
+class Stewart(Mechanism):
+    """6-UPS Gough-Stewart platform with screw-driven legs (geometry of docs/stewart.md)."""
+
+    name = "stewart"
+    title = "6-UPS Gough-Stewart platform (pkm-xval's second mechanism)"
+    citation = "docs/stewart.md; D. Stewart, Proc. Inst. Mech. Eng. 180 (1965) 371-386"
+    coordinates = (
+        Coordinate("x", "m", "platform centre P, X in {B}"), Coordinate("y", "m", "P, Y in {B}"),
+        Coordinate("z", "m", "P, Z in {B} (up)"),
+        Coordinate("roll", "rad", "ZYX angle about x"), Coordinate("pitch", "rad", "ZYX angle about y"),
+        Coordinate("yaw", "rad", "ZYX angle about z: R = Rz(yaw) Ry(pitch) Rx(roll)"),
+    )
+    variants = ("exact", "massless_legs")
+    terms = TERMS
+    check_variant = "exact"
+    figure_terms = ("tau", "MCI")
+
+    def default_params(self):
+        from urdf.stewart import default_stewart_params
+
+        return default_stewart_params()
+
+    def load_params(self, path):
+        from urdf.stewart import load_stewart_params
+
+        return load_stewart_params(path)
+
+    def description(self, params):
+        from urdf.stewart import make_stewart_closure_spec, make_stewart_urdf
+
+        return make_stewart_urdf(params), make_stewart_closure_spec(params)
+
+    def write_description(self, params, out_dir) -> list[Path]:
+        from urdf.stewart.generate import write_stewart_description
+
+        return [Path(p) for p in write_stewart_description(params, out_dir)]
+
+    def reference(self, params):
+        from pinmodel.stewart import StewartReference
+
+        return StewartReference.from_params(params)
+
+    def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None, progress=None,
+                        decompose: bool = True) -> Batch:
+        _no_friction(friction)
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        ref = ref if ref is not None else self.reference(params)
+        return Batch("reference", x, xd, xdd, ref.evaluate(x, xd, xdd, decompose=decompose, progress=progress))
+
+    def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
+        from compare.stewart_studies import VARIANTS
+        from urdf.errors import InputShapeError
+
+        _no_friction(friction)
+        if variant not in VARIANTS:
+            raise InputShapeError(f"variant {variant!r}: stewart has {list(VARIANTS)}")
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        return Batch(variant, x, xd, xdd, VARIANTS[variant](params, x, xd, xdd).as_dict())
+
+    def trajectory(self, n: int, params=None) -> States:
+        from compare.stewart_studies import trajectory_states
+
+        t, x, xd, xdd = trajectory_states(params if params is not None else self.default_params(), n)
+        return States(x, xd, xdd, t, f"{n} samples of the study trajectory (circle of P, wobble and yaw, 2 s)")
+
+    def in_workspace(self, params, x, ref=None) -> np.ndarray:
+        from compare.stewart_studies import in_workspace
+
+        return in_workspace(params, np.asarray(x, float))
+
+    def random_states(self, params, n: int, seed: int, ref=None) -> States:
+        from compare.stewart_studies import random_states
+
+        x, xd, xdd = random_states(params, n, seed)
+        return States(x, xd, xdd, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
+
+    def figures(self, params, states: States, batches: dict, out_dir) -> list[Path]:
+        """Driving forces and MCI along the trajectory, and over the home-height slice at rest."""
+        from compare.stewart_figures import make_stewart_figures
+        from compare.stewart_studies import VARIANTS, StewartStudy, slice_states
+
+        on = np.isfinite(states.t)
+        sl = slice_states(params, step=0.02)
+        zero = np.zeros_like(sl.x)
+        study = StewartStudy(
+            t=states.t[on], x=states.x, xdot=states.xdot, xddot=states.xddot, ref=batches["reference"].values,
+            variants={k: batches[k].values for k in VARIANTS}, slice=sl,
+            slice_ref=self.reference(params).evaluate(sl.x, zero, zero, decompose=False),
+            slice_variants={k: fn(params, sl.x, zero, zero).as_dict() for k, fn in VARIANTS.items()}, seed=0)
+        return make_stewart_figures(study, out_dir)
+
+
+def _no_friction(friction: bool) -> None:
+    if friction:
+        from urdf.errors import InputShapeError
+
+        raise InputShapeError("--friction: the Stewart platform's models have no joint friction (docs/stewart.md)")
+
+
+MECHANISM = Stewart()

@@ -1,7 +1,7 @@
 """Term registry and comparison engine.
 
 Each explicit term is paired with the reference quantity of the same physical
-meaning (spec section 7). For every term and variant the engine reports
+meaning (docs/mechanism.md section 7). For every term and variant the engine reports
 
     max_abs_err = max over states of max |term - ref|
     max_rel_err = max_abs_err / (max over states of max |ref|)
@@ -28,44 +28,89 @@ ZERO_ATOL = 1e-9
 
 @dataclass(frozen=True)
 class Term:
-    """A comparable term: name in reports, key in :class:`Batch`, meaning, paper Eq."""
+    """A comparable term: name in reports, key in :class:`Batch`, meaning, paper Eq.
+
+    ``unit``: SI unit of the term's entries (so of its absolute error). ``depends``:
+    names of the terms this one is computed from (the root-cause analysis of
+    :mod:`compare.rootcause` walks them). ``cause``: the known cause of the printed
+    model's disagreement in this term itself (empty when it only inherits one), as
+    measured in ``docs/findings.md``.
+    """
 
     name: str
     key: str
     meaning: str
     eq: str
     rtol: float = DEFAULT_RTOL
+    unit: str = ""
+    depends: tuple[str, ...] = ()
+    cause: str = ""
 
 
+_ZERO_SPIN = "zero-spin assumption of Eq. 4"
+_RANK2 = "S = [P_i e_i] has rank 2: Eq. 27 cannot be solved"
 TERMS: tuple[Term, ...] = (
-    Term("L", "L", "leg lengths l_i, m", "Eq. 2"),
-    Term("J", "J", "Ldot = J v_A (rows J_i)", "Eqs. 3, 5"),
-    Term("Jdot_v", "Jdot_v", "Jdot v_A: leg accelerations at vdot_A = 0, m/s^2", "Eq. 6"),
-    Term("J_w", "J_w", "platform angular velocity omega_m = J_w v_A", "Eq. 4"),
-    Term("Jdot_w_v", "Jdot_w_v", "platform angular acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_wi", "J_wi", "leg angular velocity omega_i = J_wi v_A", "Eq. 4"),
-    Term("Jdot_wi_v", "Jdot_wi_v", "leg angular acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_Cri", "J_Cri", "rod centroid velocity Jacobian", "Eq. 5"),
-    Term("Jdot_Cri_v", "Jdot_Cri_v", "rod centroid acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_Cui", "J_Cui", "cylinder centroid velocity Jacobian", "Eq. 5"),
-    Term("Jdot_Cui_v", "Jdot_Cui_v", "cylinder centroid acceleration at vdot_A = 0", "Eq. 6"),
-    Term("J_Cr4", "J_Cr4", "UP-leg centroid velocity Jacobian", "Eq. 5"),
-    Term("Jdot_Cr4_v", "Jdot_Cr4_v", "UP-leg centroid acceleration at vdot_A = 0", "Eq. 6"),
-    Term("M_i", "M_i", "d tau_i / d vdot_A per leg (nut force, no screw inertia), kg", "Eqs. 22-24"),
-    Term("C_i", "C_i", "C_i v_A: tau_i at vdot_A = 0 without gravity and friction, N", "Eqs. 22-24"),
-    Term("G_i", "G_i", "tau_i at rest (gravity part), N", "Eqs. 22-24"),
-    Term("tau_fi", "tau_fi", "friction part of tau_i, N", "Eqs. 24, 28-30"),
-    Term("tau_i", "tau_i", "tau_i = F_i e_i - F_ai, F_i the nut force, N", "Eq. 24"),
-    Term("F_a", "F_a", "force of leg i on the platform at A_i, N", "Eqs. 22-24"),
-    Term("F_a_normal", "F_a_normal", "part of F_ai normal to e_i, N", "Eq. 23"),
-    Term("F_b", "F_b", "force of the base on leg i through its U joint, N", "Eqs. 16-21"),
-    Term("F_n", "F_n", "rod-cylinder force normal to e_i (F^n_ci), N", "Eqs. 16-21, 30"),
-    Term("M", "A", "canonical tau = A vdot_A + b: A = S^-1 M vs J^-T M_red, kg", "Eqs. 26-27"),
-    Term("S", "b", "canonical bias b = S^-1 (C v + G + tau_f + E) vs F - A vdot_A, N", "Eq. 27"),
-    Term("tau", "F", "driving forces F_1..F_3, N", "Eq. 27"),
-    Term("M_CI", "M_CI", "joint-space inertia J^-T M J^-1, kg", "Eq. 32"),
-    Term("lambda", "lam", "coupling ratios lambda_i", "Eq. 33"),
-    Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33"),
+    Term("L", "L", "leg lengths l_i, m", "Eq. 2", unit="m"),
+    Term("J", "J", "Ldot = J v_A (rows J_i)", "Eqs. 3, 5", unit="m/s per m/s", depends=("L", "J_w")),
+    Term("Jdot_v", "Jdot_v", "Jdot v_A: leg accelerations at vdot_A = 0, m/s^2", "Eq. 6", unit="m/s^2",
+         depends=("J", "J_w", "Jdot_w_v", "J_wi")),
+    Term("J_w", "J_w", "platform angular velocity omega_m = J_w v_A", "Eq. 4", unit="rad/s per m/s",
+         cause=_ZERO_SPIN + ": omega_m = e4 x v_A / l4 drops the spin alphadot sin(beta) about e4 that "
+         "the UP universal joint imposes"),
+    Term("Jdot_w_v", "Jdot_w_v", "platform angular acceleration at vdot_A = 0", "Eq. 6", unit="rad/s^2",
+         depends=("J_w",)),
+    Term("J_wi", "J_wi", "leg angular velocity omega_i = J_wi v_A", "Eq. 4", unit="rad/s per m/s",
+         depends=("L", "J_w"),
+         cause=_ZERO_SPIN + " for the legs: e_i^T omega_i = 0, but a universal joint spins leg i about e_i "
+         "unless its far axis is normal to e_i"),
+    Term("Jdot_wi_v", "Jdot_wi_v", "leg angular acceleration at vdot_A = 0", "Eq. 6", unit="rad/s^2",
+         depends=("J_wi", "Jdot_w_v", "J")),
+    Term("J_Cri", "J_Cri", "rod centroid velocity Jacobian", "Eq. 5", unit="m/s per m/s", depends=("J", "J_wi")),
+    Term("Jdot_Cri_v", "Jdot_Cri_v", "rod centroid acceleration at vdot_A = 0", "Eq. 6", unit="m/s^2",
+         depends=("J_Cri", "Jdot_v", "Jdot_wi_v", "J_wi")),
+    Term("J_Cui", "J_Cui", "cylinder centroid velocity Jacobian", "Eq. 5", unit="m/s per m/s",
+         depends=("J_wi",),
+         cause="printed sign: the cylinder centroid moves with -l_u2 e_i_cross J_wi v_A (relative error 2 "
+         "= a negation)"),
+    Term("Jdot_Cui_v", "Jdot_Cui_v", "cylinder centroid acceleration at vdot_A = 0", "Eq. 6", unit="m/s^2",
+         depends=("J_Cui", "Jdot_wi_v")),
+    Term("J_Cr4", "J_Cr4", "UP-leg centroid velocity Jacobian", "Eq. 5", unit="m/s per m/s",
+         cause="printed sign of the normal part: the UP-leg centroid moves with +(1 - (l_m + l_c1)/l4)"
+         "(E3 - e4 e4^T)"),
+    Term("Jdot_Cr4_v", "Jdot_Cr4_v", "UP-leg centroid acceleration at vdot_A = 0", "Eq. 6", unit="m/s^2",
+         depends=("J_Cr4",)),
+    Term("M_i", "M_i", "d tau_i / d vdot_A per leg (nut force, no screw inertia), kg", "Eqs. 22-24", unit="kg",
+         depends=("J", "J_wi"),
+         cause="tensor order: I_i e_i_cross J_wi (Eq. 23) where Eq. 21 gives e_i_cross I_i J_wi"),
+    Term("C_i", "C_i", "C_i v_A: tau_i at vdot_A = 0 without gravity and friction, N", "Eqs. 22-24", unit="N",
+         depends=("J", "J_wi", "Jdot_v", "Jdot_wi_v"),
+         cause="sign of the (1/l_i){...} group: opposite in C_i to M_i, so the normal part of C_i v_A "
+         "is negated"),
+    Term("G_i", "G_i", "tau_i at rest (gravity part), N", "Eqs. 22-24", unit="N", depends=("L",),
+         cause="the cylinder's gravity term carries the printed sign of J_Cui"),
+    Term("tau_fi", "tau_fi", "friction part of tau_i, N", "Eqs. 24, 28-30", unit="N",
+         depends=("F_a", "F_b", "F_n", "J", "J_wi")),
+    Term("tau_i", "tau_i", "tau_i = F_i e_i - F_ai, F_i the nut force, N", "Eq. 24", unit="N",
+         depends=("M_i", "C_i", "G_i", "tau_fi")),
+    Term("F_a", "F_a", "force of leg i on the platform at A_i, N", "Eqs. 22-24", unit="N",
+         depends=("tau_i", "tau")),
+    Term("F_a_normal", "F_a_normal", "part of F_ai normal to e_i, N", "Eq. 23", unit="N", depends=("tau_i",)),
+    Term("F_b", "F_b", "force of the base on leg i through its U joint, N", "Eqs. 16-21", unit="N",
+         depends=("F_a", "J_Cri", "Jdot_Cri_v", "J_Cui", "Jdot_Cui_v")),
+    Term("F_n", "F_n", "rod-cylinder force normal to e_i (F^n_ci), N", "Eqs. 16-21, 30", unit="N",
+         depends=("F_a", "J_Cri", "Jdot_Cri_v")),
+    Term("M", "A", "canonical tau = A vdot_A + b: A = S^-1 M vs J^-T M_red, kg", "Eqs. 26-27", unit="kg",
+         depends=("J", "M_i", "J_w", "J_Cr4"), cause=_RANK2 + " (A = S^-1 M does not exist)"),
+    Term("S", "b", "canonical bias b = S^-1 (C v + G + tau_f + E) vs F - A vdot_A, N", "Eq. 27", unit="N",
+         depends=("C_i", "G_i", "tau_fi", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_Cr4", "Jdot_Cr4_v"),
+         cause=_RANK2 + " (b = S^-1 (...) does not exist)"),
+    Term("tau", "F", "driving forces F_1..F_3, N", "Eq. 27", unit="N", depends=("M", "S")),
+    Term("M_CI", "M_CI", "joint-space inertia J^-T M J^-1, kg", "Eq. 32", unit="kg",
+         depends=("J", "M_i", "J_w", "J_Cr4"),
+         cause="Eq. 32 applies J^-T ... J^-1 to the moment-like M of Eq. 25 (rank 2, kg m), not to a "
+         "task-space inertia"),
+    Term("lambda", "lam", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",)),
+    Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", unit="1", depends=("lambda",)),
 )
 TERM_BY_NAME = {t.name: t for t in TERMS}
 
@@ -82,6 +127,7 @@ class TermResult:
     peak_state: int | None
     rtol: float
     note: str
+    reference_zero: bool = False  # the reference term is identically zero: agreement is trivial
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -124,9 +170,10 @@ def compare_term(term: Term, variant: Batch, ref: Batch, *, states: np.ndarray |
         ok = rel <= term.rtol
     verdict = "agrees" if ok else "differs"
     if not ok:
-        size = f"max abs error {abs_err:.3g} at state {peak}" + ("" if rel is None else f" ({rel:.3g} relative)")
+        unit = f" {term.unit}" if term.unit and term.unit != "1" else ""
+        size = f"max abs error {abs_err:.3g}{unit}" + ("" if rel is None else f" ({rel:.3g} relative)")
         note = size + ("; " + note if note else "")
-    return TermResult(term.name, name, verdict, abs_err, rel, peak, term.rtol, note)
+    return TermResult(term.name, name, verdict, abs_err, rel, peak, term.rtol, note, scale == 0.0)
 
 
 def compare_batches(variant: Batch, ref: Batch, terms: tuple[Term, ...] = TERMS) -> list[TermResult]:

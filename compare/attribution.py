@@ -1,6 +1,6 @@
 """Attribution of the published model's output errors to its terms, and ablations.
 
-Attribution (spec section 7): in the published joint-space inertia
+Attribution (docs/mechanism.md section 7): in the published joint-space inertia
 M_CI = J^-T M J^-1 with M = M_m + sum_i P_i M_i + S M_s J (Eqs. 26, 32), replace
 one published term at a time by the reference quantity of the same meaning and
 watch the M_CI error fall. The reference counterparts in the printed equation

@@ -983,7 +983,7 @@ def _conventions() -> dict[str, Any]:
                     "are redrawn",
         "random": "per chunk c: numpy Generator(PCG64(SeedSequence(seed, spawn_key=(c,)))); candidate "
                   "draws 9 uniforms: position in the box, velocity in v_range, acceleration in a_range",
-        "spec": "shared/spec/mechanism.md (gravity, U-joint axes and friction conventions)",
+        "spec": "docs/mechanism.md (gravity, U-joint axes and friction conventions)",
     }
 
 

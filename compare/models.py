@@ -120,7 +120,7 @@ def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, 
         out["F_b"].append(full.F_b)
         out["F_n"].append(full.F_n)
         out["F"].append(full.F)
-        A = np.linalg.solve(red.J.T, red.M_red)  # tau = A vdot_A + b (spec section 7)
+        A = np.linalg.solve(red.J.T, red.M_red)  # tau = A vdot_A + b (docs/mechanism.md section 7)
         out["A"].append(A)
         out["b"].append(full.F - A @ a[k])
         out["M_CI"].append(red.M_CI)

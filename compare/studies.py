@@ -1,4 +1,4 @@
-"""The paper's studies (spec section 6): the circular path of Eq. (31), the workspace
+"""The paper's studies (docs/mechanism.md section 6): the circular path of Eq. (31), the workspace
 planes Z = 1.2, 1.3, 1.4 m within Eq. (34), and the X / Y lines of Fig. 9.
 
 Every study is evaluated on each requested model (``reference``, ``exact``,

@@ -1,5 +1,5 @@
 """Explicit (closed-form, numpy-only) dynamic models of the 3UPS/UP manipulator.
 
 ``explicit.geometry``: exact position maps shared by all variants.
-``explicit.published``: the Newton-Euler model of [Guo2022] as printed (spec section 5).
+``explicit.published``: the Newton-Euler model of [Guo2022] as printed (docs/mechanism.md section 5).
 """

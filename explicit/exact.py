@@ -1,6 +1,6 @@
 """The "exact" explicit Newton-Euler model of the 3UPS/UP manipulator (numpy only).
 
-Same structure as the published model of [Guo2022] (spec section 5): per-leg terms
+Same structure as the published model of [Guo2022] (docs/mechanism.md section 5): per-leg terms
 M_i, C_i v_A, G_i, tau_fi with tau_i = F_i e_i - F_ai; platform + UP-leg terms; an
 assembly M vdot_A + C v_A + G + tau_f + E = S F; M_CI and MCI (Eqs. 32-33). It is
 derived without the paper's zero-spin assumption and with every printed error
@@ -499,7 +499,7 @@ def evaluate_exact(
     params : mechanism parameters (SI).
     r_A, v_A, vdot_A : (N, 3) platform position (m), velocity (m/s), acceleration
         (m/s^2) of point A, base frame {B}.
-    friction : include joint friction (Eqs. 28-30, spec conventions; the UP leg's
+    friction : include joint friction (Eqs. 28-30, conventions of docs/mechanism.md section 4; the UP leg's
         own joints are frictionless). Reactions and friction are solved together by
         fixed-point iteration until the relative change of F (scaled by
         max(1 N, max|F|) per state) is <= ``friction_tol``. ``friction_smooth`` > 0

@@ -1,7 +1,7 @@
 """Exact position maps of the 3UPS/UP manipulator, batched (numpy only).
 
 Shared by every explicit variant (``published``, ``exact``). Frames as fixed in
-``shared/spec/mechanism.md`` section 2 [Guo2022 Eqs. 1-2]:
+``docs/mechanism.md`` section 2 [Guo2022 Eqs. 1-2]:
 
 - {B-XYZ}: base frame, origin at the static-platform centre B. Every vector
   returned here is expressed in {B} unless stated otherwise; lengths in m,
@@ -157,7 +157,7 @@ class Pose:
 def pose(params: MechanismParams, r_A, *, check_workspace: bool = True) -> Pose:
     """Inverse position map r_A (N, 3) in {B}, m -> :class:`Pose`.
 
-    Platform orientation (spec section 2): l4 = |r_A|, e4 = r_A / l4,
+    Platform orientation (docs/mechanism.md section 2): l4 = |r_A|, e4 = r_A / l4,
     beta = asin(e4.x), alpha = atan2(-e4.y, e4.z), R = Rx(alpha) Ry(beta).
     Legs (Eq. 2): a_i = R a0i, l_i e_i = r_A + a_i - b_i. Leg angles from
     Rz(psi_i)^T e_i = (sin t2, -sin t1 cos t2, cos t1 cos t2).

@@ -2,7 +2,7 @@
 
 Guo, Cheng, Pang, "Explicit dynamic modeling with joint friction and coupling
 analysis of a 5-DOF hybrid polishing robot", Mech. Mach. Theory 167 (2022) 104509.
-Equations are those restated in ``shared/spec/mechanism.md`` section 5, with only
+Equations are those restated in ``docs/mechanism.md`` section 5, with only
 the reading notes listed there applied:
 
 - Eq. 26/27: C uses ``S M_s Jdot`` (the print shows ``S M_s J``);
@@ -14,7 +14,7 @@ Nothing else is corrected: the printed signs of J_Cui and J_Cr4, the sign of the
 all kept. A disagreement with the exact reference is a finding, not a bug.
 
 Frames and units: every vector and matrix is expressed in the base frame {B}
-(spec section 2), SI units (m, kg, s, N, N m). Batched: N states; leg index
+(docs/mechanism.md section 2), SI units (m, kg, s, N, N m). Batched: N states; leg index
 i = 0, 1, 2 (L1..L3) in axis 1 of per-leg arrays.
 
 Structural fact, reported rather than patched: every column of P_i and hence of
@@ -301,7 +301,7 @@ def _kinematics(p: MechanismParams, ps: Pose, v: np.ndarray) -> _Kin:
     J = e - _row(e, ax @ Jw)
     # Eq. 6: ldot4 = J4 v_A, J4 = e4^T
     J_4 = e4.copy()
-    # centroid Jacobians J_Cri, J_Cui, J_Cr4 (Eq. 5 and spec section 5), signs as printed
+    # centroid Jacobians J_Cri, J_Cui, J_Cr4 (Eq. 5 and docs/mechanism.md section 5), signs as printed
     J_Cri = _outer(e, J) + (p.l_r1 - L)[..., None, None] * (ex @ J_wi)
     J_Cui = p.l_u2 * (ex @ J_wi)
     J_Cr4 = _outer(e4, J_4) - (1.0 - c / l4)[:, None, None] * P4
@@ -508,7 +508,7 @@ class PublishedResult:
 
 @dataclass(frozen=True)
 class CanonicalForm:
-    """Actuator-space form tau = A vdot_A + b (spec section 7), published variant.
+    """Actuator-space form tau = A vdot_A + b (docs/mechanism.md section 7), published variant.
 
     ``A`` (N, 3, 3) = S^-1 M, ``b`` (N, 3) = S^-1 (C v + G + tau_f + E), N; NaN where
     S is singular (``defined`` False); ``diagnostics`` says why.
@@ -565,7 +565,7 @@ def _range(x: np.ndarray) -> str:
 def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: bool = False,
                        wrench=None, check_workspace: bool = True,
                        spherical_frame: str = "omega_i") -> PublishedResult:
-    """Evaluate the printed model [Guo2022, spec section 5] at N states.
+    """Evaluate the printed model [Guo2022, docs/mechanism.md section 5] at N states.
 
     Parameters
     ----------
@@ -832,7 +832,7 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
 def to_canonical(result: PublishedResult) -> CanonicalForm:
     """Canonical actuator-space form tau = A vdot_A + b of a published result.
 
-    A = S^-1 M, b = S^-1 (C v_A + G + tau_f + E) (spec section 7); NaN where S is
+    A = S^-1 M, b = S^-1 (C v_A + G + tau_f + E) (docs/mechanism.md section 7); NaN where S is
     singular (all states of the default mechanism: rank S <= 2) or tau_f undefined.
     """
     r = result

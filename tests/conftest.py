@@ -1,9 +1,9 @@
 """Fixtures of the independent test suite of the Pinocchio reference (pinmodel).
 
-Everything the tests compare the reference against is built here from the spec
-(shared/spec/mechanism.md, sections 1-4), never from the reference's own code:
+Everything the tests compare the reference against is built here from docs/mechanism.md
+(sections 1-4), never from the reference's own code:
 
-- ``indep``: a numpy-only model of the 3UPS/UP written from the spec formulas
+- ``indep``: a numpy-only model of the 3UPS/UP written from the formulas of docs/mechanism.md
   (inverse kinematics of Eq. 2, body placements, kinetic and potential energy).
   It is differentiated by complex steps, so its Jacobians are exact to rounding
   and the second derivatives (finite differences of exact Jacobians) are
@@ -52,7 +52,7 @@ def _vee(W):
 
 
 class IndepPKM:
-    """The 3UPS/UP written from the spec (sections 2-4), numpy only.
+    """The 3UPS/UP written from docs/mechanism.md (sections 2-4), numpy only.
 
     Works with complex arguments (every formula is algebraic or uses functions that
     have complex extensions), so ``jacobians`` uses complex-step differentiation.
@@ -78,7 +78,7 @@ class IndepPKM:
 
     # --------------------------------------------------------------- positions
     def platform_rotation(self, r):
-        """R = Rx(alpha) Ry(beta) with R ez = e4 = r/|r| (spec section 2), no angles."""
+        """R = Rx(alpha) Ry(beta) with R ez = e4 = r/|r| (docs/mechanism.md section 2), no angles."""
         e4 = r / np.sqrt(r @ r)
         cb = np.sqrt(e4[1] ** 2 + e4[2] ** 2)
         return _rx(e4[2] / cb, -e4[1] / cb) @ _ry(cb, e4[0])
@@ -98,7 +98,7 @@ class IndepPKM:
         return out
 
     def joint_q(self, r):
-        """Tree coordinates by joint name (real r only), from the spec's inverse map."""
+        """Tree coordinates by joint name (real r only), from the docs/mechanism.md inverse map."""
         r = np.asarray(r, dtype=float)
         e4 = r / np.linalg.norm(r)
         q = {"UP_u1": math.atan2(-e4[1], e4[2]), "UP_u2": math.asin(e4[0]), "UP_prismatic": np.linalg.norm(r)}

@@ -1,7 +1,7 @@
 """pkm-xval dataset: schema, metadata, determinism, checksum, kill-and-resume, locking, Dask,
 bad arguments and failures.
 
-Expected values come from the spec (Eq. 31 trajectory, Eq. 33 coupling index, Eq. 34
+Expected values come from docs/mechanism.md (Eq. 31 trajectory, Eq. 33 coupling index, Eq. 34
 workspace, the documented checksum definition and grid index rule), or from calling the
 reference model directly, never from numbers produced by compare.dataset itself.
 """
@@ -216,7 +216,7 @@ def _ry(t):
 
 
 def _eq34(r) -> bool:
-    """Workspace of Eq. (34) written from the spec (Table 1 geometry, sections 2-3): leg
+    """Workspace of Eq. (34) written from docs/mechanism.md (Table 1 geometry, sections 2-3): leg
     length l_i = |r_A + R a0i - b_i|, R = Rx(alpha) Ry(beta) with e4 = r / |r|, beta =
     asin(e4.x), alpha = atan2(-e4.y, e4.z); stroke 0.95..1.77 m; angle between e_i and
     the platform normal R e_z <= pi/4 (spherical joint); angle between e_i and Z <= pi/4
@@ -634,7 +634,7 @@ def test_explicit_model_columns(tmp_path):
     t = pq.read_table(out)
     assert t.column_names == _expected_columns(True, ("ref", "exact", "published"))
     d = t.to_pydict()
-    # the exact explicit model agrees with the reference (spec: to round-off)
+    # the exact explicit model agrees with the reference (to round-off)
     for i in LEGS:
         assert np.allclose(d[f"exact_F{i}"], d[f"ref_F{i}"], rtol=1e-8)
     # published: null exactly where the model itself says F is undefined

@@ -1,4 +1,4 @@
-"""Tests of explicit.geometry: exact position maps of the 3UPS/UP manipulator (spec section 2)."""
+"""Tests of explicit.geometry: exact position maps of the 3UPS/UP manipulator (docs/mechanism.md section 2)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of explicit.published: the explicit model of [Guo2022] as printed (spec section 5).
+"""Tests of explicit.published: the explicit model of [Guo2022] as printed (docs/mechanism.md section 5).
 
 Expected values come from finite differences of the exact position maps, from
 symmetry, from linear algebra, or from hand formulas, never from this code's output.
@@ -75,7 +75,7 @@ def dropped_spin_velocity(r, v):
     """Velocity of A_i relative to A from the platform spin the paper drops, (N, 3, 3).
 
     The exact platform angular velocity (universal joint) is alphadot X + betadot v;
-    its e4 component is s = alphadot sin(beta) (spec section 2), the zero-spin model of
+    its e4 component is s = alphadot sin(beta) (docs/mechanism.md section 2), the zero-spin model of
     Eq. 4 sets it to 0. alphadot by finite differences of the exact inverse map.
     """
     ps = pose(P, r)

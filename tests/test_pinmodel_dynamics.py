@@ -1,6 +1,6 @@
 """Independent checks of the reference's dynamics (inverse, forward, reduced, friction).
 
-The independent routes: the spec-formula model ``indep`` (conftest) gives the kinetic
+The independent routes: the model written from docs/mechanism.md ``indep`` (conftest) gives the kinetic
 energy body by body, the potential energy, exact velocity Jacobians and centroid
 accelerations; from those we form the Lagrange equations in r_A, the power balance
 and Newton's law for single bodies, and compare with the reference's forces.
@@ -96,9 +96,9 @@ def _hessian_of_quadratic(T):
 
 def test_reduced_inertia_is_the_kinetic_energy_hessian(ref, indep, pin_tree, params, workspace_points):
     """M_red is symmetric positive definite and equals the Hessian in v_A of the kinetic
-    energy summed body by body, by two routes: (a) the spec-formula model (complex-step
+    energy summed body by body, by two routes: (a) the model written from docs/mechanism.md (complex-step
     Jacobians); (b) Pinocchio frame velocities of our own tree with qdot = (dq/dr_A) v_A,
-    dq/dr_A by differences of the spec's closed-form inverse map (not the reference's G).
+    dq/dr_A by differences of the docs/mechanism.md closed-form inverse map (not the reference's G).
     Measured: (a) <= 3.8e-15, (b) <= 2.3e-12 relative to max |M_red|; min eigenvalue ~227 kg."""
     names = _names_in_v_order(pin_tree[0])
     for r in workspace_points[:6]:
@@ -123,7 +123,7 @@ def test_reduced_inertia_is_the_kinetic_energy_hessian(ref, indep, pin_tree, par
 # ----------------------------------------------------------------------------- 6. power
 def test_power_balance_along_trajectory(ref, indep, traj):
     """Frictionless, no wrench: F . Ldot = d(T + V)/dt along Eq. (31), T and V from the
-    spec-formula model, d/dt by a 4th-order central difference with h = 1e-3 s
+    model written from docs/mechanism.md, d/dt by a 4th-order central difference with h = 1e-3 s
     (truncation ~ (h w)^4 E / 30 ~ 1e-13 of the energy amplitude; rounding ~ 1e-16 |E| / h
     ~ 3e-10 W for |E| ~ 1.3e3 J). Tolerance 1e-10 of the peak actuator power.
     Measured: 3.3e-10 W, i.e. 1.4e-12 of the peak power (241 W)."""
@@ -146,7 +146,7 @@ def test_power_balance_along_trajectory(ref, indep, traj):
 
 # ----------------------------------------------------------------------------- 8. Lagrange
 def _lagrange_lhs(indep, r, v, a, h=1e-3):
-    """d/dt(dT/dv) - dT/dr + dV/dr with T = 0.5 v^T M(r) v of the spec-formula model;
+    """d/dt(dT/dv) - dT/dr + dV/dr with T = 0.5 v^T M(r) v of the model written from docs/mechanism.md;
     d/dt(M v) = M a + (dM/dr . v) v, both derivatives of M by 4th-order differences."""
     M = indep.mass_matrix(r)
     dM_v = _fd4(lambda s: indep.mass_matrix(r + s * v), 0.0, h)
@@ -161,7 +161,7 @@ def _lagrange_lhs(indep, r, v, a, h=1e-3):
 def test_lagrange_equations_in_task_space(ref, indep, pin_tree, random_states, traj, case):
     """Virtual work: J^T F (+ F_w + J_w^T M_w) (+ (dq/dr)^T tau_f) equals the Lagrange
     left side d/dt(dT/dv) - dT/dr + dV/dr built from our own T and V. J, J_w, dq/dr are
-    the spec model's. Measured: <= 5.8e-14 relative to ||J^T F||."""
+    the docs/mechanism.md model's. Measured: <= 5.8e-14 relative to ||J^T F||."""
     names = _names_in_v_order(pin_tree[0])
     for r, v, a in random_states[:3] + [traj(2.2)]:
         st = ref.state(r, v, a)
@@ -183,7 +183,7 @@ def test_newton_law_of_each_leg(ref, indep, params, random_states, traj, frictio
     """Leg i (cylinder + rod): F_b - F_a + (m_u + m_l) g = m_u a_cu + m_l a_cr; rod alone:
     f_prismatic - F_a + m_l g = m_l a_cr; the axial part of f_prismatic is F_i - M_s Lddot_i
     (the screw drive's reflected inertia takes its share; plus the ball-screw friction),
-    F_n is its normal part. Centroid accelerations from the spec
+    F_n is its normal part. Centroid accelerations from docs/mechanism.md
     model. Joint friction is internal to the leg or a couple, so the force balance
     holds with friction as well. Measured: <= 1.6e-12 N (forces ~1e3 N)."""
     g = np.asarray(params.gravity)
@@ -239,7 +239,7 @@ def test_platform_and_up_leg_balance(ref, indep, params, random_states, traj, wr
 
 # ----------------------------------------------------------------------------- 7. friction
 def _friction_task_space(indep, params, r, v, out, names):
-    """Generalised friction force in r_A-space from Eqs. (28)-(30) with the spec's
+    """Generalised friction force in r_A-space from Eqs. (28)-(30) with the docs/mechanism.md
     conventions, evaluated on the reactions the reference returns (F_b, F_a, F_n)."""
     Gq = indep.q_jacobian(r, names)
     qdot = Gq @ v

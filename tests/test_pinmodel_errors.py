@@ -1,6 +1,6 @@
 """Bad input: every refusal is the documented exception and names what is wrong.
 
-Workspace limits (Eq. 34) are checked against the spec's closed-form kinematics
+Workspace limits (Eq. 34) are checked against the docs/mechanism.md closed-form kinematics
 (``indep``): the reported value is the true leg length / joint angle.
 """
 
@@ -46,7 +46,7 @@ def _edited(d, edit):
                                            ((1.0, 0.0, 1.3), 0, "max"), ((0.4, 0.4, 0.9), 2, "min")])
 def test_stroke_limit_names_the_leg(ref, indep, r, leg, which):
     """Too long / too short legs: WorkspaceError naming the leg and the stroke limit,
-    carrying the true leg length (spec closed form) and the interval [l_min, l_max]."""
+    carrying the true leg length (closed form of docs/mechanism.md) and the interval [l_min, l_max]."""
     L = indep.lengths(np.array(r))
     assert (L[leg] > 1.77) if which == "max" else (L[leg] < 0.95)
     with pytest.raises(WorkspaceError) as info:

@@ -1,10 +1,10 @@
 """Independent checks of the reference's description (URDF) and closed-loop kinematics.
 
 Routes used as the "truth" here, none of them the reference's own code path:
-- the spec's tables and formulas (shared/spec/mechanism.md sections 2-3) typed in;
+- the docs/mechanism.md tables and formulas (docs/mechanism.md sections 2-3) typed in;
 - yourdfpy's parse and forward kinematics of the generated URDF;
 - our own Pinocchio model built from the URDF text, run on the reference's q;
-- ``indep`` (conftest): the spec's inverse kinematics and body placements in numpy,
+- ``indep`` (conftest): the docs/mechanism.md inverse kinematics and body placements in numpy,
   differentiated by complex steps;
 - finite differences in time (along Eq. 31) or in r_A of position-level quantities.
 """
@@ -22,8 +22,8 @@ import yourdfpy
 LEGS = ("L1", "L2", "L3")
 MM, KG_MM2 = 1e-3, 1e-6
 
-# ----------------------------------------------------------------------------- spec values
-# Tables 1-3 of the spec, typed in (not read from the project's TOML)
+# ----------------------------------------------------------------------------- docs/mechanism.md values
+# Tables 1-3 of docs/mechanism.md, typed in (not read from the project's TOML)
 SPEC_LENGTHS = {"a": 150.00, "b": 400.00, "l_r1": 657.08, "l_r": 1289.00, "l_u2": 125.49,
                 "l_c1": 820.02, "l_m": 70.00, "p": 6.00}
 SPEC_MASSES = {"m_l": 29.19, "m_u": 70.80, "m": 32.66, "m_c": 117.83}
@@ -56,7 +56,7 @@ def _q_by_name(model, q):
 
 def _own_placements(pin_tree, q, params):
     """Our own FK on q: per body name (centroid, rotation) in {B}, from the link frames
-    and the centroid offsets of the spec (section 3), not from the URDF inertials."""
+    and the centroid offsets of docs/mechanism.md (section 3), not from the URDF inertials."""
     model, data = pin_tree
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
@@ -74,7 +74,7 @@ def _own_placements(pin_tree, q, params):
 # ----------------------------------------------------------------------------- 1. URDF
 def test_default_parameters_are_the_spec_tables(params, ref):
     """The shipped parameters are Tables 1-4 converted to SI; M_s = (2 pi/p)^2 I_mi
-    (Eq. 26) is on the armature of each UPS prismatic joint; gravity is the spec's."""
+    (Eq. 26) is on the armature of each UPS prismatic joint; gravity is the docs/mechanism.md."""
     for k, v in SPEC_LENGTHS.items():
         assert getattr(params, k) == pytest.approx(v * MM, rel=1e-15), k
     for k, v in SPEC_MASSES.items():
@@ -112,7 +112,7 @@ def test_urdf_inertials_equal_parameters(params, urdf_text):
         np.testing.assert_array_equal(np.asarray(ine.origin)[:3, :3], np.eye(3), err_msg=name)
         np.testing.assert_allclose(np.asarray(ine.origin)[:3, 3], com, rtol=0, atol=1e-15, err_msg=name)
         np.testing.assert_array_equal(np.asarray(ine.inertia), np.array(inertia), err_msg=name)
-    # the spec's centroid distances, spelled out
+    # the docs/mechanism.md centroid distances, spelled out
     assert want["UP_leg"][1][2] == pytest.approx(-(70.00 + 820.02) * MM, rel=1e-15)
     assert want["L1_rod"][1][2] == pytest.approx(-657.08 * MM, rel=1e-15)
     assert want["L1_cylinder"][1][2] == pytest.approx(125.49 * MM, rel=1e-15)
@@ -188,7 +188,7 @@ def test_yourdfpy_fk_equals_pinocchio_fk(ref, urdf_text):
 # ----------------------------------------------------------------------------- 2. closure
 def test_closure_and_spec_inverse_kinematics(ref, indep, pin_tree, params, workspace_points):
     """At 15 workspace poses: closure residual <= 1e-12 m (reported and recomputed by
-    our FK), platform point A = r_A, and every tree coordinate equals the spec's
+    our FK), platform point A = r_A, and every tree coordinate equals the docs/mechanism.md
     closed-form inverse map (Eq. 2; alpha, beta, l4 of section 2). Measured: residual
     <= 9.4e-14 m (Newton stops below its 1e-13 tolerance), |q - q_spec| <= 1.2e-13."""
     model = pin_tree[0]
@@ -215,7 +215,7 @@ def test_closure_and_spec_inverse_kinematics(ref, indep, pin_tree, params, works
 def test_leg_rates_along_trajectory_vs_finite_differences(ref, indep, traj, t):
     """Ldot, Lddot vs 4th-order central differences in time (h = 2e-3 s) of the leg
     lengths along Eq. (31): of the reference's own L(t) (position solver only) and of
-    the spec's closed form |r_A + a_i - b_i|. Truncation ~(h w)^4 ~ 1e-11 relative.
+    the docs/mechanism.md closed form |r_A + a_i - b_i|. Truncation ~(h w)^4 ~ 1e-11 relative.
     Measured: <= 2.7e-13 m/s and <= 2.8e-10 m/s^2."""
     h = 2e-3
     st = ref.state(*traj(t))
@@ -265,7 +265,7 @@ def _jacobians_by_fk_differences(ref, pin_tree, params, r, h=1e-5):
 
 def test_task_jacobians_vs_fk_differences(ref, indep, pin_tree, params, workspace_points):
     """kin.J_w, J_wi, J_Cr, J_Cu, J_Cr4 and J vs (a) central differences in r_A of our
-    FK on the solved q and (b) the complex-step Jacobians of the spec's closed form.
+    FK on the solved q and (b) the complex-step Jacobians of the docs/mechanism.md closed form.
     Measured: (a) <= 2.9e-11, (b) <= 5.8e-15 (dimensionless or rad/m)."""
     for r in workspace_points[:4]:
         st = ref.state(r)
@@ -327,7 +327,7 @@ def test_body_accelerations_along_trajectory_vs_second_differences(ref, pin_tree
         np.testing.assert_allclose(kin.J_wi[i] @ v, ang_vel(f"{n}_cylinder"), rtol=0, atol=1e-11)
         np.testing.assert_allclose(kin.J_Cr[i] @ a + kin.Jdot_Cr_v[i], acc(f"{n}_rod"), rtol=0, atol=tol)
         np.testing.assert_allclose(kin.J_Cu[i] @ a + kin.Jdot_Cu_v[i], acc(f"{n}_cylinder"), rtol=0, atol=tol)
-    # the spin of the platform about e4 (alphadot sin beta, spec section 2) is kept
+    # the spin of the platform about e4 (alphadot sin beta, docs/mechanism.md section 2) is kept
     e4 = r / np.linalg.norm(r)
     q = _q_by_name(pin_tree[0], st.q)
     qd = _q_by_name(pin_tree[0], st.qdot)
@@ -337,7 +337,7 @@ def test_body_accelerations_along_trajectory_vs_second_differences(ref, pin_tree
 
 def test_drift_terms_at_random_states_vs_spec_model(ref, indep, random_states):
     """Off the trajectory, with random v_A and a_A: every centroid and body angular
-    acceleration J a_A + Jdot v_A of the reference vs the spec's closed form
+    acceleration J a_A + Jdot v_A of the reference vs the docs/mechanism.md closed form
     (exact Jacobians, Jdot by 4th-order differences, h = 1e-3 m). Measured <= 3.3e-13."""
     for r, v, a in random_states:
         st = ref.state(r, v, a)
@@ -355,6 +355,6 @@ def test_drift_terms_at_random_states_vs_spec_model(ref, indep, random_states):
                                        rtol=0, atol=tol)
             np.testing.assert_allclose(kin.J_Cu[i] @ a + kin.Jdot_Cu_v[i], ac[k[f"{n}_cylinder"]],
                                        rtol=0, atol=tol)
-        # Lddot = J a + Jdot v: second derivative of the spec's leg lengths
+        # Lddot = J a + Jdot v: second derivative of the docs/mechanism.md leg lengths
         np.testing.assert_allclose(st.Lddot, indep.length_accelerations(r, v, a), rtol=0, atol=tol)
         np.testing.assert_allclose(st.Ldot, indep.jacobians(r)[2] @ v, rtol=0, atol=1e-13)

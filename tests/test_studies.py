@@ -32,7 +32,7 @@ def _ry(t):
 
 
 def _limits_ok(p, r):
-    """Independent Eq. (34) check from the spec (section 2-3): (lengths, ok)."""
+    """Independent Eq. (34) check from docs/mechanism.md (sections 2-3): (lengths, ok)."""
     e4 = r / np.linalg.norm(r)
     R = _rx(math.atan2(-e4[1], e4[2])) @ _ry(math.asin(e4[0]))
     assert np.allclose(R[:, 2], e4)

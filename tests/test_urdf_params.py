@@ -30,7 +30,7 @@ def test_default_file_holds_the_papers_tables_in_si():
     assert p.gravity == pytest.approx((-9.81 * 0.5, 0.0, 9.81 * math.sqrt(3) / 2))
     assert (p.l_min, p.l_max) == pytest.approx((0.95, 1.77))
     assert p.beta_B_max == pytest.approx(math.pi / 4)
-    # Eq. (26): about 858 kg, as the spec says
+    # Eq. (26): about 858 kg, as docs/mechanism.md says
     assert p.M_s == pytest.approx((2 * math.pi / 0.006) ** 2 * 782e-6)
     assert 850 < p.M_s < 865
 

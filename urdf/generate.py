@@ -1,6 +1,6 @@
 """Parameters -> URDF of the open tree + loop-closure file of the 3UPS/UP manipulator.
 
-Tree (12 DOF), all lengths in m, frames as fixed in the spec (section 2):
+Tree (12 DOF), all lengths in m, frames as fixed in docs/mechanism.md (section 2):
 
 - UP leg: ``UP_u1`` revolute about X of {B} (alpha), ``UP_u2`` revolute about the
   rotated y axis (beta), ``UP_prismatic`` along the rotated z axis (l4); the child

@@ -1,7 +1,7 @@
 """Mechanism parameters of the 3UPS/UP parallel manipulator, SI units.
 
 Values of the shipped default file are the paper's Tables 1-4 [Guo2022] plus the
-conventions fixed in ``shared/spec/mechanism.md`` (gravity direction, U-joint axes
+conventions fixed in ``docs/mechanism.md`` (gravity direction, U-joint axes
 of the UPS legs, beta_max). Everything is stored in SI: metres, kilograms,
 kg*m^2, radians, m/s^2.
 
@@ -247,7 +247,7 @@ class MechanismParams:
     def psi(self) -> np.ndarray:
         """Yaw psi_i of the reference frame {B_i-x_i y_i z_i} = Rz(psi_i) {B}, rad, shape (3,).
 
-        "tangential": x_i = Z x b_i/|b_i| (spec convention); "radial": x_i = b_i/|b_i|.
+        "tangential": x_i = Z x b_i/|b_i| (convention of docs/mechanism.md section 2); "radial": x_i = b_i/|b_i|.
         """
         ang = np.arctan2(_UNIT_TRIAD[:, 1], _UNIT_TRIAD[:, 0])
         return ang + (math.pi / 2 if self.u_axis == "tangential" else 0.0)
@@ -347,7 +347,7 @@ def params_from_mapping(data: dict[str, Any]) -> MechanismParams:
                 "gravity_magnitude_m_s2 and base_tilt_deg"
             )
         g0, tilt = gravity_tilt["gravity_magnitude_m_s2"], math.radians(gravity_tilt["base_tilt_deg"])
-        # spec convention: static platform tilted about Y, moving platform hanging below it
+        # convention (docs/mechanism.md section 3): static platform tilted about Y, moving platform hanging below it
         flat["gravity"] = (-g0 * math.sin(tilt), 0.0, g0 * math.cos(tilt))
     for key in ("u_axis", "spherical_friction_frame"):
         if key in flat and not isinstance(flat[key], str):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import math
 import sys
 import time
 import warnings
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.models import evaluate_batch, reference_batch
-from compare.registry import DEFAULT_RTOL, TERMS, compare_batches
+from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
 from compare.studies import circle_states
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
@@ -70,10 +71,11 @@ def _progress(enabled: bool):
     if not enabled:
         yield lambda *a, **k: None
         return
+    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                  TimeElapsedColumn(), transient=False, stream=sys.stderr) as prog:
+                  TimeElapsedColumn(), transient=False, console=Console(stderr=True)) as prog:
         def task(description: str, total: int):
             tid = prog.add_task(description, total=total)
             return lambda k=1: prog.advance(tid, k)
@@ -81,16 +83,75 @@ def _progress(enabled: bool):
         yield task
 
 
+def _annotate_terms(terms: list[dict], r: np.ndarray, t_circle: np.ndarray) -> list[dict]:
+    """Per term: unit, declared inputs and cause, and the peak state as coordinates (r_A, m)
+    and, on the circle, time (s) instead of a bare index."""
+    out = []
+    for d in terms:
+        reg = TERM_BY_NAME[d["term"]]
+        k = d.get("peak_state")
+        d = dict(d, meaning=reg.meaning, eq=reg.eq, unit=reg.unit, depends=list(reg.depends),
+                 declared_cause=reg.cause)
+        d["peak_r_A"] = None if k is None else [float(x) for x in r[k]]
+        d["peak_t"] = float(t_circle[k]) if k is not None and k < len(t_circle) else None
+        out.append(d)
+    return out
+
+
+def _root_causes(terms: list[dict]) -> dict:
+    """Per variant: the lowest differing / undefined terms, and per term its non-agreeing
+    inputs and roots (:mod:`compare.rootcause` over the registry's declared inputs)."""
+    from compare.rootcause import analyse, lowest_differing, lowest_undefined
+
+    deps = {t.name: t.depends for t in TERMS}
+    out = {}
+    for variant in dict.fromkeys(t["variant"] for t in terms):
+        verdicts = {t["term"]: t["verdict"] for t in terms if t["variant"] == variant}
+        d = {k: v for k, v in deps.items() if k in verdicts}
+        out[variant] = {"lowest_differing": lowest_differing(verdicts, d),
+                        "lowest_undefined": lowest_undefined(verdicts, d),
+                        "terms": {k: rc.to_dict() for k, rc in analyse(verdicts, d).items()}}
+    return out
+
+
+def _fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
+    """Driving forces on the circle for Fig. 7, friction on as in the paper's ADAMS run:
+    the reference, the exact variant, and the printed model with only the projection of
+    Eq. 25 repaired (``explicit.exact.paper_form``; it has no friction terms, so that curve
+    is frictionless). ``summary`` holds the errors for the JSON document."""
+    from compare.models import exact_batch
+    from explicit.exact import CORRECTIONS, paper_form
+
+    F_ref = np.asarray(ref_friction["F"])
+    F_exact = exact_batch(params, r, v, a, friction=True)["F"]
+    revert = tuple(c for c in CORRECTIONS if c != "projection")
+    F_printed = paper_form(params, r, v, a, revert=revert, check_workspace=False)["F"]
+    scale = float(np.abs(F_ref).max())
+
+    def rel(F, G=F_ref):
+        return float(np.abs(F - G).max() / np.abs(G).max())
+
+    summary = {"friction": True, "printed_friction": False, "n": int(len(t)),
+               "rel_err_exact": rel(F_exact), "rel_err_printed_repaired": rel(F_printed),
+               "rel_err_printed_repaired_vs_frictionless": rel(F_printed, np.asarray(ref_plain["F"])),
+               "friction_effect": rel(np.asarray(ref_plain["F"])),
+               "F_ref_range": [[float(F_ref[:, i].min()), float(F_ref[:, i].max())] for i in range(3)],
+               "F_ref_max_abs": scale}
+    return {"t": t, "curves": {"reference": F_ref, "exact": F_exact, "printed_repaired": F_printed},
+            "summary": summary}
+
+
 def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, friction: bool = False,
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
         studies: bool = True, grid_step: float = 0.05) -> dict:
     """Run the whole check and return the JSON document (see the README's schema)."""
     from compare.attribution import ablations, attribute_forces, attribute_mci
+    from compare.structure import inertia_findings, published_structure
     from pinmodel import ReferenceModel
 
     t_start = time.perf_counter()
     ref = ReferenceModel.from_params(params)
-    _, rc, vc, ac = circle_states(samples)
+    tc, rc, vc, ac = circle_states(samples)
     rr, vr, ar = random_states(params, random_n, seed)
     r, v, a = np.vstack([rc, rr]), np.vstack([vc, vr]), np.vstack([ac, ar])
     n = len(r)
@@ -105,8 +166,11 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
             B = evaluate_batch(name, params, r, v, a, friction=friction)
             terms += [t.to_dict() for t in compare_batches(B, R)]
             diagnostics += B.diagnostics
-        doc["terms"] = terms
+        doc["terms"] = _annotate_terms(terms, r, tc)
+        doc["root_cause"] = _root_causes(doc["terms"])
         doc["diagnostics"] = sorted(set(diagnostics))
+        doc["published_structure"] = published_structure(params, r, v, a)
+        doc["parameter_findings"] = inertia_findings(params, rc, vc, ac)
         doc["attribution"] = [x.to_dict() for x in attribute_mci(params, R)]
         # ablations on the circle: one friction-off and one friction-on reference, one reused from R
         if friction:
@@ -115,6 +179,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
             base, Rf = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False)
         doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf)]
         doc["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
+        fig7 = _fig7_curves(params, tc, rc, vc, ac, Rf, base)
         figures: list[Path] = []
         doc["claims"] = []
         if studies:
@@ -125,10 +190,13 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
             st = run_studies(params, ref, n_circle=samples, friction=friction, grid_step=grid_step,
                              progress=task("studies (circle, lines, planes)", total))
             doc["claims"] = [c.to_dict() for c in evaluate_claims(st)]
+            from compare.figures import figure_facts
+
+            doc["figure_facts"] = figure_facts(st) | {"fig7": fig7["summary"]}
             if out_dir is not None:
                 from compare.figures import make_figures
 
-                figures = make_figures(st, out_dir)
+                figures = make_figures(st, out_dir, forces=fig7)
     doc["parameters"] = params.to_dict()
     doc["versions"] = versions()
     summary = {}
@@ -144,44 +212,90 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
     return doc
 
 
-def print_summary(doc: dict, file=sys.stdout) -> None:
-    """Terminal summary: verdict per term and variant, then the claims."""
+def _claim_alternatives(c: dict) -> str:
+    """The conventions under which a claim's verdict flips, shortly."""
+    alts = [a for a in (c.get("data") or {}).get("conventions", []) if a["holds"] != c["holds"]]
+    if not alts:
+        return ""
+    word = {True: "holds", False: "fails", None: "n/a"}
+    first = alts[0]
+    more = f" (+{len(alts) - 1} more)" if len(alts) > 1 else ""
+    return f"{word[first['holds']]} with {first['convention']}{more}"
+
+
+def _round(x: float) -> str:
+    """Two significant digits, in exponent form below 0.01."""
+    return f"{x:.2g}" if x == 0 or abs(x) >= 0.01 else f"{x:.1e}"
+
+
+def print_summary(doc: dict, file=None, report: Path | None = None, also=(), width: int = 80) -> None:
+    """Terminal summary in at most ``width`` (80) columns: per term the verdict of each
+    variant with its rounded relative error, the findings in a few lines, the claims,
+    and last the path of the report."""
+    from rich import box
     from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=file, width=160)
-    names = [t.name for t in TERMS]
+    console = Console(file=file or sys.stdout, width=width, highlight=False)
     by = {(t["term"], t["variant"]): t for t in doc["terms"]}
-    table = Table(title=f"Terms vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
+
+    def cell(t):
+        if t is None:
+            return "-"
+        rel = t["max_rel_err"]
+        if t["verdict"] == "agrees":
+            return "[green]agrees[/] " + ("(trivial)" if t.get("reference_zero") else f"{rel or 0:.0e}")
+        if t["verdict"] == "differs":
+            return "[red]differs[/] " + (_round(rel) if rel is not None else f"abs {_round(t['max_abs_err'])}")
+        return "[yellow]undefined[/]"
+
+    console.print(f"[bold]pkm-xval check[/]: {doc['states']['n']} states, friction "
+                  f"{'on' if doc['friction'] else 'off'}, {doc.get('elapsed_s', 0):.0f} s")
+    table = Table(box=box.SIMPLE_HEAD, pad_edge=False, title="terms vs the reference (relative error)",
+                  title_justify="left")
     table.add_column("term")
-    for v in ("exact", "published"):
-        table.add_column(v)
-    for name in names:
-        cells = []
-        for v in ("exact", "published"):
-            t = by.get((name, v))
-            if t is None:
-                cells.append("-")
-            elif t["verdict"] == "agrees":
-                cells.append(f"[green]agrees[/] ({t['max_rel_err'] if t['max_rel_err'] is not None else 0:.1e})")
-            elif t["verdict"] == "differs":
-                rel = t["max_rel_err"]
-                cells.append(f"[red]differs[/] {rel:.2e}" if rel is not None else f"[red]differs[/] abs "
-                             f"{t['max_abs_err']:.2e}")
-            else:
-                cells.append("[yellow]undefined[/]")
-        table.add_row(name, *cells)
+    table.add_column("exact variant")
+    table.add_column("printed model")
+    for t in TERMS:
+        table.add_row(t.name, cell(by.get((t.name, "exact"))), cell(by.get((t.name, "published"))))
     console.print(table)
-    if doc["claims"]:
-        ct = Table(title="Claims of the paper")
-        for col in ("id", "model", "holds", "measured"):
+    for v, name in (("exact", "exact variant"), ("published", "printed model")):
+        s = doc["summary"].get(v)
+        if s:
+            console.print(f"{name}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
+    rc = doc.get("root_cause", {}).get("published")
+    st = doc.get("published_structure")
+    if rc and rc["lowest_undefined"] and st:
+        und = [t["term"] for t in doc["terms"] if t["variant"] == "published" and t["verdict"] == "undefined"]
+        console.print(f"printed model cannot compute {', '.join(und)}: S has rank {st['S_rank'][1]} "
+                      "(Eq. 27 has lost the force balance along e4)")
+    if rc and rc["lowest_differing"]:
+        errs = ", ".join(f"{n} {_round(by[(n, 'published')]['max_rel_err'])}" for n in rc["lowest_differing"])
+        console.print(f"printed errors start in: {errs}")
+    att = doc.get("attribution_F") or []
+    if len(att) > 2:
+        best = max(att[1:-1], key=lambda a: a["removed_fraction"])
+        console.print(f"driving forces, projection repaired: {att[0]['max_rel_err']:.0%} off; "
+                      f"{best['substituted']} alone removes {best['removed_fraction']:.0%} of it")
+    mean = {c.get("model"): c for c in doc.get("claims", []) if c["id"] == "mean_mci_0405"}
+    if "published" in mean and "reference" in mean and mean["published"]["holds"] is not None:
+        console.print(f"mean MCI on Z = 1300 mm: printed {mean['published']['data']['mean']:.3f} (ln 1.5 = "
+                      f"{math.log(1.5):.3f}), reference {mean['reference']['data']['mean']:.3f}")
+    if doc.get("claims"):
+        ct = Table(box=box.SIMPLE_HEAD, pad_edge=False, title="claims of the paper", title_justify="left")
+        for col in ("claim", "reference", "printed", "reference, other conventions"):
             ct.add_column(col)
-        for c in doc["claims"]:
-            h = {True: "[green]holds[/]", False: "[red]fails[/]", None: "[yellow]n/a[/]"}[c["holds"]]
-            ct.add_row(c["id"], str(c.get("model", "reference")), h, str(c["measured"]))
+        word = {True: "[green]holds[/]", False: "[red]fails[/]", None: "[yellow]n/a[/]"}
+        claims = {(c["id"], c.get("model", "reference")): c for c in doc["claims"]}
+        for cid in dict.fromkeys(c["id"] for c in doc["claims"]):
+            r, p = claims.get((cid, "reference")), claims.get((cid, "published"))
+            ct.add_row(cid, word[r["holds"]] if r else "-", word[p["holds"]] if p else "-",
+                       _claim_alternatives(r) if r else "")
         console.print(ct)
-    for v, s in doc["summary"].items():
-        console.print(f"{v}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
+    if also:
+        console.print("also written: " + ", ".join(str(p) for p in also), overflow="fold")
+    if report is not None:
+        console.print(f"report: {report}", overflow="fold")
 
 
 def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -215,8 +329,7 @@ def run_check(args) -> int:
         doc = run(params, samples=args.samples, random_n=args.random, seed=args.seed, friction=args.friction,
                   out_dir=Path(args.out), json_path=Path(args.json) if args.json else None,
                   progress=not args.no_progress and sys.stderr.isatty(), grid_step=args.grid_step)
-    print_summary(doc)
-    print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
-          + (f", {args.json}" if args.json else ""))
+    print_summary(doc, report=Path(args.out) / "report.html",
+                  also=[Path(args.out) / "report.md"] + ([Path(args.json)] if args.json else []))
     exact = doc["summary"].get("exact", {})
     return 0 if exact.get("differs", 0) == 0 else 1

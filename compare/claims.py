@@ -1,4 +1,4 @@
-"""The paper's claims (spec section 6), each tested on every model of a :class:`Studies`.
+"""The paper's claims (docs/mechanism.md section 6), each tested on every model of a :class:`Studies`.
 
 :func:`evaluate_claims` returns one :class:`Claim` per (claim id, model). A claim that
 needs a term the model cannot evaluate (the published driving forces: S has rank 2)
@@ -24,15 +24,26 @@ before looking at any result, and is printed in the claim's ``note``:
 
 Sign convention of F (project-wide): F_i > 0 pushes the rod out along e_i (from B_i
 towards A_i). Correlation verdicts depend on it; the note gives the flipped reading.
+
+Conventions the paper leaves open (docs/mechanism.md section 3): besides the verdict
+under the project's defaults, each claim of the physically exact models (reference,
+exact) carries ``data["conventions"]``: its verdict under every other reasonable
+reading that can change it -- the opposite sign of F and the other gravity directions
+(force claims), radial U-joint axes (MCI claims), and the trend claims restricted to
+the span of the circle, |s| <= 0.3 m. These alternatives are evaluated with the exact
+explicit model (numpy), which agrees with the reference term by term to round-off.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from compare.models import Batch
 from urdf.errors import PkmXvalError
 
 __all__ = ["CLAIM_IDS", "CLAIM_TEXT", "Claim", "evaluate_claims", "spearman", "sinusoid_r2"]
@@ -407,9 +418,18 @@ def _circle_arrays(S, model, keys):
 
 def _f_undefined_note(S, model):
     b = S.circle.get(model)
-    diag = "; ".join(dict.fromkeys(b.diagnostics))[:300] if b is not None else ""
-    return ("driving force F undefined on the whole circle (the published S = [P_i e_i] has rank 2, "
-            "Eq. 27 cannot be solved for tau)" + (f"; diagnostics: {diag}" if diag else ""))
+    n = 0 if b is None else int(b.n - b.mask("F").sum())
+    return (f"driving force F undefined at {n} of {len(S.t)} circle states: the printed S = [P_i e_i] "
+            "has rank 2, so Eq. 27 cannot be solved for the driving forces (the model's own diagnostics "
+            "are in this claim's data.diagnostics)")
+
+
+def _f_undefined(S, cid, model, why):
+    if why:
+        return _undefined(cid, model, why)
+    b = S.circle.get(model)
+    c = _undefined(cid, model, _f_undefined_note(S, model))
+    return dataclasses.replace(c, data={"diagnostics": list(dict.fromkeys(b.diagnostics)) if b else []})
 
 
 def _dynamic_part(S, F, mask):
@@ -426,7 +446,7 @@ def _c_force(S, model):
     cid = "force_vs_length"
     arrs, why = _circle_arrays(S, model, ("F", "L", "Lddot"))
     if arrs is None:
-        return _undefined(cid, model, why or _f_undefined_note(S, model))
+        return _f_undefined(S, cid, model, why)
     from compare.studies import CIRCLE_OMEGA
 
     F, L, Ldd, t = arrs["F"], arrs["L"], arrs["Lddot"], arrs["t"]
@@ -455,7 +475,7 @@ def _c_force(S, model):
         note += (f"; split (exact model at rest): static part F(rest) peak-to-peak {_legs(p_stat)} N, "
                  f"corr with L_i {_legs(cstat)}; dynamic part F - F(rest) peak-to-peak {_legs(p_dyn)} N, "
                  f"corr with Lddot_i {_legs(cdyn)}: the static part, set by the gravity direction "
-                 "(a convention, spec section 3), decides the verdict")
+                 "(a convention, docs/mechanism.md section 3), decides the verdict")
     return Claim(cid, CLAIM_TEXT[cid], bool(holds),
                  f"corr(F_i, L_i) = {_legs(cFL)}; corr(F_i, Lddot_i) = {_legs(cFA)}; sine R^2 = {_legs(r2)}",
                  note, model, data)
@@ -465,7 +485,7 @@ def _c_mci_force(S, model):
     cid = "mci_vs_force"
     arrs, why = _circle_arrays(S, model, ("F", "MCI"))
     if arrs is None:
-        return _undefined(cid, model, why or _f_undefined_note(S, model))
+        return _f_undefined(S, cid, model, why)
     F, M = arrs["F"], arrs["MCI"]
     c = [_corr(M[:, i], F[:, i]) for i in range(3)]
     holds = all(x <= -CORR_THRESHOLD for x in c)
@@ -487,13 +507,145 @@ _RULES = {
 }
 
 
-def evaluate_claims(studies) -> list[Claim]:
-    """Every claim of :data:`CLAIM_IDS` on every model of ``studies`` (claim-major order)."""
+# ------------------------------------------------------------------ conventions
+F_SIGN_CLAIMS = ("force_vs_length", "mci_vs_force")
+U_AXIS_CLAIMS = ("lambda_in_0_1", "mean_mci_0405", "mirror_L2_L3", "x_trend", "y_trend", "z_trend",
+                 "mci_vs_force")
+RANGE_CLAIMS = ("x_trend", "y_trend")
+EXACT_MODELS = ("reference", "exact")  # physically exact: alternatives computed with the exact model
+
+
+def _flip_F(S, model):
+    """``S`` with the driving forces of ``model`` on the circle negated (F_i > 0 pulls)."""
+    b = S.circle[model]
+    nb = Batch(b.model, b.r_A, b.v_A, b.vdot_A, {**b.values, "F": -np.asarray(b["F"])}, b.defined,
+               b.diagnostics)
+    return dataclasses.replace(S, circle={**S.circle, model: nb})
+
+
+def _central(S):
+    """``S`` with the lines of Fig. 9 cut to the span of the circle, |s| <= CENTRAL_HALF."""
+    lines, lb = {}, {}
+    for ax, ln in S.lines.items():
+        keep = np.abs(ln.s) <= CENTRAL_HALF + 1e-12
+        lines[ax] = ln.restrict(keep)
+        lb[ax] = {m: b.take(np.flatnonzero(keep)) for m, b in S.line_batches[ax].items()}
+    return dataclasses.replace(S, lines=lines, line_batches=lb)
+
+
+def _gravity_alternatives(g):
+    """The other readings of the paper's "base tilted 30 deg about Y": the tilt the other way
+    (X component of g negated) and a level base (g along +-Z); labels name the vector."""
+    g = np.asarray(g, float)
+    mag = float(np.linalg.norm(g))
     out = []
+    for label, alt in (("base tilted the other way", np.array([-g[0], g[1], g[2]])),
+                       ("level base", np.array([0.0, 0.0, math.copysign(mag, g[2] if g[2] else 1.0)]))):
+        if not np.allclose(alt, g) and all(not np.allclose(alt, a) for _, a in out):
+            out.append((label, alt))
+    return out
+
+
+def _vec(g) -> str:
+    return "(" + ", ".join(f"{x + 0.0:.3g}" for x in g) + ") m/s^2"
+
+
+def _exact_circle(S, params):
+    from compare.models import exact_batch
+
+    b = exact_batch(params, S.circle_r, S.circle_v, S.circle_a, friction=S.friction)
+    return dataclasses.replace(S, params=params, models=("exact",), circle={"exact": b})
+
+
+def _exact_studies(S, params):
+    from compare.studies import run_studies
+
+    return run_studies(params, None, n_circle=len(S.t), grid_step=S.grid_step, line_step=S.line_step,
+                       friction=S.friction, models=("exact",))
+
+
+class _Alternatives:
+    """Studies under the other conventions, built once and only when a claim needs them."""
+
+    def __init__(self, S):
+        self.S = S
+        self._cache = {}
+
+    def _get(self, key, build):
+        if key not in self._cache:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    self._cache[key] = build()
+            except PkmXvalError:  # a convention whose workspace or parameters fail: no alternative
+                self._cache[key] = None
+        return self._cache[key]
+
+    def gravity(self):
+        p = self.S.params
+        return [(f"gravity {_vec(g)} ({label})",
+                 self._get(("g", tuple(g)), lambda g=g: _exact_circle(self.S, p.replace(gravity=tuple(g)))))
+                for label, g in _gravity_alternatives(p.g)]
+
+    def radial(self):
+        p = self.S.params
+        other = "radial" if p.u_axis == "tangential" else "tangential"
+        return f"U-joint far axes {other}", self._get(("u", other), lambda: _exact_studies(
+            self.S, p.replace(u_axis=other)))
+
+    def central(self):
+        return self._get(("central",), lambda: _central(self.S))
+
+
+def _alt(label, claim):
+    return {"convention": label, "holds": claim.holds, "measured": claim.measured}
+
+
+def _alternatives(A: _Alternatives, cid: str, model: str, claim: Claim) -> list[dict]:
+    """Verdicts of claim ``cid`` under the conventions other than the defaults."""
+    S, rule, out = A.S, _RULES[cid], []
+    sign = "F_i > 0 pulling (opposite sign)"
+    if cid in RANGE_CLAIMS:
+        C = A.central()
+        out.append(_alt(f"only |s| <= {CENTRAL_HALF} m (the span of the circle)", rule(C, model)))
+    if model not in EXACT_MODELS or S.params is None:
+        if cid in F_SIGN_CLAIMS and model in EXACT_MODELS and claim.holds is not None:
+            out.append(_alt(sign, rule(_flip_F(S, model), model)))
+        return out
+    m = "exact"  # alternatives of the physically exact models come from the exact explicit model
+    if cid in F_SIGN_CLAIMS and claim.holds is not None:
+        out.append(_alt(sign, rule(_flip_F(S, model), model)))
+        for label, G in A.gravity():
+            if G is not None:
+                out.append(_alt(label, rule(G, m)))
+                out.append(_alt(f"{label}, {sign}", rule(_flip_F(G, m), m)))
+    if cid in U_AXIS_CLAIMS:
+        label, U = A.radial()
+        if U is not None:
+            out.append(_alt(label, rule(U, m)))
+            if cid in F_SIGN_CLAIMS and claim.holds is not None:
+                out.append(_alt(f"{label}, {sign}", rule(_flip_F(U, m), m)))
+    return out
+
+
+def evaluate_claims(studies, *, conventions: bool = True) -> list[Claim]:
+    """Every claim of :data:`CLAIM_IDS` on every model of ``studies`` (claim-major order).
+
+    With ``conventions``, each claim's ``data["conventions"]`` lists its verdict under the
+    other conventions (module docstring); the default one is the claim's own verdict.
+    """
+    out = []
+    A = _Alternatives(studies)
     for cid in CLAIM_IDS:
         for model in studies.models:
             try:
-                out.append(_RULES[cid](studies, model))
+                c = _RULES[cid](studies, model)
             except KeyError as exc:
                 out.append(_undefined(cid, model, f"missing study data: {exc}"))
+                continue
+            if conventions:
+                alts = _alternatives(A, cid, model, c)
+                if alts:
+                    c = dataclasses.replace(c, data={**c.data, "conventions": alts})
+            out.append(c)
     return out

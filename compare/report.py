@@ -176,8 +176,9 @@ def _overview(D: _Doc) -> list:
         triv = [t["term"] for t in doc["terms"] if t["variant"] == "published" and t["verdict"] == "agrees"
                 and t.get("reference_zero")]
         out += ["The printed model (`published`) agrees with the reference in ", D.num(f"{p}/agrees", "d"),
-                " terms", (f" (trivially in {', '.join(triv)}: the reference is identically zero there)"
-                           if triv else ""), ", differs in ", D.num(f"{p}/differs", "d"),
+                " term" if s["published"]["agrees"] == 1 else " terms",
+                (f" (trivially in {', '.join(triv)}: the reference is identically zero there)" if triv else ""),
+                ", differs in ", D.num(f"{p}/differs", "d"),
                 " and cannot compute ", D.num(f"{p}/undefined", "d"), ". "]
     if "exact" in s:
         ex = [(t.get("max_rel_err") or 0.0, i) for i, t in enumerate(doc["terms"]) if t["variant"] == "exact"
@@ -619,9 +620,14 @@ def _caption(D: _Doc, name: str) -> list:
                "variant (markers) coincide (", D.num(f"{ff}/rel_err_exact", ".0e"), " relative). The printed "
                "model has no driving forces (rank-2 S, see the Summary); the dashed curve is the printed model "
                "with only the projection of Eq. 25 repaired, without friction (its friction terms need the "
-               "printed reactions): off by ", D.pct(f"{ff}/rel_err_printed_repaired"), " of the peak force, "
-               "most of it the cylinder-centroid sign (see the driving-force attribution). Friction itself "
-               "changes the reference forces by ", D.pct(f"{ff}/friction_effect", ".2f"), ". Reference ranges: "]
+               "printed reactions): off by ", D.pct(f"{ff}/rel_err_printed_repaired"), " of the peak force"]
+        att = D.doc.get("attribution_F") or []
+        if len(att) > 2:
+            k = max(range(1, len(att) - 1), key=lambda j: att[j]["removed_fraction"])
+            out += [", of which the correction `", att[k]["substituted"], "` alone removes ",
+                    D.pct(f"/attribution_F/{k}/removed_fraction"), " (friction off)"]
+        out += [". Friction itself changes the reference forces by ", D.pct(f"{ff}/friction_effect", ".2f"),
+                ". Reference ranges: "]
         return out + _join([[f"F_{i + 1} "] + _range(D, f"{ff}/F_ref_range/{i}", ".0f", unit=" N")
                             for i in range(3)]) + ["."]
     if name == "fig8":
@@ -631,19 +637,16 @@ def _caption(D: _Doc, name: str) -> list:
         out += _range(D, f"{ff}/MCI_range_reference", ".3f") if D.has(f"{ff}/MCI_range_reference") else ["-"]
         out += [", the printed model over "]
         out += _range(D, f"{ff}/MCI_range_published", ".3f") if D.has(f"{ff}/MCI_range_published") else ["-"]
-        return out + [", around ln 1.5 (the MCI claim in the Summary)."]
+        return out + [" (ln 1.5 is the MCI of lambda = 1/2; the MCI claim in the Summary)."]
     if name == "fig9":
         out = ["**Fig. 9.** MCI along X (top, Y = 0) and along Y (bottom, X = 0) on Z = 1300 mm at rest, over "
                "the workspace segments X "]
         out += _range(D, f"{ff}/x_span_mm", ".0f", unit=" mm") + [" and Y "] + _range(D, f"{ff}/y_span_mm", ".0f",
                                                                                       unit=" mm")
-        out += [". The reference's MCI is U-shaped with its minimum near the centre (range along X "]
-        out += _range(D, f"{ff}/x_MCI_range_reference", ".3f") + ["), so the claimed monotone trends fail (claims "
-                                                                  "`x_trend`, `y_trend`); the printed model's "
-                                                                  "curves are monotone over the circle's span "
-                                                                  "(range along X "]
-        out += _range(D, f"{ff}/x_MCI_range_published", ".3f") + ["). Along X, L2 and L3 coincide (mirror "
-                                                                  "symmetry)."]
+        out += [". Range along X: reference "] + _range(D, f"{ff}/x_MCI_range_reference", ".3f")
+        out += [", printed model "] + _range(D, f"{ff}/x_MCI_range_published", ".3f") + [". "]
+        out += _trend_verdicts(D) + ["Along X, L2 and L3 coincide when the mechanism is mirror symmetric (claim "
+                                     "`mirror_L2_L3`)."]
         return out
     if name == "fig10":
         out = ["**Fig. 10.** MCI_1, MCI_2, MCI_3 and their mean on the plane Z = ",
@@ -651,7 +654,7 @@ def _caption(D: _Doc, name: str) -> list:
                D.num(f"{ff}/step_mm", ".0f"), " mm grid; blank = outside Eq. 34), one colour scale per row. "
                "The reference's mean map spans "]
         out += _range(D, f"{ff}/mean_range_reference", ".3f") + [", the printed model's only "]
-        out += _range(D, f"{ff}/mean_range_published", ".4f") + [" (the flat \"0.405\" map). The exact variant's "
+        out += _range(D, f"{ff}/mean_range_published", ".4f") + [" (claim `mean_mci_0405`). The exact variant's "
                                                                  "maps equal the reference's (max difference ",
                                                                  D.num(f"{ff}/MCI_max_diff_exact", ".0e"),
                                                                  "); they are not drawn twice."]
@@ -659,11 +662,32 @@ def _caption(D: _Doc, name: str) -> list:
     if name == "fig11":
         out = ["**Fig. 11.** MCI_2 on the planes Z = 1200, 1300 and 1400 mm, one colour scale per row: the "
                "reference spans "]
-        out += _range(D, f"{ff}/MCI2_range_reference", ".3f") + [" and its plane means grow with Z (claim "
-                                                                 "`z_trend`); the printed model spans "]
+        out += _range(D, f"{ff}/MCI2_range_reference", ".3f") + [", the printed model "]
         out += _range(D, f"{ff}/MCI2_range_published", ".3f") + ["."]
+        cr, cp = D.claim("z_trend", "reference"), D.claim("z_trend", "published")
+        if cr and cp:
+            out += [" \"MCI grows with Z\" (claim `z_trend`, plane means): ", VERDICT[D.get(cr)["holds"]],
+                    " for the reference, ", VERDICT[D.get(cp)["holds"]], " for the printed model."]
         return out
     return [name]
+
+
+def _trend_verdicts(D: _Doc) -> list:
+    """Verdicts of the X and Y trend claims, with the circle's-span reading of the printed model."""
+    out = []
+    for cid, axis in (("x_trend", "X"), ("y_trend", "Y")):
+        cr, cp = D.claim(cid, "reference"), D.claim(cid, "published")
+        if not (cr and cp):
+            continue
+        out += [f"The {axis} trend claim (`{cid}`) ", VERDICT[D.get(cr)["holds"]], " for the reference and ",
+                VERDICT[D.get(cp)["holds"]], " for the printed model"]
+        alts = (D.get(cp).get("data") or {}).get("conventions") or []
+        k = next((j for j, a in enumerate(alts) if a["convention"].startswith("only |s|")), None)
+        if k is not None:
+            out += [" (", VERDICT[alts[k]["holds"]], " for it with ", D.ref(f"{cp}/data/conventions/{k}/convention"),
+                    ")"]
+        out += [". "]
+    return out
 
 
 def _figures(D: _Doc, figures: list[Path]) -> list:

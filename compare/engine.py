@@ -5,7 +5,7 @@ compared with the reference (:func:`compare.registry.compare_batches`, one error
 definition for all terms). With the terms' declared dependencies (``Term.depends``):
 
 - the *lowest differing* terms of a variant are those that differ while every term
-  they depend on agrees (or is not supplied): that is where an error enters the
+  they depend on agrees (:mod:`compare.rootcause`): that is where an error enters the
   derivation; everything downstream of them inherits it;
 - for every differing term with a declared ``formula`` (its value as a function of the
   terms it depends on), the formula is re-evaluated with one differing input at a time
@@ -19,26 +19,17 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from compare import rootcause
 from compare.models import Batch
 from compare.registry import Term, TermResult, compare_batches
 
 
 def lowest_differing(results: list[TermResult], terms: tuple[Term, ...]) -> list[str]:
-    """Names of the differing terms none of whose declared inputs differ (one variant).
-
-    An input that is not compared (not supplied, or undefined) does not count as
-    differing: the root cause is the lowest term where a difference is *seen*.
-    """
-    verdict = {r.term: r.verdict for r in results}
-    by_name = {t.name: t for t in terms}
-    out = []
-    for r in results:
-        if r.verdict != "differs":
-            continue
-        deps = by_name[r.term].depends if r.term in by_name else ()
-        if not any(verdict.get(d) == "differs" for d in deps):
-            out.append(r.term)
-    return out
+    """Names of the differing terms none of whose declared inputs differ or are undefined
+    (one variant; :func:`compare.rootcause.lowest_differing` on the declared graph)."""
+    verdicts = {r.term: r.verdict for r in results}
+    depends = {t.name: tuple(d for d in t.depends if d in verdicts) for t in terms if t.name in verdicts}
+    return rootcause.lowest_differing(verdicts, depends)
 
 
 @dataclass(frozen=True)

@@ -738,7 +738,7 @@ def mechanism_spec(mech) -> TermsSpec:
     params0 = mech.default_params()
     first = mech.trajectory(2, params0)
     probe = mech.reference_batch(params0, first.x[:1], first.xdot[:1], first.xddot[:1])
-    terms = tuple(TermInfo(t, tuple(("index", n) for n in probe[t.key].shape[1:]), t.units, t.depends)
+    terms = tuple(TermInfo(t, tuple(("index", n) for n in probe[t.key].shape[1:]), t.unit, t.depends)
                   for t in mech.terms if t.key in probe.values)
 
     def reference(params, q, qd, qdd, *, friction=False, keys=None, progress=None):

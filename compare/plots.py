@@ -48,7 +48,7 @@ def trajectory_figures(mech, states, batches: dict, out_dir: str | Path) -> list
             for j in range(k):
                 axes[j, 0].plot(t, vals[:, j], label=model, **style)
         for j in range(k):
-            axes[j, 0].set_ylabel(f"{name}[{j + 1}] [{term.units or '-'}]")
+            axes[j, 0].set_ylabel(f"{name}[{j + 1}] [{term.unit or '-'}]")
             axes[j, 0].grid(alpha=0.3)
         axes[-1, 0].set_xlabel("t [s]")
         axes[0, 0].legend(loc="upper right", fontsize=8)

@@ -96,6 +96,13 @@ _SYNONYMS = {"rad/m": "1/m", "rad/s^2": "1/s^2", "rad/s": "1/s", "kgm/s^2": "N",
 
 
 def _norm_unit(u: str) -> str:
+    if " per " in str(u):  # "m/s per m/s" (a velocity Jacobian): numerator over denominator
+        a, b = (_norm_unit(x) for x in str(u).split(" per ", 1))
+        if a == b:
+            return "1"
+        if a.endswith("/s") and b.endswith("/s"):  # rates over rates: the time cancels
+            a, b = a[:-2], b[:-2]
+        return _norm_unit(f"{a}/{b}") if "/" not in b else f"{a}/({b})"
     s = str(u).strip().replace(" ", "").replace("**", "^").replace("·", "*").replace("⋅", "*")
     s = re.sub(r"(?<=[a-zA-Z])(\d)$", r"^\1", s)  # "m/s2" -> "m/s^2"
     s = s.replace("*", "")

@@ -111,7 +111,7 @@ def test_lowest_differing_on_a_synthetic_graph():
              Term("d", "d", "", "", depends=("x",)), Term("e", "e", "", "", depends=("a", "d")))
     res = [_res("a", "agrees"), _res("b", "differs"), _res("c", "differs"), _res("d", "differs"),
            _res("e", "differs")]
-    # b: its input a agrees; d: its input x not supplied; c and e inherit from b and d
+    # b: its input a agrees; d: its input x is not a compared term; c and e inherit from b and d
     assert lowest_differing(res, terms) == ["b", "d"]
     res[0] = _res("a", "differs")
     assert lowest_differing(res, terms) == ["a", "d"]

@@ -72,7 +72,7 @@ def test_declared_shapes_units_and_dependencies_match_the_models(setup):
     assert [t.name for t in SPEC.terms] == [t.name for t in TERMS]
     for info in SPEC.terms:
         assert ref[info.term.key].shape[1:] == info.shape, info.name
-        assert info.unit and info.unit == next(t.units for t in TERMS if t.name == info.name)
+        assert info.unit and info.unit == next(t.unit for t in TERMS if t.name == info.name)
     names = set(AXES)
     for name, deps in TERM_DEPENDS.items():
         assert set(deps) <= names - {name}, name

@@ -262,6 +262,20 @@ class Mechanism(abc.ABC):
 
         return trajectory_figures(self, states, batches, out_dir)
 
+    def figure_captions(self, paths: list[Path]) -> dict[str, str]:
+        """A caption per figure (file stem -> text) saying what to see."""
+        by = {f"{self.name}_{n}_trajectory": n for n in self.figure_terms}
+        terms = {t.name: t for t in self.terms}
+        out = {}
+        for p in paths:
+            name = by.get(p.stem)
+            if name is not None:
+                t = terms[name]
+                out[p.stem] = (f"{name} ({t.meaning}, {t.unit or 'dimensionless'}) along the trajectory, one panel "
+                               "per component: the reference solid black, each variant dashed or dotted; where a "
+                               "variant leaves the black curve it differs, by the relative error of the Terms table.")
+        return out
+
     def terms_spec(self):
         """The declarations of :mod:`compare.own_terms` (states and terms files of one's own model)."""
         from compare.own_terms import mechanism_spec
@@ -275,6 +289,6 @@ class Mechanism(abc.ABC):
             "name": self.name, "title": self.title, "citation": self.citation,
             "coordinates": [{"name": c.name, "unit": c.unit, "meaning": c.meaning} for c in self.coordinates],
             "variants": list(self.variants), "check_variant": self.check_variant,
-            "terms": [{"name": t.name, "key": t.key, "meaning": t.meaning, "units": t.units, "eq": t.eq,
+            "terms": [{"name": t.name, "key": t.key, "meaning": t.meaning, "unit": t.unit, "eq": t.eq,
                        "depends": list(t.depends)} for t in self.terms],
         }

@@ -44,7 +44,7 @@ def _units(u: str) -> str:
 
 
 TERMS = tuple(
-    Term(_NAMES.get(k, k), k, d.meaning, "docs/stewart.md", units=_units(d.unit), depends=DEPENDS[_NAMES.get(k, k)])
+    Term(_NAMES.get(k, k), k, d.meaning, "docs/stewart.md", unit=_units(d.unit), depends=DEPENDS[_NAMES.get(k, k)])
     for k, d in _DESCRIPTION.items()
 )
 
@@ -139,6 +139,20 @@ class Stewart(Mechanism):
             slice_ref=self.reference(params).evaluate(sl.x, zero, zero, decompose=False),
             slice_variants={k: fn(params, sl.x, zero, zero).as_dict() for k, fn in VARIANTS.items()}, seed=0)
         return make_stewart_figures(study, out_dir)
+
+    def figure_captions(self, paths) -> dict[str, str]:
+        return {
+            "stewart_F_trajectory": "Driving forces F_1..F_6 [N] over one period of the trajectory, one panel per "
+            "leg: reference black, exact variant dashed (on top of it), massless legs dotted: the gap is the "
+            "legs' own weight and inertia.",
+            "stewart_MCI_trajectory": "Coupling indices MCI_1..MCI_6 (dimensionless) over the same period: the "
+            "massless-legs curve sits below the reference where the legs' inertia couples the actuators.",
+            "stewart_F_slice": "At rest, level platform on the home-height slice (x, y in m): left, the "
+            "reference's largest |F_j| [N]; right, the massless-legs error max_j |dF_j| [N], largest where the "
+            "legs are most inclined.",
+            "stewart_MCI_slice": "The same slice: left, the reference's largest MCI_j; right, the massless-legs "
+            "error max_j |dMCI_j|.",
+        }
 
 
 def _no_friction(friction: bool) -> None:

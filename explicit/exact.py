@@ -50,6 +50,7 @@ import numpy as np
 from explicit import geometry
 from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
 from urdf.params import MechanismParams
+from urdf.workspace import NUMERIC_COND, SINGULAR_COND, cond1, is_singular, outside
 
 __all__ = [
     "CORRECTIONS",
@@ -72,7 +73,8 @@ __all__ = [
 FRICTION_TOL = 1e-12  # relative change of F between fixed-point iterations (per state)
 FRICTION_MAX_ITER = 100
 SINGULAR_COS = 1e-8  # cos(beta) or cos(theta2_i) below this: U joint in gimbal lock
-SINGULAR_COND = 1e9  # Frobenius condition estimate of J or S above this: singular pose
+# SINGULAR_COND: the singularity rule on J (1-norm condition number), shared with the reference
+# through urdf.workspace; S is only guarded against non-invertibility (NUMERIC_COND)
 FAST_CHUNK = 2048  # states per block of the fast path (keeps temporaries in cache)
 
 #: tree joint names in the order of the ``q``/``qdot``/``qddot`` columns (URDF order)
@@ -125,15 +127,13 @@ def _rows(r0, r1, r2) -> np.ndarray:
 
 
 def _inv3(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse of 3x3 matrices (..., 3, 3) by cofactors, and the Frobenius condition estimate."""
+    """Inverse of 3x3 matrices (..., 3, 3) by cofactors, and the 1-norm condition number."""
     r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
     c0, c1, c2 = _cross(r1, r2), _cross(r2, r0), _cross(r0, r1)
     det = _dot(r0, c0)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.stack((c0, c1, c2), axis=-1) / det[..., None, None]
-        cond = np.sqrt((A * A).sum(axis=(-2, -1)) * (inv * inv).sum(axis=(-2, -1)))
-    cond = np.where(np.isfinite(cond), cond, np.inf)
-    return inv, cond
+    return inv, cond1(A, inv)
 
 
 def _unit_or_zero(w: np.ndarray, smooth: float = 0.0, zero: float = 0.0) -> np.ndarray:
@@ -538,11 +538,11 @@ def evaluate_exact(
     # ---------------------------------------------------------- kinematics (full)
     J = k.H[..., 2, :]
     Jinv, condJ = _inv3(J)
-    if np.any(condJ > SINGULAR_COND):
+    if np.any(is_singular(condJ)):
         s = int(np.argmax(condJ))
         raise SingularPoseError(
-            f"state {s}: actuator Jacobian J has condition estimate {condJ[s]:.3g} "
-            f"(singular above {SINGULAR_COND:g}); r_A = {r_A[s].tolist()} m"
+            f"state {s}: actuator Jacobian J has condition number {condJ[s]:.3g} "
+            f"(singular at {SINGULAR_COND:g} and above); r_A = {r_A[s].tolist()} m"
         )
     qdd_m = k.qdd_m_b + _mv(k.Gi_m, vdot_A)
     omd = k.omd_b + _mv(k.J_w, vdot_A)
@@ -592,11 +592,11 @@ def evaluate_exact(
               np.broadcast_to(e4[:, None, :], (n, 3, 3)))  # (N, 3 legs, 3, 3)
     S = np.swapaxes(_mv(P, e), -1, -2)  # column i = P_i e_i
     Sinv, condS = _inv3(S)
-    if np.any(condS > SINGULAR_COND):
+    if not np.all(condS < NUMERIC_COND):  # a guard: the singularity rule is the one on J above
         s = int(np.argmax(condS))
         raise SingularPoseError(
-            f"state {s}: assembly matrix S has condition estimate {condS[s]:.3g} "
-            f"(singular above {SINGULAR_COND:g}); r_A = {r_A[s].tolist()} m"
+            f"state {s}: assembly matrix S has condition number {condS[s]:.3g} "
+            f"(not invertible above {NUMERIC_COND:g}); r_A = {r_A[s].tolist()} m"
         )
     M = M_m + (P @ M_i).sum(axis=1)
     Cv = Cv_m + _mv(P, Cv_i).sum(axis=1)
@@ -926,8 +926,8 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
     if check_workspace:
         cos_b = np.clip(e[2], -1.0, 1.0)
         cos_a = np.clip(_d(e, e4), -1.0, 1.0)
-        bad = ((L < p.l_min) | (L > p.l_max) | (np.arccos(cos_a) > p.alpha_A_max)
-               | (np.arccos(cos_b) > p.beta_B_max))
+        bad = (outside(L, p.l_min, p.l_max) | outside(np.arccos(cos_a), 0.0, p.alpha_A_max)
+               | outside(np.arccos(cos_b), 0.0, p.beta_B_max))
         if np.any(bad):
             # the canonical error (leg, limit, state index) comes from the shared maps
             geometry.pose(p, r_A_all, check_workspace=True)
@@ -1011,12 +1011,16 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
     j0, j1, j2 = ((j[0][k], j[1][k], j[2][k]) for k in range(3))
     cols = (_c(j1, j2), _c(j2, j0), _c(j0, j1))  # J^-1 = [cols] / det
     det = _d(j0, cols[0])
-    condJ = np.sqrt(sum(_d(jj, jj) for jj in (j0, j1, j2)) * sum(_d(cc, cc) for cc in cols)) / np.abs(det)
-    if not np.all(condJ <= SINGULAR_COND):
-        s = int(np.argmax(np.where(np.isfinite(condJ), condJ, np.inf)))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # the shared rule: 1-norm condition number of J (max column sums of |J| and |J^-1|)
+        n1 = np.maximum.reduce([np.abs(j0[c]) + np.abs(j1[c]) + np.abs(j2[c]) for c in range(3)])
+        n1inv = np.maximum.reduce([sum(np.abs(cc[c]) for c in range(3)) for cc in cols]) / np.abs(det)
+        condJ = np.where(np.isfinite(n1 * n1inv), n1 * n1inv, np.inf)
+    if np.any(is_singular(condJ)):
+        s = int(np.argmax(condJ))
         raise SingularPoseError(
-            f"state {s + off}: actuator Jacobian J has condition estimate {condJ[s]:.3g} "
-            f"(singular above {SINGULAR_COND:g}); r_A = {r_A[s].tolist()} m"
+            f"state {s + off}: actuator Jacobian J has condition number {condJ[s]:.3g} "
+            f"(singular at {SINGULAR_COND:g} and above); r_A = {r_A[s].tolist()} m"
         )
     idet = 1.0 / det
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
 from urdf.params import MechanismParams
+from urdf.workspace import outside, within
 
 __all__ = [
     "LEG_NAMES",
@@ -232,7 +233,7 @@ def workspace_mask(params: MechanismParams, ps: Pose) -> np.ndarray:
     vals = workspace_values(params, ps)
     ok = np.ones(ps.n, bool)
     for key, _, (lo, hi) in _limits(params):
-        ok &= np.all((vals[key] >= lo) & (vals[key] <= hi), axis=1)
+        ok &= np.all(within(vals[key], lo, hi), axis=1)
     return ok
 
 
@@ -241,13 +242,14 @@ def check_workspace(params: MechanismParams, ps: Pose) -> None:
 
     Limits: l_min <= l_i <= l_max (``"stroke l_i"``, m); spherical-joint angle
     <= alpha_A_max (``"spherical-joint angle alpha_A"``, rad); universal-joint
-    angle <= beta_B_max (``"universal-joint angle beta_B"``, rad). The error's
+    angle <= beta_B_max (``"universal-joint angle beta_B"``, rad); inclusive, with
+    the tolerance of :func:`urdf.workspace.within` that the reference applies too. The error's
     ``element`` is the leg name ("L1".."L3"); ``state_index`` the offending state.
     """
     vals = workspace_values(params, ps)
     for key, label, (lo, hi) in _limits(params):
         v = vals[key]
-        bad = (v < lo) | (v > hi)
+        bad = outside(v, lo, hi)
         if np.any(bad):
             k, i = (int(x) for x in np.argwhere(bad)[0])
             err = WorkspaceError(LEG_NAMES[i], label, v[k, i], (lo, hi))

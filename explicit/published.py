@@ -46,6 +46,7 @@ import numpy as np
 from explicit.geometry import Pose, as_states, pose, rot_x, skew
 from urdf.errors import InputShapeError
 from urdf.params import MechanismParams
+from urdf.workspace import check_actuator_jacobian
 
 __all__ = [
     "FRICTION_ATOL",
@@ -603,7 +604,8 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
     WorkspaceError
         (with ``check_workspace``) a pose violates Eq. (34); names the leg.
     SingularPoseError
-        |r_A| = 0 or a leg of zero length.
+        |r_A| = 0, a leg of zero length, or J singular by the shared rule
+        (:func:`urdf.workspace.check_actuator_jacobian`).
     """
     p = params
     r_A = as_states("r_A", r_A)
@@ -622,6 +624,7 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
         raise InputShapeError(f"spherical_frame = {spherical_frame!r}: must be 'omega_i' or 'relative'")
     ps = pose(p, r_A, check_workspace=check_workspace)
     k = _kinematics(p, ps, v)
+    check_actuator_jacobian(k.J, r_A)  # the singularity rule every model applies (input check, not Eq.)
     g = p.g
     e, L, R_leg = ps.e, ps.L, ps.R_leg
     ex, e4x = k.e_cross, k.e4_cross

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from pinmodel.kinematics import SINGULAR_COND, ClosedLoopState, cond1
+from pinmodel.kinematics import NUMERIC_COND, ClosedLoopState, cond1
 from pinmodel.model import LWA, ClosedLoopModel
 from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
 
@@ -285,10 +285,10 @@ class Dynamics:
                 cond = cond1(A, lu)
             except np.linalg.LinAlgError:
                 cond = math.inf
-            if not cond < SINGULAR_COND:
+            if not cond < NUMERIC_COND:  # a guard: solve_state applied the singularity rule on J
                 raise SingularPoseError(
-                    f"[S^T J_c^T] has condition number {cond:.3g} at x = {st.x.tolist()}: "
-                    "actuator and closure forces are not unique"
+                    f"[S^T J_c^T] has condition number {cond:.3g} at x = {st.x.tolist()} (not invertible "
+                    f"above {NUMERIC_COND:g}): actuator and closure forces are not unique"
                 )
             b0 = pin.rnea(model, data, st.q, st.qdot, st.qddot).copy()
             if w is not None:

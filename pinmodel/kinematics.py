@@ -21,10 +21,13 @@ import pinocchio as pin
 
 from pinmodel.model import LWA, ClosedLoopModel
 from urdf.errors import AssemblyError, InputShapeError, SingularPoseError, WorkspaceError
+from urdf.workspace import LIMIT_TOL, NUMERIC_COND, SINGULAR_COND, is_singular, outside, within
+from urdf.workspace import cond1 as _cond1
 
 POSITION_TOL = 1e-13  # m (or rad): Newton stops when every residual row is below this
 MAX_NEWTON = 60
-SINGULAR_COND = 1e9  # 1-norm condition number of K or J above which a pose counts as singular
+# SINGULAR_COND (the singularity rule on J) and NUMERIC_COND (guard of K) come from
+# urdf.workspace: the explicit models apply the same rule to the same J
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,7 @@ def _drift(m: ClosedLoopModel, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
 
 def cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
     """1-norm condition number from a matrix and the inverse we need anyway (no SVD)."""
-    return float(np.abs(A).sum(axis=0).max() * np.abs(Ainv).sum(axis=0).max())
+    return float(_cond1(A, Ainv))
 
 
 def _as_vec(name: str, v, n: int, required: bool = False) -> np.ndarray:
@@ -180,7 +183,8 @@ def _newton(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None):
 
 def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = False) -> None:
     """Raise :class:`WorkspaceError` for the first violated limit of the closure file
-    (joint intervals, cone angles) or URDF joint limit."""
+    (joint intervals, cone angles) or URDF joint limit; inclusive, with the tolerance
+    of :func:`urdf.workspace.within` (the explicit models' rule)."""
     model, data = m.model, m.data
     if not placements_current:
         pin.forwardKinematics(model, data, q)
@@ -191,16 +195,17 @@ def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = F
         a1 = np.einsum("kij,kj->ki", R[m.cone_index[:, 0]], m.cone_axes[:, 0])
         a2 = np.einsum("kij,kj->ki", R[m.cone_index[:, 1]], m.cone_axes[:, 1])
         cos = np.einsum("ki,ki->k", a1, a2)
-        bad = np.flatnonzero(cos < m.cone_cos_max)
+        cos_min = np.cos(np.minimum(np.pi, m.cone_max + LIMIT_TOL))
+        bad = np.flatnonzero(cos < cos_min)
         if len(bad):
             k = int(bad[0])
             ang = math.acos(max(-1.0, min(1.0, float(cos[k]))))
             raise WorkspaceError(m.cone_limits[k].name, "angle (rad)", ang, (0.0, m.cone_max[k]))
     for lim, iv in m.joint_limits:
-        if not lim.min <= q[iv] <= lim.max:
+        if not within(q[iv], lim.min, lim.max):
             raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max))
     lo, hi = m.q_lower, m.q_upper
-    bad = np.flatnonzero((q < lo) | (q > hi))
+    bad = np.flatnonzero(outside(q, lo, hi))
     if len(bad):
         k = int(bad[0])
         jname = next(n for j, n in zip(model.joints, model.names, strict=True) if j.idx_q == k)
@@ -237,10 +242,10 @@ def solve_state(
         cond = cond1(K, Kinv)
     except np.linalg.LinAlgError:
         cond = math.inf
-    if not cond < SINGULAR_COND:
+    if not cond < NUMERIC_COND:  # a guard only: the singularity rule is the one on J below
         raise SingularPoseError(
             f"closed-loop Jacobian [J_c; J_t] has condition number {cond:.3g} at x = {x.tolist()} "
-            f"(singular above {SINGULAR_COND:g})"
+            f"(not invertible above {NUMERIC_COND:g})"
         )
     G = Kinv[:, m.nc:]
     J = G[m.act_v]
@@ -248,10 +253,10 @@ def solve_state(
         cj = cond1(J, np.linalg.inv(J))
     except np.linalg.LinAlgError:
         cj = math.inf
-    if not cj < SINGULAR_COND:
+    if is_singular(cj):
         raise SingularPoseError(
             f"actuator Jacobian J has condition number {cj:.3g} at x = {x.tolist()} "
-            f"(singular above {SINGULAR_COND:g}): the actuators do not control the platform"
+            f"(singular at {SINGULAR_COND:g} and above): the actuators do not control the platform"
         )
     qdot = G @ xdot
     gamma = -Kinv @ _drift(m, q, qdot)

@@ -23,6 +23,7 @@ from compare.registry import DEFAULT_RTOL, TERMS, compare_batches
 from compare.studies import circle_states
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
+MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
 PACKAGES = ("pkm-xval", "pin", "numpy", "yourdfpy", "example-robot-data", "matplotlib", "pyarrow", "rich")
 
 
@@ -45,6 +46,8 @@ def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np
     from urdf.errors import PoseError, WorkspaceError
 
     rng = np.random.default_rng(seed)
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
     keep = []
     for _ in range(50):  # bounded: a mechanism whose workspace misses the box must not hang
         cand = rng.uniform([-0.35, -0.35, 1.1], [0.35, 0.35, 1.55], size=(4 * n, 3))
@@ -70,10 +73,11 @@ def _progress(enabled: bool):
     if not enabled:
         yield lambda *a, **k: None
         return
+    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                  TimeElapsedColumn(), transient=False, stream=sys.stderr) as prog:
+                  TimeElapsedColumn(), transient=False, console=Console(stderr=True)) as prog:
         def task(description: str, total: int):
             tid = prog.add_task(description, total=total)
             return lambda k=1: prog.advance(tid, k)
@@ -144,12 +148,21 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
     return doc
 
 
-def print_summary(doc: dict, file=sys.stdout) -> None:
+def _short(x) -> str:
+    """A measured value for the terminal: floats with 4 significant digits, not 17."""
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(_short(v) for v in x) + "]"
+    return str(x)
+
+
+def print_summary(doc: dict, file=None) -> None:
     """Terminal summary: verdict per term and variant, then the claims."""
     from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=file, width=160)
+    console = Console(file=file)  # the terminal's width (80 when not a terminal): rich wraps cells to fit
     names = [t.name for t in TERMS]
     by = {(t["term"], t["variant"]): t for t in doc["terms"]}
     table = Table(title=f"Terms vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
@@ -178,7 +191,7 @@ def print_summary(doc: dict, file=sys.stdout) -> None:
             ct.add_column(col)
         for c in doc["claims"]:
             h = {True: "[green]holds[/]", False: "[red]fails[/]", None: "[yellow]n/a[/]"}[c["holds"]]
-            ct.add_row(c["id"], str(c.get("model", "reference")), h, str(c["measured"]))
+            ct.add_row(c["id"], str(c.get("model", "reference")), h, _short(c["measured"]))
         console.print(ct)
     for v, s in doc["summary"].items():
         console.print(f"{v}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
@@ -190,9 +203,9 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--json", help="also write the JSON document here")
     p.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
                    help="joint friction (Eqs. 28-30) in every model")
-    p.add_argument("--samples", type=int, default=500, help="samples on the Eq. 31 circle (>= 10)")
+    p.add_argument("--samples", type=int, default=500, help=f"samples on the Eq. 31 circle (>= {MIN_SAMPLES})")
     p.add_argument("--random", type=int, default=100, help="random workspace states added (>= 0)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states (>= 0)")
     p.add_argument("--grid-step", type=float, default=0.05,
                    help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -203,10 +216,12 @@ def run_check(args) -> int:
     from compare.cli import _load_params
     from urdf.errors import ParameterError
 
-    if args.samples < 10:
-        raise ParameterError(f"--samples = {args.samples}: must be >= 10")
+    if args.samples < MIN_SAMPLES:
+        raise ParameterError(f"--samples = {args.samples}: must be >= {MIN_SAMPLES}")
     if args.random < 0:
         raise ParameterError(f"--random = {args.random}: must be >= 0")
+    if args.seed < 0:
+        raise ParameterError(f"--seed = {args.seed}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
     params = _load_params(args.params)

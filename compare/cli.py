@@ -17,10 +17,15 @@ import numpy as np
 
 from compare.check import build_check_parser, run_check
 from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
+from compare.inputs import quiet_numerics
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 _COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity")
 
 
@@ -45,6 +50,17 @@ def _jsonable(x):
         return None if not math.isfinite(float(x)) else float(x)
     if isinstance(x, np.integer):
         return int(x)
+    return x
+
+
+def _lists(x):
+    """``x`` with arrays as lists and NaN/inf kept (unlike :func:`_jsonable`)."""
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, dict):
+        return {k: _lists(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_lists(v) for v in x]
     return x
 
 
@@ -74,9 +90,26 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
 
 
 def _cmd_inverse(args) -> int:
+    from compare.inputs import metres_hint, nonfinite_keys, overflow_error
+    from urdf.errors import InputShapeError, PoseError
+
+    for name in ("pose", "velocity", "acceleration"):
+        vec = getattr(args, name)
+        if not all(math.isfinite(x) for x in vec):
+            raise InputShapeError(f"--{name} {' '.join(f'{x:g}' for x in vec)}: components must be finite")
     params = _load_params(args.params)
-    out = inverse_one(args.model, params, args.pose, args.velocity, args.acceleration, args.friction)
-    out = _jsonable(out)
+    try:
+        raw = inverse_one(args.model, params, args.pose, args.velocity, args.acceleration, args.friction)
+    except PoseError as exc:
+        hint = metres_hint(params, args.pose)
+        if hint:
+            raise PoseError(f"--pose {' '.join(f'{x:g}' for x in args.pose)}: {exc}{hint}") from exc
+        raise
+    bad = nonfinite_keys(_lists(raw))
+    if bad:  # an overflow is bad input, not a result: name the input that causes it
+        raise overflow_error(lambda v, a: _lists(inverse_one(args.model, params, args.pose, v, a, args.friction)),
+                             args.velocity, args.acceleration, bad)
+    out = _jsonable(raw)
     if args.json:
         print(json.dumps(out))
     else:
@@ -145,18 +178,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version exit 0
         return int(exc.code or 0)
     try:
-        return int(args.func(args))
+        with quiet_numerics():
+            return int(args.func(args))
     except PkmXvalError as exc:
-        print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
+        print(f"pkm-xval {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"pkm-xval {args.command}: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
-        print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
+        print(f"pkm-xval {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except Exception as exc:  # noqa: BLE001 - a defect of ours: one line, not a traceback
-        print(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {exc} "
+        print(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
               "(a bug in pkm-xval; please report it with the command line)", file=sys.stderr)
         return EXIT_FAIL
 

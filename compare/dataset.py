@@ -38,15 +38,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
-import glob
 import hashlib
 import importlib
 import json
 import math
 import os
 import re
-import shutil
 import socket
+import stat
 import sys
 import threading
 import time
@@ -59,6 +58,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.inputs import metres_hint, plane_hint
 from compare.models import evaluate_batch
 from compare.studies import CIRCLE_Z, circle_states
 from urdf.errors import PkmXvalError, PoseError
@@ -87,6 +87,10 @@ __all__ = [
 
 class DatasetError(PkmXvalError, ValueError):
     """Bad dataset arguments, an unusable output path, or a refused resume."""
+
+
+class EmptyDatasetError(DatasetError):
+    """Every sample was skipped: a dataset of 0 rows is not written."""
 
 
 # =============================================================== columns
@@ -413,7 +417,7 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
                 raise DatasetError(
                     f"random sampling: only {len(samples)} of {want} poses of chunk {chunk} "
                     f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "
-                    "the workspace of Eq. (34)")
+                    "the workspace of Eq. (34)" + metres_hint(params, np.reshape(s.box, (3, 2)).mean(axis=1)))
             k = start + len(samples)
         try:
             st = ref.state(r, v, a, q_guess=prev_q)
@@ -682,6 +686,9 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
         raise DatasetError(f"--chunk-size {args.chunk_size}: must be >= 1")
     if args.workers < 1:
         raise DatasetError(f"--workers {args.workers}: must be >= 1")
+    wt = getattr(args, "worker_timeout", 60.0)
+    if not (math.isfinite(wt) and wt > 0):
+        raise DatasetError(f"--worker-timeout {wt:g}: must be > 0 (s)")
     if args.seed < 0:
         raise DatasetError(f"--seed {args.seed}: must be >= 0")
     box = tuple(float(x) for x in (args.box if args.box is not None else DEFAULT_BOX))
@@ -704,6 +711,10 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     if len(set(models)) != len(models):
         raise DatasetError(f"--models {args.models!r}: a model is listed twice")
     params = load_params(args.params) if args.params is not None else default_params()
+    for z in planes or ():
+        if z - params.a > params.l_max:  # every A_i is above z - a: no leg of length <= l_max reaches it
+            raise DatasetError(f"--planes {z:g}: Z = {z:g} m is out of reach of the legs (l_max = {params.l_max:g} m)"
+                               + plane_hint(params, z))
     sampling = Sampling(
         mode=mode, samples=samples if mode == "trajectory" else None,
         trajectory="circle" if mode == "trajectory" else None, planes=planes,
@@ -721,9 +732,42 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
                          chunk_size=int(args.chunk_size), out=out)
 
 
+def _is_our_dataset(path: Path) -> bool:
+    """True if ``path`` is a Parquet file with pkm-xval dataset metadata (written by this tool)."""
+    import pyarrow.parquet as pq
+
+    try:
+        md = pq.read_schema(path).metadata or {}
+    except Exception:  # noqa: BLE001 - not Parquet, unreadable, truncated
+        return False
+    return md.get(b"pkm_xval:format", b"").strip(b'"').decode("utf-8", "replace").startswith("pkm-xval-dataset/")
+
+
 def _check_out(out: Path) -> None:
-    if out.is_dir():
-        raise DatasetError(f"--out {str(out)!r} is a directory; give a file name")
+    """Refuse an output that is not ours to replace: another suffix than .parquet, a symbolic
+    link, a device, FIFO or directory, or a regular file that is not a pkm-xval dataset."""
+    try:
+        st = os.lstat(out)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise DatasetError(f"--out {str(out)!r}: {exc.strerror}") from exc
+    if st is not None:
+        if stat.S_ISLNK(st.st_mode):
+            raise DatasetError(f"--out {str(out)!r} is a symbolic link; give the path of a regular file "
+                               "(it would be replaced, not written through)")
+        if stat.S_ISDIR(st.st_mode):
+            raise DatasetError(f"--out {str(out)!r} is a directory; give a file name")
+        if not stat.S_ISREG(st.st_mode):
+            raise DatasetError(f"--out {str(out)!r} exists and is not a regular file (a device, FIFO or socket); "
+                               "refusing to replace it")
+        if not _is_our_dataset(out) and out.suffix.lower() == ".parquet":
+            raise DatasetError(f"--out {str(out)!r} exists and is not a pkm-xval dataset; refusing to overwrite "
+                               "it: remove it or choose another name")
+    if out.suffix.lower() != ".parquet":
+        raise DatasetError(f"--out {str(out)!r}: datasets are written as Parquet only; give a name ending in "
+                           ".parquet (convert afterwards, e.g. pyarrow.csv.write_csv(pyarrow.parquet.read_table(F), "
+                           "'x.csv'))")
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise DatasetError(f"--out {str(out)!r}: directory {str(parent)!r} does not exist")
@@ -902,14 +946,40 @@ def _lock(wd: Path):
                 lock.unlink()
 
 
+WORK_MARKER = "pkm-xval-work.json"  # written into a work directory right after creating it
+WORK_FORMAT = "pkm-xval-dataset-work/1"
+
+
+def _is_our_work_dir(wd: Path) -> bool:
+    """A work directory is ours if it holds our marker (or, from older versions, our manifest)."""
+    for name, key in ((WORK_MARKER, WORK_FORMAT), ("manifest.json", FORMAT)):
+        try:
+            if json.loads((wd / name).read_text(encoding="utf-8")).get("format") == key:
+                return True
+        except (OSError, ValueError, AttributeError):
+            continue
+    return False
+
+
 def _open_work_dir(out: Path) -> Path:
+    """The work directory of ``out``: created with our marker, or an existing one that carries
+    it. A symbolic link, a file, or a directory without the marker is refused (never emptied)."""
     wd = work_dir(out)
-    if wd.exists() and not wd.is_dir():
-        raise DatasetError(f"{str(wd)!r} exists and is not a directory; remove it")
     try:
-        wd.mkdir(exist_ok=True)
+        wd.mkdir()
+    except FileExistsError:
+        if wd.is_symlink():
+            raise DatasetError(f"work directory {str(wd)!r} is a symbolic link; refusing to use it (remove the "
+                               "link)") from None
+        if not wd.is_dir():
+            raise DatasetError(f"{str(wd)!r} exists and is not a directory; remove it") from None
+        if not _is_our_work_dir(wd):
+            raise DatasetError(f"{str(wd)!r} exists and is not a pkm-xval work directory (no {WORK_MARKER}); "
+                               "refusing to use it: remove or rename it") from None
+        return wd
     except OSError as exc:
         raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
+    _atomic_write_bytes(wd / WORK_MARKER, json.dumps({"format": WORK_FORMAT, "out": out.name}).encode())
     return wd
 
 
@@ -936,31 +1006,31 @@ def _check_manifest(cfg: DatasetConfig, wd: Path) -> None:
             f"(differs in: {', '.join(diff)}); rerun with the same arguments, or remove {str(wd)!r}")
 
 
-_TMP_PID = re.compile(r"\.tmp-(\d+)$")
+#: the names this tool writes into its work directory (anything else there is left alone)
+_OURS = re.compile(r"^(part-\d{6}\.parquet|manifest\.json|" + re.escape(WORK_MARKER) + r")$")
+_OUR_TMP = re.compile(r"^(part-\d{6}\.parquet|manifest\.json|final|" + re.escape(WORK_MARKER)
+                      + r")\.tmp-(\d+)$")
 
 
 def _remove_dead_temps(cfg: DatasetConfig, wd: Path) -> None:
-    """Delete half-written parts / final files of killed runs (lock held): only ``*.tmp-PID``
-    files whose process is not alive (or is this one, which has written nothing yet)."""
-    stale = list(wd.glob("*.tmp-*")) + list(cfg.out.parent.glob(glob.escape(cfg.out.name) + ".tmp-*"))
-    for path in stale:
-        m = _TMP_PID.search(path.name)
-        if m is None:
+    """Delete half-written parts / final files of killed runs (lock held): only our own
+    temporary names in our work directory, of processes that are not alive (or this one,
+    which has written nothing yet). Nothing outside the work directory is touched."""
+    for path in wd.iterdir():
+        m = _OUR_TMP.match(path.name)
+        if m is None or path.is_symlink() or not path.is_file():
             continue
-        pid = int(m.group(1))
+        pid = int(m.group(2))
         if pid == os.getpid() or not _pid_alive(pid):
             with contextlib.suppress(OSError):
                 path.unlink()
 
 
 def _clear_work_dir(wd: Path) -> None:
-    """Remove everything of a finished run but the lock (lock held)."""
-    for path in wd.iterdir():
-        if path.name == "lock":
-            continue
-        if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path, ignore_errors=True)
-        else:
+    """Remove the files of a finished run, the marker last (lock held): only names this tool
+    writes; anything else (a user's file) stays, and then so does the directory."""
+    for path in sorted(wd.iterdir(), key=lambda q: q.name == WORK_MARKER):
+        if (_OURS.match(path.name) or _OUR_TMP.match(path.name)) and not path.is_symlink() and path.is_file():
             with contextlib.suppress(OSError):
                 path.unlink()
 
@@ -1022,6 +1092,11 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         candidates += m["candidates"]
         for k, v in m["skipped"].items():
             skipped[k] = skipped.get(k, 0) + v
+    if n_rows == 0:
+        why = ", ".join(f"{k} {v}" for k, v in sorted(skipped.items())) or "none"
+        hints = "".join(plane_hint(cfg.params, z) for z in (s.planes or ()))[:200]
+        raise EmptyDatasetError(f"no sample lies in the workspace: all {s.n_indices} sample indices were skipped "
+                                f"({why}); nothing written to {str(cfg.out)!r}{hints}")
     stats = {"rows": n_rows, "sample_indices": s.n_indices, "skipped": dict(sorted(skipped.items())),
              "candidates": candidates, "chunks": len(chunks)}
     if s.mode == "grid":
@@ -1034,7 +1109,7 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
                         "verify": "python -m compare.dataset --verify FILE"}
     full = schema.with_metadata({f"pkm_xval:{k}": json.dumps(v, sort_keys=True) for k, v in meta.items()})
     out = cfg.out
-    tmp = out.with_name(f"{out.name}.tmp-{os.getpid()}")
+    tmp = wd / f"final.tmp-{os.getpid()}"  # in our work directory (same file system as out), never beside out
     try:
         with open(tmp, "wb") as f:
             with pq.ParquetWriter(f, full, compression="zstd") as w:
@@ -1122,44 +1197,71 @@ def _connect(address):
         raise DatasetError(f"--scheduler needs dask.distributed ({exc})") from exc
     try:
         return Client(address, timeout="10s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise DatasetError(f"--scheduler {address!r}: cannot connect ({exc})") from exc
+    except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, ValueError, TypeError (ucx://, tls://)
+        hint = " (tls:// needs a TLS security configuration of dask)" if str(address).startswith("tls://") else ""
+        raise DatasetError(f"--scheduler {address!r}: cannot connect ({type(exc).__name__}: {exc}){hint}") from exc
 
 
-def _dask(jobs: list[dict], client) -> Iterator[dict]:
-    """Run the chunks on a Dask cluster; at most 2 tasks per worker thread in flight."""
-    from distributed import as_completed
+def _wait_for_workers(client, timeout: float) -> None:
+    """Return when the cluster has a worker; DatasetError after ``timeout`` s without one."""
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (TimeoutError, OSError) as exc:
+        raise DatasetError(f"--scheduler {client.scheduler.address!r}: no worker joined within {timeout:g} s "
+                           "(--worker-timeout); start workers (dask worker ADDRESS) and run the same command "
+                           "again") from exc
 
+
+def _dask(jobs: list[dict], client, worker_timeout: float = 60.0) -> Iterator[dict]:
+    """Run the chunks on a Dask cluster; at most 2 tasks per worker thread in flight. Without
+    a worker for ``worker_timeout`` s (at the start or after all workers left): DatasetError."""
+    from distributed import wait as dask_wait
+
+    if not jobs:
+        return
+    _wait_for_workers(client, worker_timeout)
     n_threads = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
     head, rest = jobs[: 2 * n_threads], iter(jobs[2 * n_threads:])
-    ac = as_completed([client.submit(compute_chunk, j, pure=False) for j in head])
-    for fut in ac:
-        res = fut.result()
-        fut.release()
-        yield res
-        nxt = next(rest, None)
-        if nxt is not None:
-            ac.add(client.submit(compute_chunk, nxt, pure=False))
+    pending = {client.submit(compute_chunk, j, pure=False) for j in head}
+    try:
+        while pending:
+            try:
+                done, pending = dask_wait(pending, timeout=min(5.0, worker_timeout), return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                if not client.scheduler_info()["workers"]:
+                    _wait_for_workers(client, worker_timeout)  # the workers left: wait for new ones, or fail
+                continue
+            for fut in done:
+                res = fut.result()
+                fut.release()
+                yield res
+                nxt = next(rest, None)
+                if nxt is not None:
+                    pending.add(client.submit(compute_chunk, nxt, pure=False))
+    finally:
+        for fut in pending:
+            fut.cancel()
 
 
 # =============================================================== driver
 def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: bool = False,
-             after_chunk: Callable[[int], None] | None = None) -> dict[str, Any]:
+             after_chunk: Callable[[int], None] | None = None, worker_timeout: float = 60.0) -> dict[str, Any]:
     """Compute (or resume) the dataset of ``cfg`` and write ``cfg.out``; return its metadata.
 
-    ``scheduler``: a Dask scheduler address or a ``distributed.Client``. ``after_chunk``
-    (tests): called with the number of chunks written in this run after each one.
+    ``scheduler``: a Dask scheduler address or a ``distributed.Client`` (trusted: the results
+    of its workers are unpickled); ``worker_timeout``: seconds to wait for a worker of it.
+    ``after_chunk`` (tests): called with the number of chunks written in this run after each one.
     """
     schema = _schema(cfg.trajectory, cfg.models)
     client = _connect(scheduler) if scheduler is not None else None
     try:
-        return _generate(cfg, schema, workers, client, progress, after_chunk)
+        return _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout)
     finally:
         if client is not None and client is not scheduler:
             client.close()
 
 
-def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, Any]:
+def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout=60.0) -> dict[str, Any]:
     wd = _open_work_dir(cfg.out)
     with _lock(wd):  # first: a refused run touches nothing of a live one
         _check_manifest(cfg, wd)
@@ -1181,7 +1283,7 @@ def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, 
                  "models": list(cfg.models), "chunk": c, "start": s, "stop": e} for c, s, e in todo]
         by_chunk = {c: (c, s, e) for c, s, e in chunks}
         if client is not None:
-            results = _dask(jobs, client)
+            results = _dask(jobs, client, worker_timeout)
         elif workers > 1 and len(jobs) > 1:
             results = _processes(jobs, min(workers, len(jobs)), params_json)
         else:
@@ -1198,7 +1300,11 @@ def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, 
                 advance(info[2] - info[1])
                 if after_chunk is not None:
                     after_chunk(written)
-        meta = _assemble(cfg, wd, schema, [metas[c] for c, _, _ in chunks])
+        try:
+            meta = _assemble(cfg, wd, schema, [metas[c] for c, _, _ in chunks])
+        except EmptyDatasetError:
+            _clear_work_dir(wd)  # nothing of value: every chunk is empty, a rerun finds the same
+            raise
         _clear_work_dir(wd)
     with contextlib.suppress(OSError):
         wd.rmdir()  # unless another run has locked it again meanwhile
@@ -1224,7 +1330,18 @@ class _ArgumentError(Exception):
     pass
 
 
+#: what argparse must read as a (negative) number, not as an option: -1, -.5, -4.6e-17, -1E+3, -inf, -nan
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors, and negative numbers in any notation taken as values
+    (argparse's own pattern misses -4.6e-17, which then reads as an unknown option)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
+
     def error(self, message):  # one-line message instead of usage + exit
         raise _ArgumentError(message)
 
@@ -1277,7 +1394,11 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
                    help=f"samples per chunk / part file (default {DEFAULT_CHUNK}); "
                         "part of the resume identity")
     x.add_argument("--workers", type=_int, default=1, help="local worker processes (default 1)")
-    x.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on this Dask distributed scheduler")
+    x.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the chunks on this Dask distributed scheduler (trusted code execution: results "
+                        "are unpickled; connect only to your own)")
+    x.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
+                   help="--scheduler: give up after S seconds without a worker (default 60)")
     x.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
@@ -1310,7 +1431,8 @@ def run_dataset(args: argparse.Namespace) -> int:
         cfg = config_from_args(args)
         resume = f"; finished chunks are kept in {str(work_dir(cfg.out))!r}: run the same command again to resume"
         show = not args.quiet and sys.stderr.isatty()
-        meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show)
+        meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show,
+                        worker_timeout=args.worker_timeout)
         if not args.quiet:
             st = meta["stats"]
             skipped = ", ".join(f"{k} {v}" for k, v in st["skipped"].items()) or "none"

@@ -354,33 +354,31 @@ def test_trajectory_resume_with_another_seed_box_and_step_is_accepted(tmp_path):
 def test_refused_second_run_keeps_the_live_runs_temp_files(tmp_path, capsys):
     out = tmp_path / "x.parquet"
     argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "3", "--out", str(out), "--quiet"]
-    wd = ds.work_dir(out)
-    wd.mkdir()
+    wd = ds._open_work_dir(out)  # as a run creates it (with its marker)
     live = _sleeper()
     try:
         (wd / "lock").write_text(json.dumps({"pid": live.pid, "host": socket.gethostname()}))
         part_tmp = wd / f"part-000001.parquet.tmp-{live.pid}"
-        out_tmp = tmp_path / f"x.parquet.tmp-{live.pid}"
-        dead_tmp = tmp_path / f"x.parquet.tmp-{_dead_pid()}"
-        for f in (part_tmp, out_tmp, dead_tmp):
+        final_tmp = wd / f"final.tmp-{live.pid}"
+        dead_tmp = wd / f"part-000000.parquet.tmp-{_dead_pid()}"
+        for f in (part_tmp, final_tmp, dead_tmp):
             f.write_bytes(b"being written")
         _one_line_error(capsys, ds.dataset_main(argv), f"in use by process {live.pid}")
         # the refused run touched nothing: not even the temp file of a dead process
-        assert part_tmp.exists() and out_tmp.exists() and dead_tmp.exists() and not out.exists()
+        assert part_tmp.exists() and final_tmp.exists() and dead_tmp.exists() and not out.exists()
         assert json.loads((wd / "lock").read_text())["pid"] == live.pid
     finally:
         live.kill()
         live.wait()
     # the live run is gone: its lock is stale and taken over, its temp files are deleted
     assert ds.dataset_main(argv) == 0
-    assert not out_tmp.exists() and not dead_tmp.exists() and not wd.exists()
+    assert not final_tmp.exists() and not dead_tmp.exists() and not wd.exists()
     assert ds.verify_file(out)[0]
 
 
 def test_temp_files_of_live_processes_survive_a_takeover(tmp_path):
     out = tmp_path / "x.parquet"
-    wd = ds.work_dir(out)
-    wd.mkdir()
+    wd = ds._open_work_dir(out)  # as a run creates it (with its marker)
     (wd / "lock").write_text(json.dumps({"pid": _dead_pid(), "host": socket.gethostname()}))
     live = _sleeper()
     try:
@@ -428,8 +426,7 @@ def test_lock_is_created_atomically(tmp_path):
 
 def test_lock_of_another_host_is_not_taken_over(tmp_path, capsys):
     out = tmp_path / "x.parquet"
-    wd = ds.work_dir(out)
-    wd.mkdir()
+    wd = ds._open_work_dir(out)  # as a run creates it (with its marker)
     (wd / "lock").write_text(json.dumps({"pid": 1, "host": socket.gethostname() + "-elsewhere"}))
     code = ds.dataset_main(["--trajectory", "circle", "--samples", "4", "--out", str(out), "--quiet"])
     _one_line_error(capsys, code, "on host", "delete")
@@ -610,11 +607,11 @@ def test_friction_option(tmp_path, ref):
 
 def test_grid_with_velocity_range_and_stale_temp_output(tmp_path):
     out = tmp_path / "g.parquet"
-    stale = tmp_path / f"g.parquet.tmp-{_dead_pid()}"  # final file half-written by a killed run
+    stale = tmp_path / f"g.parquet.tmp-{_dead_pid()}"  # named like a temp file, but not in our work directory
     stale.write_bytes(b"junk")
     assert ds.dataset_main(["--grid", "--box", "-0.2", "0.2", "-0.2", "0.2", "1", "1", "--step", "0.2",
                             "--v-range", "-0.1", "0.3", "--out", str(out), "--quiet"]) == 0
-    assert not stale.exists()
+    assert stale.read_bytes() == b"junk"  # not ours: never deleted
     t = pq.read_table(out).to_pydict()
     assert len(t["sample"]) == 9
     for ax in "xyz":

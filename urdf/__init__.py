@@ -8,6 +8,7 @@ from urdf.errors import (
     AssemblyError,
     DescriptionError,
     InputShapeError,
+    NonFiniteResultError,
     ParameterError,
     PkmXvalError,
     PoseError,
@@ -26,7 +27,7 @@ from urdf.params import DEFAULT_PARAMS_FILE, MechanismParams, default_params, lo
 
 __all__ = [
     "CLOSURE_NAME", "DEFAULT_DIR", "DEFAULT_PARAMS_FILE", "URDF_NAME", "AssemblyError", "ClosureSpec",
-    "DescriptionError", "InputShapeError", "MechanismParams", "ParameterError", "PkmXvalError",
+    "DescriptionError", "InputShapeError", "MechanismParams", "NonFiniteResultError", "ParameterError", "PkmXvalError",
     "PoseError", "SingularPoseError", "WorkspaceError", "default_params", "load_closure_spec",
     "load_params", "make_closure_spec", "make_urdf", "parse_closure_spec", "write_description",
 ]

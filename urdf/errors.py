@@ -60,3 +60,7 @@ class SingularPoseError(PoseError):
 
 class InputShapeError(PkmXvalError, ValueError):
     """An array argument has the wrong shape or non-finite entries."""
+
+
+class NonFiniteResultError(PoseError):
+    """A result overflowed (inf or NaN) at inputs too large for double precision."""

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import sys
 import warnings
 from dataclasses import dataclass, field
@@ -55,8 +57,67 @@ U_AXIS_CONVENTIONS = ("tangential", "radial")
 SPHERICAL_FRICTION_FRAMES = ("relative", "omega_i")
 
 
+MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
+
+#: Stated bounds (SI, closed intervals) of the numeric parameters. Within them every result
+#: is finite for states of the workspace, and the term-by-term check stays consistent (the
+#: exact model agrees with the reference to its rtol 1e-9): measured in tests/test_urdf_params.py.
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    **{n: (1e-6, 10.0, "m") for n in ("a", "b", "l_r1", "l_r", "l_u2", "l_c1", "l_m", "l_min", "l_max")},
+    "p": (1e-5, 1.0, "m"),
+    **{n: (1e-6, 1e4, "kg") for n in ("m_l", "m_u", "m", "m_c")},
+    "I_mi": (0.0, 1.0, "kg*m^2"),  # > 0 checked first
+    **{n: (0.0, 1.0, "m") for n in ("R_ax", "R_ay", "R_aw", "R_bx", "R_by")},
+    **{n: (0.0, 10.0, "") for n in ("mu_ch", "mu_cs", "mu_cb")},
+    **{n: (0.0, 1e4, "N*s/m") for n in ("mu_vh", "mu_vs", "mu_vb")},
+}
+MAX_INERTIA = 1e4  # kg*m^2, every entry of I_l, I_c, I_m, I_u
+MAX_GRAVITY = 1e3  # m/s^2, every component of gravity (about 100 g)
+#: dynamic range of the inertial parameters: beyond these ratios the reference's per-leg term
+#: split (nut force = F - M_s lddot, leg terms from whole-mechanism solves) loses the digits that
+#: the check's rtol of 1e-9 needs
+MAX_PLATFORM_TO_LEG_MASS = 1e4  # (m + m_c + max moment of I_m + I_c / l_max^2) / (m_l + m_u)
+MAX_SCREW_TO_LEG_MASS = 1e3  # M_s / (m_l + m_u)
+
+
+def _show(value: Any) -> str:
+    """repr of a user value, shortened (a 400-digit integer is not printed whole)."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:24]}...({len(text)} characters)"
+
+
+def _kind(value: Any) -> str:
+    return {bool: "a boolean", str: "a string", list: "a list", dict: "a table"}.get(type(value),
+                                                                                   type(value).__name__)
+
+
+def as_number(name: str, value: Any) -> float:
+    """A parameter value as a finite float: an int or float of the file, never a boolean or a
+    string (``a_mm = true`` or ``a_mm = "150"`` is an error, not 1 mm or 150 mm)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"{name} = {_show(value)}: must be a number, got {_kind(value)}")
+    try:
+        x = float(value)
+    except OverflowError as exc:
+        raise ParameterError(f"{name} = {_show(value)}: integer too large for a floating-point number "
+                             "(must be a finite number)") from exc
+    if not math.isfinite(x):
+        raise ParameterError(f"{name} = {x!r}: must be a finite number")
+    return x
+
+
+def as_numbers(name: str, value: Any) -> np.ndarray:
+    """A (nested) list of numbers as a float array, each entry checked by :func:`as_number`."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        items = [as_numbers(f"{name}[{k}]", v) for k, v in enumerate(value)]
+        if len({x.shape for x in items}) > 1:
+            raise ParameterError(f"{name} = {_show(value)}: rows of unequal length")
+        return np.array(items, dtype=float) if items else np.zeros(0)
+    return np.array(as_number(name, value))
+
+
 def _as_inertia(name: str, value: Any) -> tuple[tuple[float, float, float], ...]:
-    arr = np.asarray(value, dtype=float)
+    arr = as_numbers(name, value)
     if arr.shape == (3,):
         arr = np.diag(arr)
     if arr.shape != (3, 3):
@@ -137,11 +198,16 @@ class MechanismParams:
     def __post_init__(self) -> None:
         for name in _INERTIAS:
             object.__setattr__(self, name, _as_inertia(name, getattr(self, name)))
-        g = tuple(float(x) for x in np.asarray(self.gravity, dtype=float).ravel())
-        if len(g) != 3:
-            raise ParameterError(f"gravity: must have 3 components in {{B}}, got {len(g)}")
-        object.__setattr__(self, "gravity", g)
-        object.__setattr__(self, "nonphysical_inertia_ok", tuple(self.nonphysical_inertia_ok))
+        g = as_numbers("gravity", self.gravity)
+        if g.shape != (3,):
+            raise ParameterError(f"gravity = {_show(self.gravity)}: must be 3 components [gx, gy, gz] in {{B}}, "
+                                 f"m/s^2")
+        object.__setattr__(self, "gravity", tuple(float(x) for x in g))
+        ok = self.nonphysical_inertia_ok
+        if isinstance(ok, str) or not isinstance(ok, (list, tuple)) or any(n not in _INERTIAS for n in ok):
+            raise ParameterError(f"nonphysical_inertia_ok = {_show(ok)}: must be a list of inertia names, e.g. "
+                                 f"[\"I_u\"] (names: {', '.join(_INERTIAS)})")
+        object.__setattr__(self, "nonphysical_inertia_ok", tuple(ok))
         self._validate()
 
     # ------------------------------------------------------------------ checks
@@ -149,9 +215,7 @@ class MechanismParams:
         scalars = _LENGTHS + _MASSES + ("I_mi",) + _RADII + _MU_COULOMB + _MU_VISCOUS
         scalars += ("l_min", "l_max", "alpha_A_max", "beta_B_max")
         for name in scalars:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ParameterError(f"{name} = {v!r}: must be a finite number")
+            as_number(name, getattr(self, name))
         if not all(math.isfinite(x) for x in self.gravity):
             raise ParameterError(f"gravity = {self.gravity}: components must be finite")
         for name in _LENGTHS + _MASSES + ("I_mi",):
@@ -160,8 +224,33 @@ class MechanismParams:
         for name in _RADII + _MU_COULOMB + _MU_VISCOUS:
             if getattr(self, name) < 0:
                 raise ParameterError(f"{name} = {getattr(self, name)!r}: must be >= 0")
+        for name, (lo, hi, unit) in BOUNDS.items():
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise ParameterError(f"{name} = {v!r}{' ' + unit if unit else ''}: must lie in [{lo:g}, {hi:g}]"
+                                     f"{' ' + unit if unit else ''} (the stated bounds of pkm-xval, SI)")
+        if max(abs(x) for x in self.gravity) > MAX_GRAVITY:
+            raise ParameterError(f"gravity = {list(self.gravity)} m/s^2: every component must lie in "
+                                 f"[-{MAX_GRAVITY:g}, {MAX_GRAVITY:g}] m/s^2")
         for name in _INERTIAS:
+            arr = np.array(getattr(self, name))
+            if np.abs(arr).max() > MAX_INERTIA:
+                raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: every entry must lie in "
+                                     f"[-{MAX_INERTIA:g}, {MAX_INERTIA:g}] kg*m^2")
             self._validate_inertia(name)
+        legs = self.m_l + self.m_u
+        plat = self.m + self.m_c + float(np.linalg.eigvalsh(self.inertia("I_m") + self.inertia("I_c"))[-1]
+                                         / self.l_max**2)
+        if plat / legs > MAX_PLATFORM_TO_LEG_MASS:
+            raise ParameterError(
+                f"m + m_c + I_m + I_c / l_max^2 = {plat:.6g} kg is {plat / legs:.3g} times the leg mass m_l + m_u "
+                f"= {legs:.6g} kg: must be at most {MAX_PLATFORM_TO_LEG_MASS:g} times (beyond it the check cannot "
+                "resolve the leg terms)")
+        if self.M_s / legs > MAX_SCREW_TO_LEG_MASS:
+            raise ParameterError(
+                f"reflected screw inertia M_s = (2 pi / p)^2 I_mi = {self.M_s:.6g} kg (p = {self.p!r} m, I_mi = "
+                f"{self.I_mi!r} kg*m^2) is {self.M_s / legs:.3g} times the leg mass m_l + m_u = {legs:.6g} kg: "
+                f"must be at most {MAX_SCREW_TO_LEG_MASS:g} times (beyond it the check cannot resolve the leg terms)")
         if self.u_axis not in U_AXIS_CONVENTIONS:
             raise ParameterError(f"u_axis = {self.u_axis!r}: must be one of {U_AXIS_CONVENTIONS}")
         if self.spherical_friction_frame not in SPHERICAL_FRICTION_FRAMES:
@@ -311,15 +400,20 @@ _FIELD_NAMES = {f.name for f in dataclasses.fields(MechanismParams)}
 
 
 def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
-    if key in _MU_COULOMB + ("u_axis", "spherical_friction_frame", "nonphysical_inertia_ok"):
+    if key in _MU_COULOMB:
+        return key, as_number(key, value)
+    if key in ("u_axis", "spherical_friction_frame", "nonphysical_inertia_ok"):
         return key, value
     for suffix, factor in _UNIT_SUFFIXES:
         if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES:
             name = key[: -len(suffix)]
-            try:
-                return name, (np.asarray(value, dtype=float) * factor).tolist()
-            except (TypeError, ValueError) as exc:
-                raise ParameterError(f"{key} = {value!r}: must be numeric") from exc
+            if name in _INERTIAS or name == "gravity":
+                if not isinstance(value, list):
+                    raise ParameterError(f"{key} = {_show(value)}: must be a list of numbers, got {_kind(value)}")
+                return name, (as_numbers(key, value) * factor).tolist()
+            if name in ("u_axis", "spherical_friction_frame", "nonphysical_inertia_ok"):
+                break
+            return name, as_number(key, value) * factor
     raise ParameterError(
         f"unknown parameter key {key!r}: use a field name with a unit suffix "
         f"({', '.join(s for s, _ in _UNIT_SUFFIXES)}); fields: {sorted(_FIELD_NAMES)}"
@@ -334,7 +428,7 @@ def params_from_mapping(data: dict[str, Any]) -> MechanismParams:
         items = body.items() if isinstance(body, dict) else [(section, body)]
         for key, value in items:
             if key in ("gravity_magnitude_m_s2", "base_tilt_deg"):
-                gravity_tilt[key] = float(value)
+                gravity_tilt[key] = as_number(key, value)
                 continue
             name, v = _key_to_field(key, value)
             if name in flat:
@@ -346,7 +440,12 @@ def params_from_mapping(data: dict[str, Any]) -> MechanismParams:
                 "gravity: give either gravity_m_s2 = [gx, gy, gz] or both "
                 "gravity_magnitude_m_s2 and base_tilt_deg"
             )
-        g0, tilt = gravity_tilt["gravity_magnitude_m_s2"], math.radians(gravity_tilt["base_tilt_deg"])
+        g0, tilt = gravity_tilt["gravity_magnitude_m_s2"], gravity_tilt["base_tilt_deg"]
+        if not 0 <= g0 <= MAX_GRAVITY:
+            raise ParameterError(f"gravity_magnitude_m_s2 = {g0!r}: must lie in [0, {MAX_GRAVITY:g}] m/s^2")
+        if not -360 <= tilt <= 360:
+            raise ParameterError(f"base_tilt_deg = {tilt!r}: must lie in [-360, 360] deg")
+        tilt = math.radians(tilt)
         # spec convention: static platform tilted about Y, moving platform hanging below it
         flat["gravity"] = (-g0 * math.sin(tilt), 0.0, g0 * math.cos(tilt))
     for key in ("u_axis", "spherical_friction_frame"):
@@ -375,15 +474,46 @@ def load_params(path: str | Path | None = None) -> MechanismParams:
         If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
     """
     path = DEFAULT_PARAMS_FILE if path is None else Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from exc
+    text = _read_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from exc
     return params_from_mapping(data)
+
+
+def _read_text(path: Path) -> str:
+    """The UTF-8 text of a regular file of at most MAX_FILE_BYTES (a FIFO, a device or
+    /dev/zero is refused without reading it)."""
+    where = f"parameter file {str(path)!r}"
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO must not block the open
+    except OSError as exc:
+        raise ParameterError(f"cannot read {where}: {exc.strerror}") from exc
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                    else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "not a file")
+            raise ParameterError(f"{where} is {kind}, not a regular file: give a TOML file")
+        chunks, size = [], 0
+        while size <= MAX_FILE_BYTES:
+            b = os.read(fd, 1 << 16)
+            if not b:
+                break
+            chunks.append(b)
+            size += len(b)
+    except OSError as exc:
+        raise ParameterError(f"cannot read {where}: {exc.strerror}") from exc
+    finally:
+        os.close(fd)
+    if size > MAX_FILE_BYTES:
+        raise ParameterError(f"{where} is larger than {MAX_FILE_BYTES} bytes: not a parameter file")
+    try:
+        return b"".join(chunks).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{where} is not UTF-8 text (byte {exc.start} = {exc.object[exc.start]:#04x}): "
+                             "give a TOML file") from exc
 
 
 def default_params() -> MechanismParams:

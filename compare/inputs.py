@@ -1,0 +1,100 @@
+"""Input checks shared by the subcommands (no subcommand logic here).
+
+- :func:`quiet_numerics`: numpy's floating-point warnings off while a command runs. Results
+  are checked for finiteness instead (:func:`overflow_error`), and a non-finite one is bad
+  input reported in one line, never a screenful of RuntimeWarnings on stderr.
+- :func:`metres_hint`: the paper writes millimetres, pkm-xval reads metres (SI); a pose or a
+  plane that misses the workspace but would hit it divided by 1000 gets a hint.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+
+from urdf.errors import NonFiniteResultError, PkmXvalError, PoseError
+from urdf.params import MechanismParams
+
+MM_PER_M = 1000.0
+
+
+@contextlib.contextmanager
+def quiet_numerics() -> Iterator[None]:
+    """No numpy floating-point warnings (overflow, invalid) inside: callers check results."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+def in_workspace(params: MechanismParams, r_A) -> bool:
+    """True if the platform position r_A (m, {B}) satisfies Eq. (34) (explicit geometry)."""
+    from explicit.geometry import pose
+
+    try:
+        pose(params, np.asarray(r_A, dtype=float).reshape(1, 3))
+    except PoseError:
+        return False
+    return True
+
+
+def _fmt(v: Sequence[float]) -> str:
+    return " ".join(f"{x:g}" for x in v)
+
+
+def metres_hint(params: MechanismParams, r_A) -> str:
+    """``"; inputs are in metres (SI): did you mean X Y Z?"`` when r_A misses the workspace but
+    r_A / 1000 lies in it (a pose typed in millimetres); else ``""``."""
+    r = np.asarray(r_A, dtype=float)
+    if not np.all(np.isfinite(r)) or in_workspace(params, r) or not in_workspace(params, r / MM_PER_M):
+        return ""
+    return f"; inputs are in metres (SI): did you mean {_fmt(r / MM_PER_M)}?"
+
+
+def plane_hint(params: MechanismParams, z: float) -> str:
+    """The hint of :func:`metres_hint` for a workspace plane Z = z (tested at X = Y = 0)."""
+    if in_workspace(params, [0.0, 0.0, z]) or not in_workspace(params, [0.0, 0.0, z / MM_PER_M]):
+        return ""
+    return f"; inputs are in metres (SI): did you mean {z / MM_PER_M:g}?"
+
+
+def nonfinite_keys(out: dict) -> list[str]:
+    """Keys of a result dictionary whose defined (not None) numeric values are not all finite."""
+    bad = []
+    for k, v in out.items():
+        if k in ("model", "diagnostics") or v is None:
+            continue
+        vals = [x for x in (v if isinstance(v, list) else [v]) if x is not None]
+        try:
+            if vals and not np.all(np.isfinite(np.asarray(vals, dtype=float))):
+                bad.append(k)
+        except (TypeError, ValueError):
+            bad.append(k)
+    return bad
+
+
+def overflow_error(evaluate: Callable[[list, list], dict], velocity, acceleration, bad: list[str], *,
+                   names: tuple[str, str] = ("--velocity", "--acceleration")) -> NonFiniteResultError:
+    """The error for results ``bad`` that are not finite, naming the input that causes it:
+    ``evaluate(v, a)`` is retried with the velocity, then the acceleration, set to zero."""
+    zero = [0.0, 0.0, 0.0]
+
+    def finite(v, a) -> bool:
+        try:
+            return not nonfinite_keys(evaluate(v, a))
+        except PkmXvalError:
+            return False
+
+    v_txt, a_txt = f"{names[0]} {_fmt(velocity)} m/s", f"{names[1]} {_fmt(acceleration)} m/s^2"
+    if finite(zero, acceleration):
+        who = v_txt
+    elif finite(velocity, zero):
+        who = a_txt
+    elif finite(zero, zero):
+        who = f"{v_txt} with {a_txt}"
+    else:
+        who = "the parameters (masses, inertias, gravity)"
+    return NonFiniteResultError(f"{who}: the results overflow ({', '.join(bad)} not finite in double "
+                                "precision); give smaller values")

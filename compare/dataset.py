@@ -715,6 +715,11 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
         if z - params.a > params.l_max:  # every A_i is above z - a: no leg of length <= l_max reaches it
             raise DatasetError(f"--planes {z:g}: Z = {z:g} m is out of reach of the legs (l_max = {params.l_max:g} m)"
                                + plane_hint(params, z))
+    if mode == "random" or (mode == "grid" and z_step is not None):
+        if box[4] - params.a > params.l_max:
+            raise DatasetError(f"--box {' '.join(f'{x:g}' for x in box)}: Z >= {box[4]:g} m is out of reach of the "
+                               f"legs (l_max = {params.l_max:g} m)"
+                               + metres_hint(params, np.reshape(box, (3, 2)).mean(axis=1)))
     sampling = Sampling(
         mode=mode, samples=samples if mode == "trajectory" else None,
         trajectory="circle" if mode == "trajectory" else None, planes=planes,
@@ -1302,12 +1307,13 @@ def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeou
                     after_chunk(written)
         try:
             meta = _assemble(cfg, wd, schema, [metas[c] for c, _, _ in chunks])
-        except EmptyDatasetError:
-            _clear_work_dir(wd)  # nothing of value: every chunk is empty, a rerun finds the same
-            raise
+        except EmptyDatasetError as exc:
+            meta = exc  # nothing of value: every chunk is empty and a rerun finds the same
         _clear_work_dir(wd)
     with contextlib.suppress(OSError):
         wd.rmdir()  # unless another run has locked it again meanwhile
+    if isinstance(meta, EmptyDatasetError):
+        raise meta
     return meta
 
 
@@ -1461,7 +1467,10 @@ def dataset_main(argv: list[str] | None = None) -> int:
         return _error(exc)
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
-    return run_dataset(args)
+    from compare.inputs import quiet_numerics
+
+    with quiet_numerics():
+        return run_dataset(args)
 
 
 if __name__ == "__main__":

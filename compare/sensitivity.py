@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 
 from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
+from compare.inputs import metres_hint, nonfinite_keys, overflow_error, plane_hint, quiet_numerics
 from urdf.errors import PkmXvalError, PoseError
 from urdf.params import MechanismParams, default_params, load_params
 
@@ -379,7 +380,8 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
     ref0 = _reference(params)
     grid_pts = workspace_points(ref0, setup.grid())
     if len(grid_pts) == 0:
-        raise SensitivityError(f"no grid point of the plane Z = {setup.plane_z} m lies in the workspace")
+        raise SensitivityError(f"no grid point of the plane Z = {setup.plane_z} m lies in the workspace"
+                               + plane_hint(params, setup.plane_z))
     try:
         ref0.state(np.array(setup.pose), check=True)
     except PoseError as exc:
@@ -481,6 +483,23 @@ def format_table(result: dict[str, Any], fmt: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+_TERMINAL_COLS = ("output", "unit", "parameter", "y", "S", "step_diff", "route", "flag")
+
+
+def print_table(result: dict[str, Any], file=None) -> None:
+    """The table for a terminal (rich, fitted to its width, cells folded not cut; 4 significant
+    digits; the full precision is in --format md/csv/json)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="Normalised sensitivities S = (dy/dp)(p/y) of the reference model")
+    for c in _TERMINAL_COLS:
+        table.add_column(c, justify="right" if c in ("y", "S", "step_diff") else "left", overflow="fold")
+    for r in result["rows"]:
+        table.add_row(*(_fmt(r[c], 4) for c in _TERMINAL_COLS))
+    Console(file=file).print(table)
+
+
 _ROUTE_WORDS = {"central-difference": "central differences", "regressor": "regressor",
                 "regressor+envelope": "regressor", "regressor+chain": "regressor"}
 
@@ -578,6 +597,26 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     return parser
 
 
+def _check_pose(params: MechanismParams, args: argparse.Namespace) -> None:
+    """The state of --pose/--vel/--acc through the reference once: a pose outside the workspace
+    (with the metres hint) or an overflow is bad input before any differentiation."""
+    from compare.models import inverse_outputs
+
+    def at(v, a):
+        out = inverse_outputs("reference", params, [args.pose], [v], [a], friction=bool(args.friction))
+        return {k: (x if k in ("model", "diagnostics") else np.asarray(x[0], dtype=float).tolist())
+                for k, x in out.items()}
+
+    try:
+        out = at(args.vel, args.acc)
+    except PoseError as exc:
+        raise PoseError(f"--pose {' '.join(f'{x:g}' for x in args.pose)}: {exc}"
+                        + metres_hint(params, args.pose)) from exc
+    bad = nonfinite_keys(out)
+    if bad:
+        raise overflow_error(at, args.vel, args.acc, bad, names=("--vel", "--acc"))
+
+
 def run_sensitivity(args: argparse.Namespace) -> int:
     """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
     try:
@@ -609,6 +648,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
                 if not parent.is_dir():
                     raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
         params = load_params(args.params) if args.params is not None else default_params()
+        _check_pose(params, args)
         setup = Setup(circle_samples=args.circle_samples, plane_z=args.plane_z, grid_step=args.grid_step,
                       grid_extent=args.grid_extent, pose=tuple(args.pose), vel=tuple(args.vel),
                       acc=tuple(args.acc), friction=bool(args.friction))
@@ -621,6 +661,8 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         text = format_table(result, fmt)
         if args.out:
             Path(args.out).write_text(text, encoding="utf-8")
+        elif fmt == "md" and args.format is None and sys.stdout.isatty():
+            print_table(result)  # a terminal gets a table that fits its width; a pipe gets Markdown
         else:
             sys.stdout.write(text)
         if args.plot:
@@ -652,7 +694,8 @@ def sensitivity_main(argv: list[str] | None = None) -> int:
         return _error(exc, _PROG)
     except SystemExit as exc:
         return int(exc.code or 0)
-    return run_sensitivity(args)
+    with quiet_numerics():
+        return run_sensitivity(args)
 
 
 if __name__ == "__main__":

@@ -699,6 +699,9 @@ def test_unwritable_output_directory(tmp_path, capsys):
 def test_random_box_outside_the_workspace_is_reported(tmp_path, capsys):
     code = ds.dataset_main(["--random", "2", "--box", "5", "6", "5", "6", "5", "6", "--out",
                             str(tmp_path / "x.parquet"), "--quiet"])
+    assert code == 2 and "out of reach" in capsys.readouterr().err  # told before any sampling
+    code = ds.dataset_main(["--random", "2", "--box", "5", "6", "5", "6", "1", "1.2", "--out",
+                            str(tmp_path / "x.parquet"), "--quiet"])
     assert code == 2 and "hardly intersects" in capsys.readouterr().err
 
 

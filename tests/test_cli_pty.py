@@ -1,0 +1,138 @@
+"""Every subcommand as a person runs it: in a terminal (stdout and stderr both a pseudo-
+terminal), at 80 and at 160 columns.
+
+Tests that capture output never see a terminal, so a failure that only happens at one (a
+rich progress bar built with a wrong argument) passed them all. Here each typical
+invocation runs as a subprocess on two ptys whose window size is set: exit 0, progress
+visible on long work, tables within the width, floats with sensible precision, and no
+warning or traceback on stderr.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import re
+import select
+import struct
+import subprocess
+import sys
+import termios
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")
+LONG_FLOAT = re.compile(r"\d\.\d{9,}")  # 10+ significant digits: 0.20230521085396186
+TABLE_CHARS = set("│┃┏┓┗┛┡┩└┘┌┐├┤┼━─|")
+WIDTHS = (80, 160)
+TIMEOUT = 120.0  # s: a hang fails the test instead of blocking the suite
+
+
+def _pty(cols: int) -> tuple[int, int]:
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, cols, 0, 0))
+    return master, slave
+
+
+def run_in_terminal(args: list[str], cols: int, cwd: Path) -> tuple[int, str, str]:
+    """Run ``pkm-xval ARGS`` with stdin/stdout and stderr on two ptys of ``cols`` columns;
+    return (exit code, stdout, stderr) with ANSI sequences removed and CRLF as LF."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("COLUMNS", "LINES", "NO_COLOR", "FORCE_COLOR", "TTY_COMPATIBLE", "TTY_INTERACTIVE")}
+    env["TERM"] = "xterm-256color"
+    out_m, out_s = _pty(cols)
+    err_m, err_s = _pty(cols)
+    cmd = [sys.executable, "-c", "import sys; from compare.cli import main; sys.exit(main())", *args]
+    proc = subprocess.Popen(cmd, stdin=out_s, stdout=out_s, stderr=err_s, cwd=cwd, env=env, close_fds=True)
+    os.close(out_s)
+    os.close(err_s)
+    bufs = {out_m: bytearray(), err_m: bytearray()}
+    open_fds = set(bufs)
+    t0 = time.monotonic()
+    while open_fds and time.monotonic() - t0 < TIMEOUT:
+        ready, _, _ = select.select(list(open_fds), [], [], 0.5)
+        for fd in ready:
+            try:
+                chunk = os.read(fd, 65536)
+            except OSError:  # EIO: the child closed its end
+                chunk = b""
+            if chunk:
+                bufs[fd] += chunk
+            else:
+                open_fds.discard(fd)
+    if open_fds:
+        proc.kill()
+    code = proc.wait(timeout=30)
+    for fd in bufs:
+        os.close(fd)
+
+    def text(b: bytearray) -> str:
+        return ANSI.sub("", b.decode("utf-8", "replace")).replace("\r\n", "\n").replace("\r", "\n")
+
+    return code, text(bufs[out_m]), text(bufs[err_m])
+
+
+def _commands(tmp: Path) -> dict[str, list[str]]:
+    return {
+        "check": ["check", "--samples", "5", "--random", "3", "--grid-step", "0.2", "--out", str(tmp / "report")],
+        "inverse": ["inverse", "--pose", "0.3", "0", "1.3", "--velocity", "0", "0.377", "0",
+                    "--acceleration", "-0.474", "0", "-4.6e-17"],
+        "urdf": ["urdf", "--out", str(tmp / "description")],
+        "dataset": ["dataset", "--trajectory", "circle", "--samples", "300", "--chunk-size", "50",
+                    "--out", str(tmp / "circle.parquet")],
+        "sensitivity": ["sensitivity", "--only", "m_l,p", "--circle-samples", "4", "--grid-step", "0.5"],
+    }
+
+
+#: what shows that long work is progressing, on stderr
+PROGRESS = {"check": ("reference (Pinocchio", "studies"), "dataset": ("samples",), "sensitivity": ("done m_l",)}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Every command at every width, three at a time (each is a fresh interpreter)."""
+    jobs = {}
+    for cols in WIDTHS:
+        tmp = tmp_path_factory.mktemp(f"pty{cols}")
+        for name, args in _commands(tmp).items():
+            jobs[(name, cols)] = (args, tmp)
+    with ThreadPoolExecutor(3) as ex:
+        futs = {key: ex.submit(run_in_terminal, args, key[1], tmp) for key, (args, tmp) in jobs.items()}
+        return {key: f.result() for key, f in futs.items()}
+
+
+@pytest.mark.parametrize("cols", WIDTHS)
+@pytest.mark.parametrize("name", ["check", "inverse", "urdf", "dataset", "sensitivity"])
+def test_command_in_a_terminal(runs, name, cols):
+    code, out, err = runs[(name, cols)]
+    assert code == 0, f"exit {code}\nstdout:\n{out}\nstderr:\n{err}"
+    assert "Traceback" not in err and "Warning" not in err and "error" not in err.lower(), err
+    for word in PROGRESS.get(name, ()):
+        assert word in err, f"no progress ({word!r}) on stderr:\n{err}"
+    for line in out.splitlines():
+        if TABLE_CHARS & set(line):
+            assert len(line) <= cols, f"table line of {len(line)} > {cols} columns: {line!r}"
+    assert not LONG_FLOAT.search(out), f"float with too many digits: {LONG_FLOAT.search(out).group()}"
+    assert out.strip()
+
+
+def test_the_terminal_really_is_one(tmp_path):
+    """The harness itself: the child sees two ttys of the requested width (else the tests above
+    would prove nothing)."""
+    code, out, err = run_in_terminal(["--help"], 80, tmp_path)
+    assert code == 0
+    probe = [sys.executable, "-c", "import os, sys; print(sys.stdout.isatty(), sys.stderr.isatty(), "
+             "os.get_terminal_size(1).columns)"]
+    out_m, out_s = _pty(80)
+    err_m, err_s = _pty(80)
+    proc = subprocess.Popen(probe, stdout=out_s, stderr=err_s)
+    os.close(out_s)
+    os.close(err_s)
+    proc.wait(timeout=30)
+    data = os.read(out_m, 1024).decode()
+    os.close(out_m)
+    os.close(err_m)
+    assert data.split() == ["True", "True", "80"]

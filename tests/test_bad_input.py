@@ -7,10 +7,11 @@ Parameter files, CLI numbers, overflowing states, inputs in millimetres.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
-import threading
+import resource
+import subprocess
+import sys
 import warnings
 
 import pytest
@@ -103,22 +104,28 @@ def test_parameter_files_that_are_not_text(tmp_path, capsys):
     one_line_error(capsys, ["inverse", *POSE, "--params", str(big)], "larger than")
 
 
+def _cli_limited(argv: list[str]) -> subprocess.CompletedProcess:
+    """pkm-xval ARGV in a child with 1 GiB of address space and a deadline: reading /dev/zero
+    or a FIFO must not take the machine's memory or block the suite, even if it regresses."""
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+
+    code = "import sys; from compare.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=60,
+                          preexec_fn=limit)
+
+
 def test_parameter_file_that_is_a_device_or_fifo_is_refused_without_reading(tmp_path, capsys):
-    one_line_error(capsys, ["inverse", *POSE, "--params", "/dev/zero"], "a device", "not a regular file")
     one_line_error(capsys, ["inverse", *POSE, "--params", str(tmp_path)], "a directory")
     fifo = tmp_path / "params.fifo"
     os.mkfifo(fifo)
-    result = {}
-    # in a thread with a deadline: before the fix, opening the FIFO blocked forever
-    th = threading.Thread(target=lambda: result.update(code=main(["inverse", *POSE, "--params", str(fifo)])),
-                          daemon=True)
-    th.start()
-    th.join(20)
-    if th.is_alive():  # unblock the reader so the suite can go on, then fail
-        with open(fifo, "wb"):
-            pass
-        pytest.fail("reading a FIFO as the parameter file blocked")
-    assert result["code"] == 2 and "a FIFO" in capsys.readouterr().err
+    for path, kind in (("/dev/zero", "a device"), (str(fifo), "a FIFO")):
+        try:
+            res = _cli_limited(["inverse", *POSE, "--params", path])
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"--params {path}: still reading after 60 s")
+        assert res.returncode == 2, res.stderr
+        assert kind in res.stderr and "not a regular file" in res.stderr and len(res.stderr.splitlines()) == 1
 
 
 def test_parameters_at_the_stated_bounds_keep_the_check_consistent(tmp_path, capsys, no_figures):
@@ -214,4 +221,3 @@ def test_no_runtime_warning_reaches_stderr_on_bad_input(tmp_path, capsys):
                  ["inverse", "--pose", "1e300", "1e300", "1e300"]):
         code, _, err, rw = run(argv, capsys)
         assert code == 2 and not rw and "Warning" not in err and len(err.strip().splitlines()) == 1, (argv, err)
-    assert math.isfinite(1.0)

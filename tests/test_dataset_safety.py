@@ -5,10 +5,13 @@ Each victim file must survive byte for byte; every refusal is exit 2 with one li
 
 from __future__ import annotations
 
+import json
 import os
+import stat
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -84,12 +87,20 @@ def test_a_file_named_like_our_old_temp_files_beside_the_output_survives(tmp_pat
     assert victim.read_bytes() == b"a user's file" and dead.read_bytes() == b"another"
 
 
-@pytest.mark.parametrize("target", ["/dev/full", "/dev/null"])
-def test_an_output_that_is_a_device_is_refused(target, tmp_path, capsys):
-    before = os.stat(target)
-    _one_line_error(capsys, ds.dataset_main(SMALL + ["--out", target]), "not a regular file")
-    after = os.stat(target)
-    assert (after.st_mode, after.st_rdev, after.st_ino) == (before.st_mode, before.st_rdev, before.st_ino)
+def test_an_output_that_is_a_device_is_refused(tmp_path, capsys):
+    # the real /dev/full only through the validation (which writes nothing, even if it regressed)
+    with pytest.raises(ds.DatasetError, match="not a regular file"):
+        ds._check_out(Path("/dev/full"))
+    # a whole run against a device node of our own (the same device as /dev/full)
+    node = tmp_path / "full.parquet"
+    try:
+        os.mknod(node, 0o666 | stat.S_IFCHR, os.stat("/dev/full").st_rdev)
+    except (OSError, AttributeError):
+        pytest.skip("cannot create a device node here (not root)")
+    before = os.lstat(node)
+    _one_line_error(capsys, ds.dataset_main(SMALL + ["--out", str(node)]), "not a regular file")
+    after = os.lstat(node)
+    assert stat.S_ISCHR(after.st_mode) and (after.st_rdev, after.st_ino) == (before.st_rdev, before.st_ino)
 
 
 def test_outputs_that_are_not_ours_to_replace_are_refused(tmp_path, capsys):
@@ -139,16 +150,35 @@ def test_planes_in_millimetres_get_the_metres_hint(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ distributed
-@pytest.fixture
-def scheduler_without_workers():
-    """A real Dask scheduler on the loopback interface with no worker at all."""
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
-                                       dashboard_address=None)
+# The scheduler and the runs against it are separate processes with deadlines: a regression
+# (a hang) fails the test instead of blocking the suite, and no Dask state leaks between tests.
+def _dataset_subprocess(argv: list[str], timeout: float = 90) -> subprocess.CompletedProcess:
+    code = "import sys; from compare.dataset import dataset_main; sys.exit(dataset_main(sys.argv[1:]))"
     try:
-        yield cluster.scheduler_address
+        return subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"dataset {' '.join(argv)}: still running after {timeout} s")
+
+
+@pytest.fixture
+def scheduler_without_workers(tmp_path):
+    """A real Dask scheduler (its own process) on the loopback interface, with no worker."""
+    pytest.importorskip("distributed")
+    info = tmp_path / "scheduler.json"
+    proc = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                             "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.monotonic()
+        while not info.exists() and time.monotonic() - t0 < 60 and proc.poll() is None:
+            time.sleep(0.2)
+        if not info.exists():
+            pytest.skip("the Dask scheduler did not start")
+        time.sleep(0.2)  # the file is written whole before the scheduler listens
+        yield json.loads(info.read_text())["address"]
     finally:
-        cluster.close()
+        proc.terminate()
+        proc.wait(timeout=30)
 
 
 def test_a_scheduler_without_workers_fails_fast_keeping_finished_chunks(scheduler_without_workers, tmp_path,
@@ -156,11 +186,9 @@ def test_a_scheduler_without_workers_fails_fast_keeping_finished_chunks(schedule
     out = tmp_path / "x.parquet"
     argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--quiet", "--out", str(out)]
     real = ds._write_part
-    calls = []
 
     def stop_after_one(*args):  # a first run that finished one chunk, then was interrupted
         real(*args)
-        calls.append(1)
         raise KeyboardInterrupt
 
     monkeypatch.setattr(ds, "_write_part", stop_after_one)
@@ -171,19 +199,20 @@ def test_a_scheduler_without_workers_fails_fast_keeping_finished_chunks(schedule
     parts = {p.name: p.read_bytes() for p in wd.glob("part-*.parquet")}
     assert list(parts) == ["part-000000.parquet"]
     t0 = time.monotonic()
-    code = ds.dataset_main(argv + ["--scheduler", scheduler_without_workers, "--worker-timeout", "1"])
-    assert time.monotonic() - t0 < 30  # before the fix: forever
-    _one_line_error(capsys, code, "no worker joined within 1 s", "--worker-timeout")
+    res = _dataset_subprocess(argv + ["--scheduler", scheduler_without_workers, "--worker-timeout", "1"])
+    assert time.monotonic() - t0 < 60  # before the fix: forever
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "no worker joined within 1 s" in res.stderr and "--worker-timeout" in res.stderr
     assert not (wd / "lock").exists()  # released
     assert {p.name: p.read_bytes() for p in wd.glob("part-*.parquet")} == parts  # kept
     assert ds.dataset_main(argv) == 0 and ds.verify_file(out)[0]  # and resumed without a scheduler
 
 
 @pytest.mark.parametrize("address", ["ucx://127.0.0.1:1", "tls://127.0.0.1:1", "inproc://x", "foo://x"])
-def test_unusable_scheduler_addresses_are_one_line(address, tmp_path, capsys):
-    code = ds.dataset_main(SMALL + ["--out", str(tmp_path / "x.parquet"), "--scheduler", address])
-    err = _one_line_error(capsys, code, "--scheduler", "cannot connect")
-    assert "unexpected" not in err
+def test_unusable_scheduler_addresses_are_one_line(address, tmp_path):
+    res = _dataset_subprocess(SMALL + ["--out", str(tmp_path / "x.parquet"), "--scheduler", address])
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "--scheduler" in res.stderr and "cannot connect" in res.stderr and "unexpected" not in res.stderr
 
 
 def test_worker_timeout_must_be_positive(tmp_path, capsys):

@@ -76,9 +76,9 @@ def mutate(rng: np.random.Generator) -> tuple[str, str]:
 def _number(rng: np.random.Generator, centre: float, spread: float) -> str:
     """A CLI number in a random notation; mostly near ``centre``, sometimes huge or in mm."""
     r = rng.random()
-    if r < 0.9:
+    if r < 0.85:
         x = centre + spread * rng.uniform(-1, 1)
-    elif r < 0.94:
+    elif r < 0.9:
         x = (centre + spread * rng.uniform(-1, 1)) * 1000.0  # typed in millimetres
     else:
         x = float(rng.choice([-1, 1])) * 10.0 ** rng.uniform(-20, 308)

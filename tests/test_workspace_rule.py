@@ -132,3 +132,24 @@ def test_near_singular_pose_gives_one_exit_code_for_reference_and_exact(wide, si
         err = capsys.readouterr().err
         if code == 2:
             assert "actuator Jacobian J has condition number" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_published_model_applies_the_rule_to_its_own_J(params, monkeypatch):
+    """The printed J differs from the exact one and is regular wherever the exact J is singular
+    (so no pose tests it); the rule is applied to whatever J the printed model computes."""
+    import dataclasses
+
+    import explicit.published as pub
+
+    real = pub._kinematics
+
+    def rank_deficient(p, ps, v):
+        k = real(p, ps, v)
+        J = k.J.copy()
+        J[:, 2] = J[:, 0] + J[:, 1]  # det J = 0 exactly
+        return dataclasses.replace(k, J=J)
+
+    monkeypatch.setattr(pub, "_kinematics", rank_deficient)
+    z = np.zeros((1, 3))
+    with pytest.raises(SingularPoseError, match="actuator Jacobian J has condition number"):
+        pub.evaluate_published(params, np.array([[0.1, 0.0, 1.3]]), z, z)

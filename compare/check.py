@@ -24,6 +24,7 @@ from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
 from compare.studies import circle_states
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
+MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
 PACKAGES = ("pkm-xval", "pin", "numpy", "yourdfpy", "example-robot-data", "matplotlib", "pyarrow", "rich")
 
 
@@ -46,6 +47,8 @@ def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np
     from urdf.errors import PoseError, WorkspaceError
 
     rng = np.random.default_rng(seed)
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
     keep = []
     for _ in range(50):  # bounded: a mechanism whose workspace misses the box must not hang
         cand = rng.uniform([-0.35, -0.35, 1.1], [0.35, 0.35, 1.55], size=(4 * n, 3))
@@ -306,9 +309,9 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--json", help="also write the JSON document here")
     p.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
                    help="joint friction (Eqs. 28-30) in every model")
-    p.add_argument("--samples", type=int, default=500, help="samples on the Eq. 31 circle (>= 10)")
+    p.add_argument("--samples", type=int, default=500, help=f"samples on the Eq. 31 circle (>= {MIN_SAMPLES})")
     p.add_argument("--random", type=int, default=100, help="random workspace states added (>= 0)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states (>= 0)")
     p.add_argument("--grid-step", type=float, default=0.05,
                    help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -325,10 +328,12 @@ def run_check(args) -> int:
         from compare.own_terms import run_terms_check
 
         return run_terms_check(args)
-    if args.samples < 10:
-        raise ParameterError(f"--samples = {args.samples}: must be >= 10")
+    if args.samples < MIN_SAMPLES:
+        raise ParameterError(f"--samples = {args.samples}: must be >= {MIN_SAMPLES}")
     if args.random < 0:
         raise ParameterError(f"--random = {args.random}: must be >= 0")
+    if args.seed < 0:
+        raise ParameterError(f"--seed = {args.seed}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
     from compare.mechanisms import DEFAULT, get

@@ -17,11 +17,16 @@ import numpy as np
 
 from compare.check import build_check_parser, run_check
 from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
+from compare.inputs import quiet_numerics
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 _COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states")
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 def _load_params(path: str | None):
@@ -45,6 +50,17 @@ def _jsonable(x):
         return None if not math.isfinite(float(x)) else float(x)
     if isinstance(x, np.integer):
         return int(x)
+    return x
+
+
+def _lists(x):
+    """``x`` with arrays as lists and NaN/inf kept (unlike :func:`_jsonable`)."""
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, dict):
+        return {k: _lists(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_lists(v) for v in x]
     return x
 
 
@@ -134,7 +150,14 @@ def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool) ->
 
 
 def _cmd_inverse(args) -> int:
+    from compare.inputs import metres_hint, nonfinite_keys, overflow_error
+    from urdf.errors import InputShapeError, PoseError
+
     mech = _mechanism(args)
+    for name in ("pose", "velocity", "acceleration"):
+        vec = getattr(args, name)
+        if vec is not None and not all(math.isfinite(x) for x in vec):
+            raise InputShapeError(f"--{name} {' '.join(f'{x:g}' for x in vec)}: components must be finite")
     params = mech.load_params(args.params)
     if mech.name != "3ups_up":
         out = _jsonable(inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
@@ -150,13 +173,21 @@ def _cmd_inverse(args) -> int:
     for name in ("pose", "velocity", "acceleration"):
         v = getattr(args, name)
         if v is not None and len(v) != n:
-            from urdf.errors import InputShapeError
-
             coords = " ".join(c.name.upper() for c in mech.coordinates)
             raise InputShapeError(f"--{name}: {mech.name} takes {n} numbers ({coords}), got {len(v)}")
-    out = inverse_one(args.model, params, args.pose, args.velocity or [0.0] * n, args.acceleration or [0.0] * n,
-                      args.friction)
-    out = _jsonable(out)
+    vel, acc = args.velocity or [0.0] * n, args.acceleration or [0.0] * n
+    try:
+        raw = inverse_one(args.model, params, args.pose, vel, acc, args.friction)
+    except PoseError as exc:
+        hint = metres_hint(params, args.pose)
+        if hint:
+            raise PoseError(f"--pose {' '.join(f'{x:g}' for x in args.pose)}: {exc}{hint}") from exc
+        raise
+    bad = nonfinite_keys(_lists(raw))
+    if bad:  # an overflow is bad input, not a result: name the input that causes it
+        raise overflow_error(lambda v, a: _lists(inverse_one(args.model, params, args.pose, v, a, args.friction)),
+                             vel, acc, bad)
+    out = _jsonable(raw)
     if args.json:
         print(json.dumps(out))
     else:
@@ -239,18 +270,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version exit 0
         return int(exc.code or 0)
     try:
-        return int(args.func(args))
+        with quiet_numerics():
+            return int(args.func(args))
     except PkmXvalError as exc:
-        print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
+        print(f"pkm-xval {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"pkm-xval {args.command}: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
-        print(f"pkm-xval {args.command}: error: {exc}", file=sys.stderr)
+        print(f"pkm-xval {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except Exception as exc:  # noqa: BLE001 - a defect of ours: one line, not a traceback
-        print(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {exc} "
+        print(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
               "(a bug in pkm-xval; please report it with the command line)", file=sys.stderr)
         return EXIT_FAIL
 

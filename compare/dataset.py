@@ -146,11 +146,17 @@ def column_names(trajectory: bool, models: Iterable[str] = ()) -> list[str]:
 COLUMN_DOCS = column_docs(True, KNOWN_MODELS)
 
 
-def _schema(trajectory: bool, models: Iterable[str]):
+def _schema(trajectory: bool, models: Iterable[str], mech=None):
     import pyarrow as pa
 
+    if mech is not None:
+        from compare.dataset_mechanism import column_docs as generic_docs
+
+        docs = generic_docs(mech, trajectory, tuple(models))
+    else:
+        docs = column_docs(trajectory, models)
     fields = []
-    for name, unit, desc in column_docs(trajectory, models):
+    for name, unit, desc in docs:
         typ = pa.int64() if name == "sample" else pa.float64()
         fields.append(pa.field(name, typ, nullable=name != "sample",
                                metadata={"unit": unit, "description": desc}))
@@ -397,6 +403,10 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     """
     from pinmodel.dynamics import FrictionDivergedError
 
+    if job.get("mechanism", "3ups_up") != "3ups_up":
+        from compare.dataset_mechanism import compute_chunk as generic_chunk
+
+        return generic_chunk(job)
     s = Sampling.from_dict(job["sampling"])
     ref, params = _reference(job["params_json"])
     friction, chunk, start, stop = bool(job["friction"]), job["chunk"], job["start"], job["stop"]
@@ -617,6 +627,26 @@ class DatasetConfig:
     models: tuple
     chunk_size: int
     out: Path
+    mechanism: str = "3ups_up"  # another one: columns and sampling of compare.dataset_mechanism
+
+    @property
+    def generic(self) -> bool:
+        return self.mechanism != "3ups_up"
+
+    def mech(self):
+        from compare.mechanisms import get
+
+        return get(self.mechanism)
+
+    def column_names(self) -> list[str]:
+        if self.generic:
+            from compare.dataset_mechanism import column_docs as generic_docs
+
+            return [c[0] for c in generic_docs(self.mech(), self.trajectory, self.models)]
+        return column_names(self.trajectory, self.models)
+
+    def params_dict(self) -> dict:
+        return self.mech().params_dict(self.params) if self.generic else self.params.to_dict()
 
     @property
     def trajectory(self) -> bool:
@@ -629,9 +659,12 @@ class DatasetConfig:
     def identity(self) -> dict[str, Any]:
         """What determines the rows, which a resumed run must share with the interrupted one
         (the sampling fields of :meth:`Sampling.describe`: e.g. not the seed of a trajectory)."""
-        return {"format": FORMAT, "parameters": self.params.to_dict(), "sampling": self.sampling.describe(),
-                "friction": self.friction, "models": list(self.models), "chunk_size": self.chunk_size,
-                "columns": column_names(self.trajectory, self.models), "versions": _versions()}
+        ident = {"format": FORMAT, "parameters": self.params_dict(), "sampling": self.sampling.describe(),
+                 "friction": self.friction, "models": list(self.models), "chunk_size": self.chunk_size,
+                 "columns": self.column_names(), "versions": _versions()}
+        if self.generic:
+            ident["mechanism"] = self.mechanism
+        return ident
 
 
 def _versions() -> dict[str, str]:
@@ -657,8 +690,41 @@ def _range_arg(name: str, v) -> tuple | None:
     return (lo, hi)
 
 
+def _generic_conventions(cfg: DatasetConfig) -> dict[str, Any]:
+    from compare.dataset_mechanism import conventions
+
+    return conventions(cfg.mech())
+
+
+def _generic_config(args: argparse.Namespace, mech) -> DatasetConfig:
+    """``--mechanism NAME`` (not the paper's): trajectory or random states of the mechanism."""
+    from compare.dataset_mechanism import validate
+
+    try:
+        models = validate(args, mech)["models"]
+    except PkmXvalError as exc:
+        raise DatasetError(str(exc)) from exc
+    mode = "trajectory" if args.trajectory is not None else "random"
+    samples = 1000 if args.samples is None else args.samples
+    if mode == "trajectory" and not 2 <= samples <= MAX_TRAJECTORY_SAMPLES:
+        raise DatasetError(f"--samples {samples}: must be in 2..{MAX_TRAJECTORY_SAMPLES}")
+    if mode == "random" and not 1 <= args.random <= MAX_SAMPLE_INDICES:
+        raise DatasetError(f"--random {args.random}: must be in 1..{MAX_SAMPLE_INDICES}")
+    sampling = Sampling(mode=mode, samples=samples if mode == "trajectory" else None,
+                        trajectory="default" if mode == "trajectory" else None, planes=None, box=(),
+                        step=DEFAULT_STEP, z_step=None, n_random=args.random if mode == "random" else None,
+                        seed=int(args.seed), v_range=None, a_range=None)
+    out = Path(args.out)
+    _check_out(out)
+    return DatasetConfig(params=mech.load_params(args.params), sampling=sampling, friction=bool(args.friction),
+                         models=models, chunk_size=int(args.chunk_size), out=out, mechanism=mech.name)
+
+
 def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     """Validate parsed arguments (DatasetError / ParameterError with a clear message)."""
+    from compare.mechanisms import DEFAULT, get
+
+    mech = get(getattr(args, "mechanism", None))
     modes = [m for m, on in (("--trajectory", args.trajectory is not None), ("--grid", args.grid),
                              ("--random", args.random is not None)) if on]
     if len(modes) != 1:
@@ -669,7 +735,7 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
         raise DatasetError("--out FILE is required")
     if mode != "trajectory" and args.samples is not None:
         raise DatasetError("--samples applies to --trajectory only (use --random N or --step)")
-    if mode == "trajectory" and args.trajectory != "circle":
+    if mode == "trajectory" and args.trajectory != "circle" and mech.name == DEFAULT:
         raise DatasetError(f"--trajectory {args.trajectory!r}: only 'circle' (Eq. 31) is available")
     if mode == "trajectory" and (args.v_range is not None or args.a_range is not None):
         raise DatasetError("--v-range/--a-range do not apply to --trajectory (v and a are analytic)")
@@ -691,6 +757,8 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
         raise DatasetError(f"--worker-timeout {wt:g}: must be > 0 (s)")
     if args.seed < 0:
         raise DatasetError(f"--seed {args.seed}: must be >= 0")
+    if mech.name != DEFAULT:
+        return _generic_config(args, mech)
     box = tuple(float(x) for x in (args.box if args.box is not None else DEFAULT_BOX))
     if not all(math.isfinite(x) for x in box) or any(box[2 * i] > box[2 * i + 1] for i in range(3)):
         raise DatasetError(f"--box {list(box)}: need finite XMIN <= XMAX YMIN <= YMAX ZMIN <= ZMAX")
@@ -1071,8 +1139,8 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
     s = cfg.sampling
     meta: dict[str, Any] = {
         "format": FORMAT,
-        "parameters": cfg.params.to_dict(),
-        "conventions": _conventions(),
+        "parameters": cfg.params_dict(),
+        "conventions": _conventions() if not cfg.generic else _generic_conventions(cfg),
         "run": {"friction": cfg.friction, "sampling": s.describe(), "models": list(cfg.models),
                 "chunk_size": cfg.chunk_size},
         "versions": _versions(),
@@ -1138,9 +1206,10 @@ def _serial(jobs: list[dict]) -> Iterator[dict]:
         yield compute_chunk(job)
 
 
-def _init_worker(params_json: str) -> None:
+def _init_worker(params_json: str, mechanism: str = "3ups_up") -> None:
     warnings.simplefilter("ignore")
-    _reference(params_json)  # build the model once per process
+    if mechanism == "3ups_up":
+        _reference(params_json)  # build the model once per process
 
 
 _BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -1167,7 +1236,7 @@ def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dic
     ctx = mp.get_context("spawn")  # no fork of a process that may hold threads (progress bar, dask)
     with _single_threaded_blas(), ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                                        initializer=_init_worker,
-                             initargs=(params_json,)) as ex:
+                             initargs=(params_json, jobs[0].get("mechanism", "3ups_up") if jobs else "3ups_up")) as ex:
         pending = set()
         it = iter(jobs)
         try:
@@ -1257,7 +1326,7 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
     of its workers are unpickled); ``worker_timeout``: seconds to wait for a worker of it.
     ``after_chunk`` (tests): called with the number of chunks written in this run after each one.
     """
-    schema = _schema(cfg.trajectory, cfg.models)
+    schema = _schema(cfg.trajectory, cfg.models, cfg.mech() if cfg.generic else None)
     client = _connect(scheduler) if scheduler is not None else None
     try:
         return _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout)
@@ -1283,9 +1352,12 @@ def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeou
                 todo.append(info)
             else:
                 metas[info[0]] = m
-        params_json = json.dumps(cfg.params.to_dict(), sort_keys=True)
+        params_json = json.dumps(cfg.params_dict(), sort_keys=True)
         jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
                  "models": list(cfg.models), "chunk": c, "start": s, "stop": e} for c, s, e in todo]
+        if cfg.generic:
+            for job in jobs:
+                job["mechanism"] = cfg.mechanism
         by_chunk = {c: (c, s, e) for c, s, e in chunks}
         if client is not None:
             results = _dask(jobs, client, worker_timeout)
@@ -1364,9 +1436,12 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.description = (parser.description or "") + (
         "Reference datasets (Parquet) of the 3UPS/UP manipulator: circle trajectory (Eq. 31), "
         "workspace grid (Eq. 34) or random states; see docs/datasets.md.")
+    parser.add_argument("--mechanism", default=None, metavar="NAME",
+                        help="mechanism (default: the paper's 3ups_up; others: --trajectory default or --random N, "
+                        "columns from its declared terms; docs/datasets.md)")
     g = parser.add_argument_group("sampling (choose one)")
     g.add_argument("--trajectory", metavar="NAME",
-                   help="trajectory sampling; NAME: circle (Eq. 31, one 5 s period)")
+                   help="trajectory sampling; NAME: circle (Eq. 31, one 5 s period); other mechanisms: default")
     g.add_argument("--grid", action="store_true",
                    help="grid over workspace plane(s) or a box, Eq. 34 poses only")
     g.add_argument("--random", type=_int, metavar="N",

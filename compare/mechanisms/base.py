@@ -89,6 +89,7 @@ class Mechanism(abc.ABC):
     check_variant : the variant whose disagreement with the reference is a failure of
         the tool itself (``check`` exits 1); the others' disagreements are findings.
     figure_terms : names of terms ``check`` plots along the trajectory (one figure each).
+    dataset_terms : names of terms ``dataset`` writes per model (default: driving forces, M_CI, MCI).
     """
 
     name: ClassVar[str]
@@ -99,6 +100,7 @@ class Mechanism(abc.ABC):
     terms: ClassVar[tuple[Term, ...]] = ()
     check_variant: ClassVar[str | None] = None
     figure_terms: ClassVar[tuple[str, ...]] = ()
+    dataset_terms: ClassVar[tuple[str, ...]] = ("tau", "M_CI", "MCI")
 
     # ------------------------------------------------------------ to implement
     @abc.abstractmethod

@@ -1,0 +1,85 @@
+"""``dataset --mechanism``: the shared dataset machinery on another mechanism's states and terms.
+
+Independent checks: the reference columns against the mechanism's exact explicit
+variant (a hand derivation of its own), the state columns against the mechanism's
+trajectory formula, identical files for 1 and 2 workers and after an interrupted run,
+the checksum, and one-line refusals of what is not generic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from compare import dataset as ds
+from compare.mechanisms import get
+
+
+def _run(tmp_path, name, *argv):
+    out = tmp_path / name
+    assert ds.dataset_main([*argv, "--out", str(out)]) == 0
+    return out, pq.read_table(out)
+
+
+def test_stewart_trajectory_columns_and_values(tmp_path):
+    out, t = _run(tmp_path, "st.parquet", "--mechanism", "stewart", "--trajectory", "default", "--samples", "24",
+                  "--models", "exact,massless_legs", "--chunk-size", "10")
+    mech = get("stewart")
+    names = t.column_names
+    assert names[:2] == ["sample", "t"]
+    assert names[2:8] == ["x", "y", "z", "roll", "pitch", "yaw"] and "yaw_ddot" in names
+    assert [n for n in names if n.startswith("ref_tau_")] == [f"ref_tau_{i}" for i in range(1, 7)]
+    assert "ref_M_CI_6_6" in names and "massless_legs_MCI_6" in names
+    st = mech.trajectory(24, mech.default_params())
+    np.testing.assert_array_equal(t.column("t").to_numpy(), st.t)
+    np.testing.assert_array_equal(t.column("roll_dot").to_numpy(), st.xdot[:, 3])
+    for key in ("tau_1", "M_CI_2_5", "MCI_4"):
+        ref, ex = t.column(f"ref_{key}").to_numpy(), t.column(f"exact_{key}").to_numpy()
+        assert np.abs(ref - ex).max() <= 1e-9 * np.abs(ref).max()
+    # the simplification leaves out the legs' weight: visibly different forces
+    ml = t.column("massless_legs_tau_1").to_numpy()
+    assert np.abs(ml - t.column("ref_tau_1").to_numpy()).max() > 1.0
+    assert ds.verify_file(out)[0]
+    md = ds.read_metadata(out)
+    assert md["conventions"]["mechanism"].startswith("stewart") and md["parameters"]["m_platform"] > 0
+
+
+def test_random_states_same_file_for_one_and_two_workers_and_after_an_interruption(tmp_path):
+    argv = ["--mechanism", "stewart", "--random", "18", "--seed", "4", "--chunk-size", "6", "--models", "exact"]
+    _, one = _run(tmp_path, "a.parquet", *argv)
+    _, two = _run(tmp_path, "b.parquet", *argv, "--workers", "2")
+    assert one.equals(two) and one.num_rows == 18
+    cfg = ds.config_from_args(ds.build_dataset_parser(ds._Parser()).parse_args(
+        [*argv, "--out", str(tmp_path / "c.parquet")]))
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_one(n):
+        if n == 1:
+            raise Stop
+    with pytest.raises(Stop):
+        ds.generate(cfg, after_chunk=stop_after_one)
+    assert not (tmp_path / "c.parquet").exists()
+    ds.generate(cfg)  # resumes from the finished part
+    assert pq.read_table(tmp_path / "c.parquet").equals(one)
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--grid"], "declares no grid"),
+    (["--random", "3", "--models", "published"], "unknown variant 'published' of stewart"),
+    (["--random", "3", "--box", "-1", "1", "-1", "1", "0", "1"], "--box: applies to the 3ups_up mechanism only"),
+    (["--trajectory", "circle"], "has one trajectory, 'default'"),
+])
+def test_what_is_not_generic_is_one_line(tmp_path, capsys, argv, fragment):
+    assert ds.dataset_main(["--mechanism", "stewart", *argv, "--out", str(tmp_path / "x.parquet")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0], err
+
+
+def test_a_plugin_mechanism_dataset(fivebar_installed, tmp_path):
+    _, t = _run(tmp_path, "fb.parquet", "--mechanism", "fivebar", "--trajectory", "default", "--samples", "10",
+                "--models", "exact,sign_error")
+    ref, ex, bad = (t.column(f"{m}_tau_1").to_numpy() for m in ("ref", "exact", "sign_error"))
+    assert np.abs(ref - ex).max() <= 1e-9 * np.abs(ref).max() < np.abs(ref - bad).max()

@@ -165,9 +165,16 @@ def _cmd_inverse(args) -> int:
         if args.json:
             print(json.dumps(out))
         else:
-            for k, v in out.items():
-                if k != "diagnostics":
-                    print(f"{k}: {v}")
+            units = {t.name: t.unit for t in mech.terms}
+            print(f"model: {out['model']} ({mech.name})")
+            for k in ("L", "tau", "MCI"):  # the headline quantities; --json has every declared term
+                if k in out:
+                    v = out[k]
+                    text = "undefined" if v is None else "  ".join(f"{x:.6g}" for x in np.ravel(v))
+                    print(f"{k} [{units.get(k) or '1'}]: {text}")
+            for d in out["diagnostics"]:
+                print(f"note: {d}")
+            print("every declared term: --json")
         return EXIT_OK
     n = len(mech.coordinates)
     for name in ("pose", "velocity", "acceleration"):

@@ -84,11 +84,18 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "dataset": ["dataset", "--trajectory", "circle", "--samples", "300", "--chunk-size", "50",
                     "--out", str(tmp / "circle.parquet")],
         "sensitivity": ["sensitivity", "--only", "m_l,p", "--circle-samples", "4", "--grid-step", "0.5"],
+        "mechanisms": ["mechanisms"],
+        "states": ["states", "--trajectory", "circle", "--samples", "12", "--out", str(tmp / "states.csv")],
+        "check-stewart": ["check", "--mechanism", "stewart", "--samples", "12", "--random", "4",
+                          "--out", str(tmp / "stewart")],
+        "inverse-stewart": ["inverse", "--mechanism", "stewart", "--pose", "0.02", "-0.01", "0.8", "0.05", "-4e-2",
+                            "0.1"],
     }
 
 
 #: what shows that long work is progressing, on stderr
-PROGRESS = {"check": ("reference (Pinocchio", "studies"), "dataset": ("samples",), "sensitivity": ("done m_l",)}
+PROGRESS = {"check": ("reference (Pinocchio", "studies"), "dataset": ("samples",), "sensitivity": ("done m_l",),
+            "check-stewart": ("reference (Pinocchio",)}
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +112,8 @@ def runs(tmp_path_factory):
 
 
 @pytest.mark.parametrize("cols", WIDTHS)
-@pytest.mark.parametrize("name", ["check", "inverse", "urdf", "dataset", "sensitivity"])
+@pytest.mark.parametrize("name", ["check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states",
+                                  "check-stewart", "inverse-stewart"])
 def test_command_in_a_terminal(runs, name, cols):
     code, out, err = runs[(name, cols)]
     assert code == 0, f"exit {code}\nstdout:\n{out}\nstderr:\n{err}"

@@ -240,3 +240,93 @@ def test_real_studies_claims(params, ref):
     assert by[("lambda_in_0_1", "reference")].holds is True
     for cid in IDS:  # the exact model is the reference in closed form: same verdicts
         assert by[(cid, "exact")].holds == by[(cid, "reference")].holds, cid
+
+
+# ------------------------------------------------------------------ one rule at a time
+def _with_circle(S, **arrays):
+    b = S.circle["reference"]
+    return dataclasses.replace(S, circle={"reference": dataclasses.replace(b, values=dict(b.values, **arrays))})
+
+
+def _claim(S, cid):
+    return next(c for c in evaluate_claims(S) if c.id == cid and c.model == "reference")
+
+
+def _quadrature(S):
+    """Per leg a sinusoid in quadrature with L_i - mean: uncorrelated with L_i (and with
+    anything in phase with it) over the whole period."""
+    ph = np.array([0.0, 2.0, 4.0])
+    return np.sin(W * S.t[:, None] + ph)
+
+
+def test_force_claim_fails_when_only_the_acceleration_correlation_is_wrong():
+    """corr(F_i, L_i) = -1 as claimed, but Lddot_i replaced by a signal in quadrature:
+    corr(F_i, Lddot_i) = 0 < +0.7, so the claim fails on that rule alone."""
+    S = synthetic()
+    S2 = _with_circle(S, Lddot=_quadrature(S))
+    c = _claim(S2, "force_vs_length")
+    assert c.data["corr_F_L"] == pytest.approx([-1.0] * 3, abs=1e-12)
+    assert np.abs(c.data["corr_F_Lddot"]).max() < 1e-9
+    assert min(c.data["sine_R2"]) > 0.999
+    assert c.holds is False
+    # and the mirror case: the acceleration rule alone fails with the opposite correlation
+    Ldd = S.circle["reference"]["Lddot"]
+    c = _claim(_with_circle(S, Lddot=-Ldd), "force_vs_length")
+    assert c.data["corr_F_Lddot"] == pytest.approx([-1.0] * 3, abs=1e-12) and c.holds is False
+
+
+def test_force_claim_fails_when_only_the_length_correlation_is_wrong():
+    """corr(F_i, Lddot_i) = +1 as claimed, but L_i replaced by a quadrature signal:
+    corr(F_i, L_i) = 0 > -0.7, so the claim fails on that rule alone; with L_i in step
+    with F_i (corr = +1) it fails too."""
+    S = synthetic()
+    c = _claim(_with_circle(S, L=1.35 + 0.08 * _quadrature(S)), "force_vs_length")
+    assert c.data["corr_F_Lddot"] == pytest.approx([1.0] * 3, abs=1e-12)
+    assert np.abs(c.data["corr_F_L"]).max() < 1e-9
+    assert c.holds is False
+    L = S.circle["reference"]["L"]
+    c = _claim(_with_circle(S, L=2 * 1.35 - L), "force_vs_length")
+    assert c.data["corr_F_L"] == pytest.approx([1.0] * 3, abs=1e-12) and c.holds is False
+
+
+def test_force_claim_thresholds_are_0_7():
+    """Correlations of -0.75 / +0.75 hold, -0.65 / +0.65 do not: F_i built as a mix of
+    the in-phase and the quadrature signal with the wanted correlation."""
+    S = synthetic()
+    b = S.circle["reference"]
+    dL = b["L"] - 1.35
+    u = -dL / dL.std(axis=0)  # corr(u, L) = -1, corr(u, Lddot) = +1
+    w = _quadrature(S) / _quadrature(S).std(axis=0)
+    for rho, holds in ((0.75, True), (0.65, False)):
+        F = 500.0 + 100.0 * (rho * u + math.sqrt(1 - rho**2) * w)
+        c = _claim(_with_circle(S, F=F), "force_vs_length")
+        assert c.data["corr_F_L"] == pytest.approx([-rho] * 3, abs=1e-9)
+        assert c.data["corr_F_Lddot"] == pytest.approx([rho] * 3, abs=1e-9)
+        assert c.holds is holds
+
+
+def test_mci_force_claim_fails_when_uncorrelated():
+    """MCI in quadrature with F: corr = 0, not <= -0.7, so the claim fails (a flipped
+    threshold sign would accept it); at corr = -0.75 it holds."""
+    S = synthetic()
+    F = S.circle["reference"]["F"]
+    q = _quadrature(S)
+    c = _claim(_with_circle(S, MCI=0.4 + 1e-3 * q), "mci_vs_force")
+    assert np.abs(c.data["corr_MCI_F"]).max() < 1e-9 and c.holds is False
+    dF = (F - F.mean(axis=0)) / F.std(axis=0)
+    w = q / q.std(axis=0)
+    c = _claim(_with_circle(S, MCI=0.4 + 1e-3 * (-0.75 * dF + math.sqrt(1 - 0.75**2) * w)), "mci_vs_force")
+    assert c.data["corr_MCI_F"] == pytest.approx([-0.75] * 3, abs=1e-9) and c.holds is True
+
+
+def test_mirror_tolerance_is_1e_6():
+    """MCI_3 off the mirror image of MCI_2 by 1e-7 holds, by 1e-5 fails."""
+    for off, holds in ((1e-7, True), (1e-5, False)):
+        def shifted(r, off=off):
+            m = good_mci(r)
+            m[:, 2] += off * (r[:, 0] > 0)
+            return m
+
+        c = _claim(synthetic(mci_fn=shifted), "mirror_L2_L3")
+        assert c.holds is holds
+        assert c.data["max_abs_diff"] == pytest.approx(off, rel=1e-6)

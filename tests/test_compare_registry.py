@@ -1,6 +1,7 @@
 """Comparison engine: verdicts, error definition, and injected faults caught term by term."""
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -92,3 +93,75 @@ def test_registry_has_the_required_term_names():
     required = {"J", "J_w", "J_wi", "J_Cri", "J_Cui", "J_Cr4", "M_i", "C_i", "G_i", "tau_i", "F_a", "S", "M",
                 "tau", "M_CI", "MCI"}
     assert required <= {t.name for t in TERMS}
+
+
+# ------------------------------------------------------------------ the verdict rule on synthetic batches
+def _pair(ref_values, var_values, key="F"):
+    r = np.zeros((len(ref_values), 3))
+    return (Batch("exact", r, r, r, {key: np.asarray(var_values, float)}),
+            Batch("reference", r, r, r, {key: np.asarray(ref_values, float)}))
+
+
+def test_verdict_is_relative_large_reference_small_absolute_error():
+    """|ref| ~ 1e6 with an absolute error of 1e-4: relative error 1e-10 < rtol 1e-9, so
+    the term agrees although the absolute error is far above 1e-9."""
+    ref = np.array([[1e6, -3e5, 2e5], [7e5, 1e6, -1e6]])
+    var = ref + np.array([[1e-4, 0, 0], [0, -1e-4, 0]])
+    t = compare_term(TERM_BY_NAME["tau"], *_pair(ref, var))
+    assert t.verdict == "agrees"
+    assert t.max_abs_err == pytest.approx(1e-4, rel=1e-6)
+    assert t.max_rel_err == pytest.approx(1e-10, rel=1e-6)
+
+
+def test_verdict_is_relative_tiny_reference_large_relative_error():
+    """|ref| ~ 1e-12 with a relative error of 1e-3: the absolute error (1e-15) is tiny
+    but the term differs, and the note gives the relative size."""
+    ref = np.array([[1e-12, 0.5e-12, 0.0], [-1e-12, 0.0, 0.2e-12]])
+    var = ref * (1 + 1e-3)
+    t = compare_term(TERM_BY_NAME["tau"], *_pair(ref, var))
+    assert t.verdict == "differs"
+    assert t.max_rel_err == pytest.approx(1e-3, rel=1e-9)
+    assert "relative" in t.note
+
+
+def test_verdict_threshold_is_rtol_inclusive():
+    """Relative error exactly at the tolerance agrees; just above it differs (powers of
+    two make the errors exact: 2^-30 < 1e-9 < 2^-29)."""
+    assert 2.0**-30 < TERM_BY_NAME["tau"].rtol < 2.0**-29
+    for err, verdict in ((2.0**-30, "agrees"), (2.0**-29, "differs")):
+        t = compare_term(TERM_BY_NAME["tau"], *_pair([[1.0, 0.5, 0.25]], [[1.0 + err, 0.5, 0.25]]))
+        assert t.max_rel_err == err and t.verdict == verdict
+    # rtol is the term's own: a looser term accepts the same error
+    loose = dataclasses.replace(TERM_BY_NAME["tau"], rtol=2.0**-29)
+    t = compare_term(loose, *_pair([[1.0, 0.5, 0.25]], [[1.0 + 2.0**-29, 0.5, 0.25]]))
+    assert t.verdict == "agrees"
+
+
+def test_relative_error_is_scaled_by_the_reference_not_the_variant():
+    """A variant twice the reference: error = |ref|, so the relative error is 1 (not 1/2)."""
+    t = compare_term(TERM_BY_NAME["tau"], *_pair([[3.0, -1.0, 2.0]], [[6.0, -2.0, 4.0]]))
+    assert t.max_abs_err == 3.0 and t.max_rel_err == 1.0 and t.verdict == "differs"
+
+
+def test_identically_zero_reference_uses_the_absolute_tolerance():
+    """A reference that is zero everywhere (no scale): agrees within ZERO_ATOL = 1e-9
+    absolute, differs beyond, and the note says so."""
+    from compare.registry import ZERO_ATOL
+
+    assert ZERO_ATOL == 1e-9
+    zero = np.zeros((2, 3))
+    ok = compare_term(TERM_BY_NAME["tau_fi"], *_pair(zero, zero + 0.5e-9, key="tau_fi"))
+    bad = compare_term(TERM_BY_NAME["tau_fi"], *_pair(zero, zero + 1e-6, key="tau_fi"))
+    assert ok.verdict == "agrees" and ok.max_rel_err is None and "identically zero" in ok.note
+    assert bad.verdict == "differs" and bad.max_abs_err == pytest.approx(1e-6)
+
+
+def test_only_states_defined_in_both_are_compared():
+    """Undefined states of the variant are left out of the error and of the scale."""
+    r = np.zeros((3, 3))
+    ref = Batch("reference", r, r, r, {"F": np.array([[1.0, 0, 0], [1.0, 0, 0], [1e3, 0, 0]])})
+    var = Batch("published", r, r, r, {"F": np.array([[1.0, 0, 0], [1.5, 0, 0], [np.nan, 0, 0]])},
+                {"F": np.array([True, True, False])})
+    t = compare_term(TERM_BY_NAME["tau"], var, ref)
+    assert t.max_rel_err == pytest.approx(0.5) and t.peak_state == 1
+    assert "compared at 2 of 3 states" in t.note

@@ -511,3 +511,81 @@ def test_zero_rate_dead_band(P):
     assert rel(x1.F, x0.F) < 1e-12 and rel(f1.F, x0.F) < 1e-12
     x2 = evaluate_exact(P, r, v, a, friction=True, friction_zero_rate=0.0)  # no band: the sign switches on
     assert np.abs(x2.F[0] - x0.F[0]).max() > 0.1
+
+
+# ============================================================================ Eq. 34 at the boundary
+BOUNDARY_POSE = np.array([[0.21, -0.13, 1.36]])  # L1 longest and most tilted, L2 shortest and most inclined at A
+BOUNDARY_POSES = np.array([[0.21, -0.13, 1.36], [-0.17, 0.24, 1.27], [0.05, 0.29, 1.41], [-0.26, -0.08, 1.33],
+                           [0.12, 0.11, 1.22], [-0.02, -0.27, 1.38]])
+LIMITS = (("l_max", "stroke", np.argmax, -np.inf), ("l_min", "stroke", np.argmin, np.inf),
+          ("alpha_A_max", "alpha_A", np.argmax, -np.inf), ("beta_B_max", "beta_B", np.argmax, -np.inf))
+
+
+def _replace(P, **changes):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 I_u warning
+        return P.replace(**changes)
+
+
+def _accepts(fn, p, r) -> bool:
+    z = np.zeros_like(r)
+    try:
+        fn(p, r, z, z)
+    except WorkspaceError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize(("field", "key", "pick", "inward"), LIMITS, ids=[x[0] for x in LIMITS])
+def test_both_entry_points_accept_a_pose_exactly_on_a_limit(P, field, key, pick, inward):
+    """Closed limits (Eq. 34) in evaluate_exact and in the fast path: the limit set to the
+    pose's own value (leg length from the explicit position map; it is the same to the
+    last bit in both entry points at this pose) is accepted; moved 1e-12 inwards (m or
+    rad) it is rejected by both, naming the leg."""
+    z = np.zeros_like(BOUNDARY_POSE)
+    vals = geometry.workspace_values(P, geometry.pose(P, BOUNDARY_POSE, check_workspace=False))[key][0]
+    i = int(pick(vals))
+    if key == "stroke":  # precondition of "exactly on the limit in both"
+        assert exact_forces(P, BOUNDARY_POSE, z, z, check_workspace=False).L[0, i] == vals[i]
+    on = _replace(P, **{field: float(vals[i])})
+    assert _accepts(evaluate_exact, on, BOUNDARY_POSE) and _accepts(exact_forces, on, BOUNDARY_POSE)
+    beyond = _replace(P, **{field: float(vals[i] + 1e-12 * (-1 if inward < 0 else 1))})
+    for fn in (evaluate_exact, exact_forces):
+        with pytest.raises(WorkspaceError) as ei:
+            fn(beyond, BOUNDARY_POSE, z, z)
+        assert ei.value.element == geometry.LEG_NAMES[i]
+
+
+@pytest.mark.xfail(strict=True, reason="issue 8: boundary rule (the models round the limited quantities "
+                                       "differently, so they disagree on poses exactly on a limit)")
+def test_models_agree_on_poses_exactly_on_a_stroke_limit(P):
+    """The documented contract: one inclusive workspace rule in every model. Each pose
+    is put exactly on l_max (then l_min) as computed by one of the three evaluators
+    (explicit position map, fast path, Pinocchio reference); all three must give the
+    same verdict there. Measured on main: 11 of the 36 cases disagree, all where the
+    bound is the reference's Newton leg length, which differs from the closed form by a
+    few ulps (up to 1e-14 m)."""
+    import pinmodel
+
+    ref = pinmodel.ReferenceModel.from_params(P)
+    z = np.zeros((1, 3))
+    disagree = []
+    for r in BOUNDARY_POSES:
+        r1 = r[None]
+        lengths = {"geometry": geometry.pose(P, r1, check_workspace=False).L[0],
+                   "fast path": exact_forces(P, r1, z, z, check_workspace=False).L[0],
+                   "reference": ref.state(r, check=False).L}
+        for field, pick in (("l_max", np.argmax), ("l_min", np.argmin)):
+            for source, L in lengths.items():
+                i = int(pick(L))
+                p = _replace(P, **{field: float(L[i])})
+                verdict = {"evaluate_exact": _accepts(evaluate_exact, p, r1),
+                           "exact_forces": _accepts(exact_forces, p, r1)}
+                try:
+                    pinmodel.ReferenceModel.from_params(p).state(r)
+                    verdict["reference"] = True
+                except WorkspaceError:
+                    verdict["reference"] = False
+                if len(set(verdict.values())) > 1:
+                    disagree.append((r.tolist(), field, source, verdict))
+    assert not disagree, f"{len(disagree)} of {len(BOUNDARY_POSES) * 6} boundary cases disagree: {disagree[:3]}"

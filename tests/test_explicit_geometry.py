@@ -183,3 +183,43 @@ def test_as_states_count_and_shape_message():
 def test_zero_length_is_singular():
     with pytest.raises(SingularPoseError):
         pose(P, np.zeros((1, 3)), check_workspace=False)
+
+
+# ------------------------------------------------------------------ inclusive limits (Eq. 34)
+# (parameter, workspace quantity, which leg decides, side): a pose is put exactly on a limit
+# by setting the limit to the value the pose has, so "on the limit" holds to the last bit.
+BOUNDARIES = [("l_max", "stroke", np.argmax, "upper"), ("l_min", "stroke", np.argmin, "lower"),
+              ("alpha_A_max", "alpha_A", np.argmax, "upper"), ("beta_B_max", "beta_B", np.argmax, "upper")]
+BOUNDARY_POSE = np.array([[0.21, -0.13, 1.36]])  # asymmetric: one leg is extreme in each quantity
+
+
+def _on_limit(field, key, pick, r=BOUNDARY_POSE):
+    """(params with the limit ``field`` equal to the pose's value, leg index, value)."""
+    vals = workspace_values(P, pose(P, r, check_workspace=False))[key][0]
+    i = int(pick(vals))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 I_u warning
+        return P.replace(**{field: float(vals[i])}), i, float(vals[i])
+
+
+@pytest.mark.parametrize(("field", "key", "pick", "side"), BOUNDARIES, ids=[b[0] for b in BOUNDARIES])
+def test_limits_are_inclusive_to_the_last_bit(field, key, pick, side):
+    """Eq. (34) limits are closed intervals: a pose whose leg length (or joint angle)
+    equals the limit exactly is accepted; the same pose with the limit moved one ulp
+    inwards is rejected, naming the leg and the limit."""
+    p_on, i, value = _on_limit(field, key, pick)
+    assert getattr(p_on, field) == value
+    pose(p_on, BOUNDARY_POSE)  # exactly on the limit: inside
+    inward = np.nextafter(value, -np.inf if side == "upper" else np.inf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p_in = P.replace(**{field: float(inward)})
+    with pytest.raises(WorkspaceError) as ei:
+        pose(p_in, BOUNDARY_POSE)
+    assert ei.value.element == ("L1", "L2", "L3")[i]
+    assert ei.value.value == value
+    # the mask shared by the studies applies the same rule
+    from explicit.geometry import workspace_mask
+
+    assert workspace_mask(p_on, pose(p_on, BOUNDARY_POSE, check_workspace=False)).all()
+    assert not workspace_mask(p_in, pose(p_in, BOUNDARY_POSE, check_workspace=False)).any()

@@ -310,3 +310,121 @@ def test_friction_at_rest_is_zero(ref):
     out = ref.inverse_dynamics(st, friction=True)
     assert np.abs(out.raw.tau_f).max() == 0.0
     np.testing.assert_array_equal(out.F, ref.inverse_dynamics(st).F)
+
+
+# ----------------------------------------------------------------------------- 9b. joint moments
+def _spherical_couples_on_platform(indep, params, r, v, F_a):
+    """Couple of spherical joint i on the platform (world, N m), Eq. (29) in the spec's
+    "relative" convention: the rod's angular velocity relative to the platform, in the
+    rod frame (u_i, v_i, w_i), w_l; the couple on the rod is
+    -R_i diag(R_a) [mu_vs diag(R_a) w_l + mu_cs |F_ai| w_l / |w_l|] (it opposes the rod's
+    rotation relative to the platform), the platform feels the opposite couple."""
+    _, Jw, _ = indep.jacobians(r)
+    legs = indep.legs(r)
+    k = {n: j for j, n in enumerate(indep.names)}
+    Ra = np.array([params.R_ax, params.R_ay, params.R_aw])
+    out = np.zeros((3, 3))
+    for i, n in enumerate(LEGS):
+        Ri = legs[i][2]
+        wl = Ri.T @ ((Jw[k[f"{n}_rod"]] - Jw[k["platform"]]) @ v)
+        nrm = np.linalg.norm(wl)
+        unit = wl / nrm if nrm > 1e-12 else 0 * wl
+        out[i] = Ri @ (Ra * (params.mu_vs * Ra * wl + params.mu_cs * np.linalg.norm(F_a[i]) * unit))
+    return out
+
+
+def _rate_of_angular_momentum_about(indep, r, v, a, bodies, O):
+    """sum over ``bodies`` of (c_b - O) x m_b a_cb + I_b omegadot_b + omega_b x I_b omega_b
+    (world, about the point O), from the spec-formula model."""
+    k = {n: j for j, n in enumerate(indep.names)}
+    coms, rots = indep.bodies(r)
+    ac = indep.centroid_accelerations(r, v, a)
+    aw = indep.angular_accelerations(r, v, a)
+    _, Jw, _ = indep.jacobians(r)
+    out = np.zeros(3)
+    for name in bodies:
+        b = k[name]
+        Iw = rots[b] @ indep.inertia[b] @ rots[b].T
+        w = Jw[b] @ v
+        out += np.cross(coms[b] - O, indep.mass[b] * ac[b]) + Iw @ aw[b] + np.cross(w, Iw @ w)
+    return out, coms
+
+
+@pytest.mark.parametrize("case", ["no friction", "friction", "friction+wrench"])
+def test_joint_moments_are_the_euler_balance_of_the_carried_bodies(ref, indep, params, pin_tree, random_states,
+                                                                   traj, case):
+    """Euler's law about the joint origin O of the bodies a joint carries, every term
+    from outside the reference: the moment ``joint_moment`` transmitted through the
+    joint plus the moments of the forces and couples applied to those bodies equals
+    sum (c - O) x m a_c + I omegadot + omega x I omega (spec-formula model).
+
+    - UP_prismatic carries the UP leg and the platform, which feel F_ai at A_i, the
+      spherical-friction couples of the three legs (Eq. 29, recomputed here), gravity
+      and the external wrench at A;
+    - Li_prismatic carries rod i, which feels -F_ai at its sphere centre, the opposite
+      spherical couple and gravity (the U-joint and ball-screw friction act elsewhere or
+      along e_i, and contribute no moment to the rod).
+
+    Joint origins from our own Pinocchio tree on the solved q. F_ai is the reference's
+    (checked by Newton's law above). Measured: <= 1.1e-14 relative to max |joint moment|
+    (750-1000 N m at UP_prismatic); the spherical couples reach 1.2 N m, so a sign error
+    in either couple misses by ~1e-3 relative."""
+    g = np.asarray(params.gravity)
+    model, data = pin_tree
+    k = {n: j for j, n in enumerate(indep.names)}
+    friction = case.startswith("friction")
+    wrench = WRENCH if "wrench" in case else None
+    for r, v, a in random_states[:3] + [traj(1.1)]:
+        st = ref.state(r, v, a)
+        out = ref.inverse_dynamics(st, friction=friction, wrench=wrench)
+        moments = out.raw.joint_moment
+        pin.forwardKinematics(model, data, st.q)
+        C = _spherical_couples_on_platform(indep, params, r, v, out.F_a) if friction else np.zeros((3, 3))
+        if friction:
+            assert np.abs(C).max() > 0.05  # the couples really act here
+        plat_pts, rod_pts = indep.sphere_points(r)
+        # platform + UP leg, about the UP prismatic joint's origin
+        O = data.oMi[model.getJointId("UP_prismatic")].translation.copy()
+        np.testing.assert_allclose(O, r, rtol=0, atol=1e-12)  # the joint frame is at A
+        rate, coms = _rate_of_angular_momentum_about(indep, r, v, a, ("UP_leg", "platform"), O)
+        applied = sum(np.cross(plat_pts[i] - O, out.F_a[i]) for i in range(3)) + C.sum(axis=0)
+        applied = applied + sum(np.cross(coms[k[b]] - O, indep.mass[k[b]] * g) for b in ("UP_leg", "platform"))
+        if wrench is not None:
+            applied = applied + wrench[3:] + np.cross(r - O, wrench[:3])
+        M_up = moments["UP_prismatic"]
+        scale = np.abs(M_up).max()
+        assert scale > 10.0
+        np.testing.assert_allclose(M_up + applied, rate, rtol=0, atol=1e-12 * scale)
+        # rod i, about the leg prismatic joint's origin (the sphere centre on the rod)
+        for i, n in enumerate(LEGS):
+            O = data.oMi[model.getJointId(f"{n}_prismatic")].translation.copy()
+            np.testing.assert_allclose(O, rod_pts[i], rtol=0, atol=1e-12)
+            rate, coms = _rate_of_angular_momentum_about(indep, r, v, a, (f"{n}_rod",), O)
+            applied = (np.cross(rod_pts[i] - O, -out.F_a[i]) - C[i]
+                       + np.cross(coms[k[f"{n}_rod"]] - O, params.m_l * g))
+            M_rod = moments[f"{n}_prismatic"]
+            np.testing.assert_allclose(M_rod + applied, rate, rtol=0, atol=1e-12 * max(1.0, np.abs(M_rod).max()))
+
+
+def test_spherical_friction_couples_dissipate_as_coulomb_plus_viscous(ref, indep, params, random_states):
+    """The spherical-joint couple on the platform does negative work on the platform's
+    rotation relative to the rod, with the power of Eq. (29) written out:
+    -(mu_vs sum_k R_k^2 w_k^2 + mu_cs |F_ai| sum_k R_k w_k^2 / |w|) (w: relative angular
+    velocity on the rod axes); the reference's element power of each spherical joint
+    equals it. Measured: <= 1e-15 relative difference."""
+    k = {n: j for j, n in enumerate(indep.names)}
+    Ra = np.array([params.R_ax, params.R_ay, params.R_aw])
+    for r, v, a in random_states[:3]:
+        st = ref.state(r, v, a)
+        out = ref.inverse_dynamics(st, friction=True)
+        C = _spherical_couples_on_platform(indep, params, r, v, out.F_a)
+        _, Jw, _ = indep.jacobians(r)
+        legs = indep.legs(r)
+        for i, n in enumerate(LEGS):
+            w_pr = (Jw[k["platform"]] - Jw[k[f"{n}_rod"]]) @ v  # platform relative to the rod
+            wl = legs[i][2].T @ -w_pr
+            power = -(params.mu_vs * np.sum(Ra**2 * wl**2)
+                      + params.mu_cs * np.linalg.norm(out.F_a[i]) * np.sum(Ra * wl**2) / np.linalg.norm(wl))
+            assert power < 0
+            assert C[i] @ w_pr == pytest.approx(power, rel=1e-12)
+            assert out.raw.element_power[f"{n} spherical joint"] == pytest.approx(power, rel=1e-10)

@@ -13,6 +13,7 @@ import re
 import warnings
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import urdf
@@ -87,6 +88,61 @@ def test_spherical_joint_angle_limit(params):
     assert info.value.element.startswith("L1") and "spherical" in info.value.element
     assert info.value.value == pytest.approx(math.atan(0.25 / 1.0), abs=1e-12)
     ref2.state([0.0, 0.0, 1.3], check=True)  # alpha = 0.19 < 0.2 is accepted
+
+
+BOUNDARY_POSE = np.array([0.21, -0.13, 1.36])  # asymmetric: L1 longest and most tilted, L2 shortest
+
+
+def _reference(params, **changes):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Table 3 I_u warning
+        return ReferenceModel.from_params(params.replace(**changes))
+
+
+@pytest.mark.parametrize("field, pick, step", [("l_max", np.argmax, -np.inf), ("l_min", np.argmin, np.inf)])
+def test_stroke_limits_are_inclusive_to_the_last_bit(params, ref, field, pick, step):
+    """The stroke interval of Eq. (34) is closed: with the limit set to the solved leg
+    length itself (Newton starts from the same home pose whatever the limit, so the
+    solved q is the same to the last bit) the pose is accepted; with the limit one ulp
+    inwards it is rejected, naming the leg."""
+    L = ref.state(BOUNDARY_POSE, check=False).L
+    i = int(pick(L))
+    on = _reference(params, **{field: float(L[i])})
+    np.testing.assert_array_equal(on.state(BOUNDARY_POSE).L, L)  # on the limit: accepted
+    inward = _reference(params, **{field: float(np.nextafter(L[i], step))})
+    with pytest.raises(WorkspaceError) as info:
+        inward.state(BOUNDARY_POSE)
+    assert info.value.element.startswith(f"L{i + 1}") and "stroke" in info.value.element
+    assert info.value.value == L[i]
+
+
+def test_cone_limits_are_inclusive_to_the_last_bit(params, ref, pin_tree):
+    """The universal-joint cone angle of Eq. (34) is a closed limit: the reference
+    compares cos(angle) = Z . z_cylinder (= R_cyl[2, 2], exact in floating point) with
+    cos(beta_B_max). With beta_B_max chosen so that its cosine equals the solved
+    R_cyl[2, 2] of the most tilted leg to the last bit, the pose is accepted; with the
+    next smaller angle whose cosine is larger, it is rejected."""
+    st = ref.state(BOUNDARY_POSE, check=False)
+    model, data = pin_tree
+    pin.forwardKinematics(model, data, st.q)
+    pin.updateFramePlacements(model, data)
+    cz = np.array([data.oMf[model.getFrameId(f"L{i + 1}_cylinder")].rotation[2, 2] for i in range(3)])
+    i = int(np.argmin(cz))
+    beta = math.acos(cz[i])
+    k = 0
+    while np.cos(beta) != cz[i] and k < 200:  # the float angle whose cosine is R_cyl[2, 2] exactly
+        beta = float(np.nextafter(beta, np.inf if np.cos(beta) > cz[i] else -np.inf))
+        k += 1
+    on = _reference(params, beta_B_max=beta)
+    lim = [n for n, c in enumerate(on.model.cone_limits) if c.name == f"L{i + 1} universal-joint angle beta_B"][0]
+    assert on.model.cone_cos_max[lim] == cz[i]  # precondition: the threshold is that cosine
+    on.state(BOUNDARY_POSE)  # on the limit: accepted
+    inner = beta
+    while np.cos(inner) == cz[i]:
+        inner = float(np.nextafter(inner, -np.inf))
+    with pytest.raises(WorkspaceError) as info:
+        _reference(params, beta_B_max=inner).state(BOUNDARY_POSE)
+    assert info.value.element.startswith(f"L{i + 1}") and "universal" in info.value.element
 
 
 def test_singular_and_non_assembling_poses(ref, fourbar_text, fourbar_closure, fourbar_files):

@@ -589,3 +589,112 @@ def test_models_agree_on_poses_exactly_on_a_stroke_limit(P):
                 if len(set(verdict.values())) > 1:
                     disagree.append((r.tolist(), field, source, verdict))
     assert not disagree, f"{len(disagree)} of {len(BOUNDARY_POSES) * 6} boundary cases disagree: {disagree[:3]}"
+
+
+# ============================================================================ platform + UP body, term by term
+def _up_body_equations(indep, P, r, v, a, g):
+    """Generalised forces of the platform + UP leg on q_m = (alpha, beta, l4) demanded by
+    its motion (spec-formula model): the UP universal joint at B transmits no moment
+    along X and v and the UP slide no force along e4, so with Hdot_B the rate of angular
+    momentum about B and N_g the gravity moment about B,
+    Q_m = [X . (Hdot_B - N_g), v . (Hdot_B - N_g), e4 . (m a_A + m_c a_C4 - (m + m_c) g)]."""
+    k = {n: j for j, n in enumerate(indep.names)}
+    coms, rots = indep.bodies(r)
+    ac = indep.centroid_accelerations(r, v, a)
+    aw = indep.angular_accelerations(r, v, a)
+    _, Jw, _ = indep.jacobians(r)
+    H = np.zeros(3)
+    N_g = np.zeros(3)
+    F = np.zeros(3)
+    for name in ("UP_leg", "platform"):
+        b = k[name]
+        Iw = rots[b] @ indep.inertia[b] @ rots[b].T
+        w = Jw[b] @ v
+        H += np.cross(coms[b], indep.mass[b] * ac[b]) + Iw @ aw[b] + np.cross(w, Iw @ w)
+        N_g += np.cross(coms[b], indep.mass[b] * g)
+        F += indep.mass[b] * (ac[b] - g)
+    vm = rots[k["platform"]][:, 1]
+    e4 = r / np.linalg.norm(r)
+    return np.array([H[0] - N_g[0], vm @ (H - N_g), e4 @ F]), vm, e4
+
+
+def test_platform_terms_are_the_euler_equations_of_the_up_body(P, states, wrenches, indep):
+    """M_m, Cv_m, G_m, E_m each against the UP body's equations (above), split by
+    linearity: M_m column j at rest for vdot_A = e_j without gravity, Cv_m at vdot_A = 0
+    without gravity, G_m at rest, E_m = -[X . (r_A x F_w + M_w), v . (...), e4 . F_w].
+    Measured: M_m, G_m <= 4e-16 relative; Cv_m <= 2.8e-12 N m of ~13 N m (differences in
+    the spec model's accelerations)."""
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a, wrench=wrenches)
+    g = P.g
+    z = np.zeros(3)
+    for s in range(0, len(r), 3):
+        M = np.stack([_up_body_equations(indep, P, r[s], z, np.eye(3)[j], z)[0] for j in range(3)], axis=-1)
+        assert rel(x.M_m[s], M) < 1e-12
+        C, vm, e4 = _up_body_equations(indep, P, r[s], v[s], z, z)
+        np.testing.assert_allclose(x.Cv_m[s], C, rtol=0, atol=1e-12 * max(1.0, np.abs(C).max()))
+        G = _up_body_equations(indep, P, r[s], z, z, g)[0]
+        assert rel(x.G_m[s], G) < 1e-12
+        Fw, Mw = wrenches[s, :3], wrenches[s, 3:]
+        N = np.cross(r[s], Fw) + Mw
+        assert rel(x.E_m[s], -np.array([N[0], vm @ N, e4 @ Fw])) < 1e-12
+
+
+def test_platform_moment_arms_are_the_derivatives_of_the_joint_points(P, states):
+    """P_i^T = dA_i/dq_m, q_m = (alpha, beta, l4), r_A = l4 Rx(alpha) Ry(beta) e_z: central
+    differences of the explicit position map; and S = (J G_m)^T with G_m = dr_A/dq_m
+    (column i of S = P_i e_i). Tolerance 1e-9 relative (central differences, h = 1e-6)."""
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a)
+    q_m = x.q[:, :3]
+    h = 1e-6
+
+    def points(q):
+        R = geometry.rot_x(q[:, 0]) @ geometry.rot_y(q[:, 1])
+        rA = q[:, 2, None] * R[..., 2]
+        return geometry.pose(P, rA, check_workspace=False).A_pts, rA
+
+    dA = np.zeros((len(r), 3, 3, 3))  # (state, leg, component, q_m coordinate)
+    dr = np.zeros((len(r), 3, 3))
+    for c in range(3):
+        dq = np.zeros(3)
+        dq[c] = h
+        (Ap, rp), (Am, rm) = points(q_m + dq), points(q_m - dq)
+        dA[..., c] = (Ap - Am) / (2 * h)
+        dr[..., c] = (rp - rm) / (2 * h)
+    assert rel(np.swapaxes(x.P, -1, -2), dA) < 1e-9
+    assert rel(x.S, np.swapaxes(x.J @ dr, -1, -2)) < 1e-9
+
+
+def test_friction_elements_are_eqs_28_to_30(P, states, indep):
+    """M_fb (U joints, Eq. 28), M_fa (spherical couple on the rod, Eq. 29, "relative"
+    convention), F_fs (ball screw, Eq. 30) written out from the joint rates of the spec
+    model and the reaction norms of the returned result; the platform term tau_fm =
+    -[X . sum(-M_fa), v . sum(-M_fa), 0]; friction_power = sum of the element powers."""
+    r, v, a = states
+    x = evaluate_exact(P, r, v, a, friction=True)
+    k = {n: j for j, n in enumerate(indep.names)}
+    Rb = np.array([P.R_bx, P.R_by])
+    Ra = np.array([P.R_ax, P.R_ay, P.R_aw])
+    for s in range(0, len(r), 2):
+        _, Jw, Jl = indep.jacobians(r[s])
+        legs = indep.legs(r[s])
+        power = 0.0
+        for i, n in enumerate(("L1", "L2", "L3")):
+            Ri = legs[i][2]
+            w_leg = Jw[k[f"{n}_cylinder"]] @ v[s]
+            rates = np.array([indep.x_axes[i] @ w_leg, Ri[:, 1] @ w_leg])
+            nb, na, nn = (np.linalg.norm(f[s, i]) for f in (x.F_b, x.F_a, x.F_n))
+            M_b = Rb * (P.mu_vh * Rb * rates + P.mu_ch * nb * rates / np.linalg.norm(rates))
+            np.testing.assert_allclose(x.M_fb[s, i], M_b, rtol=1e-10, atol=1e-14)
+            w_rel = (Jw[k[f"{n}_rod"]] - Jw[k["platform"]]) @ v[s]
+            wl = Ri.T @ w_rel
+            C_rod = -Ri @ (Ra * (P.mu_vs * Ra * wl + P.mu_cs * na * wl / np.linalg.norm(wl)))
+            np.testing.assert_allclose(x.M_fa[s, i], C_rod, rtol=1e-10, atol=1e-14)
+            ld = Jl[i] @ v[s]
+            assert x.F_fs[s, i] == pytest.approx(P.mu_vb * ld + P.mu_cb * nn * np.sign(ld), rel=1e-10)
+            power += -M_b @ rates + C_rod @ w_rel - x.F_fs[s, i] * ld
+        Cp = -x.M_fa[s].sum(axis=0)  # couples on the platform
+        vm = x.R[s][:, 1]
+        np.testing.assert_allclose(x.tau_fm[s], -np.array([Cp[0], vm @ Cp, 0.0]), rtol=0, atol=1e-12)
+        assert x.friction_power[s] == pytest.approx(power, rel=1e-9)

@@ -428,3 +428,23 @@ def test_spherical_friction_couples_dissipate_as_coulomb_plus_viscous(ref, indep
             assert power < 0
             assert C[i] @ w_pr == pytest.approx(power, rel=1e-12)
             assert out.raw.element_power[f"{n} spherical joint"] == pytest.approx(power, rel=1e-10)
+
+
+def test_coupling_index_is_eq33_written_out(ref, random_states):
+    """lambda_i = sum_{k != i} |M_CI(i,k)| / (2 |M_CI(i,i)|), MCI_i = ln(lambda_i + 1) (Eq. 33)
+    on a matrix with numbers chosen by hand (negative entries included), batched, and on
+    the reduced terms of a state."""
+    from pinmodel import coupling_index
+
+    M = np.array([[2.0, -0.5, 0.3], [-0.5, -1.0, 0.1], [0.3, 0.1, 4.0]])
+    lam, mci = coupling_index(M)
+    want = np.array([0.8 / 4.0, 0.6 / 2.0, 0.4 / 8.0])
+    np.testing.assert_allclose(lam, want, rtol=1e-15)
+    np.testing.assert_allclose(mci, np.log(1.0 + want), rtol=1e-15)
+    lam2, _ = coupling_index(np.stack([M, 2.0 * M.T]))
+    np.testing.assert_allclose(lam2, [want, want], rtol=1e-15)  # scale-free, per matrix
+    red = ref.reduced(ref.state(*random_states[0]))
+    A = np.abs(red.M_CI)
+    want = np.array([(A[i].sum() - A[i, i]) / (2 * A[i, i]) for i in range(3)])
+    np.testing.assert_allclose(red.lam, want, rtol=1e-14)
+    np.testing.assert_allclose(red.MCI, np.log1p(want), rtol=1e-14)

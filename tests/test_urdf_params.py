@@ -112,3 +112,15 @@ def test_frozen():
     with pytest.raises(AttributeError):
         p.a = 1.0  # type: ignore[misc]
     assert isinstance(p, MechanismParams)
+
+
+def test_stroke_interval_must_be_nonempty():
+    """0 < l_min < l_max: an empty stroke (l_min = l_max) is rejected naming both limits;
+    the narrowest non-empty one is accepted."""
+    p = default_params()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(ParameterError, match="l_min .* l_max"):
+            p.replace(l_min=p.l_max)
+        q = p.replace(l_min=float(np.nextafter(p.l_max, 0.0)))
+    assert q.l_min < q.l_max

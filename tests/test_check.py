@@ -56,3 +56,28 @@ def test_verdicts_with_friction(run):
     assert "rank" in by[("tau", "published")]["note"]
     # and its printed cylinder-centroid Jacobian has the wrong sign: error 2 relative
     assert by[("J_Cui", "published")]["max_rel_err"] == pytest.approx(2.0, rel=0.05)
+
+
+def test_exit_code_1_when_the_exact_variant_disagrees(tmp_path, monkeypatch, capsys):
+    """The exit code is the exact variant's verdict: with its driving forces off by one
+    part in 1e6 (a fault the registry flags at rtol 1e-9), check still writes the report
+    but exits 1 and names the term."""
+    import compare.check as check
+
+    real = check.evaluate_batch
+
+    def broken(name, *args, **kwargs):
+        b = real(name, *args, **kwargs)
+        if name == "exact":
+            b.values = dict(b.values, F=b.values["F"] * (1 + 1e-6))
+        return b
+
+    monkeypatch.setattr(check, "evaluate_batch", broken)
+    out = tmp_path / "report"
+    code = main(["check", "--out", str(out), "--json", str(out / "c.json"), "--samples", "10", "--random", "2",
+                 "--grid-step", "0.2", "--no-progress"])
+    assert code == 1
+    doc = json.loads((out / "c.json").read_text())
+    bad = [t["term"] for t in doc["terms"] if t["variant"] == "exact" and t["verdict"] != "agrees"]
+    assert bad == ["tau"]
+    assert doc["summary"]["exact"]["differs"] == 1

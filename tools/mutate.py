@@ -14,6 +14,7 @@ Usage (from the repository root, in the project's venv)::
     python tools/mutate.py --only 3,7-9      # a selection
     python tools/mutate.py --out mut.jsonl   # also record each result as a JSON line
     python tools/mutate.py --out mut.jsonl --resume   # skip those already recorded
+    python tools/mutate.py --report mut.jsonl # markdown table of a recorded run (docs/testing.md)
 
 Not part of CI (too slow). The last score is in ``docs/testing.md``.
 
@@ -288,6 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="with --out: skip mutations already in FILE, append")
     p.add_argument("--no-baseline", action="store_true", help="skip the run of the unmutated suite")
     p.add_argument("--no-sanity", action="store_true", help="skip the import check and the sanity mutation")
+    p.add_argument("--report", metavar="FILE", help="print a recorded run (--out FILE) as a markdown table and exit")
     p.add_argument("--tests", nargs="+", metavar="NODE",
                    help="run only these test files / node ids instead of the whole suite (e.g. to check that "
                         "a new test kills a mutation); the score is then not the suite's")
@@ -298,9 +300,34 @@ def _print(msg: str) -> None:
     print(msg, flush=True)
 
 
+def report(path: Path) -> str:
+    """Markdown summary of a recorded run: score, date, one row per mutation."""
+    recs = {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.strip():
+            rec = json.loads(line)
+            recs[rec["index"]] = rec
+    rows = [recs[k] for k in sorted(recs)]
+    caught = [r for r in rows if r["status"] in ("caught", "timeout")]
+    own = sum(bool(r.get("own")) for r in caught)
+    dates = sorted({r.get("date", "?") for r in rows})
+    out = [f"Score: **{len(caught)}/{len(rows)} caught = {100.0 * len(caught) / len(rows):.1f} %** "
+           f"({', '.join(dates)}); {own} of the caught by a test of the mutated module's own package.", "",
+           "| # | file | mutation | result | first failing test |", "|---|---|---|---|---|"]
+    for r in rows:
+        test = r["catching_test"].replace("tests/", "").replace("|", "\\|") if r["status"] != "survived" else "-"
+        mark = {"caught": "caught" + (" (own)" if r.get("own") else ""), "survived": "**survived**"}.get(
+            r["status"], r["status"])
+        out.append(f"| {r['index']} | `{r['file']}` | {r['description']} | {mark} | `{test}` |")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.report:
+        _print(report(Path(args.report)))
+        return 0
     problems = validate(MUTATIONS)
     if problems:
         print("tools/mutations.py is stale (fix the snippets):\n  " + "\n  ".join(problems), file=sys.stderr)

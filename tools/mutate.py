@@ -22,8 +22,17 @@ How the scratch copy is made sure to be the code under test: the venv has an edi
 install of the working tree, so before the mutations the runner (1) checks in a scratch
 copy that ``urdf``, ``pinmodel``, ``explicit`` and ``compare`` import from the copy with
 ``PYTHONPATH`` set to it, and (2) applies a sanity mutation that breaks an import and
-requires the suite to fail. Test files run unit-level first and end-to-end last
-(``END_TO_END``), so the reported catching test is the most specific one.
+requires the suite to fail. Test files run in this order: those of the mutated module's
+own package (``tests/test_<package>_*.py``, and ``tests/test_<module>.py`` for ``compare``),
+the other module-mirroring ones in data-flow order, the end-to-end ones (``END_TO_END``)
+last; so the reported catching test is the most specific one, and ``own`` says whether
+the module's own tests catch the fault by themselves.
+
+The scratch copy holds the files git knows (tracked, and untracked ones that are not
+ignored), or without git everything but ``IGNORE``; it lives in a new temporary
+directory that is removed afterwards, also when interrupted (Ctrl-C or SIGTERM kill the
+running suites, which run in their own process groups; with ``--out`` every finished
+result is already on disk and ``--resume`` continues).
 
 Exit codes: 0 every mutation caught, 1 some survived, 2 bad arguments or a stale
 mutation list (an ``old`` snippet not found exactly once), 130 interrupted.
@@ -123,11 +132,26 @@ def parse_selection(spec: str, n: int) -> list[int]:
 
 
 # ------------------------------------------------------------------ scratch copies
+def _git_files(root: Path) -> list[str] | None:
+    try:
+        out = subprocess.run(["git", "-C", str(root), "ls-files", "-co", "--exclude-standard", "-z"],
+                             capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return [f for f in out.decode().split("\0") if f and (root / f).is_file()]
+
+
 def scratch_copy(root: Path = ROOT) -> Path:
     """A fresh copy of the repository (without venv, git, caches) in a new temp dir."""
     tmp = Path(tempfile.mkdtemp(prefix="pkm-xval-mut-"))
     dest = tmp / "repo"
-    shutil.copytree(root, dest, ignore=shutil.ignore_patterns(*IGNORE))
+    files = _git_files(root)
+    if files is None:
+        shutil.copytree(root, dest, ignore=shutil.ignore_patterns(*IGNORE))
+        return dest
+    for f in files:
+        (dest / f).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(root / f, dest / f)
     return dest
 
 
@@ -186,6 +210,9 @@ def _run(cmd, cwd: Path, timeout: float) -> tuple[int | None, str]:
         _kill(proc)
         out, _ = proc.communicate()
         return None, out
+    except BaseException:  # interrupted: the child runs in its own session and would outlive us
+        _kill(proc)
+        raise
     finally:
         with _lock:
             _running.pop(proc.pid, None)
@@ -278,9 +305,14 @@ def baseline(timeout: float, tests=None) -> tuple[bool, str, float]:
 
 
 # ------------------------------------------------------------------ CLI
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (not the usage block)
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="tools/mutate.py", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = _Parser(prog="tools/mutate.py", description=__doc__.split("\n\n")[0],
+                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--list", action="store_true", help="print the numbered mutations and exit")
     p.add_argument("--only", metavar="N[,M-K]", help="run only these mutations (1-based, ranges allowed)")
     p.add_argument("--jobs", type=int, default=1, help="mutations run in parallel (default 1; 2 cores, shared)")
@@ -322,11 +354,27 @@ def report(path: Path) -> str:
     return "\n".join(out)
 
 
+def _on_signal(signum, frame):
+    # first Ctrl-C / SIGTERM: unwind (kill the running suites, remove the scratch copies);
+    # further ones are ignored so that the cleanup is not cut short
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _on_signal)
+        signal.signal(signal.SIGTERM, _on_signal)
     if args.report:
-        _print(report(Path(args.report)))
+        try:
+            _print(report(Path(args.report)))
+        except (OSError, ValueError, KeyError) as exc:
+            print(f"--report {args.report}: cannot read a recorded run ({type(exc).__name__}: {exc})",
+                  file=sys.stderr)
+            return 2
         return 0
     problems = validate(MUTATIONS)
     if problems:
@@ -339,6 +387,8 @@ def main(argv=None) -> int:
         return 0
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: must be >= 1")
+    if not args.timeout > 0:
+        parser.error(f"--timeout {args.timeout}: must be > 0 s")
     try:
         selected = parse_selection(args.only, len(MUTATIONS)) if args.only else list(range(1, len(MUTATIONS) + 1))
     except ValueError as exc:
@@ -356,6 +406,7 @@ def main(argv=None) -> int:
                     rec = json.loads(line)
                     done[rec["index"]] = rec
     todo = [k for k in selected if k not in done]
+    pool = ThreadPoolExecutor(max_workers=args.jobs)
     try:
         if not args.no_sanity:
             _print("sanity: scratch copy imports and a breaking mutation ...")
@@ -369,7 +420,7 @@ def main(argv=None) -> int:
                 return 2
         results = [Result(**{k: v for k, v in done[k].items() if k in Result.__dataclass_fields__})
                    for k in selected if k in done]
-        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        try:
             futs = {pool.submit(run_one, k, MUTATIONS[k - 1], args.timeout, args.tests): k for k in todo}
             for fut in as_completed(futs):
                 r = fut.result()
@@ -379,10 +430,13 @@ def main(argv=None) -> int:
                 if out_path is not None:
                     with out_path.open("a", encoding="utf-8") as fh:
                         fh.write(json.dumps(asdict(r) | {"date": date.today().isoformat()}) + "\n")
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)  # on Ctrl-C: no new mutation starts
     except KeyboardInterrupt:
         with _lock:
             for proc in list(_running.values()):
                 _kill(proc)
+        pool.shutdown(wait=True)  # the workers remove their scratch copies once their suite is dead
         print("interrupted" + (f"; finished results are in {out_path}" if out_path else ""), file=sys.stderr)
         return 130
     except RuntimeError as exc:

@@ -448,3 +448,22 @@ def test_coupling_index_is_eq33_written_out(ref, random_states):
     want = np.array([(A[i].sum() - A[i, i]) / (2 * A[i, i]) for i in range(3)])
     np.testing.assert_allclose(red.lam, want, rtol=1e-14)
     np.testing.assert_allclose(red.MCI, np.log1p(want), rtol=1e-14)
+
+
+def test_reduced_velocity_and_gravity_terms_by_lagrange(ref, indep, random_states, traj):
+    """ReducedTerms.g = dV/dr_A and h = d/dt(dT/dv) - dT/dr at vdot_A = 0 (the velocity
+    products of the Lagrange equations in r_A), T and V of the spec model; and the
+    reduced form reproduces the driving forces: J^T F = M_red a + h + g. Measured:
+    g <= 3.5e-16, h <= 4.4e-14 relative to max |g| (h is 0.8-13 % of it here)."""
+    for r, v, a in random_states[:3] + [traj(2.9)]:
+        st = ref.state(r, v, a)
+        red = ref.reduced(st)
+        Jc, _, _ = indep.jacobians(r)
+        dV = -np.einsum("b,bij,i->j", indep.mass, Jc, indep.g)
+        scale = np.abs(dV).max()
+        np.testing.assert_allclose(red.g, dV, rtol=0, atol=1e-12 * scale)
+        h = _lagrange_lhs(indep, r, v, 0 * a) - dV
+        assert np.abs(h).max() > 1e-3 * scale  # the velocity terms are not negligible here
+        np.testing.assert_allclose(red.h, h, rtol=0, atol=1e-10 * scale)
+        JtF = red.J.T @ ref.inverse_dynamics(st).F
+        np.testing.assert_allclose(red.M_red @ a + red.h + red.g, JtF, rtol=0, atol=1e-10 * np.abs(JtF).max())

@@ -226,16 +226,20 @@ def _kill(proc: subprocess.Popen) -> None:
 
 
 def pytest_cmd(dest: Path, tests=None, mutated: str | None = None) -> list[str]:
-    return [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-            *(tests or test_files(dest, mutated))]
+    return [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *(tests or test_files(dest, mutated))]
 
 
 def first_failure(output: str) -> str:
-    for line in output.splitlines():
-        mt = FAIL_LINE.match(line)
-        if mt:
-            return mt.group(2)
-    return ""
+    """The first failing test of the summary; a collection error only if no test failed."""
+    found = [mt.groups() for mt in map(FAIL_LINE.match, output.splitlines()) if mt]
+    tests = [name for kind, name in found if "::" in name]
+    if tests:
+        return tests[0]
+    return f"{found[0][1]} (collection error)" if found else ""
+
+
+def collection_errors(output: str) -> list[str]:
+    return [mt.group(2) for mt in map(FAIL_LINE.match, output.splitlines()) if mt and "::" not in mt.group(2)]
 
 
 def check_imports(dest: Path) -> None:
@@ -273,7 +277,20 @@ def run_one(index: int, m: M, timeout: float, tests=None) -> Result:
     dest = scratch_copy()
     try:
         apply(m, dest)
-        rc, out = _run(pytest_cmd(dest, tests, m.file), dest, timeout)
+        cmd = pytest_cmd(dest, tests, m.file)
+        rc, out = _run(cmd, dest, timeout)
+        broken: list[str] = []
+        rc2, out2 = rc, out
+        # a test module failed to import (pytest -x stops at the first): which test catches the
+        # fault among the others? The verdict (caught) stands either way.
+        while rc2 in (1, 2) and "::" not in first_failure(out2) and len(broken) < 40:
+            new = [f for f in collection_errors(out2) if f not in broken]
+            if not new:
+                break
+            broken += new
+            rc2, out2 = _run([c for c in cmd if c not in broken], dest, timeout)  # (--ignore skips no argument)
+        if broken and rc2 == 1:
+            out = out2 + f"\n(after collection errors in {', '.join(broken)})"
     finally:
         remove_scratch(dest)
     dt = time.perf_counter() - t0
@@ -283,8 +300,10 @@ def run_one(index: int, m: M, timeout: float, tests=None) -> Result:
         return Result(index, m.description, m.file, "survived", "", dt)
     if rc in (1, 2):  # test failures, or collection / import errors (interrupted session)
         first = first_failure(out)
-        own = bool(first) and Path(first.split("::")[0]).name in own_tests(
+        own = "::" in first and Path(first.split("::")[0]).name in own_tests(
             [Path(f).name for f in test_files(ROOT)], m.file)
+        if "(after collection errors" in out:
+            first += " (others fail to import)"
         return Result(index, m.description, m.file, "caught", first or _tail(out), dt, own)
     return Result(index, m.description, m.file, "error", f"pytest exit {rc}: {_tail(out)}", dt)
 

@@ -67,13 +67,17 @@ def states(P):
     """22 states: 12 random workspace poses (random v_A, vdot_A) + 10 on the Eq. 31 circle."""
     rng = np.random.default_rng(31)
     rs = []
-    while len(rs) < 12:
+    for _ in range(2000):  # bounded: a broken workspace check must fail here, not spin
         r = np.array([rng.uniform(-0.35, 0.35), rng.uniform(-0.35, 0.35), rng.uniform(1.1, 1.5)])
         try:
             geometry.pose(P, r[None], check_workspace=True)
         except WorkspaceError:
             continue
         rs.append(r)
+        if len(rs) == 12:
+            break
+    else:
+        pytest.fail(f"only {len(rs)} of 12 random poses in the box lie in the workspace (Eq. 34)")
     r1 = np.array(rs)
     v1 = rng.normal(0.0, 0.3, (12, 3))
     a1 = rng.normal(0.0, 1.0, (12, 3))

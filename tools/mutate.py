@@ -67,7 +67,8 @@ END_TO_END = ("test_studies.py", "test_claims.py", "test_sensitivity.py", "test_
               "test_check.py")
 IGNORE = (".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", ".ruff_cache", "build", "out",
           "report", "*.tmp")
-DEFAULT_TIMEOUT = 1800.0  # s per mutation (the unmutated suite takes ~150 s on the shared machine)
+DEFAULT_TIMEOUT = 1800.0  # s per mutation (the unmutated suite takes 45-150 s on the shared machine)
+DIAGNOSTIC_TIMEOUT = 240.0  # s: re-runs that only look for the catching test after a collection error
 FAIL_LINE = re.compile(r"^(FAILED|ERROR) (\S+)")
 
 
@@ -288,7 +289,8 @@ def run_one(index: int, m: M, timeout: float, tests=None) -> Result:
             if not new:
                 break
             broken += new
-            rc2, out2 = _run([c for c in cmd if c not in broken], dest, timeout)  # (--ignore skips no argument)
+            # diagnostic only, so a short budget: a mutated model can make a sampling loop spin
+            rc2, out2 = _run([c for c in cmd if c not in broken], dest, min(timeout, DIAGNOSTIC_TIMEOUT))
         if broken and rc2 == 1:
             out = out2 + f"\n(after collection errors in {', '.join(broken)})"
     finally:

@@ -544,8 +544,10 @@ def _accepts(fn, p, r) -> bool:
 def test_both_entry_points_accept_a_pose_exactly_on_a_limit(P, field, key, pick, inward):
     """Closed limits (Eq. 34) in evaluate_exact and in the fast path: the limit set to the
     pose's own value (leg length from the explicit position map; it is the same to the
-    last bit in both entry points at this pose) is accepted; moved 1e-12 inwards (m or
-    rad) it is rejected by both, naming the leg."""
+    last bit in both entry points at this pose) is accepted; moved twice the workspace
+    rule's LIMIT_TOL inwards (m or rad) it is rejected by both, naming the leg."""
+    from urdf.workspace import LIMIT_TOL
+
     z = np.zeros_like(BOUNDARY_POSE)
     vals = geometry.workspace_values(P, geometry.pose(P, BOUNDARY_POSE, check_workspace=False))[key][0]
     i = int(pick(vals))
@@ -553,22 +555,20 @@ def test_both_entry_points_accept_a_pose_exactly_on_a_limit(P, field, key, pick,
         assert exact_forces(P, BOUNDARY_POSE, z, z, check_workspace=False).L[0, i] == vals[i]
     on = _replace(P, **{field: float(vals[i])})
     assert _accepts(evaluate_exact, on, BOUNDARY_POSE) and _accepts(exact_forces, on, BOUNDARY_POSE)
-    beyond = _replace(P, **{field: float(vals[i] + 1e-12 * (-1 if inward < 0 else 1))})
+    beyond = _replace(P, **{field: float(vals[i] + 2 * LIMIT_TOL * (-1 if inward < 0 else 1))})
     for fn in (evaluate_exact, exact_forces):
         with pytest.raises(WorkspaceError) as ei:
             fn(beyond, BOUNDARY_POSE, z, z)
         assert ei.value.element == geometry.LEG_NAMES[i]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8: boundary rule (the models round the limited quantities "
-                                       "differently, so they disagree on poses exactly on a limit)")
 def test_models_agree_on_poses_exactly_on_a_stroke_limit(P):
     """The documented contract: one inclusive workspace rule in every model. Each pose
     is put exactly on l_max (then l_min) as computed by one of the three evaluators
     (explicit position map, fast path, Pinocchio reference); all three must give the
-    same verdict there. Measured on main: 11 of the 36 cases disagree, all where the
-    bound is the reference's Newton leg length, which differs from the closed form by a
-    few ulps (up to 1e-14 m)."""
+    same verdict there. Before the one workspace rule (urdf/workspace.py), 11 of the 36
+    cases disagreed, all where the bound is the reference's Newton leg length, which
+    differs from the closed form by a few ulps (up to 1e-14 m)."""
     import pinmodel
 
     ref = pinmodel.ReferenceModel.from_params(P)

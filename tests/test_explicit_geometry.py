@@ -204,13 +204,20 @@ def _on_limit(field, key, pick, r=BOUNDARY_POSE):
 
 @pytest.mark.parametrize(("field", "key", "pick", "side"), BOUNDARIES, ids=[b[0] for b in BOUNDARIES])
 def test_limits_are_inclusive_to_the_last_bit(field, key, pick, side):
-    """Eq. (34) limits are closed intervals: a pose whose leg length (or joint angle)
-    equals the limit exactly is accepted; the same pose with the limit moved one ulp
-    inwards is rejected, naming the leg and the limit."""
+    """Eq. (34) limits are closed intervals widened by the workspace rule's LIMIT_TOL
+    (urdf/workspace.py): a pose whose leg length (or joint angle) equals the limit exactly
+    is accepted, and so is one inside the tolerance; the same pose with the limit moved
+    twice the tolerance inwards is rejected, naming the leg and the limit."""
+    from urdf.workspace import LIMIT_TOL
+
     p_on, i, value = _on_limit(field, key, pick)
     assert getattr(p_on, field) == value
     pose(p_on, BOUNDARY_POSE)  # exactly on the limit: inside
-    inward = np.nextafter(value, -np.inf if side == "upper" else np.inf)
+    sign = -1.0 if side == "upper" else 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pose(P.replace(**{field: float(value + 0.5 * sign * LIMIT_TOL)}), BOUNDARY_POSE)  # within the tolerance
+    inward = value + 2.0 * sign * LIMIT_TOL
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p_in = P.replace(**{field: float(inward)})

@@ -103,13 +103,16 @@ def _reference(params, **changes):
 def test_stroke_limits_are_inclusive_to_the_last_bit(params, ref, field, pick, step):
     """The stroke interval of Eq. (34) is closed: with the limit set to the solved leg
     length itself (Newton starts from the same home pose whatever the limit, so the
-    solved q is the same to the last bit) the pose is accepted; with the limit one ulp
-    inwards it is rejected, naming the leg."""
+    solved q is the same to the last bit) the pose is accepted; with the limit moved
+    twice the workspace rule's LIMIT_TOL (urdf/workspace.py) inwards it is rejected,
+    naming the leg."""
+    from urdf.workspace import LIMIT_TOL
+
     L = ref.state(BOUNDARY_POSE, check=False).L
     i = int(pick(L))
     on = _reference(params, **{field: float(L[i])})
     np.testing.assert_array_equal(on.state(BOUNDARY_POSE).L, L)  # on the limit: accepted
-    inward = _reference(params, **{field: float(np.nextafter(L[i], step))})
+    inward = _reference(params, **{field: float(L[i] + 2 * LIMIT_TOL * np.sign(step))})
     with pytest.raises(WorkspaceError) as info:
         inward.state(BOUNDARY_POSE)
     assert info.value.element.startswith(f"L{i + 1}") and "stroke" in info.value.element
@@ -121,7 +124,9 @@ def test_cone_limits_are_inclusive_to_the_last_bit(params, ref, pin_tree):
     compares cos(angle) = Z . z_cylinder (= R_cyl[2, 2], exact in floating point) with
     cos(beta_B_max). With beta_B_max chosen so that its cosine equals the solved
     R_cyl[2, 2] of the most tilted leg to the last bit, the pose is accepted; with the
-    next smaller angle whose cosine is larger, it is rejected."""
+    limit twice the workspace rule's LIMIT_TOL smaller, it is rejected."""
+    from urdf.workspace import LIMIT_TOL
+
     st = ref.state(BOUNDARY_POSE, check=False)
     model, data = pin_tree
     pin.forwardKinematics(model, data, st.q)
@@ -134,12 +139,8 @@ def test_cone_limits_are_inclusive_to_the_last_bit(params, ref, pin_tree):
         beta = float(np.nextafter(beta, np.inf if np.cos(beta) > cz[i] else -np.inf))
         k += 1
     on = _reference(params, beta_B_max=beta)
-    lim = [n for n, c in enumerate(on.model.cone_limits) if c.name == f"L{i + 1} universal-joint angle beta_B"][0]
-    assert on.model.cone_cos_max[lim] == cz[i]  # precondition: the threshold is that cosine
     on.state(BOUNDARY_POSE)  # on the limit: accepted
-    inner = beta
-    while np.cos(inner) == cz[i]:
-        inner = float(np.nextafter(inner, -np.inf))
+    inner = beta - 2 * LIMIT_TOL
     with pytest.raises(WorkspaceError) as info:
         _reference(params, beta_B_max=inner).state(BOUNDARY_POSE)
     assert info.value.element.startswith(f"L{i + 1}") and "universal" in info.value.element

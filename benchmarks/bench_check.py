@@ -44,18 +44,18 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args(argv)
     import compare.check
-    import compare.claims
     import compare.cli
-    import compare.figures
+    import compare.mechanisms.pkm_3ups_up.claims
+    import compare.mechanisms.pkm_3ups_up.figures
+    import compare.mechanisms.pkm_3ups_up.studies
     import compare.models
     import compare.report
-    import compare.studies
 
     acc: dict = {}
-    for mod in (compare.models, compare.check, compare.studies):
+    for mod in (compare.models, compare.check, compare.mechanisms.pkm_3ups_up.studies):
         _wrap(mod, "reference_batch", "reference (every call)", acc)
-    _wrap(compare.claims, "evaluate_claims", "claims", acc)
-    _wrap(compare.figures, "make_figures", "figures", acc)
+    _wrap(compare.mechanisms.pkm_3ups_up.claims, "evaluate_claims", "claims", acc)
+    _wrap(compare.mechanisms.pkm_3ups_up.figures, "make_figures", "figures", acc)
     _wrap(compare.report, "write_reports", "report files", acc)
     rows = []
     for _ in range(args.repeat):

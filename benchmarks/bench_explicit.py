@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from explicit.exact import evaluate_exact, exact_forces
-from explicit.published import evaluate_published
-from urdf.params import default_params
+from explicit.pkm_3ups_up.exact import evaluate_exact, exact_forces
+from explicit.pkm_3ups_up.published import evaluate_published
+from urdf.pkm_3ups_up.params import default_params
 
 
 def main(argv=None) -> int:

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from compare.studies import circle_states
+from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from pinmodel import ReferenceModel
 
 

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from compare.stewart_studies import random_states, trajectory_states
+from compare.mechanisms.stewart.studies import random_states, trajectory_states
 from explicit.stewart import evaluate_exact, evaluate_massless_legs
 from pinmodel.stewart import StewartReference
 from urdf.stewart import default_stewart_params

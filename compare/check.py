@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from compare.models import evaluate_batch, reference_batch
 from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
-from compare.studies import circle_states
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
 MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
@@ -43,7 +43,7 @@ def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np
     """Random poses inside the workspace (Eq. 34) with velocities up to 0.5 m/s and
     accelerations up to 2 m/s^2 per component: states with vertical motion, which the
     planar circle never exercises."""
-    from explicit.geometry import pose
+    from explicit.pkm_3ups_up.geometry import pose
     from urdf.errors import PoseError, WorkspaceError
 
     rng = np.random.default_rng(seed)
@@ -120,10 +120,10 @@ def _root_causes(terms: list[dict]) -> dict:
 def _fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
     """Driving forces on the circle for Fig. 7, friction on as in the paper's ADAMS run:
     the reference, the exact variant, and the printed model with only the projection of
-    Eq. 25 repaired (``explicit.exact.paper_form``; it has no friction terms, so that curve
+    Eq. 25 repaired (``explicit.pkm_3ups_up.exact.paper_form``; it has no friction terms, so that curve
     is frictionless). ``summary`` holds the errors for the JSON document."""
     from compare.models import exact_batch
-    from explicit.exact import CORRECTIONS, paper_form
+    from explicit.pkm_3ups_up.exact import CORRECTIONS, paper_form
 
     F_ref = np.asarray(ref_friction["F"])
     F_exact = exact_batch(params, r, v, a, friction=True)["F"]
@@ -148,8 +148,8 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
         studies: bool = True, grid_step: float = 0.05) -> dict:
     """Run the whole check and return the JSON document (see the README's schema)."""
-    from compare.attribution import ablations, attribute_forces, attribute_mci
-    from compare.structure import inertia_findings, published_structure
+    from compare.mechanisms.pkm_3ups_up.attribution import ablations, attribute_forces, attribute_mci
+    from compare.mechanisms.pkm_3ups_up.structure import inertia_findings, published_structure
     from pinmodel import ReferenceModel
 
     t_start = time.perf_counter()
@@ -186,18 +186,18 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         figures: list[Path] = []
         doc["claims"] = []
         if studies:
-            from compare.claims import evaluate_claims
-            from compare.studies import run_studies, study_size
+            from compare.mechanisms.pkm_3ups_up.claims import evaluate_claims
+            from compare.mechanisms.pkm_3ups_up.studies import run_studies, study_size
 
             total = study_size(params, n_circle=samples, grid_step=grid_step)
             st = run_studies(params, ref, n_circle=samples, friction=friction, grid_step=grid_step,
                              progress=task("studies (circle, lines, planes)", total))
             doc["claims"] = [c.to_dict() for c in evaluate_claims(st)]
-            from compare.figures import figure_facts
+            from compare.mechanisms.pkm_3ups_up.figures import figure_facts
 
             doc["figure_facts"] = figure_facts(st) | {"fig7": fig7["summary"]}
             if out_dir is not None:
-                from compare.figures import make_figures
+                from compare.mechanisms.pkm_3ups_up.figures import make_figures
 
                 figures = make_figures(st, out_dir, forces=fig7)
     doc["parameters"] = params.to_dict()

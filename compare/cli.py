@@ -30,7 +30,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _load_params(path: str | None):
-    from urdf.params import default_params, load_params
+    from urdf.pkm_3ups_up.params import default_params, load_params
 
     if path is None:
         return default_params()

@@ -4,7 +4,7 @@ Every row is one state (r_A, v_A, vdot_A) of the platform point A in the base fr
 {B} (SI units) with the exact reference outputs of :class:`pinmodel.ReferenceModel`
 (leg kinematics, driving forces, joint-space inertia M_CI, coupling index MCI and
 the joint reaction forces) and, on request, the same outputs of the explicit models
-(``explicit.exact``, ``explicit.published``, through :func:`compare.models.evaluate_batch`).
+(``explicit.pkm_3ups_up.exact``, ``explicit.pkm_3ups_up.published``, through :func:`compare.models.evaluate_batch`).
 Column list, units, metadata and the checksum definition: ``docs/datasets.md`` (and
 :data:`COLUMN_DOCS`).
 
@@ -12,7 +12,7 @@ Sampling (exactly one of):
 
 - ``--trajectory circle``: Eq. (31), X = 0.3 cos(0.4 pi t), Y = 0.3 sin(0.4 pi t),
   Z = 1.3 m, ``--samples N`` instants t_k = 5 k / N s (k = 0..N-1, one period, 5 s
-  excluded), v and a analytic (:func:`compare.studies.circle_states`).
+  excluded), v and a analytic (:func:`compare.mechanisms.pkm_3ups_up.studies.circle_states`).
 - ``--grid``: points of the planes ``--planes`` (default Z = 1.3 m) or of the 3-D box
   (``--z-step``), X/Y (and Z) from ``--box`` with spacing ``--step``; poses that
   violate Eq. (34) (or cannot be assembled) are skipped. v = a = 0 unless
@@ -59,10 +59,10 @@ from typing import Any
 import numpy as np
 
 from compare.inputs import metres_hint, plane_hint
+from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
 from compare.models import evaluate_batch
-from compare.studies import CIRCLE_Z, circle_states
 from urdf.errors import PkmXvalError, PoseError
-from urdf.params import MechanismParams, default_params, load_params
+from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
 FORMAT = "pkm-xval-dataset/1"
 CHECKSUM_ALGORITHM = "sha256-columns-v2"
@@ -235,7 +235,8 @@ class Sampling:
 
 
 def circle(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (31) at t_k = 5 k / n s, k = 0..n-1: (t, r, v, a) of :func:`compare.studies.circle_states`.
+    """Eq. (31) at t_k = 5 k / n s, k = 0..n-1: (t, r, v, a) of
+    :func:`compare.mechanisms.pkm_3ups_up.studies.circle_states`.
 
     circle_states needs n >= 2; for n = 1 the only instant is t_0 = 0, which is the first
     sample of every n, so it is taken from circle_states(2) (no second copy of Eq. 31).
@@ -302,9 +303,9 @@ def _check_model(name: str) -> None:
     if name not in KNOWN_MODELS:
         raise DatasetError(f"--models: unknown model {name!r}; choose from {', '.join(KNOWN_MODELS)}")
     try:
-        importlib.import_module(f"explicit.{name}")
+        importlib.import_module(f"explicit.pkm_3ups_up.{name}")
     except Exception as exc:  # noqa: BLE001 - ImportError or an error raised while importing it
-        raise DatasetError(f"--models {name}: explicit/{name}.py cannot be imported "
+        raise DatasetError(f"--models {name}: explicit/pkm_3ups_up/{name}.py cannot be imported "
                            f"({type(exc).__name__}: {exc})") from exc
 
 

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from urdf.errors import NonFiniteResultError, PkmXvalError, PoseError
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 
 MM_PER_M = 1000.0
 
@@ -31,7 +31,7 @@ def quiet_numerics() -> Iterator[None]:
 
 def in_workspace(params: MechanismParams, r_A) -> bool:
     """True if the platform position r_A (m, {B}) satisfies Eq. (34) (explicit geometry)."""
-    from explicit.geometry import pose
+    from explicit.pkm_3ups_up.geometry import pose
 
     try:
         pose(params, np.asarray(r_A, dtype=float).reshape(1, 3))

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from urdf.errors import InputShapeError
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 
 MODELS = ("reference", "exact", "published")
 
@@ -155,7 +155,7 @@ def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, 
 # ------------------------------------------------------------------ explicit
 def exact_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, friction=False, wrench=None) -> Batch:
     """Evaluate the exact explicit variant (numpy, vectorised)."""
-    from explicit.exact import evaluate_exact
+    from explicit.pkm_3ups_up.exact import evaluate_exact
 
     r, v, a = as_states(r_A, v_A, vdot_A)
     x = evaluate_exact(params, r, v, a, friction=friction, wrench=wrench)
@@ -182,7 +182,7 @@ def exact_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, friction
 def published_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, friction=False,
                     wrench=None) -> Batch:
     """Evaluate the published variant as printed; undefined terms are masked, not patched."""
-    from explicit.published import evaluate_published, to_canonical
+    from explicit.pkm_3ups_up.published import evaluate_published, to_canonical
 
     r, v, a = as_states(r_A, v_A, vdot_A)
     x = evaluate_published(params, r, v, a, friction=friction, wrench=wrench)

@@ -11,7 +11,7 @@ declared dependency graph (:func:`lowest_differing`).
 This module is mechanism-generic: it works on a :class:`TermsSpec` (coordinates, the
 declared terms with their per-state shape, unit and dependencies, a reference
 evaluator, a state sampler). The 3UPS/UP declarations are in
-:mod:`compare.terms_3ups`.
+:mod:`compare.mechanisms.pkm_3ups_up.terms`.
 
 Naming rule (:func:`column_names`): a term ``NAME`` of per-state shape ``s`` is
 flattened into the columns ``NAME_i_j_k`` with one 1-based index per axis of ``s``,
@@ -719,7 +719,7 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
 
 
 def _default_spec() -> TermsSpec:
-    from compare.terms_3ups import SPEC
+    from compare.mechanisms.pkm_3ups_up.terms import SPEC
 
     return SPEC
 

@@ -25,7 +25,7 @@ __all__ = ["Num", "Ref", "build", "markdown", "to_html", "write_reports", "resol
 
 MODEL_NAME = {"reference": "reference", "exact": "exact variant", "published": "printed model"}
 VERDICT = {True: "holds", False: "fails", None: "not testable"}
-#: what each correction of ``explicit.exact.CORRECTIONS`` changes (docs/exact_corrections.md)
+#: what each correction of ``explicit.pkm_3ups_up.exact.CORRECTIONS`` changes (docs/exact_corrections.md)
 CORRECTION_TEXT = {
     "spin": "exact universal-joint kinematics instead of the zero-spin J_w, J_wi (Eq. 4)",
     "tan": "leg U-joint reaction moment along x_i x v_i, not e_i (Eqs. 22-24)",
@@ -529,8 +529,10 @@ def _attributions(D: _Doc) -> list:
                          [D.num(f"{p}/max_rel_err", ".3g")], [D.pct(f"{p}/removed_fraction", ".3g")]])
         out += [("h", 2, "The driving-force error, one correction at a time", "attribution-f"),
                 ("p", ["The printed Eq. 27 has no solution (rank-2 S). Starting from the printed model with the "
-                       "projection of Eq. 25 repaired, one correction of `explicit.exact.CORRECTIONS` at a time "
-                       "(`explicit.exact.paper_form`), on the Eq. 31 circle, friction off. Error relative to the "
+                       "projection of Eq. 25 repaired, one correction of "
+                       "`explicit.pkm_3ups_up.exact.CORRECTIONS` at a time "
+                       "(`explicit.pkm_3ups_up.exact.paper_form`), on the Eq. 31 circle, friction off. "
+                       "Error relative to the "
                        "peak reference force; a negative share makes the error larger."]),
                 ("table", ["applied", "what it changes", "F rel. error", "share of the error removed"], rows,
                  [""] * len(rows), (24, 50, 11, 15))]
@@ -562,7 +564,8 @@ def _claims(D: _Doc) -> list:
     if not ids:
         return []
     out = [("h", 2, "Claims", "claims"),
-           ("p", ["Each claim's rule and tolerance are fixed in `compare/claims.py` before any result is seen. "
+           ("p", ["Each claim's rule and tolerance are fixed in `compare/mechanisms/pkm_3ups_up/claims.py` "
+                  "before any result is seen. "
                   "The exact variant equals the reference term by term, so its rows repeat the reference's."])]
     for cid in ids:
         first = D.get(D.claim(cid, next(m for m in ("reference", "exact", "published") if D.claim(cid, m))))
@@ -810,9 +813,10 @@ def build(doc: dict, figures: list[Path]) -> list:
     head = [("h", 1, f"pkm-xval check: {doc['mechanism']}", "top"),
             ("p", [f"States: {doc['states']['description']}; friction {'on' if doc['friction'] else 'off'}; "
                    "run time ", D.num("/elapsed_s", ".1f", suffix=" s") if "elapsed_s" in doc else "-",
-                   ". The printed model is `explicit/published.py` (the paper's equations as printed, never "
+                   ". The printed model is `explicit/pkm_3ups_up/published.py` (the paper's equations as printed, "
+                   "never "
                    "patched); the reference is the multibody model of `pinmodel` (Pinocchio); the exact variant "
-                   "is `explicit/exact.py`. Mechanism, frames and conventions: `docs/mechanism.md`."])]
+                   "is `explicit/pkm_3ups_up/exact.py`. Mechanism, frames and conventions: `docs/mechanism.md`."])]
     return head + _summary(D) + _conventions(D) + _terms(D) + _attributions(D) + _claims(D) + _figures(D, figures) \
         + _tail(D)
 

@@ -67,7 +67,7 @@ import numpy as np
 from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
 from compare.inputs import metres_hint, nonfinite_keys, overflow_error, plane_hint, quiet_numerics
 from urdf.errors import PkmXvalError, PoseError
-from urdf.params import MechanismParams, default_params, load_params
+from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
 MASS_PARAMS = ("m_l", "m_u", "m", "m_c")
 INERTIA_PARAMS = tuple(f"{I}_{ax}" for I in ("I_l", "I_u", "I_m", "I_c") for ax in ("xx", "yy", "zz"))

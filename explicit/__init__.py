@@ -1,5 +1,5 @@
 """Explicit (closed-form, numpy-only) dynamic models of the 3UPS/UP manipulator.
 
-``explicit.geometry``: exact position maps shared by all variants.
-``explicit.published``: the Newton-Euler model of [Guo2022] as printed (docs/mechanism.md section 5).
+``explicit.pkm_3ups_up.geometry``: exact position maps shared by all variants.
+``explicit.pkm_3ups_up.published``: the Newton-Euler model of [Guo2022] as printed (docs/mechanism.md section 5).
 """

@@ -14,8 +14,8 @@ from pinmodel.dynamics import (
     coupling_index,
 )
 from pinmodel.kinematics import ClosedLoopState, check_limits, solve_position, solve_state
-from pinmodel.mechanism import LEGS, PkmInverseResult, PkmKinematics, ReferenceModel
 from pinmodel.model import ClosedLoopModel
+from pinmodel.pkm_3ups_up import LEGS, PkmInverseResult, PkmKinematics, ReferenceModel
 
 __all__ = [
     "LEGS", "ClosedLoopModel", "ClosedLoopState", "Dynamics", "FrictionDivergedError", "FrictionOptions",

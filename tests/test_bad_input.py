@@ -17,7 +17,7 @@ import warnings
 import pytest
 
 from compare.cli import main
-from urdf.params import DEFAULT_PARAMS_FILE, MAX_FILE_BYTES
+from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE, MAX_FILE_BYTES
 
 DEFAULT = DEFAULT_PARAMS_FILE.read_text(encoding="utf-8")
 POSE = ["--pose", "0.3", "0", "1.3"]
@@ -36,9 +36,9 @@ def run(argv, capsys) -> tuple[int, str, str, list]:
 def no_figures(monkeypatch):
     """check without its matplotlib figures (seconds each; drawn and tested in test_check.py
     and the terminal runs of test_cli_pty.py): these tests are about input handling."""
-    import compare.figures
+    import compare.mechanisms.pkm_3ups_up.figures
 
-    monkeypatch.setattr(compare.figures, "make_figures", lambda st, out_dir, **kw: [])
+    monkeypatch.setattr(compare.mechanisms.pkm_3ups_up.figures, "make_figures", lambda st, out_dir, **kw: [])
 
 
 def one_line_error(capsys, argv, *fragments) -> str:

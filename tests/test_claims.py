@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from compare.claims import CLAIM_IDS, Claim, evaluate_claims, sinusoid_r2, spearman
+from compare.mechanisms.pkm_3ups_up.claims import CLAIM_IDS, Claim, evaluate_claims, sinusoid_r2, spearman
+from compare.mechanisms.pkm_3ups_up.studies import Grid, Line, Studies
 from compare.models import Batch
-from compare.studies import Grid, Line, Studies
 
 IDS = {"lambda_in_0_1", "mean_mci_0405", "mirror_L2_L3", "x_trend", "y_trend", "z_trend",
        "force_vs_length", "mci_vs_force"}
@@ -229,7 +229,7 @@ def test_statistics_helpers():
 
 def test_real_studies_claims(params, ref):
     """On a coarse real study: every id for every model; the published F claims are undefined."""
-    from compare.studies import run_studies
+    from compare.mechanisms.pkm_3ups_up.studies import run_studies
 
     S = run_studies(params, ref, n_circle=60, grid_step=0.25, line_step=0.1)
     cl = evaluate_claims(S)

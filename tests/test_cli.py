@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from compare.cli import build_parser, main
-from urdf.generate import CLOSURE_NAME, URDF_NAME
+from urdf.pkm_3ups_up.generate import CLOSURE_NAME, URDF_NAME
 
 
 def test_parser_knows_the_subcommands():

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from compare.attribution import ablations, attribute_mci
+from compare.mechanisms.pkm_3ups_up.attribution import ablations, attribute_mci
+from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from compare.models import reference_batch
-from compare.studies import circle_states
-from explicit.published import evaluate_published
+from explicit.pkm_3ups_up.published import evaluate_published
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def test_rotor_inertia_ablation_shifts_mci_by_exactly_m_s(params, circle):
 
 
 def test_force_attribution_ends_at_the_reference(params, circle):
-    from compare.attribution import attribute_forces
+    from compare.mechanisms.pkm_3ups_up.attribution import attribute_forces
 
     rows = attribute_forces(params, circle[3])
     assert rows[0].max_rel_err > 0.1  # the printed model, projection repaired, is far off
@@ -64,7 +64,7 @@ def test_every_attribution_row_is_its_substitution(params, indep, request, state
     """Each row of the M_CI attribution against an expectation built here: the printed
     model's own M (Eq. 26, ``pub.M``) with exactly that term's contribution exchanged
     for the reference's counterpart, the counterparts computed independently of
-    compare.attribution (moment arms by np.cross, the platform + UP-leg inertial moment
+    compare.mechanisms.pkm_3ups_up.attribution (moment arms by np.cross, the platform + UP-leg inertial moment
     about B from the spec-formula model's complex-step Jacobians):
 
     - J: J^-T M J^-1 with the reference's J, in Eq. 32 and in the S M_s J term of Eq. 26;

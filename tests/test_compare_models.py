@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from compare.models import KEYS, as_states, exact_batch, reference_batch
-from compare.studies import circle_states
 
 LEGS = ("L1", "L2", "L3")
 

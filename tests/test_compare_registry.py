@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from compare.check import random_states
+from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from compare.models import Batch, evaluate_batch, reference_batch
 from compare.registry import TERM_BY_NAME, TERMS, compare_batches, compare_term
-from compare.studies import circle_states
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ FAULTS = {
 
 def _swap_products(params, X):
     """Real factor-order swaps of the two symmetric-looking products of Eqs. 32 and 27."""
-    from explicit.exact import evaluate_exact
+    from explicit.pkm_3ups_up.exact import evaluate_exact
 
     x = evaluate_exact(params, X.r_A, X.v_A, X.vdot_A)
     Jinv = np.linalg.inv(x.J)

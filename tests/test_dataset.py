@@ -490,7 +490,7 @@ def test_a_dead_worker_process_is_one_line(monkeypatch, tmp_path, capsys):
 
 
 def test_unexpected_error_of_an_explicit_model_is_one_line(monkeypatch, tmp_path, capsys):
-    exact = pytest.importorskip("explicit.exact")
+    exact = pytest.importorskip("explicit.pkm_3ups_up.exact")
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
@@ -502,7 +502,7 @@ def test_unexpected_error_of_an_explicit_model_is_one_line(monkeypatch, tmp_path
 
 
 def test_explicit_output_of_unexpected_shape_is_an_error_not_null(monkeypatch, tmp_path, capsys):
-    pytest.importorskip("explicit.exact")
+    pytest.importorskip("explicit.pkm_3ups_up.exact")
     real = ds.evaluate_batch
 
     def two_legs(model, *args, **kwargs):
@@ -623,8 +623,8 @@ def test_grid_with_velocity_range_and_stale_temp_output(tmp_path):
 
 # ------------------------------------------------------------------ explicit models
 def test_explicit_model_columns(tmp_path):
-    pytest.importorskip("explicit.exact")
-    published = pytest.importorskip("explicit.published")
+    pytest.importorskip("explicit.pkm_3ups_up.exact")
+    published = pytest.importorskip("explicit.pkm_3ups_up.published")
     out = tmp_path / "m.parquet"
     assert ds.dataset_main(["--trajectory", "circle", "--samples", "6", "--models", "exact,published",
                             "--out", str(out), "--quiet"]) == 0
@@ -646,10 +646,10 @@ def test_explicit_model_columns(tmp_path):
 def test_missing_model_module_is_a_clear_error(monkeypatch, tmp_path, capsys):
     import sys
 
-    monkeypatch.setitem(sys.modules, "explicit.exact", None)  # import raises ImportError
+    monkeypatch.setitem(sys.modules, "explicit.pkm_3ups_up.exact", None)  # import raises ImportError
     code = ds.dataset_main(["--random", "3", "--models", "exact", "--out", str(tmp_path / "x.parquet")])
     err = capsys.readouterr().err
-    assert code == 2 and "explicit/exact.py" in err and "Traceback" not in err
+    assert code == 2 and "explicit/pkm_3ups_up/exact.py" in err and "Traceback" not in err
 
 
 # ------------------------------------------------------------------ bad arguments

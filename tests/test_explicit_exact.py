@@ -1,4 +1,4 @@
-"""Tests of the exact explicit model (explicit/exact.py).
+"""Tests of the exact explicit model (explicit/pkm_3ups_up/exact.py).
 
 Two kinds of evidence:
 
@@ -21,8 +21,8 @@ import warnings
 import numpy as np
 import pytest
 
-from explicit import geometry
-from explicit.exact import (
+from explicit.pkm_3ups_up import geometry
+from explicit.pkm_3ups_up.exact import (
     CORRECTIONS,
     JOINT_NAMES,
     FrictionConvergenceError,
@@ -33,7 +33,7 @@ from explicit.exact import (
     potential_energy,
 )
 from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
-from urdf.params import default_params
+from urdf.pkm_3ups_up.params import default_params
 
 TOL = 1e-9  # agreement with the reference, relative over states
 W31 = 0.4 * math.pi
@@ -459,9 +459,9 @@ def test_wrench_forms_agree(P, states, wrenches):
 # ============================================================================ attribution
 def test_paper_form_spans_exact_and_published(P, states):
     """Eqs. 21-27/32 in the printed form with the CORRECTIONS applied reproduce the exact
-    model; with all of them put back, the printed model of explicit.published. So the
+    model; with all of them put back, the printed model of explicit.pkm_3ups_up.published. So the
     list of corrections in docs/exact_corrections.md is complete."""
-    from explicit import published
+    from explicit.pkm_3ups_up import published
 
     r, v, a = states
     x = evaluate_exact(P, r, v, a)

@@ -1,4 +1,5 @@
-"""Tests of explicit.geometry: exact position maps of the 3UPS/UP manipulator (docs/mechanism.md section 2)."""
+"""Tests of explicit.pkm_3ups_up.geometry: exact position maps of the 3UPS/UP manipulator
+(docs/mechanism.md section 2)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import warnings
 import numpy as np
 import pytest
 
-from explicit.geometry import as_states, pose, rot_x, rot_y, rot_z, skew, workspace_values
+from explicit.pkm_3ups_up.geometry import as_states, pose, rot_x, rot_y, rot_z, skew, workspace_values
 from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
-from urdf.params import default_params
+from urdf.pkm_3ups_up.params import default_params
 
 P = default_params()
 
@@ -226,7 +227,7 @@ def test_limits_are_inclusive_to_the_last_bit(field, key, pick, side):
     assert ei.value.element == ("L1", "L2", "L3")[i]
     assert ei.value.value == value
     # the mask shared by the studies applies the same rule
-    from explicit.geometry import workspace_mask
+    from explicit.pkm_3ups_up.geometry import workspace_mask
 
     assert workspace_mask(p_on, pose(p_on, BOUNDARY_POSE, check_workspace=False)).all()
     assert not workspace_mask(p_in, pose(p_in, BOUNDARY_POSE, check_workspace=False)).any()

@@ -1,4 +1,4 @@
-"""Tests of explicit.published: the explicit model of [Guo2022] as printed (docs/mechanism.md section 5).
+"""Tests of explicit.pkm_3ups_up.published: the explicit model of [Guo2022] as printed (docs/mechanism.md section 5).
 
 Expected values come from finite differences of the exact position maps, from
 symmetry, from linear algebra, or from hand formulas, never from this code's output.
@@ -15,8 +15,8 @@ import warnings
 import numpy as np
 import pytest
 
-from explicit.geometry import pose, rot_z
-from explicit.published import (
+from explicit.pkm_3ups_up.geometry import pose, rot_z
+from explicit.pkm_3ups_up.published import (
     PublishedResult,
     evaluate_published,
     fixed_point,
@@ -24,7 +24,7 @@ from explicit.published import (
     to_canonical,
 )
 from urdf.errors import InputShapeError, WorkspaceError
-from urdf.params import default_params
+from urdf.pkm_3ups_up.params import default_params
 
 P = default_params()
 H = 1e-6  # FD step, s (positions move by H * |v| ~ 1e-7 m)

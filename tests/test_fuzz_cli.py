@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
-from urdf.params import DEFAULT_PARAMS_FILE
+from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE
 
 SEED = int(os.environ.get("PKM_XVAL_FUZZ_SEED", "20240521"))
 SCALE = int(os.environ.get("PKM_XVAL_FUZZ_SCALE", "1"))  # more cases for a long local run
@@ -133,9 +133,9 @@ def test_fuzz_inverse(tmp_path, capsys):
 def no_figures(monkeypatch):
     """check without its matplotlib figures (seconds each; drawn and tested in test_check.py and the
     terminal runs of test_cli_pty.py): the fuzz is about input handling, not plotting."""
-    import compare.figures
+    import compare.mechanisms.pkm_3ups_up.figures
 
-    monkeypatch.setattr(compare.figures, "make_figures", lambda st, out_dir, **kw: [])
+    monkeypatch.setattr(compare.mechanisms.pkm_3ups_up.figures, "make_figures", lambda st, out_dir, **kw: [])
 
 
 def test_fuzz_check(tmp_path, capsys, no_figures):

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from compare.mechanisms.pkm_3ups_up.terms import AXES, SPEC
 from compare.models import Batch, evaluate_batch
 from compare.own_terms import (
     STATE_ID,
@@ -34,7 +35,6 @@ from compare.own_terms import (
 )
 from compare.registry import TERMS, Term, TermResult, compare_batches
 from compare.tables import read_table, write_table
-from compare.terms_3ups import AXES, SPEC
 
 TERM_DEPENDS = {t.name: t.depends for t in TERMS}
 

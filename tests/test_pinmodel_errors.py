@@ -28,7 +28,7 @@ from urdf.errors import (
     SingularPoseError,
     WorkspaceError,
 )
-from urdf.generate import make_closure_spec
+from urdf.pkm_3ups_up.generate import make_closure_spec
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import pytest
 
 from pinmodel import ClosedLoopModel
 from urdf.errors import DescriptionError, InputShapeError
-from urdf.generate import make_closure_spec, make_urdf
+from urdf.pkm_3ups_up.generate import make_closure_spec, make_urdf
 
 
 @pytest.mark.parametrize("pose", [["a", "b", "c"], None, [0.1, 0.2]])

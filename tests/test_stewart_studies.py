@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import stewart_cases as sc
 
-from compare.stewart_studies import (
+from compare.mechanisms.stewart.studies import (
     in_workspace,
     main,
     random_states,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.studies import (
+from compare.mechanisms.pkm_3ups_up.studies import (
     Grid,
     _reference_robust,
     axis_line,
@@ -179,7 +179,7 @@ def test_run_studies_rejects_unknown_model(params):
 
 # ------------------------------------------------------------------ figures
 def test_figures_written(small_studies, tmp_path):
-    from compare.figures import FIGURES, make_figures
+    from compare.mechanisms.pkm_3ups_up.figures import FIGURES, make_figures
 
     paths = make_figures(small_studies, tmp_path / "figs")
     assert [p.stem for p in paths] == list(FIGURES)

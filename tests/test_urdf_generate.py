@@ -7,7 +7,7 @@ import pytest
 
 from urdf.closure import load_closure_spec, parse_closure_spec
 from urdf.errors import DescriptionError
-from urdf.generate import (
+from urdf.pkm_3ups_up.generate import (
     CLOSURE_NAME,
     DEFAULT_DIR,
     URDF_NAME,
@@ -15,7 +15,7 @@ from urdf.generate import (
     make_urdf,
     write_description,
 )
-from urdf.params import default_params
+from urdf.pkm_3ups_up.params import default_params
 from urdf.validate import load_urdf_checked
 
 

@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from urdf.errors import ParameterError
-from urdf.params import DEFAULT_PARAMS_FILE, MechanismParams, default_params, load_params, params_from_mapping
+from urdf.pkm_3ups_up.params import (
+    DEFAULT_PARAMS_FILE,
+    MechanismParams,
+    default_params,
+    load_params,
+    params_from_mapping,
+)
 
 try:
     import tomllib

@@ -15,7 +15,7 @@ import pytest
 
 from compare.cli import main
 from compare.models import evaluate_batch
-from explicit.geometry import pose, workspace_values
+from explicit.pkm_3ups_up.geometry import pose, workspace_values
 from pinmodel import ReferenceModel
 from urdf.errors import PoseError, SingularPoseError
 from urdf.workspace import LIMIT_TOL, SINGULAR_COND
@@ -139,7 +139,7 @@ def test_the_published_model_applies_the_rule_to_its_own_J(params, monkeypatch):
     (so no pose tests it); the rule is applied to whatever J the printed model computes."""
     import dataclasses
 
-    import explicit.published as pub
+    import explicit.pkm_3ups_up.published as pub
 
     real = pub._kinematics
 

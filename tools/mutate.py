@@ -267,7 +267,8 @@ def sanity(timeout: float) -> None:
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "tests/test_explicit_geometry.py"]
         rc, out = _run(cmd, dest, timeout)
         if rc == 0 or "mutation-runner sanity check" not in out:
-            raise RuntimeError("the sanity mutation (explicit/geometry.py raising on import) did not fail the "
+            raise RuntimeError("the sanity mutation (explicit/pkm_3ups_up/geometry.py raising on import) did not "
+                               "fail the "
                                "tests: the suite does not test the scratch copy")
     finally:
         remove_scratch(dest)

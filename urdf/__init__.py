@@ -15,7 +15,7 @@ from urdf.errors import (
     SingularPoseError,
     WorkspaceError,
 )
-from urdf.generate import (
+from urdf.pkm_3ups_up.generate import (
     CLOSURE_NAME,
     DEFAULT_DIR,
     URDF_NAME,
@@ -23,7 +23,7 @@ from urdf.generate import (
     make_urdf,
     write_description,
 )
-from urdf.params import DEFAULT_PARAMS_FILE, MechanismParams, default_params, load_params
+from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE, MechanismParams, default_params, load_params
 
 __all__ = [
     "CLOSURE_NAME", "DEFAULT_DIR", "DEFAULT_PARAMS_FILE", "URDF_NAME", "AssemblyError", "ClosureSpec",

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from urdf.closure import ClosureSpec, parse_closure_spec
-from urdf.generate import _inertial, _joint, _link
+from urdf.pkm_3ups_up.generate import _inertial, _joint, _link
 from urdf.stewart.params import LEG_NAMES, StewartParams
 
 STEWART_URDF_NAME = "stewart_6ups.urdf"

@@ -1,7 +1,7 @@
 """Parameters of the 6-UPS Gough-Stewart platform, SI units, validated on construction.
 
 The TOML file spells the unit in every key, as for the first mechanism
-(:mod:`urdf.params`): ``base_radius_m = 0.5`` or ``base_radius_mm = 500``,
+(:mod:`urdf.pkm_3ups_up.params`): ``base_radius_m = 0.5`` or ``base_radius_mm = 500``,
 ``base_half_angle_deg = 12``, ``I_rod_kg_m2 = [ixx, iyy, izz]``. The loader converts
 by suffix with the same table.
 
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from urdf.errors import ParameterError
-from urdf.params import _UNIT_SUFFIXES, _as_inertia
+from urdf.pkm_3ups_up.params import _UNIT_SUFFIXES, _as_inertia
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.stewart_studies import StewartStudy
+from compare.mechanisms.stewart.studies import StewartStudy
 
 __all__ = ["STEWART_FIGURES", "make_stewart_figures"]
 

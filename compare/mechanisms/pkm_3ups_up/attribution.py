@@ -15,7 +15,7 @@ space (moments about B, projected by e4_cross, Eq. 25) are
 The published driving forces are undefined (Eq. 27 is unsolvable at every state: S
 has rank 2), so their attribution starts from the printed model with only the
 projection of Eq. 25 repaired (the one change that makes F defined), then applies one
-further correction at a time (``explicit.exact.paper_form``; each corrected term is
+further correction at a time (``explicit.pkm_3ups_up.exact.paper_form``; each corrected term is
 the reference's, as the exact variant's term-by-term agreement shows).
 """
 
@@ -26,8 +26,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from compare.models import Batch
-from explicit.geometry import skew as _skew
-from urdf.params import MechanismParams
+from explicit.pkm_3ups_up.geometry import skew as _skew
+from urdf.pkm_3ups_up.params import MechanismParams
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ def _rel(x: np.ndarray, y: np.ndarray) -> float:
 
 def attribute_mci(params: MechanismParams, ref: Batch) -> list[Attribution]:
     """Attribution table of the published M_CI error at the states of ``ref``."""
-    from explicit.published import evaluate_published
+    from explicit.pkm_3ups_up.published import evaluate_published
 
     pub = evaluate_published(params, ref.r_A, ref.v_A, ref.vdot_A, check_workspace=False)
     r = ref.r_A
@@ -98,7 +98,7 @@ def attribute_mci(params: MechanismParams, ref: Batch) -> list[Attribution]:
 def attribute_forces(params: MechanismParams, ref: Batch) -> list[Attribution]:
     """Driving-force error of the printed model (projection repaired) with one
     correction at a time applied; ``ref`` must be frictionless without a wrench."""
-    from explicit.exact import CORRECTIONS, paper_form
+    from explicit.pkm_3ups_up.exact import CORRECTIONS, paper_form
 
     target = ref["F"]
     keep = {"projection"}  # without it F does not exist

@@ -47,9 +47,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from explicit import geometry
+from explicit.pkm_3ups_up import geometry
 from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 from urdf.workspace import NUMERIC_COND, SINGULAR_COND, cond1, is_singular, outside
 
 __all__ = [
@@ -1176,7 +1176,7 @@ def paper_form(params: MechanismParams, r_A, v_A, vdot_A, *, revert=(), check_wo
 
     Friction off, no wrench. ``revert=()`` reproduces :func:`evaluate_exact` (to
     round-off); ``revert=CORRECTIONS`` reproduces the printed model of
-    :mod:`explicit.published`. Used to measure the effect of each correction alone.
+    :mod:`explicit.pkm_3ups_up.published`. Used to measure the effect of each correction alone.
 
     Returns a dict of arrays (frame {B}, SI): ``M_i`` (N, 3, 3, 3), ``Cv_i``, ``G_i``
     (N, 3, 3), ``M``, ``S`` (N, 3, 3), ``Cv``, ``G`` (N, 3), ``F`` (N, 3; NaN where S
@@ -1192,7 +1192,7 @@ def paper_form(params: MechanismParams, r_A, v_A, vdot_A, *, revert=(), check_wo
     v, a = x.v_A, x.vdot_A
     vl = v[:, None, :]
     if "spin" in rv:
-        from explicit.published import evaluate_published  # zero-spin kinematics as printed
+        from explicit.pkm_3ups_up.published import evaluate_published  # zero-spin kinematics as printed
 
         pub = evaluate_published(p, x.r_A, v, a, check_workspace=check_workspace)
         J_w, J_wi, J = pub.J_w, pub.J_wi, pub.J

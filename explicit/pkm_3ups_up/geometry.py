@@ -14,7 +14,7 @@ Shared by every explicit variant (``published``, ``exact``). Frames as fixed in
 Batching: a state array has shape (N, 3) (N states, one row each). Per-leg
 arrays carry the leg index in axis 1: ``a[:, i]`` is a_(i+1) of every state.
 
-The public functions of this module are a stable API (``explicit.exact`` uses
+The public functions of this module are a stable API (``explicit.pkm_3ups_up.exact`` uses
 them): :func:`as_states`, :func:`skew`, :func:`rot_x`, :func:`rot_y`,
 :func:`rot_z`, :func:`pose`, :func:`workspace_values`, :func:`check_workspace`,
 and the dataclass :class:`Pose`.
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 from urdf.workspace import outside, within
 
 __all__ = [

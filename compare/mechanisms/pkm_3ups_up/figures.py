@@ -1,4 +1,4 @@
-"""Figures 6-11 of [Guo2022] redrawn from a :class:`compare.studies.Studies` (PNG, Agg).
+"""Figures 6-11 of [Guo2022] redrawn from a :class:`compare.mechanisms.pkm_3ups_up.studies.Studies` (PNG, Agg).
 
 Laid out to be held against the paper's figures: the three legs share one axis (as
 the paper draws them), colour = leg, line style = model; the reference and the

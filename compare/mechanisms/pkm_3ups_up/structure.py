@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 
 __all__ = ["published_structure", "inertia_findings", "INERTIA_NAMES"]
 
@@ -33,7 +33,7 @@ def published_structure(params: MechanismParams, r_A, v_A, vdot_A) -> dict:
     """Ranks and conditioning of the printed S, M, M_CI at the states (friction off).
 
     Keys: ``n``; ``S_rank``, ``M_rank``, ``M_CI_rank`` [min, max] numerical ranks
-    (tolerance :data:`explicit.published.RANK_RTOL`); ``S_cond_min`` (smallest
+    (tolerance :data:`explicit.pkm_3ups_up.published.RANK_RTOL`); ``S_cond_min`` (smallest
     condition number met, inf = exactly singular); ``S_e4`` [min, max] of
     ||e4^T S|| / ||S|| and ``M_e4`` of ||e4^T M|| / ||M|| (0: every column normal to
     e4); ``rhs_e4_max`` max |e4^T rhs| / |rhs| of Eq. 27 (0: consistent along e4);
@@ -41,7 +41,7 @@ def published_structure(params: MechanismParams, r_A, v_A, vdot_A) -> dict:
     ``M_CI_asymmetry`` [min, max] of ||M_CI - M_CI^T|| / ||M_CI||; ``lambda`` [min,
     max] (Eq. 33) at these states; ``ln_1_5`` = ln(1 + 1/2), the MCI of lambda = 1/2.
     """
-    from explicit.published import evaluate_published, numerical_rank
+    from explicit.pkm_3ups_up.published import evaluate_published, numerical_rank
 
     x = evaluate_published(params, r_A, v_A, vdot_A, check_workspace=False)
     r = np.asarray(r_A, float)

@@ -1,8 +1,9 @@
 """The paper's mechanism: the 3UPS/UP parallel manipulator of [Guo2022].
 
 Everything here delegates to the modules written for it before the interface existed
-(``urdf.params``/``urdf.generate``, ``explicit.exact``/``explicit.published``,
-``compare.models``, ``compare.studies``), so its outputs are those of the original
+(``urdf.pkm_3ups_up.params``/``urdf.pkm_3ups_up.generate``,
+``explicit.pkm_3ups_up.exact``/``explicit.pkm_3ups_up.published``, ``compare.models``,
+``compare.mechanisms.pkm_3ups_up.studies``), so its outputs are those of the original
 commands byte for byte. Task coordinates: the platform point A, r_A = (x, y, z) in the
 base frame {B}, m.
 """
@@ -35,7 +36,7 @@ class Pkm3UpsUp(Mechanism):
     check_variant = "exact"
 
     def default_params(self):
-        from urdf.params import default_params
+        from urdf.pkm_3ups_up.params import default_params
 
         with warnings.catch_warnings():  # the shipped Table 3 inertia warning is documented
             warnings.simplefilter("ignore")
@@ -44,19 +45,19 @@ class Pkm3UpsUp(Mechanism):
     def load_params(self, path):
         if path is None:
             return self.default_params()
-        from urdf.params import load_params
+        from urdf.pkm_3ups_up.params import load_params
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return load_params(path)
 
     def description(self, params):
-        from urdf.generate import make_closure_spec, make_urdf
+        from urdf.pkm_3ups_up.generate import make_closure_spec, make_urdf
 
         return make_urdf(params), make_closure_spec(params)
 
     def write_description(self, params, out_dir) -> list[Path]:
-        from urdf.generate import write_description
+        from urdf.pkm_3ups_up.generate import write_description
 
         return [Path(p) for p in write_description(params, out_dir)]
 
@@ -78,13 +79,13 @@ class Pkm3UpsUp(Mechanism):
                                friction=friction, decompose=decompose, progress=progress)
 
     def trajectory(self, n: int, params=None) -> States:
-        from compare.studies import circle_states
+        from compare.mechanisms.pkm_3ups_up.studies import circle_states
 
         t, r, v, a = circle_states(n)
         return States(r, v, a, t, f"{n} samples of the Eq. 31 circle (one period)")
 
     def in_workspace(self, params, x, ref=None) -> np.ndarray:
-        from compare.studies import in_workspace
+        from compare.mechanisms.pkm_3ups_up.studies import in_workspace
 
         return in_workspace(params, np.asarray(x, float))
 
@@ -96,7 +97,7 @@ class Pkm3UpsUp(Mechanism):
 
 
     def terms_spec(self):
-        from compare.terms_3ups import SPEC
+        from compare.mechanisms.pkm_3ups_up.terms import SPEC
 
         return SPEC
 

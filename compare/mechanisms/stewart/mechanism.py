@@ -99,7 +99,7 @@ class Stewart(Mechanism):
         return Batch("reference", x, xd, xdd, ref.evaluate(x, xd, xdd, decompose=decompose, progress=progress))
 
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
-        from compare.stewart_studies import VARIANTS
+        from compare.mechanisms.stewart.studies import VARIANTS
         from urdf.errors import InputShapeError
 
         _no_friction(friction)
@@ -109,26 +109,26 @@ class Stewart(Mechanism):
         return Batch(variant, x, xd, xdd, VARIANTS[variant](params, x, xd, xdd).as_dict())
 
     def trajectory(self, n: int, params=None) -> States:
-        from compare.stewart_studies import trajectory_states
+        from compare.mechanisms.stewart.studies import trajectory_states
 
         t, x, xd, xdd = trajectory_states(params if params is not None else self.default_params(), n)
         return States(x, xd, xdd, t, f"{n} samples of the study trajectory (circle of P, wobble and yaw, 2 s)")
 
     def in_workspace(self, params, x, ref=None) -> np.ndarray:
-        from compare.stewart_studies import in_workspace
+        from compare.mechanisms.stewart.studies import in_workspace
 
         return in_workspace(params, np.asarray(x, float))
 
     def random_states(self, params, n: int, seed: int, ref=None) -> States:
-        from compare.stewart_studies import random_states
+        from compare.mechanisms.stewart.studies import random_states
 
         x, xd, xdd = random_states(params, n, seed)
         return States(x, xd, xdd, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
 
     def figures(self, params, states: States, batches: dict, out_dir) -> list[Path]:
         """Driving forces and MCI along the trajectory, and over the home-height slice at rest."""
-        from compare.stewart_figures import make_stewart_figures
-        from compare.stewart_studies import VARIANTS, StewartStudy, slice_states
+        from compare.mechanisms.stewart.figures import make_stewart_figures
+        from compare.mechanisms.stewart.studies import VARIANTS, StewartStudy, slice_states
 
         on = np.isfinite(states.t)
         sl = slice_states(params, step=0.02)

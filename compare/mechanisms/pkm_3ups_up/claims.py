@@ -447,7 +447,7 @@ def _c_force(S, model):
     arrs, why = _circle_arrays(S, model, ("F", "L", "Lddot"))
     if arrs is None:
         return _f_undefined(S, cid, model, why)
-    from compare.studies import CIRCLE_OMEGA
+    from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_OMEGA
 
     F, L, Ldd, t = arrs["F"], arrs["L"], arrs["Lddot"], arrs["t"]
     cFL = [_corr(F[:, i], L[:, i]) for i in range(3)]
@@ -558,7 +558,7 @@ def _exact_circle(S, params):
 
 
 def _exact_studies(S, params):
-    from compare.studies import run_studies
+    from compare.mechanisms.pkm_3ups_up.studies import run_studies
 
     return run_studies(params, None, n_circle=len(S.t), grid_step=S.grid_step, line_step=S.line_step,
                        friction=S.friction, models=("exact",))

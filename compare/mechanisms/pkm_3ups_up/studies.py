@@ -2,8 +2,8 @@
 planes Z = 1.2, 1.3, 1.4 m within Eq. (34), and the X / Y lines of Fig. 9.
 
 Every study is evaluated on each requested model (``reference``, ``exact``,
-``published``) into a :class:`compare.models.Batch`; claims (``compare.claims``)
-and figures (``compare.figures``) read only the :class:`Studies` object built here.
+``published``) into a :class:`compare.models.Batch`; claims (``compare.mechanisms.pkm_3ups_up.claims``)
+and figures (``compare.mechanisms.pkm_3ups_up.figures``) read only the :class:`Studies` object built here.
 
 Choices (SI units throughout):
 
@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from compare.models import MODELS, Batch, exact_batch, published_batch, reference_batch
-from explicit.geometry import pose, workspace_mask
+from explicit.pkm_3ups_up.geometry import pose, workspace_mask
 from urdf.errors import InputShapeError, PoseError
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 
 __all__ = [
     "CIRCLE_PERIOD",
@@ -97,7 +97,7 @@ def _default_params(params):
         return params
     import warnings
 
-    from urdf.params import default_params
+    from urdf.pkm_3ups_up.params import default_params
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from urdf.closure import ClosureSpec, parse_closure_spec
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 
 URDF_NAME = "pkm_3ups_up.urdf"
 CLOSURE_NAME = "pkm_3ups_up.closures.json"

@@ -11,7 +11,7 @@ the explicit variants (:mod:`explicit.stewart`) at the same states and measures
 trajectory, random workspace states (rates and accelerations included), and a
 horizontal workspace slice of level poses at rest.
 
-``python -m compare.stewart_studies`` prints the table quoted in ``docs/stewart.md``.
+``python -m compare.mechanisms.stewart.studies`` prints the table quoted in ``docs/stewart.md``.
 """
 
 from __future__ import annotations
@@ -242,7 +242,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="python -m compare.stewart_studies",
+    ap = _Parser(prog="python -m compare.mechanisms.stewart.studies",
                                  description="Stewart platform: explicit variants vs the Pinocchio reference.")
     ap.add_argument("--params", help="parameter TOML file (default: the shipped Stewart platform)")
     ap.add_argument("--samples", type=int, default=400, help="trajectory samples (one period)")
@@ -250,7 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--step", type=float, default=0.02, help="slice grid step, m")
     ap.add_argument("--figures", type=Path, help="directory for the PNG figures (created if missing; only "
-                    "the stewart_*.png files of compare.stewart_figures are replaced)")
+                    "the stewart_*.png files of compare.mechanisms.stewart.figures are replaced)")
     return ap
 
 
@@ -269,7 +269,7 @@ def main(argv=None) -> int:
             raise PkmXvalError(f"--random = {args.random}: must be >= 0")
         study = run_study(p, samples=args.samples, random_n=args.random, seed=args.seed, step=args.step)
         if args.figures is not None:
-            from compare.stewart_figures import make_stewart_figures
+            from compare.mechanisms.stewart.figures import make_stewart_figures
 
             for path in make_stewart_figures(study, args.figures):
                 print(f"wrote {path}")

@@ -47,7 +47,7 @@ from compare.check import MECHANISM
 from compare.models import Batch, reference_batch
 from compare.own_terms import Coordinate, OwnTermsError, TermInfo, TermsSpec
 from compare.registry import TERM_BY_NAME
-from urdf.params import MechanismParams, default_params
+from urdf.pkm_3ups_up.params import MechanismParams, default_params
 
 __all__ = ["AXES", "COORDINATES", "SPEC", "reference", "sample"]
 
@@ -83,7 +83,7 @@ def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, ke
     A pose outside Eq. (34) is reported with its row before any work (numpy check);
     ``progress(1)`` is called after each state.
     """
-    from compare.studies import in_workspace
+    from compare.mechanisms.pkm_3ups_up.studies import in_workspace
     from pinmodel import ReferenceModel
 
     q = np.asarray(q, float)
@@ -100,7 +100,7 @@ def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, ke
 def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     """States to hand out: ``trajectory`` (circle, Eq. 31), ``grid`` (Z planes, at rest), ``random``."""
     from compare.check import random_states
-    from compare.studies import CIRCLE_Z, circle_states, plane_grid
+    from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states, plane_grid
 
     if mode == "trajectory":
         if opt["trajectory"] != "circle":

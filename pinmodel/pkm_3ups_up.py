@@ -15,8 +15,8 @@ import pinocchio as pin
 from pinmodel.dynamics import Dynamics, FrictionOptions, InverseDynamicsResult, ReducedTerms
 from pinmodel.kinematics import ClosedLoopState, solve_state
 from pinmodel.model import LWA, ClosedLoopModel
-from urdf.generate import make_closure_spec, make_urdf
-from urdf.params import MechanismParams, default_params
+from urdf.pkm_3ups_up.generate import make_closure_spec, make_urdf
+from urdf.pkm_3ups_up.params import MechanismParams, default_params
 
 LEGS = ("L1", "L2", "L3")
 

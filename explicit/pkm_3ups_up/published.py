@@ -31,7 +31,7 @@ Time derivatives of the Jacobians (``Jdot_*``) are the exact time derivatives of
 the printed Jacobian expressions along the motion r_A(t) with velocity v_A: the
 chain rule applied to the printed formulas, with the pose derivatives (edot_i,
 adot_i, ldot_i, e4dot, l4dot) of the exact position maps of
-:mod:`explicit.geometry` (the platform rotates with the exact universal-joint
+:mod:`explicit.pkm_3ups_up.geometry` (the platform rotates with the exact universal-joint
 angular velocity alphadot X + betadot v, which is what a finite difference of the
 printed J along a trajectory sees). ``Jdot_x v_A`` terms are the same matrices
 applied to v_A.
@@ -43,9 +43,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from explicit.geometry import Pose, as_states, pose, rot_x, skew
+from explicit.pkm_3ups_up.geometry import Pose, as_states, pose, rot_x, skew
 from urdf.errors import InputShapeError
-from urdf.params import MechanismParams
+from urdf.pkm_3ups_up.params import MechanismParams
 from urdf.workspace import check_actuator_jacobian
 
 __all__ = [
@@ -349,7 +349,7 @@ class PublishedResult:
     """Every term of the printed model at N states; {B}, SI units. NaN = undefined.
 
     Inputs and pose: ``r_A``, ``v_A``, ``vdot_A``, ``F_w``, ``M_w`` (N, 3);
-    ``pose`` (:class:`explicit.geometry.Pose`).
+    ``pose`` (:class:`explicit.pkm_3ups_up.geometry.Pose`).
 
     Kinematics (Eqs. 3-6), leg i in axis 1:
     ``J`` (N, 3, 3) rows J_i = e_i^T (E3 - a_i_cross J_w), so Ldot = J v_A;

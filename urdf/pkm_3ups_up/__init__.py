@@ -1,0 +1,1 @@
+"""The paper's 3UPS/UP manipulator: parameters, URDF + closure generator."""

@@ -80,15 +80,23 @@ def as_states(r_A, v_A=None, vdot_A=None) -> tuple[np.ndarray, np.ndarray, np.nd
 
 # ------------------------------------------------------------------ reference
 def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, wrench=None,
-                    decompose: bool = True, progress=None) -> Batch:
+                    decompose: bool = True, progress=None, backend: str = "compiled") -> Batch:
     """Evaluate the Pinocchio reference state by state (warm-started along the batch).
 
     With ``decompose`` the per-leg resultant tau_i is split by linearity of the
     inverse dynamics in (vdot_A, velocity products, gravity): M_i from unit task
     accelerations at rest without gravity, C_i v_A at vdot_A = 0 without gravity,
     G_i at rest, tau_fi as friction on minus friction off.
+
+    ``backend``: ``"compiled"`` (the C++ core, :mod:`pinmodel.compiled`) or
+    ``"python"`` (the per-state Python reference, the oracle); same outputs and errors.
     """
+    from pinmodel.compiled import check_backend
+
     r, v, a = as_states(r_A, v_A, vdot_A)
+    if check_backend(backend) == "compiled":
+        return _reference_batch_compiled(ref, r, v, a, friction=friction, wrench=wrench, decompose=decompose,
+                                         progress=progress)
     n = r.shape[0]
     Ms = ref.params.M_s if ref.params is not None else 0.0
     out = {k: [] for k in KEYS}
@@ -150,6 +158,39 @@ def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, 
             progress(1)
     values = {k: np.array(v_) for k, v_ in out.items() if v_}
     return Batch("reference", r, v, a, values)
+
+
+def _reference_batch_compiled(ref, r, v, a, *, friction, wrench, decompose, progress) -> Batch:
+    """reference_batch by the compiled core: the same keys from the same linear split."""
+    n = r.shape[0]
+    if n == 0:
+        return Batch("reference", r, v, a, {})
+    Ms = ref.params.M_s if ref.params is not None else 0.0
+    V = ref.batch(r, v, a, friction=friction, wrench=wrench, decompose=decompose).values
+    e = V["e"]
+
+    def per_leg(F, F_a):  # tau_i = F_i e_i - F_ai for F (..., 3) and F_a (..., 3, 3)
+        return F[..., None] * e - F_a
+
+    vals = {key: V[key] for key in ("L", "Ldot", "Lddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
+                                    "J_Cr4", "Jdot_Cr4_v", "F_a", "F_b", "F_n", "F", "A", "M_CI", "lam", "MCI")}
+    vals.update(J_Cri=V["J_Cr"], Jdot_Cri_v=V["Jdot_Cr_v"], J_Cui=V["J_Cu"], Jdot_Cui_v=V["Jdot_Cu_v"])
+    vals["tau_i"] = per_leg(V["F"] - Ms * V["Lddot"], V["F_a"])
+    proj = np.eye(3) - e[..., :, None] * e[..., None, :]
+    vals["F_a_normal"] = np.einsum("nijk,nik->nij", proj, V["F_a"])
+    vals["b"] = V["F"] - np.einsum("nij,nj->ni", V["A"], a)
+    if decompose:
+        # row j of F_M: unit task acceleration e_j; the nut convention removes M_s J e_j
+        FM = V["F_M"] - Ms * np.swapaxes(V["J"], 1, 2)
+        cols = FM[..., None] * e[:, None] - V["F_a_M"]  # (N, j, leg, 3)
+        vals["M_i"] = cols.transpose(0, 2, 3, 1)  # (N, leg, 3, j): column j = d tau_i / d vdot_j
+        vals["C_i"] = per_leg(V["F_C"] - Ms * V["Jdot_v"], V["F_a_C"])
+        vals["G_i"] = per_leg(V["F_G"], V["F_a_G"])
+        vals["tau_fi"] = (vals["tau_i"] - per_leg(V["F_nofriction"] - Ms * V["Lddot"], V["F_a_nofriction"])
+                          if friction else np.zeros((n, 3, 3)))
+    if progress is not None:
+        progress(n)
+    return Batch("reference", r, v, a, {k: vals[k] for k in KEYS if k in vals})
 
 
 # ------------------------------------------------------------------ explicit

@@ -7,7 +7,7 @@ which spherical joint. All mechanics is in :mod:`pinmodel.kinematics` and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -68,6 +68,33 @@ class PkmKinematics:
     Jdot_Cu_v: np.ndarray
     J_Cr4: np.ndarray
     Jdot_Cr4_v: np.ndarray
+
+
+@dataclass(frozen=True)
+class PkmBatch:
+    """The 3UPS/UP outputs at N states by the compiled core, base frame {B}, SI.
+
+    ``values`` holds (N, ...) arrays named like the fields of :class:`PkmKinematics`,
+    :class:`PkmInverseResult` and :class:`pinmodel.ReducedTerms` (``lam`` is the
+    coupling ratio of Eq. 33), plus ``q``, ``qdot``, ``qddot``, ``G``, ``gamma``, ``L``,
+    ``Ldot``, ``Lddot`` and ``A`` = J^-T M_red. With ``decompose``, the linear term
+    split as driving forces and platform forces of the legs: ``F_M`` (N, 3, 3) row j =
+    F for the unit task acceleration e_j at rest without gravity (``F_a_M`` (N, 3, 3, 3)
+    likewise), ``F_C``/``F_a_C`` at vdot_A = 0 without gravity, ``F_G``/``F_a_G`` at rest
+    with gravity, ``F_nofriction``/``F_a_nofriction`` the friction-free solve.
+    ``raw`` is the generic :class:`pinmodel.compiled.CompiledBatch`.
+    """
+
+    values: dict
+    raw: object = field(repr=False)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.values[key]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(N,) True where the state was evaluated without error."""
+        return self.raw.ok
 
 
 class ReferenceModel:
@@ -161,3 +188,61 @@ class ReferenceModel:
             J_Cu=np.array([x[0] for x in cu]), Jdot_Cu_v=np.array([x[1] for x in cu]),
             J_Cr4=c4[0], Jdot_Cr4_v=c4[1],
         )
+
+    # ---------------------------------------------------------------- compiled core
+    def compiled(self):
+        """The compiled core of this model (:class:`pinmodel.compiled.CompiledModel`),
+        built on first use (BackendUnavailableError if it cannot be used)."""
+        core = self.__dict__.get("_compiled")
+        if core is None:
+            from pinmodel.compiled import CompiledModel
+
+            core = self._compiled = CompiledModel(self.model, self.dyn)
+        return core
+
+    def batch(self, r_A, v_A=None, a_A=None, *, friction: bool = False, wrench=None, gravity: bool = True,
+              options: FrictionOptions | None = None, check: bool = True, kinematics: bool = True,
+              decompose: bool = False, warm: str = "path", on_error: str = "raise", threads: int = 1) -> PkmBatch:
+        """Every output of :meth:`state`, :meth:`kinematics`, :meth:`inverse_dynamics` and
+        :meth:`reduced` at N states (r_A, v_A, a_A: (N, 3), {B}) by the compiled core.
+
+        ``warm``, ``on_error``, ``threads``: see :meth:`pinmodel.compiled.CompiledModel.evaluate`.
+        """
+        m = self.model
+        ang = [m.body_frames["platform"].frame_id] + [m.body_frames[f"{n}_rod"].frame_id for n in LEGS]
+        pts = ([m.com_points[f"{n}_rod"].frame_id for n in LEGS] + [m.com_points[f"{n}_cylinder"].frame_id
+                                                                    for n in LEGS] + [m.com_points["UP_leg"].frame_id])
+        rot = [m.body_frames[f"{n}_rod"].frame_id for n in LEGS]
+        b = self.compiled().evaluate(r_A, v_A, a_A, friction=friction, wrench=wrench, gravity=gravity,
+                                     options=options, check=check, decompose=decompose,
+                                     angular_frames=ang if kinematics else (), point_frames=pts if kinematics else (),
+                                     rotation_frames=rot, warm=warm, on_error=on_error, threads=threads)
+        V = b.values
+        n = b.n
+        av = m.act_v
+        jrow = {name: k - 1 for k, name in enumerate(m.joint_names)}
+        e = V["rotation"][:, :, :, 2]  # leg axis e_i = z axis of the rod frame
+        F = V["F"]
+        F_a = -V["lam"].reshape(n, 3, 3)
+        F_b = V["joint_force"][:, [jrow[f"{name}_u1"] for name in LEGS]]
+        f_p = V["joint_force"][:, [jrow[f"{name}_prismatic"] for name in LEGS]]
+        out = {
+            "q": V["q"], "qdot": V["qdot"], "qddot": V["qddot"], "G": V["G"], "gamma": V["gamma"],
+            "L": V["q"][:, av], "Ldot": V["qdot"][:, av], "Lddot": V["qddot"][:, av],
+            "J": V["J"], "Jdot_v": V["gamma"][:, av], "e": e, "F": F, "F_a": F_a, "F_b": F_b,
+            "F_n": f_p - np.einsum("nij,nij->ni", f_p, e)[..., None] * e, "tau_leg": F[..., None] * e - F_a,
+            "M_red": V["M_red"], "h": V["h"], "g": V["g"], "M_CI": V["M_CI"], "lam": V["lam_ci"],
+            "MCI": V["MCI"], "A": V["A"],
+        }
+        if kinematics:
+            aJ, aa, pJ, pa = V["angular_J"], V["angular_acc"], V["point_J"], V["point_acc"]
+            out.update(J_w=aJ[:, 0], Jdot_w_v=aa[:, 0], J_wi=aJ[:, 1:4], Jdot_wi_v=aa[:, 1:4],
+                       J_Cr=pJ[:, 0:3], Jdot_Cr_v=pa[:, 0:3], J_Cu=pJ[:, 3:6], Jdot_Cu_v=pa[:, 3:6],
+                       J_Cr4=pJ[:, 6], Jdot_Cr4_v=pa[:, 6])
+        if decompose:
+            na = len(av)
+            for part, key in (("M", "sol_M"), ("C", "sol_C"), ("G", "sol_G"), ("nofriction", "sol_nofriction")):
+                sol = V[key]
+                out[f"F_{part}"] = sol[..., :na]
+                out[f"F_a_{part}"] = -sol[..., na:].reshape(sol.shape[:-1] + (3, 3))
+        return PkmBatch(out, b)

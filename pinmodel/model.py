@@ -59,6 +59,7 @@ class ClosedLoopModel:
             )
         self.model = model
         self.spec = spec
+        self.urdf_text = urdf_text  # the compiled core (pinmodel.compiled) parses the same text
         self.inertials = link_inertials(robot)
         self.joint_names = list(model.names)
         self.link_names = [link.name for link in robot.robot.links]

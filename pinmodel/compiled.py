@@ -1,0 +1,321 @@
+"""The compiled reference core: the closed-loop pipeline of :mod:`pinmodel` in C++.
+
+``pinmodel._core`` (``src/pkm_core.cpp``, built by ``pip install``) runs, for a batch
+of N task states and in one C++ loop on the Pinocchio library of the pin wheel, what
+:func:`pinmodel.kinematics.solve_state`, :meth:`pinmodel.Dynamics.inverse` and
+:meth:`pinmodel.Dynamics.reduced` compute state by state in Python: the Newton closure
+solve, the limit and conditioning checks, G, gamma, frame Jacobians and accelerations,
+actuator and closure forces (friction fixed point of Eqs. 28-30, external wrench,
+gravity on or off), joint reactions, M_red, h, g, M_CI (Eq. 32), lambda_i and MCI
+(Eq. 33), and the linear term split used by :func:`compare.models.reference_batch`.
+
+Generic like the Python reference: the description comes from a
+:class:`pinmodel.ClosedLoopModel`; the compiled core parses the same URDF text with
+the same library and checks that its tree (joints, placements, inertias, frames) is
+the Python model's bit for bit. The Python reference stays the oracle: the tests
+compare both backends to 1e-12 relative on every mechanism the project ships.
+
+Errors come back per state (status, detail, value) and are raised as the same
+exception classes with the same messages as the Python path (:mod:`urdf.errors`).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin  # loads the wheel's libpinocchio (unversioned SONAME) before _core
+
+from pinmodel.dynamics import Dynamics, FrictionDivergedError, FrictionOptions, _vec
+from pinmodel.kinematics import MAX_NEWTON, POSITION_TOL, SINGULAR_COND
+from pinmodel.model import ClosedLoopModel
+from urdf.errors import (
+    AssemblyError,
+    InputShapeError,
+    PkmXvalError,
+    SingularPoseError,
+    WorkspaceError,
+)
+
+BACKENDS = ("compiled", "python")
+DEFAULT_BACKEND = "compiled"
+
+# status codes of pinmodel._core (src/pkm_core.cpp, enum Status)
+NOT_EVALUATED, OK, ASSEMBLY, CONE_LIMIT, JOINT_LIMIT, URDF_LIMIT = -1, 0, 1, 2, 3, 4
+SINGULAR_K, SINGULAR_J, SINGULAR_A, FRICTION_DIVERGED = 5, 6, 7, 8
+_WARM = {"path": 0, "previous": 1, "cold": 2}
+
+
+class BackendUnavailableError(PkmXvalError, RuntimeError):
+    """The compiled backend cannot be used (not built, or built for another Pinocchio)."""
+
+
+def _load():
+    try:
+        from pinmodel import _core
+    except ImportError as exc:
+        return None, f"the compiled core pinmodel._core cannot be imported ({exc})"
+    try:
+        wheel = importlib.metadata.version("pin")
+    except importlib.metadata.PackageNotFoundError:
+        wheel = pin.__version__
+    if _core.PINOCCHIO_VERSION != pin.__version__ or wheel != pin.__version__:
+        return None, (f"the compiled core was built against Pinocchio {_core.PINOCCHIO_VERSION}, but pin "
+                      f"{wheel} (Pinocchio {pin.__version__}) is installed; rebuild it with pip install -e .")
+    return _core, None
+
+
+_core, _IMPORT_ERROR = _load()
+
+
+def available() -> bool:
+    """True if the compiled backend can be used in this environment."""
+    return _core is not None
+
+
+def unavailable_reason() -> str | None:
+    """Why the compiled backend cannot be used (None if it can)."""
+    return _IMPORT_ERROR
+
+
+def check_backend(backend: str) -> str:
+    """Validate a backend name; raise :class:`BackendUnavailableError` (one line) if
+    ``"compiled"`` is asked for and cannot be used."""
+    if backend not in BACKENDS:
+        raise InputShapeError(f"backend = {backend!r}: must be one of {BACKENDS}")
+    if backend == "compiled" and _core is None:
+        raise BackendUnavailableError(f"backend 'compiled': {_IMPORT_ERROR}; use --backend python")
+    return backend
+
+
+@dataclass(frozen=True)
+class CompiledBatch:
+    """Outputs of the compiled core at N states (SI, world frame).
+
+    ``values``: name -> (N, ...) array. State: ``q``, ``qdot``, ``qddot``, ``gamma`` (nv),
+    ``G`` (nv, nt), ``J`` (nt, nt), ``cond_K``, ``closure_residual``,
+    ``newton_iterations``. Inverse dynamics: ``F`` (na), ``lam`` (nc, closure forces on
+    link1), ``tau_f`` (nv), ``joint_force``, ``joint_moment`` (njoints - 1, 3; joint j at
+    row j - 1), ``friction_iterations``, ``friction_change``, ``element_power``
+    (friction elements, W). Reduced terms (``reduced``): ``M_red``, ``M_CI``, ``A`` =
+    J^-T M_red (nt, nt), ``h``, ``g``, ``lam_ci`` (lambda_i of Eq. 33), ``MCI`` (nt).
+    Kinematics (``kinematics``): ``angular_J`` (k, 3, nt) = J_omega G and
+    ``angular_acc`` (k, 3) at xddot = 0 for the angular frames; ``point_J``,
+    ``point_acc`` (classical) for the point frames; ``rotation`` (k, 3, 3). Term split
+    (``decompose``): ``sol_M`` (nt, nv) = [F; lambda] for unit task accelerations at
+    rest without gravity, ``sol_C`` at xddot = 0 without gravity, ``sol_G`` at rest with
+    gravity, ``sol_nofriction`` the solve before the friction fixed point.
+
+    Rows of states that failed are NaN; ``status`` (0 = ok), ``detail`` and ``value``
+    say why (:meth:`error` gives the exception the Python path raises).
+    """
+
+    model: ClosedLoopModel
+    x: np.ndarray
+    values: dict
+    status: np.ndarray
+    detail: np.ndarray
+    value: np.ndarray
+    options: FrictionOptions = field(default_factory=FrictionOptions)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.values[key]
+
+    @property
+    def n(self) -> int:
+        return int(self.status.shape[0])
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(N,) True where the state was evaluated without error."""
+        return self.status == OK
+
+    def error(self, k: int) -> PkmXvalError | None:
+        """The exception the Python reference raises at state ``k`` (None if it is fine)."""
+        code = int(self.status[k])
+        if code == OK:
+            return None
+        return _exception(self.model, code, int(self.detail[k]), float(self.value[k]), self.x[k], self.options)
+
+    def first_error(self) -> int | None:
+        """Index of the first failed state, or None."""
+        bad = np.flatnonzero(self.status > OK)
+        return int(bad[0]) if len(bad) else None
+
+    def raise_first(self) -> None:
+        """Raise the error of the first failed state, if any."""
+        k = self.first_error()
+        if k is not None:
+            raise self.error(k)
+
+
+def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.ndarray,
+               opts: FrictionOptions) -> PkmXvalError:
+    """The exception (class and message) of pinmodel.kinematics / pinmodel.dynamics."""
+    xs = np.asarray(x, dtype=float).tolist()
+    if code == ASSEMBLY:
+        return AssemblyError(
+            f"loop closures cannot be assembled at x = {xs}: Newton left residual "
+            f"{value:.3g} after {MAX_NEWTON} iterations (tolerance {POSITION_TOL:g})"
+        )
+    if code == CONE_LIMIT:
+        return WorkspaceError(m.cone_limits[detail].name, "angle (rad)", value, (0.0, m.cone_max[detail]))
+    if code == JOINT_LIMIT:
+        lim, _ = m.joint_limits[detail]
+        return WorkspaceError(lim.name, "joint coordinate", value, (lim.min, lim.max))
+    if code == URDF_LIMIT:
+        model = m.model
+        jname = next(n for j, n in zip(model.joints, model.names, strict=True) if j.idx_q == detail)
+        return WorkspaceError(f"joint {jname}", "URDF joint limit", value, (m.q_lower[detail], m.q_upper[detail]))
+    if code == SINGULAR_K:
+        return SingularPoseError(
+            f"closed-loop Jacobian [J_c; J_t] has condition number {value:.3g} at x = {xs} "
+            f"(singular above {SINGULAR_COND:g})"
+        )
+    if code == SINGULAR_J:
+        return SingularPoseError(
+            f"actuator Jacobian J has condition number {value:.3g} at x = {xs} "
+            f"(singular above {SINGULAR_COND:g}): the actuators do not control the platform"
+        )
+    if code == SINGULAR_A:
+        return SingularPoseError(
+            f"[S^T J_c^T] has condition number {value:.3g} at x = {xs}: "
+            "actuator and closure forces are not unique"
+        )
+    if code == FRICTION_DIVERGED:
+        return FrictionDivergedError(
+            f"friction fixed point did not converge in {opts.max_iter} iterations "
+            f"(last relative change {value:.3g} > tol {opts.tol:g}) at x = {xs}"
+        )
+    return PkmXvalError(f"state at x = {xs} was not evaluated (an earlier state of the batch failed)")
+
+
+def _states(name: str, v, n: int, nt: int) -> np.ndarray:
+    if v is None:
+        return np.zeros((n, nt))
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputShapeError(f"{name}: must be an (N, {nt}) array of numbers") from exc
+    if arr.ndim == 1 and nt == arr.shape[0] and n == 1:
+        arr = arr[None]
+    if arr.shape != (n, nt):
+        raise InputShapeError(f"{name}: expected shape ({n}, {nt}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputShapeError(f"{name}: entries must be finite")
+    return np.ascontiguousarray(arr)
+
+
+class CompiledModel:
+    """The compiled core of one :class:`ClosedLoopModel` (built once, evaluated in batches).
+
+    Raises :class:`BackendUnavailableError` if the compiled backend cannot be used.
+    """
+
+    def __init__(self, m: ClosedLoopModel, dyn: Dynamics | None = None):
+        if _core is None:
+            check_backend("compiled")
+        dyn = dyn or Dynamics(m)
+        self.m = m
+        self.core = _core.Core(m.urdf_text, self._description(m, dyn))
+        if (self.core.nv, self.core.nc, self.core.nt) != (m.model.nv, m.nc, m.nt):
+            raise RuntimeError("compiled core: dimensions differ from the Python model")
+        if self.core.nframes != len(m.model.frames):
+            raise RuntimeError("compiled core: frame count differs from the Python model")
+
+    @staticmethod
+    def _description(m: ClosedLoopModel, dyn: Dynamics) -> dict:
+        model = m.model
+        jid = {name: k for k, name in enumerate(model.names)}
+        friction = []
+        for el in m.spec.friction:
+            e = {"mu_c": el.mu_c, "mu_v": el.mu_v, "radii": list(el.radii), "iv": [], "reaction": -1,
+                 "closure": -1, "b1": -1, "b2": -1, "relative": el.mode == "relative"}
+            if el.type == "revolute_pair":
+                e.update(type=0, iv=[m.v_index(j, el.name) for j in el.joints], reaction=jid[el.joints[0]] - 1)
+            elif el.type == "spherical":
+                k = dyn._cid[el.closure]
+                c = m.closure_frames[k][0]
+                e.update(type=1, closure=k, b1=m.body_frames[c.link1].frame_id, b2=m.body_frames[c.link2].frame_id)
+            else:
+                e.update(type=2, iv=[m.v_index(el.joints[0], el.name)], reaction=jid[el.joints[0]] - 1)
+            friction.append(e)
+        return {
+            "joint_names": list(model.names),
+            "joint_placements": [model.jointPlacements[j].homogeneous.ravel().tolist() for j in range(model.njoints)],
+            "inertias": [model.inertias[j].toDynamicParameters().tolist() for j in range(model.njoints)],
+            "frames": [(f.name, int(f.parentJoint), int(f.parentFrame), f.placement.homogeneous.ravel().tolist())
+                       for f in model.frames],
+            "armature": model.armature.tolist(),
+            "gravity": model.gravity.linear.tolist(),
+            "q_lower": m.q_lower.tolist(), "q_upper": m.q_upper.tolist(), "q_home": m.q_home.tolist(),
+            "closures": [(c.type == "6d", f1.frame_id, f2.frame_id, [int(a) for a in axes])
+                         for c, f1, f2, axes in m.closure_frames],
+            "act_v": [int(i) for i in m.act_v], "coord_v": [int(i) for i in m.coord_v],
+            "ref_axes": [int(i) for i in m.ref_axes], "ref_frame": m.ref.frame_id,
+            "cones": [(int(f[0]), int(f[1]), ax[0].tolist(), ax[1].tolist(), float(cm))
+                      for f, ax, cm in zip(m.cone_frames, m.cone_axes, m.cone_cos_max, strict=True)],
+            "joint_limits": [(iv, lim.min, lim.max) for lim, iv in m.joint_limits],
+            "friction": friction,
+            "app_frames": [int(f) for f in dyn._app_frames],
+            "incidence": dyn._incidence.tolist(),
+            "position_tol": POSITION_TOL, "singular_cond": SINGULAR_COND, "max_newton": MAX_NEWTON,
+        }
+
+    def evaluate(self, x, xdot=None, xddot=None, *, friction: bool = False, wrench=None, gravity: bool = True,
+                 options: FrictionOptions | None = None, check: bool = True, reduced: bool = True,
+                 decompose: bool = False, angular_frames=(), point_frames=(), rotation_frames=(),
+                 warm: str = "path", predictor: int = 2, on_error: str = "raise",
+                 threads: int = 1) -> CompiledBatch:
+        """Evaluate N states (x, xdot, xddot: (N, nt), SI, world frame).
+
+        Parameters
+        ----------
+        friction, wrench, gravity, options : as :meth:`pinmodel.Dynamics.inverse`.
+        check : the limit checks of :func:`pinmodel.kinematics.check_limits`.
+        reduced, decompose : the reduced terms; the linear term split (see CompiledBatch).
+        angular_frames, point_frames, rotation_frames : frame ids whose angular
+            (J_omega G, acceleration at xddot = 0), point (J_p G, classical acceleration)
+            and rotation outputs are wanted.
+        warm : Newton start. ``"path"``: from the previous state by a second-order
+            predictor (``predictor`` = 2, or 1: q + G dx) when it lies within 0.05 in
+            every task coordinate, else from its q (the rule of reference_batch);
+            ``"previous"``: from the previous state's q; ``"cold"``: from the closure
+            file's home configuration. The first state starts from home.
+        on_error : ``"raise"`` (stop at the first failing state and raise its error,
+            as the Python path does) or ``"skip"`` (NaN rows, see ``status``).
+        threads : worker threads; the batch is cut into contiguous chunks, each starting
+            from home.
+        """
+        if on_error not in ("raise", "skip"):
+            raise InputShapeError(f"on_error = {on_error!r}: must be 'raise' or 'skip'")
+        if warm not in _WARM:
+            raise InputShapeError(f"warm = {warm!r}: must be one of {sorted(_WARM)}")
+        nt = self.m.nt
+        try:
+            xa = np.asarray(x, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InputShapeError(f"x: must be an (N, {nt}) array of numbers") from exc
+        n = xa.shape[0] if xa.ndim == 2 else (1 if xa.ndim == 1 else -1)
+        if n < 0:
+            raise InputShapeError(f"x: expected shape (N, {nt}), got {xa.shape}")
+        X = _states("x", xa, n, nt)
+        XD, XDD = _states("xdot", xdot, n, nt), _states("xddot", xddot, n, nt)
+        opts = options or FrictionOptions()
+        w = None if wrench is None else _vec("wrench", wrench, 6).tolist()
+        kin = bool(len(angular_frames) or len(point_frames) or len(rotation_frames))
+        vals = self.core.evaluate(X, XD, XDD, {
+            "friction": bool(friction), "gravity": bool(gravity), "check": bool(check), "kinematics": kin,
+            "reduced": bool(reduced), "decompose": bool(decompose), "stop_on_error": on_error == "raise",
+            "wrench": w, "warm": _WARM[warm], "predictor": int(predictor), "near": 0.05,
+            "smooth": float(opts.smooth), "zero_rate": float(opts.zero_rate), "tol": float(opts.tol),
+            "max_iter": int(opts.max_iter), "threads": int(threads),
+            "angular_frames": [int(f) for f in angular_frames], "point_frames": [int(f) for f in point_frames],
+            "rotation_frames": [int(f) for f in rotation_frames],
+        })
+        status, detail, value = vals.pop("status"), vals.pop("detail"), vals.pop("value")
+        b = CompiledBatch(self.m, X, vals, status, detail, value, opts)
+        if on_error == "raise":
+            b.raise_first()
+        return b

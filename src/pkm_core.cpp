@@ -1,0 +1,1198 @@
+// pkm-xval compiled reference core (Python module pinmodel._core).
+//
+// The closed-loop pipeline of pinmodel/kinematics.py and pinmodel/dynamics.py for a
+// batch of task states, in one C++ loop on the Pinocchio library of the pin wheel:
+//
+//   Newton solve of [c(q); t(q) - x] = 0, limit checks, K = [J_c; J_t], G = K^-1 [0; I],
+//   gamma = -K^-1 [Jdot_c qdot; Jdot_t qdot], frame Jacobians and accelerations,
+//   inverse dynamics [S^T J_c^T] [F; lambda] = rnea - tau_f - J_ref^T w (friction by the
+//   fixed point of Eqs. 28-30), joint reactions by subtree incidence, CRBA, M_red, h, g,
+//   M_CI (Eq. 32), lambda_i and MCI (Eq. 33), and the linear term split of
+//   compare.models.reference_batch.
+//
+// Every formula mirrors the Python reference (the oracle) operation by operation where
+// that is cheap, so that the two agree to rounding. Nothing here is specific to one
+// mechanism: the description (closures, frames, limits, friction elements) comes from
+// pinmodel.ClosedLoopModel through pinmodel/compiled.py. Errors are returned per state
+// as a status code plus an integer detail and a value; Python turns them into the same
+// exceptions and messages as the Python path.
+//
+// One translation unit on purpose: the Pinocchio algorithm headers dominate the compile
+// time (minutes), and PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION (set by the pinocchio CMake
+// targets) makes the algorithms link to the wheel's own instantiations.
+
+#include <pinocchio/spatial.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace py = pybind11;
+namespace pin = pinocchio;
+
+namespace pkm
+{
+
+  using Model = pin::Model;
+  using Data = pin::Data;
+  using SE3 = pin::SE3;
+  using Vec = Eigen::VectorXd;
+  using Mat = Eigen::MatrixXd;
+  using Mat6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+  using V3 = Eigen::Vector3d;
+  using M3 = Eigen::Matrix3d;
+  using V6 = Eigen::Matrix<double, 6, 1>;
+  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using MapRow = Eigen::Map<RowMat>;
+  using MapVec = Eigen::Map<Vec>;
+  using CMapVec = Eigen::Map<const Vec>;
+
+  constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+  constexpr double Inf = std::numeric_limits<double>::infinity();
+  constexpr pin::ReferenceFrame LWA = pin::LOCAL_WORLD_ALIGNED;
+
+  // Per-state status (pinmodel/compiled.py maps them to urdf.errors exceptions).
+  enum Status : int32_t
+  {
+    NOT_EVALUATED = -1, // a batch stopped at an earlier error
+    OK = 0,
+    ASSEMBLY = 1,          // value: Newton residual after max_newton iterations
+    CONE_LIMIT = 2,        // detail: cone limit index, value: angle (rad)
+    JOINT_LIMIT = 3,       // detail: joint limit index, value: joint coordinate
+    URDF_LIMIT = 4,        // detail: q index, value: q
+    SINGULAR_K = 5,        // value: cond_1 of [J_c; J_t]
+    SINGULAR_J = 6,        // value: cond_1 of the actuator Jacobian
+    SINGULAR_A = 7,        // value: cond_1 of [S^T J_c^T]
+    FRICTION_DIVERGED = 8, // value: last relative change
+  };
+
+  // ------------------------------------------------------------------ small helpers
+  // np.abs(v).max(): NaN if any entry is NaN.
+  template<class D>
+  double max_abs(const Eigen::MatrixBase<D> & v)
+  {
+    double m = 0.0;
+    for (Eigen::Index i = 0; i < v.size(); ++i)
+    {
+      const double a = std::abs(v.derived().coeff(i));
+      if (std::isnan(a))
+        return NaN;
+      if (a > m)
+        m = a;
+    }
+    return m;
+  }
+
+  // np.abs(A).sum(axis=0).max(): the 1-norm, NaN-propagating.
+  inline double norm1(const Mat & A)
+  {
+    double m = 0.0;
+    for (Eigen::Index j = 0; j < A.cols(); ++j)
+    {
+      double s = 0.0;
+      for (Eigen::Index i = 0; i < A.rows(); ++i)
+        s += std::abs(A(i, j));
+      if (std::isnan(s))
+        return NaN;
+      if (s > m)
+        m = s;
+    }
+    return m;
+  }
+
+  // np.linalg.inv semantics: false (LinAlgError) on an exactly zero pivot.
+  inline bool invert(const Mat & A, Eigen::PartialPivLU<Mat> & lu, Mat & Ainv)
+  {
+    lu.compute(A);
+    const Mat & LU = lu.matrixLU();
+    for (Eigen::Index i = 0; i < LU.rows(); ++i)
+      if (LU(i, i) == 0.0)
+        return false;
+    Ainv = lu.inverse();
+    return true;
+  }
+
+  // cond1(A, inv(A)), inf when A is exactly singular.
+  inline double cond1(const Mat & A, Eigen::PartialPivLU<Mat> & lu, Mat & Ainv)
+  {
+    if (!invert(A, lu, Ainv))
+      return Inf;
+    return norm1(A) * norm1(Ainv);
+  }
+
+  // Row-wise cross product, same formula as dynamics._cross_rows.
+  inline V3 cross(const V3 & a, const V3 & b)
+  {
+    return V3(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]);
+  }
+
+  // dynamics._unit: w / |w| (0 below zero_rate), or w / sqrt(|w|^2 + smooth^2).
+  template<class V>
+  V unit(const V & w, double smooth, double zero_rate)
+  {
+    const double n = w.norm();
+    if (smooth > 0)
+      return w / std::sqrt(n * n + smooth * smooth);
+    if (n > zero_rate)
+      return w / n;
+    return V::Zero(w.size());
+  }
+
+  // ------------------------------------------------------------------ description
+  struct Closure
+  {
+    bool six;
+    int f1, f2;
+    std::vector<int> axes;
+    int row0;
+  };
+
+  struct Cone
+  {
+    int f1, f2;
+    V3 a1, a2;
+    double cos_max;
+  };
+
+  struct JointLimit
+  {
+    int iv;
+    double lo, hi;
+  };
+
+  enum FrictionType
+  {
+    REVOLUTE_PAIR = 0,
+    SPHERICAL = 1,
+    PRISMATIC = 2
+  };
+
+  struct Friction
+  {
+    int type;
+    std::vector<int> iv;
+    std::vector<double> radii;
+    double mu_c, mu_v;
+    int reaction; // row of the joint-force table (joint id - 1): revolute pair, prismatic
+    int closure;  // spherical
+    int b1, b2;   // spherical: body frames of the closure's link1, link2
+    bool relative;
+  };
+
+  struct Options
+  {
+    bool friction = false, gravity = true, check = true, kinematics = true, reduced = true;
+    bool decompose = false, has_wrench = false, stop_on_error = true;
+    V6 wrench = V6::Zero();
+    int warm = 0; // 0: path (predictor near the previous state), 1: previous q, 2: home
+    int predictor = 2;
+    double near = 0.05;
+    double smooth = 0.0, zero_rate = 1e-12, ftol = 1e-12;
+    int fmax = 200;
+    int threads = 1;
+    std::vector<int> ang_frames, pt_frames, rot_frames;
+  };
+
+  // Output buffers (row-major, state-major); null when not requested.
+  struct Out
+  {
+    int32_t *status = nullptr, *detail = nullptr, *newton = nullptr, *fric_it = nullptr;
+    double * value = nullptr;
+    double *q = nullptr, *qdot = nullptr, *qddot = nullptr, *gamma = nullptr, *G = nullptr,
+           *J = nullptr, *cond_K = nullptr, *residual = nullptr;
+    double *F = nullptr, *lam = nullptr, *tau_f = nullptr, *jforce = nullptr, *jmoment = nullptr,
+           *fric_change = nullptr, *power = nullptr;
+    double *M_red = nullptr, *h = nullptr, *g = nullptr, *M_CI = nullptr, *lam_ci = nullptr,
+           *MCI = nullptr, *A_task = nullptr;
+    double *ang_J = nullptr, *ang_a = nullptr, *pt_J = nullptr, *pt_a = nullptr, *rot = nullptr;
+    double *sol_M = nullptr, *sol_C = nullptr, *sol_G = nullptr, *sol_nof = nullptr;
+  };
+
+  // Per-thread scratch (one pinocchio::Data each).
+  struct Work
+  {
+    Data data;
+    Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, c, tmp_v;
+    Mat K, Kinv, G, J, Jinv, A, Ainv, M, M_red, M_CI, MG;
+    Mat6x Jf1, Jf2;
+    Eigen::PartialPivLU<Mat> luK, luJ, luA, luN;
+    // previous accepted state (warm start)
+    bool has_prev = false;
+    Vec prev_q, prev_x, prev_v;
+    Mat prev_G, prev_Kinv;
+    // quantities at q reused after the velocity passes
+    Mat Jref;                                  // 6 x nv
+    std::vector<Mat> sJ1, sJ2;                 // spherical friction: angular rows, 3 x nv
+    std::vector<M3> sR1;                       // spherical friction: link1 rotation
+    std::vector<V3> pe;                        // prismatic friction: joint axis (world)
+    std::vector<V3> P;                         // application points (world)
+    std::vector<V3> O, F0, M0, Fj, Mj;         // per joint: origin, tree wrench, reaction
+    std::vector<V3> Wf, Wc;                    // per application: force, couple
+    std::vector<V3> sph;                       // spherical couples per closure
+    std::vector<char> sph_set;
+    std::vector<double> power;
+    Work(const Model & model)
+    : data(model)
+    {
+    }
+  };
+
+  class Core
+  {
+  public:
+    Model model, model0; // model0: zero gravity (gravity=False solves)
+    int nq = 0, nv = 0, nc = 0, nt = 0, na = 0, nj = 0;
+    std::vector<Closure> closures;
+    std::vector<int> act_v, coord_v, ref_axes;
+    int ref_frame = 0;
+    std::vector<Cone> cones;
+    std::vector<JointLimit> jlims;
+    Vec q_lower, q_upper, q_home;
+    std::vector<Friction> fric;
+    Mat incidence; // nj x n_app
+    std::vector<int> app_frames;
+    double pos_tol = 1e-13, sing_cond = 1e9;
+    int max_newton = 60;
+
+    Core(const std::string & urdf, const py::dict & d);
+
+    SE3 oMf(const Data & data, int fid) const
+    {
+      const auto & fr = model.frames[(size_t)fid];
+      return data.oMi[fr.parentJoint] * fr.placement;
+    }
+
+    void frame_jacobian(Data & data, int fid, Mat6x & Jout) const
+    {
+      Jout.setZero();
+      pin::getFrameJacobian(model, data, (pin::FrameIndex)fid, LWA, Jout);
+    }
+
+    void residual_and_jacobian(Work & w, const Vec & x) const;
+    int newton(Work & w, const Vec & x, int & iters, double & err) const;
+    void drift(Work & w, const Vec & qdot) const;
+    void internal_wrenches(Work & w, const double * lam, const Options & o) const;
+    void friction_terms(Work & w, const double * lam, const Options & o, Vec & tau) const;
+    int32_t solve_one(Work & w, const double * x, const double * xd, const double * xdd,
+                      const Options & o, const Out & out, size_t k, int32_t & detail,
+                      double & value) const;
+    void run(const double * X, const double * XD, const double * XDD, size_t n0, size_t n1,
+             const Options & o, const Out & out) const;
+    void nan_row(const Options & o, const Out & out, size_t k) const;
+
+    py::dict evaluate(py::array_t<double, py::array::c_style | py::array::forcecast> X,
+                      py::array_t<double, py::array::c_style | py::array::forcecast> XD,
+                      py::array_t<double, py::array::c_style | py::array::forcecast> XDD,
+                      const py::dict & opts);
+  };
+
+  // ------------------------------------------------------------------ construction
+  template<class T>
+  T get(const py::dict & d, const char * key)
+  {
+    if (!d.contains(key))
+      throw std::invalid_argument(std::string("compiled core description lacks key '") + key + "'");
+    return d[key].cast<T>();
+  }
+
+  Core::Core(const std::string & urdf, const py::dict & d)
+  {
+    pin::urdf::buildModelFromXML(urdf, model);
+    // the description must be the same tree as the Python model's: same joints, same
+    // placements and inertias (both parsed by the same library from the same text)
+    const auto names = get<std::vector<std::string>>(d, "joint_names");
+    if (names.size() != model.names.size())
+      throw std::runtime_error("compiled core: joint count differs from the Python model");
+    for (size_t j = 0; j < names.size(); ++j)
+      if (names[j] != model.names[j])
+        throw std::runtime_error("compiled core: joint '" + model.names[j] + "' differs from '" + names[j] + "'");
+    const auto placements = get<std::vector<std::vector<double>>>(d, "joint_placements");
+    const auto inertias = get<std::vector<std::vector<double>>>(d, "inertias");
+    for (size_t j = 0; j < names.size(); ++j)
+    {
+      Eigen::Matrix4d H = model.jointPlacements[j].toHomogeneousMatrix();
+      const Eigen::Matrix<double, 10, 1> pi = model.inertias[j].toDynamicParameters();
+      for (int a = 0; a < 16; ++a)
+        if (H(a / 4, a % 4) != placements[j][(size_t)a])
+          throw std::runtime_error("compiled core: placement of joint '" + names[j] + "' differs");
+      for (int a = 0; a < 10; ++a)
+        if (pi[a] != inertias[j][(size_t)a])
+          throw std::runtime_error("compiled core: inertia of joint '" + names[j] + "' differs");
+    }
+    // frames: the parsed ones must equal the Python model's, the rest (closure points,
+    // reference point, centroids, link frames) are added with the same placements
+    const auto frames = get<py::list>(d, "frames");
+    const size_t n_parsed = model.frames.size();
+    if (frames.size() < n_parsed)
+      throw std::runtime_error("compiled core: the Python model has fewer frames than the parsed URDF");
+    for (size_t i = 0; i < frames.size(); ++i)
+    {
+      auto t = frames[i].cast<py::tuple>();
+      const auto name = t[0].cast<std::string>();
+      const auto joint = t[1].cast<int>();
+      const auto parent = t[2].cast<int>();
+      const auto H = t[3].cast<std::vector<double>>();
+      M3 R;
+      V3 p;
+      for (int a = 0; a < 3; ++a)
+      {
+        for (int b = 0; b < 3; ++b)
+          R(a, b) = H[(size_t)(4 * a + b)];
+        p[a] = H[(size_t)(4 * a + 3)];
+      }
+      if (i < n_parsed)
+      {
+        const auto & fr = model.frames[i];
+        if (fr.name != name || (int)fr.parentJoint != joint || fr.placement.rotation() != R
+            || fr.placement.translation() != p)
+          throw std::runtime_error("compiled core: frame '" + name + "' differs from the parsed URDF");
+      }
+      else
+        model.addFrame(pin::Frame(name, (pin::JointIndex)joint, (pin::FrameIndex)parent, SE3(R, p), pin::OP_FRAME));
+    }
+    nq = model.nq;
+    nv = model.nv;
+    nj = model.njoints - 1;
+    const auto arm = get<std::vector<double>>(d, "armature");
+    const auto grav = get<std::vector<double>>(d, "gravity");
+    for (int i = 0; i < nv; ++i)
+      model.armature[i] = arm[(size_t)i];
+    model.gravity.linear(V3(grav[0], grav[1], grav[2]));
+    model0 = model;
+    model0.gravity.linear(V3::Zero());
+    q_lower = CMapVec(get<std::vector<double>>(d, "q_lower").data(), nq);
+    q_upper = CMapVec(get<std::vector<double>>(d, "q_upper").data(), nq);
+    q_home = CMapVec(get<std::vector<double>>(d, "q_home").data(), nq);
+
+    int row = 0;
+    for (const auto & c : get<py::list>(d, "closures"))
+    {
+      auto t = c.cast<py::tuple>();
+      Closure cl{t[0].cast<bool>(), t[1].cast<int>(), t[2].cast<int>(), t[3].cast<std::vector<int>>(), row};
+      row += (int)cl.axes.size();
+      closures.push_back(cl);
+    }
+    nc = row;
+    act_v = get<std::vector<int>>(d, "act_v");
+    coord_v = get<std::vector<int>>(d, "coord_v");
+    ref_axes = get<std::vector<int>>(d, "ref_axes");
+    ref_frame = get<int>(d, "ref_frame");
+    na = (int)act_v.size();
+    nt = coord_v.empty() ? (int)ref_axes.size() : (int)coord_v.size();
+    if (nc + nt != nv || na != nt)
+      throw std::runtime_error("compiled core: closure rows + task coordinates != nv");
+    for (const auto & c : get<py::list>(d, "cones"))
+    {
+      auto t = c.cast<py::tuple>();
+      auto a1 = t[2].cast<std::vector<double>>(), a2 = t[3].cast<std::vector<double>>();
+      cones.push_back({t[0].cast<int>(), t[1].cast<int>(), V3(a1[0], a1[1], a1[2]), V3(a2[0], a2[1], a2[2]),
+                       t[4].cast<double>()});
+    }
+    for (const auto & c : get<py::list>(d, "joint_limits"))
+    {
+      auto t = c.cast<py::tuple>();
+      jlims.push_back({t[0].cast<int>(), t[1].cast<double>(), t[2].cast<double>()});
+    }
+    for (const auto & c : get<py::list>(d, "friction"))
+    {
+      auto e = c.cast<py::dict>();
+      Friction f;
+      f.type = get<int>(e, "type");
+      f.iv = get<std::vector<int>>(e, "iv");
+      f.radii = get<std::vector<double>>(e, "radii");
+      f.mu_c = get<double>(e, "mu_c");
+      f.mu_v = get<double>(e, "mu_v");
+      f.reaction = get<int>(e, "reaction");
+      f.closure = get<int>(e, "closure");
+      f.b1 = get<int>(e, "b1");
+      f.b2 = get<int>(e, "b2");
+      f.relative = get<bool>(e, "relative");
+      fric.push_back(f);
+    }
+    app_frames = get<std::vector<int>>(d, "app_frames");
+    const auto inc = get<std::vector<std::vector<double>>>(d, "incidence");
+    incidence.resize(nj, (Eigen::Index)app_frames.size());
+    for (int j = 0; j < nj; ++j)
+      for (size_t a = 0; a < app_frames.size(); ++a)
+        incidence(j, (Eigen::Index)a) = inc[(size_t)j][a];
+    pos_tol = get<double>(d, "position_tol");
+    sing_cond = get<double>(d, "singular_cond");
+    max_newton = get<int>(d, "max_newton");
+  }
+
+  // ------------------------------------------------------------------ kinematics
+  // kinematics._residual_and_jacobian: r = [c(q); t(q) - x], K = [J_c; J_t] (world).
+  void Core::residual_and_jacobian(Work & w, const Vec & x) const
+  {
+    Data & data = w.data;
+    pin::computeJointJacobians(model, data, w.q);
+    for (const auto & c : closures)
+    {
+      const SE3 p1 = oMf(data, c.f1), p2 = oMf(data, c.f2);
+      frame_jacobian(data, c.f1, w.Jf1);
+      frame_jacobian(data, c.f2, w.Jf2);
+      V6 res;
+      res.head<3>() = p1.translation() - p2.translation();
+      if (c.six)
+        res.tail<3>() = p2.rotation() * pin::log3(M3(p2.rotation().transpose() * p1.rotation()));
+      for (size_t i = 0; i < c.axes.size(); ++i)
+      {
+        const int ax = c.axes[i];
+        w.r[c.row0 + (int)i] = res[ax];
+        w.K.row(c.row0 + (int)i) = w.Jf1.row(ax) - w.Jf2.row(ax);
+      }
+    }
+    if (!coord_v.empty())
+    {
+      for (int i = 0; i < nt; ++i)
+      {
+        w.r[nc + i] = w.q[coord_v[(size_t)i]] - x[i];
+        w.K.row(nc + i).setZero();
+        w.K(nc + i, coord_v[(size_t)i]) = 1.0;
+      }
+    }
+    else
+    {
+      const SE3 pr = oMf(data, ref_frame);
+      frame_jacobian(data, ref_frame, w.Jf1);
+      for (int i = 0; i < nt; ++i)
+      {
+        w.r[nc + i] = pr.translation()[ref_axes[(size_t)i]] - x[i];
+        w.K.row(nc + i) = w.Jf1.row(ref_axes[(size_t)i]);
+      }
+    }
+  }
+
+  // kinematics._newton. Returns OK or ASSEMBLY; w.q, w.r, w.K and data.J/oMi at the solution.
+  int Core::newton(Work & w, const Vec & x, int & iters, double & err) const
+  {
+    err = NaN;
+    for (int it = 0; it < max_newton; ++it)
+    {
+      residual_and_jacobian(w, x);
+      err = max_abs(w.r);
+      if (err < pos_tol)
+      {
+        iters = it;
+        return OK;
+      }
+      w.luN.compute(w.K);
+      bool singular = false;
+      for (int i = 0; i < nv; ++i)
+        if (w.luN.matrixLU()(i, i) == 0.0)
+          singular = true;
+      if (singular) // a singular iterate says nothing about the target: least squares
+        w.dq = Eigen::JacobiSVD<Mat>(w.K, Eigen::ComputeThinU | Eigen::ComputeThinV).solve(w.r);
+      else
+        w.dq = w.luN.solve(w.r);
+      // damped step: the tree can flip branches on a full step far from the solution
+      const double step = max_abs(w.dq);
+      if (step > 0.5)
+        w.tmp_v = -w.dq * (0.5 / step);
+      else
+        w.tmp_v = -w.dq;
+      pin::integrate(model, w.q, w.tmp_v, w.qn);
+      w.q = w.qn;
+    }
+    iters = max_newton;
+    return ASSEMBLY;
+  }
+
+  // kinematics._drift: [Jdot_c qdot; Jdot_t qdot] at qddot = 0 (data.J untouched).
+  void Core::drift(Work & w, const Vec & qdot) const
+  {
+    Data & data = w.data;
+    pin::forwardKinematics(model, data, w.q, qdot, w.zero);
+    for (const auto & c : closures)
+    {
+      const pin::Motion a1 = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)c.f1, LWA);
+      const pin::Motion a2 = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)c.f2, LWA);
+      V6 dd;
+      dd.head<3>() = a1.linear() - a2.linear();
+      dd.tail<3>() = a1.angular() - a2.angular();
+      for (size_t i = 0; i < c.axes.size(); ++i)
+        w.drift[c.row0 + (int)i] = dd[c.axes[i]];
+    }
+    if (!coord_v.empty())
+      w.drift.tail(nt).setZero();
+    else
+    {
+      const pin::Motion a = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)ref_frame, LWA);
+      for (int i = 0; i < nt; ++i)
+        w.drift[nc + i] = a.linear()[ref_axes[(size_t)i]];
+    }
+  }
+
+  // ------------------------------------------------------------------ dynamics
+  // Dynamics._internal_wrenches: joint reactions = tree wrenches minus the applied
+  // forces of the subtree (closure forces, spherical-friction couples, wrench).
+  void Core::internal_wrenches(Work & w, const double * lam, const Options & o) const
+  {
+    const size_t n_app = app_frames.size();
+    for (size_t a = 0; a < n_app; ++a)
+    {
+      w.Wf[a].setZero();
+      w.Wc[a].setZero();
+    }
+    for (size_t k = 0; k < closures.size(); ++k)
+    {
+      const auto & c = closures[k];
+      for (size_t i = 0; i < c.axes.size(); ++i)
+      {
+        const int ax = c.axes[i];
+        const double l = lam[c.row0 + (int)i];
+        (ax < 3 ? w.Wf[2 * k] : w.Wc[2 * k])[ax % 3] = l;
+        (ax < 3 ? w.Wf[2 * k + 1] : w.Wc[2 * k + 1])[ax % 3] = -l;
+      }
+    }
+    if (o.has_wrench)
+    {
+      w.Wf[n_app - 1] = o.wrench.head<3>();
+      w.Wc[n_app - 1] = o.wrench.tail<3>();
+    }
+    for (size_t k = 0; k < closures.size(); ++k)
+      if (w.sph_set[k])
+      {
+        w.Wc[2 * k] += w.sph[k];
+        w.Wc[2 * k + 1] -= w.sph[k];
+      }
+    for (int j = 0; j < nj; ++j)
+    {
+      V3 Fs = V3::Zero(), Ms = V3::Zero();
+      for (size_t a = 0; a < n_app; ++a)
+      {
+        const double e = incidence(j, (Eigen::Index)a);
+        Fs += e * w.Wf[a];
+        Ms += e * (cross(w.P[a], w.Wf[a]) + w.Wc[a]);
+      }
+      w.Fj[(size_t)j] = w.F0[(size_t)j] - Fs;
+      w.Mj[(size_t)j] = w.M0[(size_t)j] - (Ms - cross(w.O[(size_t)j], Fs));
+    }
+  }
+
+  // Dynamics._friction: generalised friction (Eqs. 28-30) and spherical couples.
+  void Core::friction_terms(Work & w, const double * lam, const Options & o, Vec & tau) const
+  {
+    tau.setZero();
+    std::fill(w.sph_set.begin(), w.sph_set.end(), 0);
+    for (size_t e = 0; e < fric.size(); ++e)
+    {
+      const Friction & el = fric[e];
+      if (el.type == REVOLUTE_PAIR)
+      {
+        Eigen::Vector2d wv(w.qdot[el.iv[0]], w.qdot[el.iv[1]]);
+        const double reaction = w.Fj[(size_t)el.reaction].norm();
+        const Eigen::Vector2d R(el.radii[0], el.radii[1]);
+        const Eigen::Vector2d dir = unit(wv, o.smooth, o.zero_rate);
+        Eigen::Vector2d mom;
+        for (int i = 0; i < 2; ++i)
+          mom[i] = R[i] * (el.mu_v * R[i] * wv[i] + el.mu_c * reaction * dir[i]); // Eq. (28)
+        tau[el.iv[0]] -= mom[0];
+        tau[el.iv[1]] -= mom[1];
+        w.power[e] = -mom.dot(wv);
+      }
+      else if (el.type == SPHERICAL)
+      {
+        const size_t k = (size_t)el.closure;
+        const Closure & c = closures[k];
+        const Mat & J1 = w.sJ1[e];
+        const Mat & J2 = w.sJ2[e];
+        const V3 wr = (J1 - J2) * w.qdot;
+        const V3 w_world = el.relative ? wr : V3(J1 * w.qdot);
+        const M3 & R1 = w.sR1[e];
+        const V3 wl = R1.transpose() * w_world; // components on the link1 axes
+        V6 full = V6::Zero();
+        for (size_t i = 0; i < c.axes.size(); ++i)
+          full[c.axes[i]] = lam[c.row0 + (int)i];
+        const double reaction = full.head<3>().norm();
+        const V3 dir = unit(wl, o.smooth, o.zero_rate);
+        V3 mom_l;
+        for (int i = 0; i < 3; ++i)
+          mom_l[i] = -el.radii[(size_t)i] * (el.mu_v * el.radii[(size_t)i] * wl[i] + el.mu_c * reaction * dir[i]); // Eq. (29)
+        const V3 mom = R1 * mom_l; // couple on link1 (world); link2 gets -mom
+        tau += (J1 - J2).transpose() * mom;
+        w.sph[k] = mom;
+        w.sph_set[k] = 1;
+        w.power[e] = mom.dot(wr);
+      }
+      else // ball screw, Eq. (30)
+      {
+        const int iv = el.iv[0];
+        const V3 & ax = w.pe[e];
+        const V3 & f = w.Fj[(size_t)el.reaction];
+        const double normal = (f - f.dot(ax) * ax).norm();
+        const double rate = w.qdot[iv];
+        double sgn;
+        if (o.smooth > 0)
+          sgn = rate / std::sqrt(rate * rate + o.smooth * o.smooth);
+        else
+          sgn = std::abs(rate) > o.zero_rate ? (rate > 0 ? 1.0 : (rate < 0 ? -1.0 : 0.0)) : 0.0;
+        const double ff = el.mu_v * rate + el.mu_c * normal * sgn;
+        tau[iv] -= ff;
+        w.power[e] = -ff * rate;
+      }
+    }
+  }
+
+  void Core::nan_row(const Options & o, const Out & out, size_t k) const
+  {
+    auto fill = [](double * p, size_t k, size_t n) {
+      if (p)
+        std::fill(p + k * n, p + (k + 1) * n, NaN);
+    };
+    const size_t nvs = (size_t)nv, nts = (size_t)nt, njs = (size_t)nj;
+    fill(out.q, k, nvs);
+    fill(out.qdot, k, nvs);
+    fill(out.qddot, k, nvs);
+    fill(out.gamma, k, nvs);
+    fill(out.G, k, nvs * nts);
+    fill(out.J, k, nts * nts);
+    fill(out.cond_K, k, 1);
+    fill(out.residual, k, 1);
+    fill(out.F, k, (size_t)na);
+    fill(out.lam, k, (size_t)nc);
+    fill(out.tau_f, k, nvs);
+    fill(out.jforce, k, njs * 3);
+    fill(out.jmoment, k, njs * 3);
+    fill(out.fric_change, k, 1);
+    fill(out.power, k, fric.size());
+    fill(out.M_red, k, nts * nts);
+    fill(out.M_CI, k, nts * nts);
+    fill(out.A_task, k, nts * nts);
+    fill(out.h, k, nts);
+    fill(out.g, k, nts);
+    fill(out.lam_ci, k, nts);
+    fill(out.MCI, k, nts);
+    fill(out.ang_J, k, o.ang_frames.size() * 3 * nts);
+    fill(out.ang_a, k, o.ang_frames.size() * 3);
+    fill(out.pt_J, k, o.pt_frames.size() * 3 * nts);
+    fill(out.pt_a, k, o.pt_frames.size() * 3);
+    fill(out.rot, k, o.rot_frames.size() * 9);
+    fill(out.sol_M, k, nts * nvs);
+    fill(out.sol_C, k, nvs);
+    fill(out.sol_G, k, nvs);
+    fill(out.sol_nof, k, nvs);
+    if (out.newton)
+      out.newton[k] = -1;
+    if (out.fric_it)
+      out.fric_it[k] = -1;
+  }
+
+  // One state: solve_state + kinematics + inverse + reduced (+ term split).
+  int32_t Core::solve_one(Work & w, const double * xp, const double * xdp, const double * xddp,
+                          const Options & o, const Out & out, size_t k, int32_t & detail, double & value) const
+  {
+    Data & data = w.data;
+    const Vec x = CMapVec(xp, nt), xd = CMapVec(xdp, nt), xdd = CMapVec(xddp, nt);
+
+    // ---- start of Newton (compare.models.reference_batch's rule for "path")
+    if (o.warm == 0 && w.has_prev && max_abs(x - w.prev_x) < o.near)
+    {
+      w.tmp_v = w.prev_G * (x - w.prev_x); // first order: q + G dx
+      if (o.predictor >= 2)
+      {
+        // second order along the straight line in x: qddot at xddot = 0, qdot = G dx
+        w.q = w.prev_q;
+        drift(w, w.tmp_v);
+        w.tmp_v -= 0.5 * (w.prev_Kinv * w.drift);
+      }
+      pin::integrate(model, w.prev_q, w.tmp_v, w.qn);
+      w.q = w.qn;
+    }
+    else if (o.warm != 2 && w.has_prev)
+      w.q = w.prev_q;
+    else
+      w.q = q_home;
+
+    int iters = 0;
+    double err = NaN;
+    if (newton(w, x, iters, err) != OK)
+    {
+      value = err;
+      return ASSEMBLY;
+    }
+    if (out.newton)
+      out.newton[k] = iters;
+
+    // ---- limits (kinematics.check_limits), placements at the solution
+    if (o.check)
+    {
+      for (size_t i = 0; i < cones.size(); ++i)
+      {
+        const Cone & cn = cones[i];
+        const V3 a1 = oMf(data, cn.f1).rotation() * cn.a1;
+        const V3 a2 = oMf(data, cn.f2).rotation() * cn.a2;
+        const double cs = a1.dot(a2);
+        if (cs < cn.cos_max)
+        {
+          detail = (int32_t)i;
+          value = std::acos(std::max(-1.0, std::min(1.0, cs)));
+          return CONE_LIMIT;
+        }
+      }
+      for (size_t i = 0; i < jlims.size(); ++i)
+      {
+        const double qi = w.q[jlims[i].iv];
+        if (!(jlims[i].lo <= qi && qi <= jlims[i].hi))
+        {
+          detail = (int32_t)i;
+          value = qi;
+          return JOINT_LIMIT;
+        }
+      }
+      for (int i = 0; i < nq; ++i)
+        if (w.q[i] < q_lower[i] || w.q[i] > q_upper[i])
+        {
+          detail = i;
+          value = w.q[i];
+          return URDF_LIMIT;
+        }
+    }
+
+    // ---- G, J and their conditioning
+    const double cond = cond1(w.K, w.luK, w.Kinv);
+    if (!(cond < sing_cond))
+    {
+      value = cond;
+      return SINGULAR_K;
+    }
+    w.G = w.Kinv.rightCols(nt);
+    for (int i = 0; i < nt; ++i)
+      w.J.row(i) = w.G.row(act_v[(size_t)i]);
+    const double cj = cond1(w.J, w.luJ, w.Jinv);
+    if (!(cj < sing_cond))
+    {
+      value = cj;
+      return SINGULAR_J;
+    }
+
+    // ---- everything that needs data.J at q, before the velocity passes
+    if (o.has_wrench)
+    {
+      frame_jacobian(data, ref_frame, w.Jf1);
+      w.Jref = w.Jf1;
+    }
+    for (size_t e = 0; e < fric.size(); ++e)
+    {
+      const Friction & el = fric[e];
+      if (el.type == SPHERICAL)
+      {
+        frame_jacobian(data, el.b1, w.Jf1);
+        frame_jacobian(data, el.b2, w.Jf2);
+        w.sJ1[e] = w.Jf1.bottomRows(3);
+        w.sJ2[e] = w.Jf2.bottomRows(3);
+        w.sR1[e] = oMf(data, el.b1).rotation();
+      }
+      else if (el.type == PRISMATIC)
+        w.pe[e] = data.J.col(el.iv[0]).head<3>();
+    }
+    for (size_t a = 0; a < app_frames.size(); ++a)
+      w.P[a] = oMf(data, app_frames[a]).translation();
+    const size_t nts = (size_t)nt, nvs = (size_t)nv;
+    for (size_t i = 0; i < o.ang_frames.size(); ++i)
+    {
+      frame_jacobian(data, o.ang_frames[i], w.Jf1);
+      MapRow(out.ang_J + (k * o.ang_frames.size() + i) * 3 * nts, 3, nt) = w.Jf1.bottomRows(3) * w.G;
+    }
+    for (size_t i = 0; i < o.pt_frames.size(); ++i)
+    {
+      frame_jacobian(data, o.pt_frames[i], w.Jf1);
+      MapRow(out.pt_J + (k * o.pt_frames.size() + i) * 3 * nts, 3, nt) = w.Jf1.topRows(3) * w.G;
+    }
+    for (size_t i = 0; i < o.rot_frames.size(); ++i)
+      MapRow(out.rot + (k * o.rot_frames.size() + i) * 9, 3, 3) = oMf(data, o.rot_frames[i]).rotation();
+
+    // ---- rates and accelerations
+    w.qdot = w.G * xd;
+    drift(w, w.qdot);
+    w.gamma = -(w.Kinv * w.drift);
+    w.qddot = w.G * xdd + w.gamma;
+    if (o.kinematics && (!o.ang_frames.empty() || !o.pt_frames.empty()))
+    {
+      pin::forwardKinematics(model, data, w.q, w.qdot, w.gamma);
+      for (size_t i = 0; i < o.ang_frames.size(); ++i)
+        MapVec(out.ang_a + (k * o.ang_frames.size() + i) * 3, 3) =
+          pin::getFrameAcceleration(model, data, (pin::FrameIndex)o.ang_frames[i], LWA).angular();
+      for (size_t i = 0; i < o.pt_frames.size(); ++i)
+        MapVec(out.pt_a + (k * o.pt_frames.size() + i) * 3, 3) =
+          pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)o.pt_frames[i], LWA).linear();
+    }
+
+    // ---- inverse dynamics: [S^T J_c^T] [F; lambda] = rnea - tau_f - J_ref^T w
+    w.A.setZero();
+    for (int i = 0; i < na; ++i)
+      w.A(act_v[(size_t)i], i) = 1.0;
+    w.A.rightCols(nc) = w.K.topRows(nc).transpose();
+    const double condA = cond1(w.A, w.luA, w.Ainv);
+    if (!(condA < sing_cond))
+    {
+      value = condA;
+      return SINGULAR_A;
+    }
+    w.b0 = pin::rnea(o.gravity ? model : model0, data, w.q, w.qdot, w.qddot);
+    if (o.has_wrench)
+      w.b0 -= w.Jref.transpose() * o.wrench;
+    for (int j = 0; j < nj; ++j) // tree wrenches (data.f, no external forces), world axes
+    {
+      const SE3 & oMi = data.oMi[(size_t)j + 1];
+      const pin::Force & f = data.f[(size_t)j + 1];
+      w.F0[(size_t)j] = oMi.rotation() * f.linear();
+      w.M0[(size_t)j] = oMi.rotation() * f.angular();
+      w.O[(size_t)j] = oMi.translation();
+    }
+    w.sol = w.Ainv * w.b0;
+    if (out.sol_nof)
+      MapVec(out.sol_nof + k * nvs, nv) = w.sol;
+    w.tau_f.setZero();
+    std::fill(w.sph_set.begin(), w.sph_set.end(), 0);
+    std::fill(w.power.begin(), w.power.end(), 0.0);
+    internal_wrenches(w, w.sol.data() + na, o);
+    int it = 0;
+    double change = 0.0;
+    if (o.friction && !fric.empty())
+    {
+      bool converged = false;
+      for (it = 1; it <= o.fmax; ++it)
+      {
+        friction_terms(w, w.sol.data() + na, o, w.tau_f);
+        w.sol_new = w.Ainv * (w.b0 - w.tau_f);
+        change = max_abs(w.sol_new.head(na) - w.sol.head(na)) / std::max(1.0, max_abs(w.sol_new.head(na)));
+        w.sol = w.sol_new;
+        internal_wrenches(w, w.sol.data() + na, o);
+        if (change <= o.ftol)
+        {
+          friction_terms(w, w.sol.data() + na, o, w.tau_f);
+          converged = true;
+          break;
+        }
+      }
+      if (!converged)
+      {
+        value = change;
+        return FRICTION_DIVERGED;
+      }
+    }
+
+    // ---- reduced terms (Dynamics.reduced, ReducedTerms.build)
+    if (o.reduced || o.decompose)
+    {
+      pin::crba(model, data, w.q, pin::Convention::LOCAL);
+      w.M = data.M;
+      w.M.triangularView<Eigen::StrictlyLower>() = w.M.transpose().triangularView<Eigen::StrictlyLower>();
+      w.gq = pin::computeGeneralizedGravity(model, data, w.q);
+      w.nle = pin::rnea(model, data, w.q, w.qdot, w.zero);
+      w.c = w.nle - w.gq;
+      w.MG = w.M * w.G;
+      w.M_red = w.G.transpose() * w.MG;
+      w.M_red = (0.5 * (w.M_red + w.M_red.transpose())).eval();
+      w.M_CI = w.Jinv.transpose() * w.M_red * w.Jinv;
+      w.M_CI = (0.5 * (w.M_CI + w.M_CI.transpose())).eval();
+      if (o.reduced)
+      {
+        MapRow(out.M_red + k * nts * nts, nt, nt) = w.M_red;
+        MapRow(out.M_CI + k * nts * nts, nt, nt) = w.M_CI;
+        MapRow(out.A_task + k * nts * nts, nt, nt) = w.Jinv.transpose() * w.M_red; // J^-T M_red
+        MapVec(out.h + k * nts, nt) = w.G.transpose() * (w.M * w.gamma + w.c);
+        MapVec(out.g + k * nts, nt) = w.G.transpose() * w.gq;
+        for (int i = 0; i < nt; ++i) // Eq. (33)
+        {
+          const double dg = std::abs(w.M_CI(i, i));
+          double s = 0.0;
+          for (int j = 0; j < nt; ++j)
+            s += std::abs(w.M_CI(i, j));
+          const double l = (s - dg) / (2.0 * dg);
+          out.lam_ci[k * nts + (size_t)i] = l;
+          out.MCI[k * nts + (size_t)i] = std::log1p(l);
+        }
+      }
+      if (o.decompose) // linearity in (vdot_A, velocity products, gravity)
+      {
+        MapRow(out.sol_M + k * nts * nvs, nt, nv) = (w.Ainv * w.MG).transpose();
+        MapVec(out.sol_C + k * nvs, nv) = w.Ainv * (w.M * w.gamma + w.c);
+        MapVec(out.sol_G + k * nvs, nv) = w.Ainv * w.gq;
+      }
+    }
+
+    // ---- outputs
+    MapVec(out.q + k * nvs, nv) = w.q;
+    MapVec(out.qdot + k * nvs, nv) = w.qdot;
+    MapVec(out.qddot + k * nvs, nv) = w.qddot;
+    MapVec(out.gamma + k * nvs, nv) = w.gamma;
+    MapRow(out.G + k * nvs * nts, nv, nt) = w.G;
+    MapRow(out.J + k * nts * nts, nt, nt) = w.J;
+    out.cond_K[k] = cond;
+    out.residual[k] = max_abs(w.r.head(nc));
+    MapVec(out.F + k * (size_t)na, na) = w.sol.head(na);
+    MapVec(out.lam + k * (size_t)nc, nc) = w.sol.tail(nc);
+    MapVec(out.tau_f + k * nvs, nv) = w.tau_f;
+    for (int j = 0; j < nj; ++j)
+    {
+      MapVec(out.jforce + (k * (size_t)nj + (size_t)j) * 3, 3) = w.Fj[(size_t)j];
+      MapVec(out.jmoment + (k * (size_t)nj + (size_t)j) * 3, 3) = w.Mj[(size_t)j];
+    }
+    out.fric_it[k] = it;
+    out.fric_change[k] = change;
+    for (size_t e = 0; e < fric.size(); ++e)
+      out.power[k * fric.size() + e] = w.power[e];
+
+    // ---- warm start of the next state
+    w.has_prev = true;
+    w.prev_q = w.q;
+    w.prev_x = x;
+    w.prev_G = w.G;
+    if (o.predictor >= 2)
+      w.prev_Kinv = w.Kinv;
+    return OK;
+  }
+
+  void Core::run(const double * X, const double * XD, const double * XDD, size_t n0, size_t n1,
+                 const Options & o, const Out & out) const
+  {
+    Work w(model);
+    w.q = q_home;
+    w.r.resize(nv);
+    w.dq.resize(nv);
+    w.drift.resize(nv);
+    w.zero = Vec::Zero(nv);
+    w.tau_f = Vec::Zero(nv);
+    w.qn.resize(nq);
+    w.K.resize(nv, nv);
+    w.J.resize(nt, nt);
+    w.A.resize(nv, nv);
+    w.Jf1 = Mat6x::Zero(6, nv);
+    w.Jf2 = Mat6x::Zero(6, nv);
+    w.sJ1.assign(fric.size(), Mat());
+    w.sJ2.assign(fric.size(), Mat());
+    w.sR1.assign(fric.size(), M3::Identity());
+    w.pe.assign(fric.size(), V3::Zero());
+    w.power.assign(fric.size(), 0.0);
+    w.P.assign(app_frames.size(), V3::Zero());
+    w.Wf.assign(app_frames.size(), V3::Zero());
+    w.Wc.assign(app_frames.size(), V3::Zero());
+    w.O.assign((size_t)nj, V3::Zero());
+    w.F0 = w.M0 = w.Fj = w.Mj = w.O;
+    w.sph.assign(closures.size(), V3::Zero());
+    w.sph_set.assign(closures.size(), 0);
+    const size_t nts = (size_t)nt;
+    bool stopped = false;
+    for (size_t k = n0; k < n1; ++k)
+    {
+      if (stopped)
+      {
+        out.status[k] = NOT_EVALUATED;
+        out.detail[k] = 0;
+        out.value[k] = NaN;
+        nan_row(o, out, k);
+        continue;
+      }
+      int32_t detail = 0;
+      double value = NaN;
+      int32_t st;
+      try
+      {
+        st = solve_one(w, X + k * nts, XD + k * nts, XDD + k * nts, o, out, k, detail, value);
+      }
+      catch (const std::exception &)
+      {
+        st = ASSEMBLY; // Pinocchio threw on a degenerate iterate: the closures do not assemble
+        value = NaN;
+      }
+      out.status[k] = st;
+      out.detail[k] = detail;
+      out.value[k] = st == OK ? 0.0 : value;
+      if (st != OK)
+      {
+        nan_row(o, out, k);
+        if (o.stop_on_error)
+          stopped = true;
+      }
+    }
+  }
+
+  // ------------------------------------------------------------------ Python entry
+  template<class T>
+  py::array_t<T> alloc(std::vector<py::ssize_t> shape, void *& ptr)
+  {
+    py::array_t<T> a(shape);
+    ptr = a.mutable_data();
+    return a;
+  }
+
+  py::dict Core::evaluate(py::array_t<double, py::array::c_style | py::array::forcecast> X,
+                          py::array_t<double, py::array::c_style | py::array::forcecast> XD,
+                          py::array_t<double, py::array::c_style | py::array::forcecast> XDD,
+                          const py::dict & opts)
+  {
+    if (X.ndim() != 2 || X.shape(1) != nt)
+      throw std::invalid_argument("x: expected shape (N, " + std::to_string(nt) + ")");
+    const py::ssize_t N = X.shape(0);
+    for (auto * a : {&XD, &XDD})
+      if (a->ndim() != 2 || a->shape(0) != N || a->shape(1) != nt)
+        throw std::invalid_argument("xdot, xddot: expected the shape of x");
+    Options o;
+    o.friction = opts.contains("friction") && opts["friction"].cast<bool>();
+    o.gravity = !opts.contains("gravity") || opts["gravity"].cast<bool>();
+    o.check = !opts.contains("check") || opts["check"].cast<bool>();
+    o.kinematics = !opts.contains("kinematics") || opts["kinematics"].cast<bool>();
+    o.reduced = !opts.contains("reduced") || opts["reduced"].cast<bool>();
+    o.decompose = opts.contains("decompose") && opts["decompose"].cast<bool>();
+    o.stop_on_error = !opts.contains("stop_on_error") || opts["stop_on_error"].cast<bool>();
+    if (opts.contains("wrench") && !opts["wrench"].is_none())
+    {
+      const auto wv = opts["wrench"].cast<std::vector<double>>();
+      if (wv.size() != 6)
+        throw std::invalid_argument("wrench: expected 6 numbers");
+      o.has_wrench = true;
+      for (int i = 0; i < 6; ++i)
+        o.wrench[i] = wv[(size_t)i];
+    }
+    if (opts.contains("warm"))
+      o.warm = opts["warm"].cast<int>();
+    if (opts.contains("predictor"))
+      o.predictor = opts["predictor"].cast<int>();
+    if (opts.contains("near"))
+      o.near = opts["near"].cast<double>();
+    if (opts.contains("smooth"))
+      o.smooth = opts["smooth"].cast<double>();
+    if (opts.contains("zero_rate"))
+      o.zero_rate = opts["zero_rate"].cast<double>();
+    if (opts.contains("tol"))
+      o.ftol = opts["tol"].cast<double>();
+    if (opts.contains("max_iter"))
+      o.fmax = opts["max_iter"].cast<int>();
+    if (opts.contains("threads"))
+      o.threads = std::max(1, opts["threads"].cast<int>());
+    if (o.kinematics)
+    {
+      if (opts.contains("angular_frames"))
+        o.ang_frames = opts["angular_frames"].cast<std::vector<int>>();
+      if (opts.contains("point_frames"))
+        o.pt_frames = opts["point_frames"].cast<std::vector<int>>();
+      if (opts.contains("rotation_frames"))
+        o.rot_frames = opts["rotation_frames"].cast<std::vector<int>>();
+    }
+    const int nframes = (int)model.frames.size();
+    for (const auto * fl : {&o.ang_frames, &o.pt_frames, &o.rot_frames})
+      for (int f : *fl)
+        if (f < 0 || f >= nframes)
+          throw std::invalid_argument("frame id " + std::to_string(f) + " out of range");
+
+    py::dict res;
+    Out out;
+    void * p;
+    const py::ssize_t v = nv, t = nt, a_ = na, c_ = nc, j_ = nj, nf = (py::ssize_t)fric.size();
+    res["status"] = alloc<int32_t>({N}, p);
+    out.status = (int32_t *)p;
+    res["detail"] = alloc<int32_t>({N}, p);
+    out.detail = (int32_t *)p;
+    res["value"] = alloc<double>({N}, p);
+    out.value = (double *)p;
+    res["newton_iterations"] = alloc<int32_t>({N}, p);
+    out.newton = (int32_t *)p;
+    auto d = [&](const char * key, std::vector<py::ssize_t> shape, double *& dst) {
+      shape.insert(shape.begin(), N);
+      res[key] = alloc<double>(shape, p);
+      dst = (double *)p;
+    };
+    d("q", {v}, out.q);
+    d("qdot", {v}, out.qdot);
+    d("qddot", {v}, out.qddot);
+    d("gamma", {v}, out.gamma);
+    d("G", {v, t}, out.G);
+    d("J", {t, t}, out.J);
+    d("cond_K", {}, out.cond_K);
+    d("closure_residual", {}, out.residual);
+    d("F", {a_}, out.F);
+    d("lam", {c_}, out.lam);
+    d("tau_f", {v}, out.tau_f);
+    d("joint_force", {j_, 3}, out.jforce);
+    d("joint_moment", {j_, 3}, out.jmoment);
+    d("friction_change", {}, out.fric_change);
+    d("element_power", {nf}, out.power);
+    res["friction_iterations"] = alloc<int32_t>({N}, p);
+    out.fric_it = (int32_t *)p;
+    if (o.reduced)
+    {
+      d("M_red", {t, t}, out.M_red);
+      d("M_CI", {t, t}, out.M_CI);
+      d("A", {t, t}, out.A_task);
+      d("h", {t}, out.h);
+      d("g", {t}, out.g);
+      d("lam_ci", {t}, out.lam_ci);
+      d("MCI", {t}, out.MCI);
+    }
+    if (o.kinematics)
+    {
+      d("angular_J", {(py::ssize_t)o.ang_frames.size(), 3, t}, out.ang_J);
+      d("angular_acc", {(py::ssize_t)o.ang_frames.size(), 3}, out.ang_a);
+      d("point_J", {(py::ssize_t)o.pt_frames.size(), 3, t}, out.pt_J);
+      d("point_acc", {(py::ssize_t)o.pt_frames.size(), 3}, out.pt_a);
+      d("rotation", {(py::ssize_t)o.rot_frames.size(), 3, 3}, out.rot);
+    }
+    if (o.decompose)
+    {
+      d("sol_M", {t, v}, out.sol_M);
+      d("sol_C", {v}, out.sol_C);
+      d("sol_G", {v}, out.sol_G);
+      d("sol_nofriction", {v}, out.sol_nof);
+    }
+    const double * Xp = X.data();
+    const double * XDp = XD.data();
+    const double * XDDp = XDD.data();
+    {
+      py::gil_scoped_release release;
+      const size_t n = (size_t)N;
+      const size_t nth = std::min<size_t>((size_t)o.threads, std::max<size_t>(1, n));
+      if (nth <= 1)
+        run(Xp, XDp, XDDp, 0, n, o, out);
+      else
+      {
+        std::vector<std::thread> pool;
+        for (size_t i = 0; i < nth; ++i)
+          pool.emplace_back([&, i] { run(Xp, XDp, XDDp, n * i / nth, n * (i + 1) / nth, o, out); });
+        for (auto & th : pool)
+          th.join();
+      }
+    }
+    return res;
+  }
+
+} // namespace pkm
+
+PYBIND11_MODULE(_core, m)
+{
+  m.doc() = "pkm-xval compiled reference core: the closed-loop pipeline of pinmodel on Pinocchio";
+  m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  m.attr("EIGEN_VERSION") = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "."
+                            + std::to_string(EIGEN_MINOR_VERSION);
+  py::class_<pkm::Core>(m, "Core")
+    .def(py::init<const std::string &, const py::dict &>(), py::arg("urdf"), py::arg("description"))
+    .def_readonly("nq", &pkm::Core::nq)
+    .def_readonly("nv", &pkm::Core::nv)
+    .def_readonly("nc", &pkm::Core::nc)
+    .def_readonly("nt", &pkm::Core::nt)
+    .def_readonly("na", &pkm::Core::na)
+    .def_readonly("njoints", &pkm::Core::nj)
+    .def_property_readonly("nframes", [](const pkm::Core & c) { return (int)c.model.frames.size(); })
+    .def("evaluate", &pkm::Core::evaluate, py::arg("x"), py::arg("xdot"), py::arg("xddot"), py::arg("options"));
+}

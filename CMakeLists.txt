@@ -38,7 +38,11 @@ target_compile_options(_core PRIVATE -fvisibility=hidden -Wno-deprecated-declara
 # installed as site-packages/pinmodel/_core*.so: the wheel's libraries are in
 # site-packages/cmeel.prefix/lib (pinmodel/compiled.py also imports pinocchio first)
 set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
-if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND NOT APPLE)
-  target_link_options(_core PRIVATE -Wl,--as-needed -s)
+option(PKM_STRIP "strip the module (off for profiling)" ON)
+if(NOT APPLE)
+  target_link_options(_core PRIVATE -Wl,--as-needed)
+  if(PKM_STRIP)
+    target_link_options(_core PRIVATE -s)
+  endif()
 endif()
 install(TARGETS _core LIBRARY DESTINATION pinmodel)

@@ -133,7 +133,8 @@ class Ablation:
         return asdict(self)
 
 
-def ablations(params: MechanismParams, r, v, a, base: Batch, *, friction_batch: Batch | None = None) -> list[Ablation]:
+def ablations(params: MechanismParams, r, v, a, base: Batch, *, friction_batch: Batch | None = None,
+              backend: str = "compiled") -> list[Ablation]:
     """Reference driving forces and M_CI with rotor inertia, spin inertias, friction,
     gravity switched off, relative to ``base`` (same states, friction off)."""
     from compare.models import reference_batch
@@ -158,7 +159,7 @@ def ablations(params: MechanismParams, r, v, a, base: Batch, *, friction_batch: 
     for name, p in variants.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            b = reference_batch(ReferenceModel.from_params(p), r, v, a, decompose=False)
+            b = reference_batch(ReferenceModel.from_params(p), r, v, a, decompose=False, backend=backend)
         out.append(Ablation(name, float(np.abs(b["F"] - base["F"]).max() / sF),
                             float(np.abs(b["M_CI"] - base["M_CI"]).max() / sM), ""))
     if friction_batch is not None:

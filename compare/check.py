@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.models import evaluate_batch, reference_batch
+from compare.models import add_backend_option, evaluate_batch, reference_batch
 from compare.registry import DEFAULT_RTOL, TERMS, compare_batches
 from compare.studies import circle_states
 
@@ -83,8 +83,9 @@ def _progress(enabled: bool):
 
 def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, friction: bool = False,
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
-        studies: bool = True, grid_step: float = 0.05) -> dict:
-    """Run the whole check and return the JSON document (see the README's schema)."""
+        studies: bool = True, grid_step: float = 0.05, backend: str = "compiled") -> dict:
+    """Run the whole check and return the JSON document (see the README's schema);
+    ``backend``: the reference's (:func:`compare.models.reference_batch`)."""
     from compare.attribution import ablations, attribute_forces, attribute_mci
     from pinmodel import ReferenceModel
 
@@ -99,7 +100,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
                             f"{random_n} random workspace states (seed {seed})"}}
     with _progress(progress) as task:
         step = task("reference (Pinocchio, term split)", n)
-        R = reference_batch(ref, r, v, a, friction=friction, progress=step)
+        R = reference_batch(ref, r, v, a, friction=friction, progress=step, backend=backend)
         terms, diagnostics = [], []
         for name in ("exact", "published"):
             B = evaluate_batch(name, params, r, v, a, friction=friction)
@@ -110,10 +111,12 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         doc["attribution"] = [x.to_dict() for x in attribute_mci(params, R)]
         # ablations on the circle: one friction-off and one friction-on reference, one reused from R
         if friction:
-            Rf, base = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, decompose=False)
+            Rf, base = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, decompose=False, backend=backend)
         else:
-            base, Rf = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False)
-        doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf)]
+            base, Rf = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False,
+                                                                  backend=backend)
+        doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf,
+                                                           backend=backend)]
         doc["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
         figures: list[Path] = []
         doc["claims"] = []
@@ -123,7 +126,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
 
             total = study_size(params, n_circle=samples, grid_step=grid_step)
             st = run_studies(params, ref, n_circle=samples, friction=friction, grid_step=grid_step,
-                             progress=task("studies (circle, lines, planes)", total))
+                             progress=task("studies (circle, lines, planes)", total), backend=backend)
             doc["claims"] = [c.to_dict() for c in evaluate_claims(st)]
             if out_dir is not None:
                 from compare.figures import make_figures
@@ -131,6 +134,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
                 figures = make_figures(st, out_dir)
     doc["parameters"] = params.to_dict()
     doc["versions"] = versions()
+    doc["reference_backend"] = backend
     summary = {}
     for t in doc["terms"]:
         s = summary.setdefault(t["variant"], {"agrees": 0, "differs": 0, "undefined": 0})
@@ -196,11 +200,12 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--grid-step", type=float, default=0.05,
                    help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_option(p)
     return p
 
 
 def run_check(args) -> int:
-    from compare.cli import _load_params
+    from compare.cli import _backend, _load_params
     from urdf.errors import ParameterError
 
     if args.samples < 10:
@@ -209,12 +214,14 @@ def run_check(args) -> int:
         raise ParameterError(f"--random = {args.random}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
+    backend = _backend(args)
     params = _load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         doc = run(params, samples=args.samples, random_n=args.random, seed=args.seed, friction=args.friction,
                   out_dir=Path(args.out), json_path=Path(args.json) if args.json else None,
-                  progress=not args.no_progress and sys.stderr.isatty(), grid_step=args.grid_step)
+                  progress=not args.no_progress and sys.stderr.isatty(), grid_step=args.grid_step,
+                  backend=backend)
     print_summary(doc)
     print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
           + (f", {args.json}" if args.json else ""))

@@ -17,6 +17,7 @@ import numpy as np
 
 from compare.check import build_check_parser, run_check
 from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
+from compare.models import BACKENDS, add_backend_option
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
@@ -48,6 +49,13 @@ def _jsonable(x):
     return x
 
 
+def _backend(args) -> str:
+    """The --backend of a command, checked before any work (one-line error if unusable)."""
+    from pinmodel.compiled import check_backend
+
+    return check_backend(getattr(args, "backend", "compiled"))
+
+
 # ------------------------------------------------------------------ urdf
 def _cmd_urdf(args) -> int:
     from urdf.generate import write_description
@@ -59,7 +67,8 @@ def _cmd_urdf(args) -> int:
 
 
 # ------------------------------------------------------------------ inverse
-def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool) -> dict:
+def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool,
+                backend: str = "compiled") -> dict:
     """One state through one model; the same JSON keys for every model (SI units).
 
     Keys: ``model``, ``F`` [N] (null if undefined), ``Mci`` 3x3 [kg], ``MCI`` [3],
@@ -69,13 +78,14 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     from compare.models import inverse_outputs
 
     r, v, a = (np.asarray(x, float)[None] for x in (pose, velocity, acceleration))
-    res = inverse_outputs(model, params, r, v, a, friction=friction)
+    res = inverse_outputs(model, params, r, v, a, friction=friction, backend=backend)
     return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
 
 
 def _cmd_inverse(args) -> int:
     params = _load_params(args.params)
-    out = inverse_one(args.model, params, args.pose, args.velocity, args.acceleration, args.friction)
+    out = inverse_one(args.model, params, args.pose, args.velocity, args.acceleration, args.friction,
+                      backend=_backend(args) if args.model == "reference" else args.backend)
     out = _jsonable(out)
     if args.json:
         print(json.dumps(out))
@@ -104,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("urdf", help="write the URDF of the open tree and its loop-closure file")
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0],
+                   help="accepted by every command; urdf evaluates no model, so it has no effect here")
     p.set_defaults(func=_cmd_urdf)
 
     p = sub.add_parser("inverse", help="inverse dynamics of one state (SI in and out)")
@@ -118,6 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=("reference", "exact", "published"), default="reference")
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_backend_option(p)
     p.set_defaults(func=_cmd_inverse)
 
     p = sub.add_parser("check", help="term-by-term cross-check and report (the main job)")

@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from compare.models import evaluate_batch
+from compare.models import add_backend_option, evaluate_batch
 from compare.studies import CIRCLE_Z, circle_states
 from urdf.errors import PkmXvalError, PoseError
 from urdf.params import MechanismParams, default_params, load_params
@@ -404,7 +404,10 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     prev_q = None
     tried = 0
     limit = MAX_REJECT_FACTOR * want + 1000
-    for k, r, v, a in _candidates(s, chunk, start, stop):
+    compiled = job.get("backend", "compiled") == "compiled"
+    if compiled:  # the whole chunk through the C++ core: the same rows, skips and candidate count
+        tried = _compiled_rows(ref, s, friction, chunk, start, stop, limit, rows, samples, skipped)
+    for k, r, v, a in (() if compiled else _candidates(s, chunk, start, stop)):
         if s.mode == "random":
             if len(samples) == want:
                 break
@@ -463,6 +466,56 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
                     cols[f"{prefix}_{key}{i + 1}_{ax}"] = g[key][:, i, c]
     return {"chunk": chunk, "columns": cols, "rows": n, "skipped": skipped,
             "candidates": tried if s.mode == "random" else want}
+
+
+def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, stop: int, limit: int,
+                   rows: dict, samples: list, skipped: dict) -> int:
+    """compute_chunk's candidate loop by the compiled core (blocks of candidates in one
+    call each). Newton starts: from the previous accepted row along trajectories and grid
+    rows, as the per-state loop; random states from the nearest solved state of the block
+    instead of the home configuration (the same rows to rounding, half the iterations).
+    Fills ``rows`` (one array per key), ``samples`` and ``skipped``; returns the number
+    of random candidates tried."""
+    want = stop - start
+    gen = _candidates(s, chunk, start, stop)
+    parts: dict[str, list] = {key: [] for key in rows}
+    tried = 0
+    while len(samples) < want:
+        block = list(gen) if s.mode != "random" else [next(gen) for _ in range(min(max(64, 3 * (want - len(samples))),
+                                                                                   20000))]
+        if not block:
+            break
+        r = np.array([c[1] for c in block], dtype=float)
+        v = np.array([c[2] for c in block], dtype=float)
+        a = np.array([c[3] for c in block], dtype=float)
+        pk = ref.batch(r, v, a, friction=friction, kinematics=False, on_error="skip",
+                       warm="auto" if s.mode == "random" else "previous")
+        vals = {"r": r, "v": v, "a": a, "L": pk["L"], "Ld": pk["Ldot"], "Ldd": pk["Lddot"], "F": pk["F"],
+                "Mci": pk["M_CI"], "MCI": pk["MCI"], "Fa": pk["F_a"], "Fb": pk["F_b"], "Fn": pk["F_n"]}
+        finite = np.all([np.isfinite(x.reshape(len(block), -1)).all(axis=1) for x in vals.values()], axis=0)
+        take = []
+        for i, cand in enumerate(block):
+            if s.mode == "random":
+                tried += 1
+                if tried > limit or (tried > 2000 and not samples):
+                    raise DatasetError(
+                        f"random sampling: only {len(samples)} of {want} poses of chunk {chunk} "
+                        f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "
+                        "the workspace of Eq. (34)")
+            err = pk.raw.error(i)
+            if err is not None or not finite[i]:
+                key = type(err).__name__ if err is not None else NON_FINITE
+                skipped[key] = skipped.get(key, 0) + 1
+                continue
+            samples.append(cand[0] if s.mode != "random" else start + len(samples))
+            take.append(i)
+            if len(samples) == want:
+                break
+        for key in rows:
+            parts[key].append(vals[key][take])
+    for key in rows:
+        rows[key] = [np.concatenate(parts[key])] if parts[key] else []
+    return tried
 
 
 # =============================================================== checksum
@@ -613,6 +666,7 @@ class DatasetConfig:
     models: tuple
     chunk_size: int
     out: Path
+    backend: str = "compiled"  # the reference's (rows agree to rounding, not bit for bit)
 
     @property
     def trajectory(self) -> bool:
@@ -627,7 +681,8 @@ class DatasetConfig:
         (the sampling fields of :meth:`Sampling.describe`: e.g. not the seed of a trajectory)."""
         return {"format": FORMAT, "parameters": self.params.to_dict(), "sampling": self.sampling.describe(),
                 "friction": self.friction, "models": list(self.models), "chunk_size": self.chunk_size,
-                "columns": column_names(self.trajectory, self.models), "versions": _versions()}
+                "columns": column_names(self.trajectory, self.models), "versions": _versions(),
+                "reference_backend": self.backend}
 
 
 def _versions() -> dict[str, str]:
@@ -717,8 +772,11 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
                            "increase --step (or --z-step)")
     out = Path(args.out)
     _check_out(out)
+    from pinmodel.compiled import check_backend
+
     return DatasetConfig(params=params, sampling=sampling, friction=bool(args.friction), models=models,
-                         chunk_size=int(args.chunk_size), out=out)
+                         chunk_size=int(args.chunk_size), out=out,
+                         backend=check_backend(getattr(args, "backend", "compiled")))
 
 
 def _check_out(out: Path) -> None:
@@ -1178,7 +1236,8 @@ def _generate(cfg, schema, workers, client, progress, after_chunk) -> dict[str, 
                 metas[info[0]] = m
         params_json = json.dumps(cfg.params.to_dict(), sort_keys=True)
         jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
-                 "models": list(cfg.models), "chunk": c, "start": s, "stop": e} for c, s, e in todo]
+                 "models": list(cfg.models), "chunk": c, "start": s, "stop": e, "backend": cfg.backend}
+                for c, s, e in todo]
         by_chunk = {c: (c, s, e) for c, s, e in chunks}
         if client is not None:
             results = _dask(jobs, client)
@@ -1279,6 +1338,7 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     x.add_argument("--workers", type=_int, default=1, help="local worker processes (default 1)")
     x.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on this Dask distributed scheduler")
     x.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_backend_option(x)
     return parser
 
 

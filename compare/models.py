@@ -18,10 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from urdf.errors import InputShapeError
+from urdf.errors import InputShapeError, PoseError
 from urdf.params import MechanismParams
 
 MODELS = ("reference", "exact", "published")
+# pinmodel.compiled.BACKENDS, spelled out so that building a parser does not import Pinocchio
+BACKENDS = ("compiled", "python")
 
 KEYS = (
     "L", "Ldot", "Lddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
@@ -165,8 +167,39 @@ def _reference_batch_compiled(ref, r, v, a, *, friction, wrench, decompose, prog
     n = r.shape[0]
     if n == 0:
         return Batch("reference", r, v, a, {})
+    pk = ref.batch(r, v, a, friction=friction, wrench=wrench, decompose=decompose)
+    if progress is not None:
+        progress(n)
+    return Batch("reference", r, v, a, _compiled_values(ref, pk.values, a, friction=friction, decompose=decompose))
+
+
+def reference_batch_skipping(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, wrench=None,
+                             decompose: bool = False, skip=PoseError) -> tuple[Batch | None, np.ndarray]:
+    """The compiled reference at N states, states that raise ``skip`` left out.
+
+    Returns (Batch of the states that evaluated, in order, or None if none did; (N,) ok
+    mask). The first error that is not a ``skip`` (e.g. FrictionDivergedError) is raised.
+    """
+    r, v, a = as_states(r_A, v_A, vdot_A)
+    ok = np.zeros(r.shape[0], bool)
+    if r.shape[0] == 0:
+        return None, ok
+    pk = ref.batch(r, v, a, friction=friction, wrench=wrench, decompose=decompose, on_error="skip")
+    ok = pk.ok
+    for k in np.flatnonzero(~ok):
+        err = pk.raw.error(int(k))
+        if not isinstance(err, skip):
+            raise err
+    if not ok.any():
+        return None, ok
+    vals = _compiled_values(ref, pk.values, a, friction=friction, decompose=decompose)
+    return Batch("reference", r[ok], v[ok], a[ok], {k: x[ok] for k, x in vals.items()}), ok
+
+
+def _compiled_values(ref, V: dict, a: np.ndarray, *, friction: bool, decompose: bool) -> dict:
+    """The :data:`KEYS` of reference_batch from the outputs of ReferenceModel.batch."""
     Ms = ref.params.M_s if ref.params is not None else 0.0
-    V = ref.batch(r, v, a, friction=friction, wrench=wrench, decompose=decompose).values
+    n = a.shape[0]
     e = V["e"]
 
     def per_leg(F, F_a):  # tau_i = F_i e_i - F_ai for F (..., 3) and F_a (..., 3, 3)
@@ -188,9 +221,7 @@ def _reference_batch_compiled(ref, r, v, a, *, friction, wrench, decompose, prog
         vals["G_i"] = per_leg(V["F_G"], V["F_a_G"])
         vals["tau_fi"] = (vals["tau_i"] - per_leg(V["F_nofriction"] - Ms * V["Lddot"], V["F_a_nofriction"])
                           if friction else np.zeros((n, 3, 3)))
-    if progress is not None:
-        progress(n)
-    return Batch("reference", r, v, a, {k: vals[k] for k in KEYS if k in vals})
+    return {k: vals[k] for k in KEYS if k in vals}
 
 
 # ------------------------------------------------------------------ explicit
@@ -249,13 +280,16 @@ def published_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, fric
 
 
 def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=None, *,
-                   friction: bool = False, wrench=None, ref=None, decompose: bool = True) -> Batch:
-    """Dispatch to one of :data:`MODELS` (``decompose``: the reference's per-leg term split)."""
+                   friction: bool = False, wrench=None, ref=None, decompose: bool = True,
+                   backend: str = "compiled") -> Batch:
+    """Dispatch to one of :data:`MODELS` (``decompose``: the reference's per-leg term split;
+    ``backend``: the reference's, see :func:`reference_batch`)."""
     if model == "reference":
         from pinmodel import ReferenceModel
 
         ref = ref or ReferenceModel.from_params(params)
-        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench, decompose=decompose)
+        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench, decompose=decompose,
+                               backend=backend)
     if model == "exact":
         return exact_batch(params, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
     if model == "published":
@@ -263,9 +297,9 @@ def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=No
     raise InputShapeError(f"model {model!r}: must be one of {MODELS}")
 
 
-def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> dict:
+def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False, backend: str = "compiled") -> dict:
     """The CLI's ``inverse`` keys for any model (batched; None where undefined)."""
-    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction, decompose=False)
+    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction, decompose=False, backend=backend)
     out = {"model": model, "diagnostics": list(b.diagnostics)}
     for key, name in (("F", "F"), ("M_CI", "Mci"), ("MCI", "MCI"), ("L", "L"), ("Ldot", "Ldot"),
                       ("Lddot", "Lddot"), ("F_a", "F_a"), ("F_b", "F_b"), ("F_n", "F_n")):
@@ -273,3 +307,10 @@ def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> 
         # one value per state: the whole quantity, or None where the model cannot evaluate it
         out[name] = [b[key][k] if m[k] else None for k in range(b.n)]
     return out
+
+
+def add_backend_option(parser) -> None:
+    """The ``--backend {compiled,python}`` option of every command (argparse parser)."""
+    parser.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0],
+                        help="reference backend: compiled (the C++ core, default) or python "
+                             "(the per-state Python reference, the oracle); same results")

@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 
 from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
+from compare.models import add_backend_option
 from urdf.errors import PkmXvalError, PoseError
 from urdf.params import MechanismParams, default_params, load_params
 
@@ -267,8 +268,10 @@ class Setup:
         return np.column_stack([X.ravel(), Yg.ravel(), np.full(X.size, self.plane_z)])
 
 
-def workspace_points(ref, pts: np.ndarray) -> np.ndarray:
+def workspace_points(ref, pts: np.ndarray, backend: str = "compiled") -> np.ndarray:
     """The rows of pts that satisfy Eq. (34) (and assemble) for ``ref``."""
+    if backend == "compiled":  # each point from the last accepted one, as below
+        return pts[ref.batch(pts, kinematics=False, warm="previous", on_error="skip").ok]
     keep, q = [], None
     for k, r in enumerate(pts):
         try:
@@ -280,11 +283,15 @@ def workspace_points(ref, pts: np.ndarray) -> np.ndarray:
 
 
 def evaluate(params: MechanismParams, setup: Setup, grid_pts: np.ndarray, *, derivs: bool = False,
-             ref=None) -> tuple[np.ndarray, np.ndarray | None, dict]:
+             ref=None, backend: str = "compiled") -> tuple[np.ndarray, np.ndarray | None, dict]:
     """Outputs y (OUTPUT_NAMES order) for ``params``; with ``derivs`` also dy/dphi
     (len(OUTPUT_NAMES), 17) by the regressor route (friction off only). ``grid_pts``:
-    the fixed workspace point set of the plane (evaluated without limit checks)."""
+    the fixed workspace point set of the plane (evaluated without limit checks).
+    ``backend``: the reference's for the outputs; the regressor route is Python."""
     ref = ref or _reference(params)
+    if backend == "compiled" and not derivs:
+        y, kmax = _evaluate_compiled(ref, setup, grid_pts)
+        return y, None, {"peak_sample": kmax}
     fr = setup.friction
     D = pi_map(ref) if derivs else None
     n_out = len(OUTPUT_NAMES)
@@ -348,6 +355,27 @@ def evaluate(params: MechanismParams, setup: Setup, grid_pts: np.ndarray, *, der
     return y, dy, info
 
 
+def _evaluate_compiled(ref, setup: Setup, grid_pts: np.ndarray) -> tuple[np.ndarray, list]:
+    """The outputs y of :func:`evaluate` by the compiled core (the same states and Newton
+    starts) and the circle samples of the peaks."""
+    fr = setup.friction
+    y = np.zeros(len(OUTPUT_NAMES))
+    r, v, a = setup.circle()
+    F = ref.batch(r, v, a, friction=fr, check=False, kinematics=False, warm="previous")["F"]
+    kmax = np.argmax(np.abs(F), axis=0)
+    y[:3] = np.abs(F[kmax, np.arange(3)])
+    mci = ref.batch(grid_pts, check=False, kinematics=False, warm="previous")["MCI"].reshape(-1, 3)
+    y[3:6] = mci.mean(axis=0)
+    y[6] = mci.mean()
+    pk = ref.batch(np.array([setup.pose]), np.array([setup.vel]), np.array([setup.acc]), friction=fr,
+                   kinematics=False)
+    M = pk["M_CI"][0]
+    for j, (rr, cc) in enumerate(_MCI_PAIRS):
+        y[7 + j] = M[rr, cc]
+    y[13:16] = pk["F"][0]
+    return y, kmax.tolist()
+
+
 def _route(out: str, param: str, friction: bool) -> str:
     if param in GEOMETRIC_PARAMS or friction:
         return "central-difference"
@@ -369,7 +397,8 @@ def _norm(dy: float, p: float, y: float) -> float:
 
 
 def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS, rel_steps=(1e-3, 1e-4),
-                      step_tol: float = 1e-3, check: bool = False, progress=None) -> dict[str, Any]:
+                      step_tol: float = 1e-3, check: bool = False, progress=None,
+                      backend: str = "compiled") -> dict[str, Any]:
     """Rows {output, unit, parameter, kind, p, y, dy_dp, S, route, S_h1, step_diff, check_S,
     check_diff, flag} for every output x parameter, plus run information."""
     h1, h2 = rel_steps
@@ -377,7 +406,7 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
         raise SensitivityError(f"--rel-steps {h1:g} {h2:g}: need 0 < H2 < H1 < 0.5")
     t0 = time.perf_counter()
     ref0 = _reference(params)
-    grid_pts = workspace_points(ref0, setup.grid())
+    grid_pts = workspace_points(ref0, setup.grid(), backend=backend)
     if len(grid_pts) == 0:
         raise SensitivityError(f"no grid point of the plane Z = {setup.plane_z} m lies in the workspace")
     try:
@@ -386,7 +415,7 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
         raise SensitivityError(f"--pose {list(setup.pose)}: {exc}") from exc
     use_reg = not setup.friction
     # once: with friction the nominal outputs (no derivatives) are all that is needed
-    y0, dy_reg, info = evaluate(params, setup, grid_pts, derivs=use_reg, ref=ref0)
+    y0, dy_reg, info = evaluate(params, setup, grid_pts, derivs=use_reg, ref=ref0, backend=backend)
 
     cd_cache: dict[tuple[str, float], np.ndarray] = {}
 
@@ -394,8 +423,8 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
         key = (name, h)
         if key not in cd_cache:
             p0 = param_value(params, name)
-            yp, _, _ = evaluate(with_param(params, name, p0 * (1 + h)), setup, grid_pts)
-            ym, _, _ = evaluate(with_param(params, name, p0 * (1 - h)), setup, grid_pts)
+            yp, _, _ = evaluate(with_param(params, name, p0 * (1 + h)), setup, grid_pts, backend=backend)
+            ym, _, _ = evaluate(with_param(params, name, p0 * (1 - h)), setup, grid_pts, backend=backend)
             cd_cache[key] = (yp - ym) / (2 * h * p0)
         return cd_cache[key]
 
@@ -575,6 +604,7 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--plot", metavar="PNG", help="write a tornado plot (PNG)")
     parser.add_argument("--top", type=int, default=10, help="parameters per tornado panel (default 10)")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")
+    add_backend_option(parser)
     return parser
 
 
@@ -608,6 +638,9 @@ def run_sensitivity(args: argparse.Namespace) -> int:
                 parent = Path(target).resolve().parent
                 if not parent.is_dir():
                     raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
+        from pinmodel.compiled import check_backend
+
+        backend = check_backend(getattr(args, "backend", "compiled"))
         params = load_params(args.params) if args.params is not None else default_params()
         setup = Setup(circle_samples=args.circle_samples, plane_z=args.plane_z, grid_step=args.grid_step,
                       grid_extent=args.grid_extent, pose=tuple(args.pose), vel=tuple(args.vel),
@@ -617,7 +650,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
             def progress(name):
                 print(f"  done {name}", file=sys.stderr)
         result = sensitivity_table(params, setup, names=names, rel_steps=tuple(args.rel_steps),
-                                   step_tol=args.step_tol, check=args.check, progress=progress)
+                                   step_tol=args.step_tol, check=args.check, progress=progress, backend=backend)
         text = format_table(result, fmt)
         if args.out:
             Path(args.out).write_text(text, encoding="utf-8")

@@ -241,8 +241,15 @@ def _serpentine(grid: Grid) -> np.ndarray:
     return np.lexsort((key, iy))
 
 
-def _reference_robust(ref, r, v, a, *, friction, progress, chunk=64):
+def _reference_robust(ref, r, v, a, *, friction, progress, chunk=64, backend="compiled"):
     """reference_batch with failing poses skipped: returns (Batch or None, ok mask)."""
+    if backend == "compiled":
+        from compare.models import reference_batch_skipping
+
+        b, ok = reference_batch_skipping(ref, r, v, a, friction=friction, decompose=False, skip=PoseError)
+        if progress is not None:
+            progress(r.shape[0])
+        return b, ok
     n = r.shape[0]
     ok = np.ones(n, bool)
     parts = []
@@ -267,15 +274,16 @@ def _reference_robust(ref, r, v, a, *, friction, progress, chunk=64):
     return (concat_batches(parts) if parts else None), ok
 
 
-def _evaluate(models, params, ref, r, v, a, *, friction, progress, robust):
+def _evaluate(models, params, ref, r, v, a, *, friction, progress, robust, backend="compiled"):
     """Evaluate every model at the states; returns (dict model -> Batch, ok mask)."""
     ok = np.ones(r.shape[0], bool)
     out = {}
     if "reference" in models:
         if robust:
-            b, ok = _reference_robust(ref, r, v, a, friction=friction, progress=progress)
+            b, ok = _reference_robust(ref, r, v, a, friction=friction, progress=progress, backend=backend)
         else:
-            b = reference_batch(ref, r, v, a, friction=friction, decompose=False, progress=progress)
+            b = reference_batch(ref, r, v, a, friction=friction, decompose=False, progress=progress,
+                                backend=backend)
         if b is not None:
             out["reference"] = b
     r, v, a = r[ok], v[ok], a[ok]
@@ -342,12 +350,13 @@ def study_size(params: MechanismParams | None = None, *, n_circle: int = 500,
 def run_studies(params: MechanismParams, ref=None, *, n_circle: int = 500,
                 grid_step: float = DEFAULT_GRID_STEP, line_step: float = DEFAULT_LINE_STEP,
                 friction: bool = False, models: Sequence[str] = MODELS,
-                progress: Callable[[int], None] | None = None) -> Studies:
+                progress: Callable[[int], None] | None = None, backend: str = "compiled") -> Studies:
     """Run the circle, plane and line studies on ``models`` (see module docstring).
 
     ``ref`` is a :class:`pinmodel.ReferenceModel` (built from ``params`` if None and
     "reference" is requested). ``progress(k)`` is called as reference states finish
-    (total :func:`study_size`). Raises WorkspaceError if the circle leaves Eq. (34).
+    (total :func:`study_size`). ``backend``: the reference's (compiled or python).
+    Raises WorkspaceError if the circle leaves Eq. (34).
     """
     models = tuple(models)
     for m in models:
@@ -364,7 +373,8 @@ def run_studies(params: MechanismParams, ref=None, *, n_circle: int = 500,
     t0 = time.perf_counter()
     t, r, v, a = circle_states(n_circle)
     pose(params, r, check_workspace=True)  # the paper's path must be reachable: raise otherwise
-    circle, _ = _evaluate(models, params, ref, r, v, a, friction=friction, progress=progress, robust=False)
+    circle, _ = _evaluate(models, params, ref, r, v, a, friction=friction, progress=progress, robust=False,
+                          backend=backend)
     n_ref += r.shape[0] if "reference" in models else 0
     timings["circle"] = time.perf_counter() - t0
 
@@ -378,7 +388,7 @@ def run_studies(params: MechanismParams, ref=None, *, n_circle: int = 500,
         rr = g.r[order]
         zero = np.zeros_like(rr)
         bt, ok = _evaluate(models, params, ref, rr, zero, zero, friction=False, progress=progress,
-                           robust=True)
+                           robust=True, backend=backend)
         n_ref += rr.shape[0] if "reference" in models else 0
         if not ok.all():
             skipped.append((f"plane z={z}", rr[~ok].tolist()))
@@ -397,7 +407,7 @@ def run_studies(params: MechanismParams, ref=None, *, n_circle: int = 500,
         ln = axis_line(ax, LINE_Z, line_step, params)
         zero = np.zeros_like(ln.r)
         bt, ok = _evaluate(models, params, ref, ln.r, zero, zero, friction=False, progress=progress,
-                           robust=True)
+                           robust=True, backend=backend)
         n_ref += ln.n if "reference" in models else 0
         if not ok.all():
             skipped.append((f"line {ax}", ln.r[~ok].tolist()))

@@ -44,7 +44,7 @@ DEFAULT_BACKEND = "compiled"
 # status codes of pinmodel._core (src/pkm_core.cpp, enum Status)
 NOT_EVALUATED, OK, ASSEMBLY, CONE_LIMIT, JOINT_LIMIT, URDF_LIMIT = -1, 0, 1, 2, 3, 4
 SINGULAR_K, SINGULAR_J, SINGULAR_A, FRICTION_DIVERGED = 5, 6, 7, 8
-_WARM = {"path": 0, "previous": 1, "cold": 2}
+_WARM = {"path": 0, "previous": 1, "cold": 2, "auto": 3}
 
 
 class BackendUnavailableError(PkmXvalError, RuntimeError):
@@ -266,7 +266,7 @@ class CompiledModel:
     def evaluate(self, x, xdot=None, xddot=None, *, friction: bool = False, wrench=None, gravity: bool = True,
                  options: FrictionOptions | None = None, check: bool = True, reduced: bool = True,
                  decompose: bool = False, angular_frames=(), point_frames=(), rotation_frames=(),
-                 warm: str = "path", predictor: int = 2, on_error: str = "raise",
+                 warm: str = "auto", predictor: int = 2, on_error: str = "raise",
                  threads: int = 1) -> CompiledBatch:
         """Evaluate N states (x, xdot, xddot: (N, nt), SI, world frame).
 
@@ -279,10 +279,16 @@ class CompiledModel:
             (J_omega G, acceleration at xddot = 0), point (J_p G, classical acceleration)
             and rotation outputs are wanted.
         warm : Newton start. ``"path"``: from the previous state by a second-order
-            predictor (``predictor`` = 2, or 1: q + G dx) when it lies within 0.05 in
-            every task coordinate, else from its q (the rule of reference_batch);
-            ``"previous"``: from the previous state's q; ``"cold"``: from the closure
-            file's home configuration. The first state starts from home.
+            predictor (``predictor`` = 2: the curvature from the change of G over the
+            previous step; 1: q + G dx) when it lies within 0.05 in every task
+            coordinate, else from its q (the rule of reference_batch's Python loop);
+            ``"auto"`` (default): the same along paths, but a state far from the
+            previous one starts from the nearest of the last 64 solved states (q + G dx),
+            which halves the Newton iterations of random batches; ``"previous"``: from
+            the previous state's q; ``"cold"``: from the closure file's home
+            configuration. The first state starts from home. The solution does not
+            depend on the start (Newton to 1e-13) unless a start falls into another
+            assembly branch.
         on_error : ``"raise"`` (stop at the first failing state and raise its error,
             as the Python path does) or ``"skip"`` (NaN rows, see ``status``).
         threads : worker threads; the batch is cut into contiguous chunks, each starting

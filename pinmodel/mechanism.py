@@ -202,7 +202,7 @@ class ReferenceModel:
 
     def batch(self, r_A, v_A=None, a_A=None, *, friction: bool = False, wrench=None, gravity: bool = True,
               options: FrictionOptions | None = None, check: bool = True, kinematics: bool = True,
-              decompose: bool = False, warm: str = "path", on_error: str = "raise", threads: int = 1) -> PkmBatch:
+              decompose: bool = False, warm: str = "auto", on_error: str = "raise", threads: int = 1) -> PkmBatch:
         """Every output of :meth:`state`, :meth:`kinematics`, :meth:`inverse_dynamics` and
         :meth:`reduced` at N states (r_A, v_A, a_A: (N, 3), {B}) by the compiled core.
 

@@ -31,7 +31,6 @@
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/parsers/urdf.hpp>
 
-#include <Eigen/LU>
 #include <Eigen/SVD>
 
 #include <pybind11/numpy.h>
@@ -59,6 +58,7 @@ namespace pkm
   using Vec = Eigen::VectorXd;
   using Mat = Eigen::MatrixXd;
   using Mat6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+  using Mat3x = Eigen::Matrix<double, 3, Eigen::Dynamic>;
   using V3 = Eigen::Vector3d;
   using M3 = Eigen::Matrix3d;
   using V6 = Eigen::Matrix<double, 6, 1>;
@@ -70,6 +70,7 @@ namespace pkm
   constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
   constexpr double Inf = std::numeric_limits<double>::infinity();
   constexpr pin::ReferenceFrame LWA = pin::LOCAL_WORLD_ALIGNED;
+  constexpr size_t CACHE = 64; // solved states searched for the start of a random state
 
   // Per-state status (pinmodel/compiled.py maps them to urdf.errors exceptions).
   enum Status : int32_t
@@ -120,23 +121,153 @@ namespace pkm
     return m;
   }
 
-  // np.linalg.inv semantics: false (LinAlgError) on an exactly zero pivot.
-  inline bool invert(const Mat & A, Eigen::PartialPivLU<Mat> & lu, Mat & Ainv)
+  // LU with partial pivoting for the small dense systems of one state (nv x nv, nt x nt):
+  // unblocked, no allocation after the first use (Eigen's dynamic-size PartialPivLU and
+  // its inverse cost a third of a state). Same pivot rule as LAPACK's getrf (largest
+  // |a_ik|); an exactly zero pivot is numpy's LinAlgError ("singular matrix").
+  struct SmallLU
   {
-    lu.compute(A);
-    const Mat & LU = lu.matrixLU();
-    for (Eigen::Index i = 0; i < LU.rows(); ++i)
-      if (LU(i, i) == 0.0)
-        return false;
-    Ainv = lu.inverse();
-    return true;
-  }
+    Mat LU; // column-major: LU(i, j) = a[i + j n]
+    std::vector<int> piv;
+    bool singular = false;
 
-  // cond1(A, inv(A)), inf when A is exactly singular.
-  inline double cond1(const Mat & A, Eigen::PartialPivLU<Mat> & lu, Mat & Ainv)
+    bool factor(const Mat & A)
+    {
+      const int n = (int)A.rows();
+      LU = A;
+      piv.resize((size_t)n);
+      singular = false;
+      double * a = LU.data();
+      for (int k = 0; k < n; ++k)
+      {
+        int p = k;
+        double best = std::abs(a[k + k * n]);
+        for (int i = k + 1; i < n; ++i)
+        {
+          const double v = std::abs(a[i + k * n]);
+          if (v > best)
+          {
+            best = v;
+            p = i;
+          }
+        }
+        piv[(size_t)k] = p;
+        if (p != k)
+          for (int j = 0; j < n; ++j)
+            std::swap(a[k + j * n], a[p + j * n]);
+        const double d = a[k + k * n];
+        if (d == 0.0)
+        {
+          singular = true;
+          continue;
+        }
+        double * ck = a + k * n;
+        for (int i = k + 1; i < n; ++i)
+          ck[i] /= d;
+        for (int j = k + 1; j < n; ++j)
+        {
+          double * cj = a + j * n;
+          const double u = cj[k];
+          if (u != 0.0)
+            for (int i = k + 1; i < n; ++i)
+              cj[i] -= ck[i] * u;
+        }
+      }
+      return !singular;
+    }
+
+    // b <- A^-1 b for a contiguous b (after a successful factor); entries of P b before
+    // `first` are known to be zero (unit right-hand sides of the inverse)
+    void solve(double * b, int first = 0) const
+    {
+      const int n = (int)LU.rows();
+      const double * a = LU.data();
+      for (int k = 0; k < n; ++k)
+        if (piv[(size_t)k] != k)
+          std::swap(b[k], b[piv[(size_t)k]]);
+      for (int j = first; j < n; ++j) // L y = P b, unit diagonal
+      {
+        const double y = b[j];
+        if (y != 0.0)
+        {
+          const double * cj = a + j * n;
+          for (int i = j + 1; i < n; ++i)
+            b[i] -= cj[i] * y;
+        }
+      }
+      for (int j = n - 1; j >= 0; --j) // U x = y
+      {
+        const double * cj = a + j * n;
+        b[j] /= cj[j];
+        const double x = b[j];
+        if (x != 0.0)
+          for (int i = 0; i < j; ++i)
+            b[i] -= cj[i] * x;
+      }
+    }
+
+    template<class V>
+    void solve_in_place(V & b) const
+    {
+      solve(b.data());
+    }
+
+    void inverse(Mat & Ainv)
+    {
+      const int n = (int)LU.rows();
+      Ainv.setZero(n, n);
+      // P e_j is the unit vector at position perm^-1(j): follow the row swaps
+      std::vector<int> & pos = pos_;
+      pos.resize((size_t)n);
+      for (int i = 0; i < n; ++i)
+        pos[(size_t)i] = i;
+      for (int k = 0; k < n; ++k)
+        std::swap(pos[(size_t)k], pos[(size_t)piv[(size_t)k]]);
+      // pos[i] = original row now at position i; column j of P I has its 1 where pos[i] == j
+      for (int i = 0; i < n; ++i)
+      {
+        double * b = Ainv.data() + pos[(size_t)i] * n;
+        b[i] = 1.0;
+        solve_permuted(b, i);
+      }
+    }
+
+  private:
+    std::vector<int> pos_;
+    // solve() without the row swaps (b is already P b), starting at `first`
+    void solve_permuted(double * b, int first) const
+    {
+      const int n = (int)LU.rows();
+      const double * a = LU.data();
+      for (int j = first; j < n; ++j)
+      {
+        const double y = b[j];
+        if (y != 0.0)
+        {
+          const double * cj = a + j * n;
+          for (int i = j + 1; i < n; ++i)
+            b[i] -= cj[i] * y;
+        }
+      }
+      for (int j = n - 1; j >= 0; --j)
+      {
+        const double * cj = a + j * n;
+        b[j] /= cj[j];
+        const double x = b[j];
+        if (x != 0.0)
+          for (int i = 0; i < j; ++i)
+            b[i] -= cj[i] * x;
+      }
+    }
+  };
+
+  // cond1(A, inv(A)) of kinematics.cond1, inf when A is exactly singular (numpy's
+  // LinAlgError); Ainv is the inverse.
+  inline double cond1(const Mat & A, SmallLU & lu, Mat & Ainv)
   {
-    if (!invert(A, lu, Ainv))
+    if (!lu.factor(A))
       return Inf;
+    lu.inverse(Ainv);
     return norm1(A) * norm1(Ainv);
   }
 
@@ -204,7 +335,9 @@ namespace pkm
     bool friction = false, gravity = true, check = true, kinematics = true, reduced = true;
     bool decompose = false, has_wrench = false, stop_on_error = true;
     V6 wrench = V6::Zero();
-    int warm = 0; // 0: path (predictor near the previous state), 1: previous q, 2: home
+    // 0: path (predictor near the previous state, else its q), 1: previous q, 2: home,
+    // 3: auto (path near the previous state, else from the nearest solved state)
+    int warm = 0;
     int predictor = 2;
     double near = 0.05;
     double smooth = 0.0, zero_rate = 1e-12, ftol = 1e-12;
@@ -232,22 +365,27 @@ namespace pkm
   struct Work
   {
     Data data;
-    Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, c, tmp_v;
-    Mat K, Kinv, G, J, Jinv, A, Ainv, M, M_red, M_CI, MG;
+    Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, c, tmp_v, tmp_v2;
+    Vec x, xd, xdd, dx, v3, b0raw;
+    std::vector<Mat3x> kinJ; // 3 x nv rows of the kinematics output frames
+    Mat K, Kinv, G, J, Jinv, Ainv, M, M_red, M_CI, MG, T1, T2, GJ, SKc, X2;
     Mat6x Jf1, Jf2;
-    Eigen::PartialPivLU<Mat> luK, luJ, luA, luN;
+    SmallLU luK, luJ, luN;
     // previous accepted state (warm start)
-    bool has_prev = false;
-    Vec prev_q, prev_x, prev_v;
-    Mat prev_G, prev_Kinv;
+    bool has_prev = false, has_prev2 = false; // prev2: the previous state was itself predicted
+    std::vector<Vec> cache_x, cache_q;         // recently solved states (warm = auto)
+    std::vector<Mat> cache_G;
+    size_t cache_next = 0;
+    Vec prev_q, prev_x, prev_dx;
+    Mat prev_G, prev_G0;
     // quantities at q reused after the velocity passes
     Mat Jref;                                  // 6 x nv
-    std::vector<Mat> sJ1, sJ2;                 // spherical friction: angular rows, 3 x nv
+    std::vector<Mat3x> sJ1, sJd;               // spherical friction: J_omega,1 and J_omega,1 - J_omega,2
     std::vector<M3> sR1;                       // spherical friction: link1 rotation
     std::vector<V3> pe;                        // prismatic friction: joint axis (world)
     std::vector<V3> P;                         // application points (world)
     std::vector<V3> O, F0, M0, Fj, Mj;         // per joint: origin, tree wrench, reaction
-    std::vector<V3> Wf, Wc;                    // per application: force, couple
+    std::vector<V3> Wf, Wc, PF;                // per application: force, couple, moment about O
     std::vector<V3> sph;                       // spherical couples per closure
     std::vector<char> sph_set;
     std::vector<double> power;
@@ -496,15 +634,13 @@ namespace pkm
         iters = it;
         return OK;
       }
-      w.luN.compute(w.K);
-      bool singular = false;
-      for (int i = 0; i < nv; ++i)
-        if (w.luN.matrixLU()(i, i) == 0.0)
-          singular = true;
-      if (singular) // a singular iterate says nothing about the target: least squares
+      if (w.luN.factor(w.K))
+      {
+        w.dq = w.r;
+        w.luN.solve_in_place(w.dq);
+      }
+      else // a singular iterate says nothing about the target: least squares
         w.dq = Eigen::JacobiSVD<Mat>(w.K, Eigen::ComputeThinU | Eigen::ComputeThinV).solve(w.r);
-      else
-        w.dq = w.luN.solve(w.r);
       // damped step: the tree can flip branches on a full step far from the solution
       const double step = max_abs(w.dq);
       if (step > 0.5)
@@ -576,14 +712,19 @@ namespace pkm
         w.Wc[2 * k] += w.sph[k];
         w.Wc[2 * k + 1] -= w.sph[k];
       }
+    for (size_t a = 0; a < n_app; ++a) // moment about the world origin of each application
+      w.PF[a] = cross(w.P[a], w.Wf[a]) + w.Wc[a];
     for (int j = 0; j < nj; ++j)
     {
       V3 Fs = V3::Zero(), Ms = V3::Zero();
       for (size_t a = 0; a < n_app; ++a)
       {
         const double e = incidence(j, (Eigen::Index)a);
-        Fs += e * w.Wf[a];
-        Ms += e * (cross(w.P[a], w.Wf[a]) + w.Wc[a]);
+        if (e != 0.0) // incidence is 0/1: skipping zeros changes no bit
+        {
+          Fs += e * w.Wf[a];
+          Ms += e * w.PF[a];
+        }
       }
       w.Fj[(size_t)j] = w.F0[(size_t)j] - Fs;
       w.Mj[(size_t)j] = w.M0[(size_t)j] - (Ms - cross(w.O[(size_t)j], Fs));
@@ -615,10 +756,12 @@ namespace pkm
       {
         const size_t k = (size_t)el.closure;
         const Closure & c = closures[k];
-        const Mat & J1 = w.sJ1[e];
-        const Mat & J2 = w.sJ2[e];
-        const V3 wr = (J1 - J2) * w.qdot;
-        const V3 w_world = el.relative ? wr : V3(J1 * w.qdot);
+        const Mat3x & J1 = w.sJ1[e];
+        const Mat3x & Jd = w.sJd[e];
+        V3 wr, w1;
+        wr.noalias() = Jd * w.qdot;
+        w1.noalias() = J1 * w.qdot;
+        const V3 w_world = el.relative ? wr : w1;
         const M3 & R1 = w.sR1[e];
         const V3 wl = R1.transpose() * w_world; // components on the link1 axes
         V6 full = V6::Zero();
@@ -630,7 +773,7 @@ namespace pkm
         for (int i = 0; i < 3; ++i)
           mom_l[i] = -el.radii[(size_t)i] * (el.mu_v * el.radii[(size_t)i] * wl[i] + el.mu_c * reaction * dir[i]); // Eq. (29)
         const V3 mom = R1 * mom_l; // couple on link1 (world); link2 gets -mom
-        tau += (J1 - J2).transpose() * mom;
+        tau.noalias() += Jd.transpose() * mom;
         w.sph[k] = mom;
         w.sph_set[k] = 1;
         w.power[e] = mom.dot(wr);
@@ -703,20 +846,48 @@ namespace pkm
                           const Options & o, const Out & out, size_t k, int32_t & detail, double & value) const
   {
     Data & data = w.data;
-    const Vec x = CMapVec(xp, nt), xd = CMapVec(xdp, nt), xdd = CMapVec(xddp, nt);
+    w.x = CMapVec(xp, nt);
+    w.xd = CMapVec(xdp, nt);
+    w.xdd = CMapVec(xddp, nt);
+    const Vec & x = w.x;
 
     // ---- start of Newton (compare.models.reference_batch's rule for "path")
-    if (o.warm == 0 && w.has_prev && max_abs(x - w.prev_x) < o.near)
+    bool predicted = false;
+    const bool path = o.warm == 0 || o.warm == 3;
+    if (path && w.has_prev && max_abs(x - w.prev_x) < o.near)
     {
-      w.tmp_v = w.prev_G * (x - w.prev_x); // first order: q + G dx
-      if (o.predictor >= 2)
+      w.dx = x - w.prev_x;
+      w.tmp_v.noalias() = w.prev_G * w.dx; // first order: q + G dx
+      const double dd = w.has_prev2 ? w.prev_dx.squaredNorm() : 0.0;
+      if (o.predictor >= 2 && dd > 0.0)
       {
-        // second order along the straight line in x: qddot at xddot = 0, qdot = G dx
-        w.q = w.prev_q;
-        drift(w, w.tmp_v);
-        w.tmp_v -= 0.5 * (w.prev_Kinv * w.drift);
+        // second order along the path: the change of G over the previous step gives the
+        // curvature term 1/2 H[dx, dx] ~ 1/2 c (G_1 - G_0) dx, c = dx . dx_0 / |dx_0|^2
+        const double c = 0.5 * w.dx.dot(w.prev_dx) / dd;
+        w.GJ.noalias() = w.prev_G - w.prev_G0; // scratch (nv x nt)
+        w.tmp_v.noalias() += c * (w.GJ * w.dx);
       }
       pin::integrate(model, w.prev_q, w.tmp_v, w.qn);
+      w.q = w.qn;
+      predicted = true;
+    }
+    else if (o.warm == 3 && !w.cache_x.empty())
+    {
+      // random states: first-order prediction from the nearest state solved so far
+      size_t best = 0;
+      double bd = Inf;
+      for (size_t i = 0; i < w.cache_x.size(); ++i)
+      {
+        const double d = (x - w.cache_x[i]).squaredNorm();
+        if (d < bd)
+        {
+          bd = d;
+          best = i;
+        }
+      }
+      w.dx = x - w.cache_x[best];
+      w.tmp_v.noalias() = w.cache_G[best] * w.dx;
+      pin::integrate(model, w.cache_q[best], w.tmp_v, w.qn);
       w.q = w.qn;
     }
     else if (o.warm != 2 && w.has_prev)
@@ -800,7 +971,7 @@ namespace pkm
         frame_jacobian(data, el.b1, w.Jf1);
         frame_jacobian(data, el.b2, w.Jf2);
         w.sJ1[e] = w.Jf1.bottomRows(3);
-        w.sJ2[e] = w.Jf2.bottomRows(3);
+        w.sJd[e] = w.Jf1.bottomRows(3) - w.Jf2.bottomRows(3);
         w.sR1[e] = oMf(data, el.b1).rotation();
       }
       else if (el.type == PRISMATIC)
@@ -809,49 +980,66 @@ namespace pkm
     for (size_t a = 0; a < app_frames.size(); ++a)
       w.P[a] = oMf(data, app_frames[a]).translation();
     const size_t nts = (size_t)nt, nvs = (size_t)nv;
-    for (size_t i = 0; i < o.ang_frames.size(); ++i)
+    const size_t nang = o.ang_frames.size(), npt = o.pt_frames.size();
+    w.kinJ.resize(nang + npt);
+    for (size_t i = 0; i < nang + npt; ++i) // J_omega (angular frames), J_p (point frames)
     {
-      frame_jacobian(data, o.ang_frames[i], w.Jf1);
-      MapRow(out.ang_J + (k * o.ang_frames.size() + i) * 3 * nts, 3, nt) = w.Jf1.bottomRows(3) * w.G;
-    }
-    for (size_t i = 0; i < o.pt_frames.size(); ++i)
-    {
-      frame_jacobian(data, o.pt_frames[i], w.Jf1);
-      MapRow(out.pt_J + (k * o.pt_frames.size() + i) * 3 * nts, 3, nt) = w.Jf1.topRows(3) * w.G;
+      frame_jacobian(data, i < nang ? o.ang_frames[i] : o.pt_frames[i - nang], w.Jf1);
+      w.kinJ[i] = i < nang ? w.Jf1.bottomRows(3) : w.Jf1.topRows(3);
+      double * dst = i < nang ? out.ang_J + (k * nang + i) * 3 * nts : out.pt_J + (k * npt + i - nang) * 3 * nts;
+      MapRow(dst, 3, nt).noalias() = w.kinJ[i] * w.G;
     }
     for (size_t i = 0; i < o.rot_frames.size(); ++i)
       MapRow(out.rot + (k * o.rot_frames.size() + i) * 9, 3, 3) = oMf(data, o.rot_frames[i]).rotation();
 
     // ---- rates and accelerations
-    w.qdot = w.G * xd;
-    drift(w, w.qdot);
-    w.gamma = -(w.Kinv * w.drift);
-    w.qddot = w.G * xdd + w.gamma;
-    if (o.kinematics && (!o.ang_frames.empty() || !o.pt_frames.empty()))
+    w.qdot.noalias() = w.G * w.xd;
+    drift(w, w.qdot); // leaves the accelerations of qddot = 0 in data
+    w.gamma.noalias() = w.Kinv * w.drift;
+    w.gamma = -w.gamma;
+    w.qddot.noalias() = w.G * w.xdd;
+    w.qddot += w.gamma;
+    // frame accelerations at qddot = gamma (vdot_A = 0): the qddot = 0 ones plus J gamma
+    for (size_t i = 0; i < nang + npt; ++i)
     {
-      pin::forwardKinematics(model, data, w.q, w.qdot, w.gamma);
-      for (size_t i = 0; i < o.ang_frames.size(); ++i)
-        MapVec(out.ang_a + (k * o.ang_frames.size() + i) * 3, 3) =
-          pin::getFrameAcceleration(model, data, (pin::FrameIndex)o.ang_frames[i], LWA).angular();
-      for (size_t i = 0; i < o.pt_frames.size(); ++i)
-        MapVec(out.pt_a + (k * o.pt_frames.size() + i) * 3, 3) =
-          pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)o.pt_frames[i], LWA).linear();
+      w.v3.noalias() = w.kinJ[i] * w.gamma;
+      if (i < nang)
+        MapVec(out.ang_a + (k * nang + i) * 3, 3) =
+          pin::getFrameAcceleration(model, data, (pin::FrameIndex)o.ang_frames[i], LWA).angular() + w.v3;
+      else
+        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) =
+          pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)o.pt_frames[i - nang], LWA).linear()
+          + w.v3;
     }
 
-    // ---- inverse dynamics: [S^T J_c^T] [F; lambda] = rnea - tau_f - J_ref^T w
-    w.A.setZero();
+    // ---- inverse dynamics: A [F; lambda] = rnea - tau_f - J_ref^T w, A = [S^T J_c^T]
+    // A^-1 from K^-1 = [K_c | G] and J^-1 instead of a third inversion: J_c G = 0,
+    // J_c K_c = I and J = S G give A^-T = [G J^-1 | K_c - G J^-1 (S K_c)]
+    w.GJ.noalias() = w.G * w.Jinv;
     for (int i = 0; i < na; ++i)
-      w.A(act_v[(size_t)i], i) = 1.0;
-    w.A.rightCols(nc) = w.K.topRows(nc).transpose();
-    const double condA = cond1(w.A, w.luA, w.Ainv);
+      w.SKc.row(i) = w.Kinv.row(act_v[(size_t)i]).head(nc);
+    w.X2 = w.Kinv.leftCols(nc);
+    w.X2.noalias() -= w.GJ * w.SKc;
+    w.Ainv.topRows(na) = w.GJ.transpose();
+    w.Ainv.bottomRows(nc) = w.X2.transpose();
+    double normA = 1.0; // columns of S: a single 1; columns of J_c^T: rows of J_c
+    for (int r = 0; r < nc; ++r)
+    {
+      double sr = 0.0;
+      for (int j = 0; j < nv; ++j)
+        sr += std::abs(w.K(r, j));
+      normA = std::isnan(sr) ? NaN : std::max(normA, sr);
+    }
+    const double condA = normA * norm1(w.Ainv);
     if (!(condA < sing_cond))
     {
       value = condA;
       return SINGULAR_A;
     }
     w.b0 = pin::rnea(o.gravity ? model : model0, data, w.q, w.qdot, w.qddot);
+    w.b0raw = w.b0;
     if (o.has_wrench)
-      w.b0 -= w.Jref.transpose() * o.wrench;
+      w.b0.noalias() -= w.Jref.transpose() * o.wrench;
     for (int j = 0; j < nj; ++j) // tree wrenches (data.f, no external forces), world axes
     {
       const SE3 & oMi = data.oMi[(size_t)j + 1];
@@ -860,7 +1048,7 @@ namespace pkm
       w.M0[(size_t)j] = oMi.rotation() * f.angular();
       w.O[(size_t)j] = oMi.translation();
     }
-    w.sol = w.Ainv * w.b0;
+    w.sol.noalias() = w.Ainv * w.b0;
     if (out.sol_nof)
       MapVec(out.sol_nof + k * nvs, nv) = w.sol;
     w.tau_f.setZero();
@@ -875,7 +1063,8 @@ namespace pkm
       for (it = 1; it <= o.fmax; ++it)
       {
         friction_terms(w, w.sol.data() + na, o, w.tau_f);
-        w.sol_new = w.Ainv * (w.b0 - w.tau_f);
+        w.tmp_v = w.b0 - w.tau_f;
+        w.sol_new.noalias() = w.Ainv * w.tmp_v;
         change = max_abs(w.sol_new.head(na) - w.sol.head(na)) / std::max(1.0, max_abs(w.sol_new.head(na)));
         w.sol = w.sol_new;
         internal_wrenches(w, w.sol.data() + na, o);
@@ -900,20 +1089,26 @@ namespace pkm
       w.M = data.M;
       w.M.triangularView<Eigen::StrictlyLower>() = w.M.transpose().triangularView<Eigen::StrictlyLower>();
       w.gq = pin::computeGeneralizedGravity(model, data, w.q);
-      w.nle = pin::rnea(model, data, w.q, w.qdot, w.zero);
-      w.c = w.nle - w.gq;
-      w.MG = w.M * w.G;
-      w.M_red = w.G.transpose() * w.MG;
-      w.M_red = (0.5 * (w.M_red + w.M_red.transpose())).eval();
-      w.M_CI = w.Jinv.transpose() * w.M_red * w.Jinv;
-      w.M_CI = (0.5 * (w.M_CI + w.M_CI.transpose())).eval();
+      w.MG.noalias() = w.M * w.G;
+      // M gamma + c (velocity products, no gravity) by linearity of the RNEA above,
+      // rnea = M G xddot + (M gamma + c) + g: no second RNEA. The Python reference's
+      // c = rnea(q, qdot, 0) - g carries the same rounding (of the size of g)
+      w.tmp_v2 = w.b0raw;
+      if (o.gravity)
+        w.tmp_v2 -= w.gq;
+      w.tmp_v2.noalias() -= w.MG * w.xdd;
+      w.T1.noalias() = w.G.transpose() * w.MG;
+      w.M_red = 0.5 * (w.T1 + w.T1.transpose());
+      w.T2.noalias() = w.Jinv.transpose() * w.M_red; // J^-T M_red
+      w.T1.noalias() = w.T2 * w.Jinv;
+      w.M_CI = 0.5 * (w.T1 + w.T1.transpose());
       if (o.reduced)
       {
         MapRow(out.M_red + k * nts * nts, nt, nt) = w.M_red;
         MapRow(out.M_CI + k * nts * nts, nt, nt) = w.M_CI;
-        MapRow(out.A_task + k * nts * nts, nt, nt) = w.Jinv.transpose() * w.M_red; // J^-T M_red
-        MapVec(out.h + k * nts, nt) = w.G.transpose() * (w.M * w.gamma + w.c);
-        MapVec(out.g + k * nts, nt) = w.G.transpose() * w.gq;
+        MapRow(out.A_task + k * nts * nts, nt, nt) = w.T2;
+        MapVec(out.h + k * nts, nt).noalias() = w.G.transpose() * w.tmp_v2;
+        MapVec(out.g + k * nts, nt).noalias() = w.G.transpose() * w.gq;
         for (int i = 0; i < nt; ++i) // Eq. (33)
         {
           const double dg = std::abs(w.M_CI(i, i));
@@ -927,9 +1122,9 @@ namespace pkm
       }
       if (o.decompose) // linearity in (vdot_A, velocity products, gravity)
       {
-        MapRow(out.sol_M + k * nts * nvs, nt, nv) = (w.Ainv * w.MG).transpose();
-        MapVec(out.sol_C + k * nvs, nv) = w.Ainv * (w.M * w.gamma + w.c);
-        MapVec(out.sol_G + k * nvs, nv) = w.Ainv * w.gq;
+        MapRow(out.sol_M + k * nts * nvs, nt, nv).noalias() = w.MG.transpose() * w.Ainv.transpose();
+        MapVec(out.sol_C + k * nvs, nv).noalias() = w.Ainv * w.tmp_v2;
+        MapVec(out.sol_G + k * nvs, nv).noalias() = w.Ainv * w.gq;
       }
     }
 
@@ -956,12 +1151,32 @@ namespace pkm
       out.power[k * fric.size() + e] = w.power[e];
 
     // ---- warm start of the next state
+    w.has_prev2 = predicted;
+    if (predicted)
+    {
+      w.prev_dx = w.dx;
+      w.prev_G0 = w.prev_G;
+    }
     w.has_prev = true;
     w.prev_q = w.q;
     w.prev_x = x;
     w.prev_G = w.G;
-    if (o.predictor >= 2)
-      w.prev_Kinv = w.Kinv;
+    if (o.warm == 3) // ring buffer of solved states for the nearest-state start
+    {
+      if (w.cache_x.size() < CACHE)
+      {
+        w.cache_x.push_back(x);
+        w.cache_q.push_back(w.q);
+        w.cache_G.push_back(w.G);
+      }
+      else
+      {
+        w.cache_x[w.cache_next] = x;
+        w.cache_q[w.cache_next] = w.q;
+        w.cache_G[w.cache_next] = w.G;
+      }
+      w.cache_next = (w.cache_next + 1) % CACHE;
+    }
     return OK;
   }
 
@@ -978,17 +1193,19 @@ namespace pkm
     w.qn.resize(nq);
     w.K.resize(nv, nv);
     w.J.resize(nt, nt);
-    w.A.resize(nv, nv);
+    w.Ainv.resize(nv, nv);
+    w.SKc.resize(na, nc);
     w.Jf1 = Mat6x::Zero(6, nv);
     w.Jf2 = Mat6x::Zero(6, nv);
-    w.sJ1.assign(fric.size(), Mat());
-    w.sJ2.assign(fric.size(), Mat());
+    w.sJ1.assign(fric.size(), Mat3x());
+    w.sJd.assign(fric.size(), Mat3x());
     w.sR1.assign(fric.size(), M3::Identity());
     w.pe.assign(fric.size(), V3::Zero());
     w.power.assign(fric.size(), 0.0);
     w.P.assign(app_frames.size(), V3::Zero());
     w.Wf.assign(app_frames.size(), V3::Zero());
     w.Wc.assign(app_frames.size(), V3::Zero());
+    w.PF.assign(app_frames.size(), V3::Zero());
     w.O.assign((size_t)nj, V3::Zero());
     w.F0 = w.M0 = w.Fj = w.Mj = w.O;
     w.sph.assign(closures.size(), V3::Zero());

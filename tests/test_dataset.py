@@ -558,16 +558,28 @@ def test_keyboard_interrupt_exits_130_and_resumes(monkeypatch, tmp_path, capsys)
     assert out.read_bytes() == clean.read_bytes()
 
 
-def test_non_finite_reference_outputs_are_skipped_and_counted(monkeypatch, tmp_path):
-    real = ReferenceModel.inverse_dynamics
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_non_finite_reference_outputs_are_skipped_and_counted(monkeypatch, tmp_path, backend):
+    if backend == "python":
+        real = ReferenceModel.inverse_dynamics
 
-    def nan_where_y_positive(self, st, **kwargs):
-        out = real(self, st, **kwargs)
-        return dataclasses.replace(out, F=np.full(3, np.nan)) if st.x[1] > 1e-9 else out
+        def nan_where_y_positive(self, st, **kwargs):
+            out = real(self, st, **kwargs)
+            return dataclasses.replace(out, F=np.full(3, np.nan)) if st.x[1] > 1e-9 else out
 
-    monkeypatch.setattr(ReferenceModel, "inverse_dynamics", nan_where_y_positive)
+        monkeypatch.setattr(ReferenceModel, "inverse_dynamics", nan_where_y_positive)
+    else:
+        real_batch = ReferenceModel.batch
+
+        def nan_rows_where_y_positive(self, r_A, *args, **kwargs):
+            out = real_batch(self, r_A, *args, **kwargs)
+            out.values["F"][np.asarray(r_A)[:, 1] > 1e-9] = np.nan
+            return out
+
+        monkeypatch.setattr(ReferenceModel, "batch", nan_rows_where_y_positive)
     out = tmp_path / "x.parquet"
-    assert ds.dataset_main(["--trajectory", "circle", "--samples", "8", "--out", str(out), "--quiet"]) == 0
+    assert ds.dataset_main(["--trajectory", "circle", "--samples", "8", "--out", str(out), "--quiet",
+                            "--backend", backend]) == 0
     t = pq.read_table(out)
     # Eq. (31): y = 0.3 sin(0.4 pi t_k) > 0 for t_k = 0.625, 1.25, 1.875 s (k = 1, 2, 3)
     assert t.column("sample").to_pylist() == [0, 4, 5, 6, 7]

@@ -9,7 +9,7 @@ Every configuration runs in a fresh Python process (``python -c``) so that its p
 resident set size (``resource.getrusage(...).ru_maxrss``, of the driver process and,
 separately, of the largest worker process) is its own. The same run is also done with
 N/4 rows to show that memory does not grow with N (chunked compute and write). A run
-of 1e6 rows (~1 ms per row per core) is not measured; its time is extrapolated
+of 1e6 rows is not measured by default (``--rows 1000000`` does); its time is extrapolated
 linearly from the measured rows/s and said so. The results replace the section
 between ``<!-- bench:start -->`` and ``<!-- bench:end -->`` of docs/datasets.md.
 """
@@ -45,11 +45,12 @@ print(json.dumps({"code": code, "seconds": dt, "rows": st.get("rows"), "candidat
 """
 
 
-def run_one(rows: int, workers: int, mode: str, chunk: int, tmp: Path) -> dict:
+def run_one(rows: int, workers: int, mode: str, chunk: int, tmp: Path, backend: str = "compiled") -> dict:
     out = tmp / f"bench_{mode}_{rows}_{workers}.parquet"
     sampling = ["--random", str(rows), "--seed", "1"] if mode == "random" else \
         ["--trajectory", "circle", "--samples", str(rows)]
-    argv = sampling + ["--out", str(out), "--chunk-size", str(chunk), "--workers", str(workers), "--quiet"]
+    argv = sampling + ["--out", str(out), "--chunk-size", str(chunk), "--workers", str(workers), "--quiet",
+                       "--backend", backend]
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     res = subprocess.run([sys.executable, "-c", _CHILD, json.dumps(argv)], capture_output=True, text=True,
                          env=env, cwd=ROOT, check=False)
@@ -67,7 +68,7 @@ def table(results: list[dict], args, cpu: str) -> str:
     lines = [
         f"Measured by `python benchmarks/bench_dataset.py --rows {args.rows} --mode {args.mode} "
         f"--chunk-size {args.chunk_size}` on {cpu} ({os.cpu_count()} logical CPUs), Python "
-        f"{platform.python_version()}. Friction off, no explicit models. "
+        f"{platform.python_version()}, reference backend `{args.backend}`. Friction off, no explicit models. "
         + ("Random sampling: each accepted row also pays for the rejected candidates (about 60 % of "
            "the draws in the default box fall outside Eq. 34). " if args.mode == "random" else "")
         + "Peak RSS: `ru_maxrss` of the driver process and of the largest worker process "
@@ -121,15 +122,16 @@ def main() -> int:
     ap.add_argument("--mode", choices=("random", "trajectory"), default="random")
     ap.add_argument("--chunk-size", type=int, default=2000)
     ap.add_argument("--no-docs", action="store_true", help="print only, do not update docs/datasets.md")
+    ap.add_argument("--backend", choices=("compiled", "python"), default="compiled", help="reference backend")
     args = ap.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for w in workers:
-            r = run_one(args.rows, w, args.mode, args.chunk_size, Path(tmp))
+            r = run_one(args.rows, w, args.mode, args.chunk_size, Path(tmp), args.backend)
             print(json.dumps(r), flush=True)
             results.append(r)
-        r = run_one(max(args.rows // 4, 1), workers[0], args.mode, args.chunk_size, Path(tmp))
+        r = run_one(max(args.rows // 4, 1), workers[0], args.mode, args.chunk_size, Path(tmp), args.backend)
         print(json.dumps(r), flush=True)
         results.append(r)
     cpu = platform.processor() or platform.machine()

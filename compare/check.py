@@ -70,10 +70,12 @@ def _progress(enabled: bool):
     if not enabled:
         yield lambda *a, **k: None
         return
+    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+    # rich >= 14 has no `stream` argument: the console says where the bar goes
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                  TimeElapsedColumn(), transient=False, stream=sys.stderr) as prog:
+                  TimeElapsedColumn(), transient=False, console=Console(file=sys.stderr)) as prog:
         def task(description: str, total: int):
             tid = prog.add_task(description, total=total)
             return lambda k=1: prog.advance(tid, k)

@@ -468,49 +468,72 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
             "candidates": tried if s.mode == "random" else want}
 
 
+def _random_block(s: Sampling, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The next n random candidates of :func:`_candidates` at once (the same uniforms in
+    the same order, the same arithmetic)."""
+    lo = np.array(s.box[0::2], dtype=float)
+    hi = np.array(s.box[1::2], dtype=float)
+    vr, ar = s.v_range or DEFAULT_V_RANGE, s.a_range or DEFAULT_A_RANGE
+    u = rng.random((n, 9))
+    return (lo + (hi - lo) * u[:, :3], vr[0] + (vr[1] - vr[0]) * u[:, 3:6],
+            ar[0] + (ar[1] - ar[0]) * u[:, 6:])
+
+
 def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, stop: int, limit: int,
                    rows: dict, samples: list, skipped: dict) -> int:
-    """compute_chunk's candidate loop by the compiled core (blocks of candidates in one
-    call each). Newton starts: from the previous accepted row along trajectories and grid
-    rows, as the per-state loop; random states from the nearest solved state of the block
+    """compute_chunk's candidate loop by the compiled core, a block of candidates per
+    call. Newton starts: from the previous accepted row along trajectories and grid rows,
+    as the per-state loop; random states from the nearest solved state of the block
     instead of the home configuration (the same rows to rounding, half the iterations).
-    Fills ``rows`` (one array per key), ``samples`` and ``skipped``; returns the number
-    of random candidates tried."""
+    The same rows, skip counts, candidate count and errors as the loop. Fills ``rows``
+    (one array per key), ``samples`` and ``skipped``; returns the random candidates tried."""
     want = stop - start
-    gen = _candidates(s, chunk, start, stop)
     parts: dict[str, list] = {key: [] for key in rows}
+    rng = _rng(s.seed, chunk) if s.mode == "random" else None
     tried = 0
-    while len(samples) < want:
-        block = list(gen) if s.mode != "random" else [next(gen) for _ in range(min(max(64, 3 * (want - len(samples))),
-                                                                                   20000))]
-        if not block:
-            break
-        r = np.array([c[1] for c in block], dtype=float)
-        v = np.array([c[2] for c in block], dtype=float)
-        a = np.array([c[3] for c in block], dtype=float)
+    done = False
+    while not done:
+        if rng is not None:
+            r, v, a = _random_block(s, rng, min(max(64, 3 * (want - len(samples))), 20000))
+            idx = None
+        else:
+            block = list(_candidates(s, chunk, start, stop))
+            if not block:
+                break
+            idx = np.array([c[0] for c in block], dtype=np.int64)
+            r, v, a = (np.array([c[j] for c in block], dtype=float) for j in (1, 2, 3))
+            done = True
         pk = ref.batch(r, v, a, friction=friction, kinematics=False, on_error="skip",
-                       warm="auto" if s.mode == "random" else "previous")
+                       warm="auto" if rng is not None else "previous")
         vals = {"r": r, "v": v, "a": a, "L": pk["L"], "Ld": pk["Ldot"], "Ldd": pk["Lddot"], "F": pk["F"],
                 "Mci": pk["M_CI"], "MCI": pk["MCI"], "Fa": pk["F_a"], "Fb": pk["F_b"], "Fn": pk["F_n"]}
-        finite = np.all([np.isfinite(x.reshape(len(block), -1)).all(axis=1) for x in vals.values()], axis=0)
-        take = []
-        for i, cand in enumerate(block):
-            if s.mode == "random":
-                tried += 1
-                if tried > limit or (tried > 2000 and not samples):
-                    raise DatasetError(
-                        f"random sampling: only {len(samples)} of {want} poses of chunk {chunk} "
-                        f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "
-                        "the workspace of Eq. (34)")
-            err = pk.raw.error(i)
-            if err is not None or not finite[i]:
-                key = type(err).__name__ if err is not None else NON_FINITE
-                skipped[key] = skipped.get(key, 0) + 1
-                continue
-            samples.append(cand[0] if s.mode != "random" else start + len(samples))
-            take.append(i)
-            if len(samples) == want:
-                break
+        n = len(r)
+        ok = pk.ok
+        finite = np.all([np.isfinite(x.reshape(n, -1)).all(axis=1) for x in vals.values()], axis=0)
+        accept = ok & finite
+        before = np.concatenate([[0], np.cumsum(accept)[:-1]])  # accepted rows before candidate i
+        end = n
+        if rng is not None:
+            need = want - len(samples)
+            hit = np.flatnonzero(accept & (before == need - 1))
+            end = int(hit[0]) + 1 if len(hit) else n
+            # the loop's give-up rule, checked before each candidate is evaluated
+            t = tried + np.arange(1, end + 1)
+            bad = np.flatnonzero((t > limit) | ((t > 2000) & (len(samples) + before[:end] == 0)))
+            if len(bad):
+                i = int(bad[0])
+                raise DatasetError(
+                    f"random sampling: only {len(samples) + int(before[i])} of {want} poses of chunk {chunk} "
+                    f"accepted after {tried + i} candidates; --box {list(s.box)} hardly intersects "
+                    "the workspace of Eq. (34)")
+            tried += end
+            done = len(hit) > 0
+        names = pk.raw.error_names()
+        for i in np.flatnonzero(~accept[:end]):
+            key = names[i] if not ok[i] else NON_FINITE
+            skipped[key] = skipped.get(key, 0) + 1
+        take = np.flatnonzero(accept[:end])
+        samples.extend((idx[take] if idx is not None else start + len(samples) + np.arange(len(take))).tolist())
         for key in rows:
             parts[key].append(vals[key][take])
     for key in rows:
@@ -1057,7 +1080,7 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         "parameters": cfg.params.to_dict(),
         "conventions": _conventions(),
         "run": {"friction": cfg.friction, "sampling": s.describe(), "models": list(cfg.models),
-                "chunk_size": cfg.chunk_size},
+                "chunk_size": cfg.chunk_size, "reference_backend": cfg.backend},
         "versions": _versions(),
     }
     meta = json.loads(json.dumps(meta))  # exactly what a reader of the file gets back

@@ -138,6 +138,14 @@ class CompiledBatch:
             return None
         return _exception(self.model, code, int(self.detail[k]), float(self.value[k]), self.x[k], self.options)
 
+    def error_names(self) -> np.ndarray:
+        """(N,) class name of each state's error ("" where the state is fine), without
+        building the messages."""
+        out = np.full(self.n, "", dtype=object)
+        for code, cls in _ERROR_CLASSES.items():
+            out[self.status == code] = cls.__name__
+        return out
+
     def first_error(self) -> int | None:
         """Index of the first failed state, or None."""
         bad = np.flatnonzero(self.status > OK)
@@ -148,6 +156,12 @@ class CompiledBatch:
         k = self.first_error()
         if k is not None:
             raise self.error(k)
+
+
+_ERROR_CLASSES = {ASSEMBLY: AssemblyError, CONE_LIMIT: WorkspaceError, JOINT_LIMIT: WorkspaceError,
+                  URDF_LIMIT: WorkspaceError, SINGULAR_K: SingularPoseError, SINGULAR_J: SingularPoseError,
+                  SINGULAR_A: SingularPoseError, FRICTION_DIVERGED: FrictionDivergedError,
+                  NOT_EVALUATED: PkmXvalError}
 
 
 def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.ndarray,

@@ -27,7 +27,6 @@ from urdf.closure import parse_closure_spec
 from urdf.errors import AssemblyError, InputShapeError, PoseError, SingularPoseError, WorkspaceError
 
 RTOL = 1e-12
-_ = pytest.importorskip("pinmodel._core", reason="compiled core not built")
 
 
 def rel(c, p) -> float:
@@ -330,6 +329,24 @@ def test_backend_names_and_unavailable_backend(monkeypatch, ref, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "backend 'compiled'" in err and "--backend python" in err
     assert main(["inverse", "--pose", "0", "0", "1.3", "--backend", "python", "--json"]) == 0
+
+
+@pytest.mark.parametrize("argv", [
+    ["check", "--no-progress"], ["dataset", "--trajectory", "circle", "--samples", "3", "--out", "{tmp}/d.parquet"],
+    ["sensitivity", "--only", "m"], ["inverse", "--pose", "0", "0", "1.3"],
+])
+def test_every_command_refuses_an_unavailable_compiled_backend(monkeypatch, tmp_path, capsys, argv):
+    """Default backend compiled but not importable: one line, exit 2, before any work."""
+    from compare.cli import main
+    from pinmodel import compiled
+
+    monkeypatch.setattr(compiled, "_core", None)
+    monkeypatch.setattr(compiled, "_IMPORT_ERROR", "the compiled core pinmodel._core cannot be imported (test)")
+    monkeypatch.chdir(tmp_path)
+    assert main([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--backend python" in err, err
+    assert not (tmp_path / "d.parquet").exists() and not (tmp_path / "report").exists()
 
 
 def test_inverse_command_backends_agree(capsys):

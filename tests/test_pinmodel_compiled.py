@@ -42,7 +42,8 @@ def python_states(m: ClosedLoopModel, x, xd, xdd, *, friction=False, wrench=None
     """Per-state Python reference with reference_batch's warm-start rule."""
     dyn = Dynamics(m)
     out = {k: [] for k in ("q", "qdot", "qddot", "G", "gamma", "J", "cond_K", "closure_residual", "F", "lam",
-                           "tau_f", "joint_force", "joint_moment", "M_red", "h", "g", "M_CI", "lam_ci", "MCI")}
+                           "tau_f", "joint_force", "joint_moment", "M_red", "h", "g", "M_CI", "lam_ci", "MCI",
+                           "element_power", "friction_iterations")}
     st = None
     for k in range(len(x)):
         near = st is not None and np.abs(x[k] - st.x).max() < 0.05
@@ -57,6 +58,8 @@ def python_states(m: ClosedLoopModel, x, xd, xdd, *, friction=False, wrench=None
         out["tau_f"].append(inv.tau_f)
         out["joint_force"].append(np.array(list(inv.joint_force.values())))
         out["joint_moment"].append(np.array(list(inv.joint_moment.values())))
+        out["element_power"].append([inv.element_power.get(el.name, 0.0) for el in m.spec.friction])
+        out["friction_iterations"].append(inv.friction_iterations)
         for key in ("M_red", "h", "g", "M_CI", "MCI"):
             out[key].append(getattr(red, key))
         out["lam_ci"].append(red.lam)
@@ -68,6 +71,8 @@ def assert_generic_match(m, x, xd, xdd, **kw):
     got = CompiledModel(m).evaluate(x, xd, xdd, **kw).values
     # the closure residual is Newton's last rounding error: both below the tolerance
     assert got["closure_residual"].max() < POSITION_TOL and ref.pop("closure_residual").max() < POSITION_TOL
+    # the fixed point stops at the same iteration (its change is 1e-12 relative)
+    assert np.abs(got["friction_iterations"] - ref.pop("friction_iterations")).max(initial=0) <= 1
     bad = {k: rel(got[k], v) for k, v in ref.items() if rel(got[k], v) > RTOL}
     assert not bad, bad
     return got, ref

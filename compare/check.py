@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
-from compare.models import evaluate_batch, reference_batch
+from compare.models import add_backend_option, evaluate_batch, reference_batch
 from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
@@ -77,6 +77,7 @@ def _progress(enabled: bool):
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+    # rich >= 14 has no `stream` argument: the console says where the bar goes
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                   TimeElapsedColumn(), transient=False, console=Console(stderr=True)) as prog:
         def task(description: str, total: int):
@@ -146,8 +147,9 @@ def _fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
 
 def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, friction: bool = False,
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
-        studies: bool = True, grid_step: float = 0.05) -> dict:
-    """Run the whole check and return the JSON document (see the README's schema)."""
+        studies: bool = True, grid_step: float = 0.05, backend: str = "compiled") -> dict:
+    """Run the whole check and return the JSON document (see the README's schema);
+    ``backend``: the reference's (:func:`compare.models.reference_batch`)."""
     from compare.mechanisms.pkm_3ups_up.attribution import ablations, attribute_forces, attribute_mci
     from compare.mechanisms.pkm_3ups_up.structure import inertia_findings, published_structure
     from pinmodel import ReferenceModel
@@ -163,7 +165,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
                             f"{random_n} random workspace states (seed {seed})"}}
     with _progress(progress) as task:
         step = task("reference (Pinocchio, term split)", n)
-        R = reference_batch(ref, r, v, a, friction=friction, progress=step)
+        R = reference_batch(ref, r, v, a, friction=friction, progress=step, backend=backend)
         terms, diagnostics = [], []
         for name in ("exact", "published"):
             B = evaluate_batch(name, params, r, v, a, friction=friction)
@@ -177,10 +179,12 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         doc["attribution"] = [x.to_dict() for x in attribute_mci(params, R)]
         # ablations on the circle: one friction-off and one friction-on reference, one reused from R
         if friction:
-            Rf, base = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, decompose=False)
+            Rf, base = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, decompose=False, backend=backend)
         else:
-            base, Rf = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False)
-        doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf)]
+            base, Rf = R.take(slice(0, samples)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False,
+                                                                  backend=backend)
+        doc["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf,
+                                                           backend=backend)]
         doc["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
         fig7 = _fig7_curves(params, tc, rc, vc, ac, Rf, base)
         figures: list[Path] = []
@@ -191,7 +195,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
 
             total = study_size(params, n_circle=samples, grid_step=grid_step)
             st = run_studies(params, ref, n_circle=samples, friction=friction, grid_step=grid_step,
-                             progress=task("studies (circle, lines, planes)", total))
+                             progress=task("studies (circle, lines, planes)", total), backend=backend)
             doc["claims"] = [c.to_dict() for c in evaluate_claims(st)]
             from compare.mechanisms.pkm_3ups_up.figures import figure_facts
 
@@ -202,6 +206,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
                 figures = make_figures(st, out_dir, forces=fig7)
     doc["parameters"] = params.to_dict()
     doc["versions"] = versions()
+    doc["reference_backend"] = backend
     summary = {}
     for t in doc["terms"]:
         s = summary.setdefault(t["variant"], {"agrees": 0, "differs": 0, "undefined": 0})
@@ -315,13 +320,14 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--grid-step", type=float, default=0.05,
                    help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_option(p)
     from compare.own_terms import add_terms_options
 
     return add_terms_options(p)
 
 
 def run_check(args) -> int:
-    from compare.cli import _load_params
+    from compare.cli import _backend, _load_params
     from urdf.errors import ParameterError
 
     if any(getattr(args, k, None) is not None for k in ("terms", "states", "name")):  # the user's own values
@@ -341,12 +347,14 @@ def run_check(args) -> int:
     mech = get(args.mechanism)
     if mech.name != DEFAULT:
         return _run_check_mechanism(mech, args)
+    backend = _backend(args)
     params = _load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         doc = run(params, samples=args.samples, random_n=args.random, seed=args.seed, friction=args.friction,
                   out_dir=Path(args.out), json_path=Path(args.json) if args.json else None,
-                  progress=not args.no_progress and sys.stderr.isatty(), grid_step=args.grid_step)
+                  progress=not args.no_progress and sys.stderr.isatty(), grid_step=args.grid_step,
+                  backend=backend)
     print_summary(doc, report=Path(args.out) / "report.html",
                   also=[Path(args.out) / "report.md"] + ([Path(args.json)] if args.json else []))
     exact = doc["summary"].get("exact", {})

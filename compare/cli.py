@@ -18,6 +18,7 @@ import numpy as np
 from compare.check import build_check_parser, run_check
 from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
 from compare.inputs import quiet_numerics
+from compare.models import BACKENDS, add_backend_option
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from urdf.errors import PkmXvalError
 
@@ -107,6 +108,13 @@ def _cmd_mechanisms(args) -> int:
     return EXIT_OK
 
 
+def _backend(args) -> str:
+    """The --backend of a command, checked before any work (one-line error if unusable)."""
+    from pinmodel.compiled import check_backend
+
+    return check_backend(getattr(args, "backend", "compiled"))
+
+
 # ------------------------------------------------------------------ urdf
 def _cmd_urdf(args) -> int:
     mech = _mechanism(args)
@@ -117,7 +125,8 @@ def _cmd_urdf(args) -> int:
 
 
 # ------------------------------------------------------------------ inverse
-def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool) -> dict:
+def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool,
+                backend: str = "compiled") -> dict:
     """One state through one model; the same JSON keys for every model (SI units).
 
     Keys: ``model``, ``F`` [N] (null if undefined), ``Mci`` 3x3 [kg], ``MCI`` [3],
@@ -127,7 +136,7 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     from compare.models import inverse_outputs
 
     r, v, a = (np.asarray(x, float)[None] for x in (pose, velocity, acceleration))
-    res = inverse_outputs(model, params, r, v, a, friction=friction)
+    res = inverse_outputs(model, params, r, v, a, friction=friction, backend=backend)
     return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
 
 
@@ -183,8 +192,9 @@ def _cmd_inverse(args) -> int:
             coords = " ".join(c.name.upper() for c in mech.coordinates)
             raise InputShapeError(f"--{name}: {mech.name} takes {n} numbers ({coords}), got {len(v)}")
     vel, acc = args.velocity or [0.0] * n, args.acceleration or [0.0] * n
+    backend = _backend(args) if args.model == "reference" else args.backend
     try:
-        raw = inverse_one(args.model, params, args.pose, vel, acc, args.friction)
+        raw = inverse_one(args.model, params, args.pose, vel, acc, args.friction, backend=backend)
     except PoseError as exc:
         hint = metres_hint(params, args.pose)
         if hint:
@@ -192,8 +202,8 @@ def _cmd_inverse(args) -> int:
         raise
     bad = nonfinite_keys(_lists(raw))
     if bad:  # an overflow is bad input, not a result: name the input that causes it
-        raise overflow_error(lambda v, a: _lists(inverse_one(args.model, params, args.pose, v, a, args.friction)),
-                             vel, acc, bad)
+        raise overflow_error(lambda v, a: _lists(inverse_one(args.model, params, args.pose, v, a, args.friction,
+                                                             backend=backend)), vel, acc, bad)
     out = _jsonable(raw)
     if args.json:
         print(json.dumps(out))
@@ -228,6 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_mechanism(p)
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0],
+                   help="accepted by every command; urdf evaluates no model, so it has no effect here")
     p.set_defaults(func=_cmd_urdf)
 
     p = sub.add_parser("inverse", help="inverse dynamics of one state (SI in and out)")
@@ -245,6 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reference or one of the mechanism's explicit variants (3UPS/UP: exact, published)")
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_backend_option(p)
     p.set_defaults(func=_cmd_inverse)
 
     p = sub.add_parser("check", help="term-by-term cross-check and report (the main job)")

@@ -60,7 +60,7 @@ import numpy as np
 
 from compare.inputs import metres_hint, plane_hint
 from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
-from compare.models import evaluate_batch
+from compare.models import add_backend_option, evaluate_batch
 from urdf.errors import PkmXvalError, PoseError
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
@@ -419,7 +419,10 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     prev_q = None
     tried = 0
     limit = MAX_REJECT_FACTOR * want + 1000
-    for k, r, v, a in _candidates(s, chunk, start, stop):
+    compiled = job.get("backend", "compiled") == "compiled"
+    if compiled:  # the whole chunk through the C++ core: the same rows, skips and candidate count
+        tried = _compiled_rows(ref, s, friction, chunk, start, stop, limit, rows, samples, skipped)
+    for k, r, v, a in (() if compiled else _candidates(s, chunk, start, stop)):
         if s.mode == "random":
             if len(samples) == want:
                 break
@@ -478,6 +481,79 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
                     cols[f"{prefix}_{key}{i + 1}_{ax}"] = g[key][:, i, c]
     return {"chunk": chunk, "columns": cols, "rows": n, "skipped": skipped,
             "candidates": tried if s.mode == "random" else want}
+
+
+def _random_block(s: Sampling, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The next n random candidates of :func:`_candidates` at once (the same uniforms in
+    the same order, the same arithmetic)."""
+    lo = np.array(s.box[0::2], dtype=float)
+    hi = np.array(s.box[1::2], dtype=float)
+    vr, ar = s.v_range or DEFAULT_V_RANGE, s.a_range or DEFAULT_A_RANGE
+    u = rng.random((n, 9))
+    return (lo + (hi - lo) * u[:, :3], vr[0] + (vr[1] - vr[0]) * u[:, 3:6],
+            ar[0] + (ar[1] - ar[0]) * u[:, 6:])
+
+
+def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, stop: int, limit: int,
+                   rows: dict, samples: list, skipped: dict) -> int:
+    """compute_chunk's candidate loop by the compiled core, a block of candidates per
+    call. Newton starts: from the previous accepted row along trajectories and grid rows,
+    as the per-state loop; random states from the nearest solved state of the block
+    instead of the home configuration (the same rows to rounding, half the iterations).
+    The same rows, skip counts, candidate count and errors as the loop. Fills ``rows``
+    (one array per key), ``samples`` and ``skipped``; returns the random candidates tried."""
+    want = stop - start
+    parts: dict[str, list] = {key: [] for key in rows}
+    rng = _rng(s.seed, chunk) if s.mode == "random" else None
+    tried = 0
+    done = False
+    while not done:
+        if rng is not None:
+            r, v, a = _random_block(s, rng, min(max(64, 3 * (want - len(samples))), 20000))
+            idx = None
+        else:
+            block = list(_candidates(s, chunk, start, stop))
+            if not block:
+                break
+            idx = np.array([c[0] for c in block], dtype=np.int64)
+            r, v, a = (np.array([c[j] for c in block], dtype=float) for j in (1, 2, 3))
+            done = True
+        pk = ref.batch(r, v, a, friction=friction, kinematics=False, on_error="skip",
+                       warm="auto" if rng is not None else "previous")
+        vals = {"r": r, "v": v, "a": a, "L": pk["L"], "Ld": pk["Ldot"], "Ldd": pk["Lddot"], "F": pk["F"],
+                "Mci": pk["M_CI"], "MCI": pk["MCI"], "Fa": pk["F_a"], "Fb": pk["F_b"], "Fn": pk["F_n"]}
+        n = len(r)
+        ok = pk.ok
+        finite = np.all([np.isfinite(x.reshape(n, -1)).all(axis=1) for x in vals.values()], axis=0)
+        accept = ok & finite
+        before = np.concatenate([[0], np.cumsum(accept)[:-1]])  # accepted rows before candidate i
+        end = n
+        if rng is not None:
+            need = want - len(samples)
+            hit = np.flatnonzero(accept & (before == need - 1))
+            end = int(hit[0]) + 1 if len(hit) else n
+            # the loop's give-up rule, checked before each candidate is evaluated
+            t = tried + np.arange(1, end + 1)
+            bad = np.flatnonzero((t > limit) | ((t > 2000) & (len(samples) + before[:end] == 0)))
+            if len(bad):
+                i = int(bad[0])
+                raise DatasetError(
+                    f"random sampling: only {len(samples) + int(before[i])} of {want} poses of chunk {chunk} "
+                    f"accepted after {tried + i} candidates; --box {list(s.box)} hardly intersects "
+                    "the workspace of Eq. (34)")
+            tried += end
+            done = len(hit) > 0
+        names = pk.raw.error_names()
+        for i in np.flatnonzero(~accept[:end]):
+            key = names[i] if not ok[i] else NON_FINITE
+            skipped[key] = skipped.get(key, 0) + 1
+        take = np.flatnonzero(accept[:end])
+        samples.extend((idx[take] if idx is not None else start + len(samples) + np.arange(len(take))).tolist())
+        for key in rows:
+            parts[key].append(vals[key][take])
+    for key in rows:
+        rows[key] = [np.concatenate(parts[key])] if parts[key] else []
+    return tried
 
 
 # =============================================================== checksum
@@ -629,6 +705,7 @@ class DatasetConfig:
     chunk_size: int
     out: Path
     mechanism: str = "3ups_up"  # another one: columns and sampling of compare.dataset_mechanism
+    backend: str = "compiled"  # the reference's (rows agree to rounding, not bit for bit)
 
     @property
     def generic(self) -> bool:
@@ -662,7 +739,7 @@ class DatasetConfig:
         (the sampling fields of :meth:`Sampling.describe`: e.g. not the seed of a trajectory)."""
         ident = {"format": FORMAT, "parameters": self.params_dict(), "sampling": self.sampling.describe(),
                  "friction": self.friction, "models": list(self.models), "chunk_size": self.chunk_size,
-                 "columns": self.column_names(), "versions": _versions()}
+                 "columns": self.column_names(), "versions": _versions(), "reference_backend": self.backend}
         if self.generic:
             ident["mechanism"] = self.mechanism
         return ident
@@ -718,7 +795,8 @@ def _generic_config(args: argparse.Namespace, mech) -> DatasetConfig:
     out = Path(args.out)
     _check_out(out)
     return DatasetConfig(params=mech.load_params(args.params), sampling=sampling, friction=bool(args.friction),
-                         models=models, chunk_size=int(args.chunk_size), out=out, mechanism=mech.name)
+                         models=models, chunk_size=int(args.chunk_size), out=out, mechanism=mech.name,
+                         backend="python")  # the generic reference: the compiled core serves the 3UPS/UP
 
 
 def config_from_args(args: argparse.Namespace) -> DatasetConfig:
@@ -802,8 +880,11 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
                            "increase --step (or --z-step)")
     out = Path(args.out)
     _check_out(out)
+    from pinmodel.compiled import check_backend
+
     return DatasetConfig(params=params, sampling=sampling, friction=bool(args.friction), models=models,
-                         chunk_size=int(args.chunk_size), out=out)
+                         chunk_size=int(args.chunk_size), out=out,
+                         backend=check_backend(getattr(args, "backend", "compiled")))
 
 
 def _is_our_dataset(path: Path) -> bool:
@@ -1143,7 +1224,7 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         "parameters": cfg.params_dict(),
         "conventions": _conventions() if not cfg.generic else _generic_conventions(cfg),
         "run": {"friction": cfg.friction, "sampling": s.describe(), "models": list(cfg.models),
-                "chunk_size": cfg.chunk_size},
+                "chunk_size": cfg.chunk_size, "reference_backend": cfg.backend},
         "versions": _versions(),
     }
     meta = json.loads(json.dumps(meta))  # exactly what a reader of the file gets back
@@ -1355,7 +1436,8 @@ def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeou
                 metas[info[0]] = m
         params_json = json.dumps(cfg.params_dict(), sort_keys=True)
         jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
-                 "models": list(cfg.models), "chunk": c, "start": s, "stop": e} for c, s, e in todo]
+                 "models": list(cfg.models), "chunk": c, "start": s, "stop": e, "backend": cfg.backend}
+                for c, s, e in todo]
         if cfg.generic:
             for job in jobs:
                 job["mechanism"] = cfg.mechanism
@@ -1482,6 +1564,7 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     x.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
                    help="--scheduler: give up after S seconds without a worker (default 60)")
     x.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_backend_option(x)
     return parser
 
 

@@ -18,10 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from urdf.errors import InputShapeError
+from urdf.errors import InputShapeError, PoseError
 from urdf.pkm_3ups_up.params import MechanismParams
 
 MODELS = ("reference", "exact", "published")
+# pinmodel.compiled.BACKENDS, spelled out so that building a parser does not import Pinocchio
+BACKENDS = ("compiled", "python")
 
 KEYS = (
     "L", "Ldot", "Lddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
@@ -80,15 +82,23 @@ def as_states(r_A, v_A=None, vdot_A=None) -> tuple[np.ndarray, np.ndarray, np.nd
 
 # ------------------------------------------------------------------ reference
 def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, wrench=None,
-                    decompose: bool = True, progress=None) -> Batch:
+                    decompose: bool = True, progress=None, backend: str = "compiled") -> Batch:
     """Evaluate the Pinocchio reference state by state (warm-started along the batch).
 
     With ``decompose`` the per-leg resultant tau_i is split by linearity of the
     inverse dynamics in (vdot_A, velocity products, gravity): M_i from unit task
     accelerations at rest without gravity, C_i v_A at vdot_A = 0 without gravity,
     G_i at rest, tau_fi as friction on minus friction off.
+
+    ``backend``: ``"compiled"`` (the C++ core, :mod:`pinmodel.compiled`) or
+    ``"python"`` (the per-state Python reference, the oracle); same outputs and errors.
     """
+    from pinmodel.compiled import check_backend
+
     r, v, a = as_states(r_A, v_A, vdot_A)
+    if check_backend(backend) == "compiled":
+        return _reference_batch_compiled(ref, r, v, a, friction=friction, wrench=wrench, decompose=decompose,
+                                         progress=progress)
     n = r.shape[0]
     Ms = ref.params.M_s if ref.params is not None else 0.0
     out = {k: [] for k in KEYS}
@@ -152,6 +162,68 @@ def reference_batch(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, 
     return Batch("reference", r, v, a, values)
 
 
+def _reference_batch_compiled(ref, r, v, a, *, friction, wrench, decompose, progress) -> Batch:
+    """reference_batch by the compiled core: the same keys from the same linear split."""
+    n = r.shape[0]
+    if n == 0:
+        return Batch("reference", r, v, a, {})
+    pk = ref.batch(r, v, a, friction=friction, wrench=wrench, decompose=decompose)
+    if progress is not None:
+        progress(n)
+    return Batch("reference", r, v, a, _compiled_values(ref, pk.values, a, friction=friction, decompose=decompose))
+
+
+def reference_batch_skipping(ref, r_A, v_A=None, vdot_A=None, *, friction: bool = False, wrench=None,
+                             decompose: bool = False, skip=PoseError) -> tuple[Batch | None, np.ndarray]:
+    """The compiled reference at N states, states that raise ``skip`` left out.
+
+    Returns (Batch of the states that evaluated, in order, or None if none did; (N,) ok
+    mask). The first error that is not a ``skip`` (e.g. FrictionDivergedError) is raised.
+    """
+    r, v, a = as_states(r_A, v_A, vdot_A)
+    ok = np.zeros(r.shape[0], bool)
+    if r.shape[0] == 0:
+        return None, ok
+    pk = ref.batch(r, v, a, friction=friction, wrench=wrench, decompose=decompose, on_error="skip")
+    ok = pk.ok
+    for k in np.flatnonzero(~ok):
+        err = pk.raw.error(int(k))
+        if not isinstance(err, skip):
+            raise err
+    if not ok.any():
+        return None, ok
+    vals = _compiled_values(ref, pk.values, a, friction=friction, decompose=decompose)
+    return Batch("reference", r[ok], v[ok], a[ok], {k: x[ok] for k, x in vals.items()}), ok
+
+
+def _compiled_values(ref, V: dict, a: np.ndarray, *, friction: bool, decompose: bool) -> dict:
+    """The :data:`KEYS` of reference_batch from the outputs of ReferenceModel.batch."""
+    Ms = ref.params.M_s if ref.params is not None else 0.0
+    n = a.shape[0]
+    e = V["e"]
+
+    def per_leg(F, F_a):  # tau_i = F_i e_i - F_ai for F (..., 3) and F_a (..., 3, 3)
+        return F[..., None] * e - F_a
+
+    vals = {key: V[key] for key in ("L", "Ldot", "Lddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
+                                    "J_Cr4", "Jdot_Cr4_v", "F_a", "F_b", "F_n", "F", "A", "M_CI", "lam", "MCI")}
+    vals.update(J_Cri=V["J_Cr"], Jdot_Cri_v=V["Jdot_Cr_v"], J_Cui=V["J_Cu"], Jdot_Cui_v=V["Jdot_Cu_v"])
+    vals["tau_i"] = per_leg(V["F"] - Ms * V["Lddot"], V["F_a"])
+    proj = np.eye(3) - e[..., :, None] * e[..., None, :]
+    vals["F_a_normal"] = np.einsum("nijk,nik->nij", proj, V["F_a"])
+    vals["b"] = V["F"] - np.einsum("nij,nj->ni", V["A"], a)
+    if decompose:
+        # row j of F_M: unit task acceleration e_j; the nut convention removes M_s J e_j
+        FM = V["F_M"] - Ms * np.swapaxes(V["J"], 1, 2)
+        cols = FM[..., None] * e[:, None] - V["F_a_M"]  # (N, j, leg, 3)
+        vals["M_i"] = cols.transpose(0, 2, 3, 1)  # (N, leg, 3, j): column j = d tau_i / d vdot_j
+        vals["C_i"] = per_leg(V["F_C"] - Ms * V["Jdot_v"], V["F_a_C"])
+        vals["G_i"] = per_leg(V["F_G"], V["F_a_G"])
+        vals["tau_fi"] = (vals["tau_i"] - per_leg(V["F_nofriction"] - Ms * V["Lddot"], V["F_a_nofriction"])
+                          if friction else np.zeros((n, 3, 3)))
+    return {k: vals[k] for k in KEYS if k in vals}
+
+
 # ------------------------------------------------------------------ explicit
 def exact_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, friction=False, wrench=None) -> Batch:
     """Evaluate the exact explicit variant (numpy, vectorised)."""
@@ -208,13 +280,16 @@ def published_batch(params: MechanismParams, r_A, v_A=None, vdot_A=None, *, fric
 
 
 def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=None, *,
-                   friction: bool = False, wrench=None, ref=None, decompose: bool = True) -> Batch:
-    """Dispatch to one of :data:`MODELS` (``decompose``: the reference's per-leg term split)."""
+                   friction: bool = False, wrench=None, ref=None, decompose: bool = True,
+                   backend: str = "compiled") -> Batch:
+    """Dispatch to one of :data:`MODELS` (``decompose``: the reference's per-leg term split;
+    ``backend``: the reference's, see :func:`reference_batch`)."""
     if model == "reference":
         from pinmodel import ReferenceModel
 
         ref = ref or ReferenceModel.from_params(params)
-        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench, decompose=decompose)
+        return reference_batch(ref, r_A, v_A, vdot_A, friction=friction, wrench=wrench, decompose=decompose,
+                               backend=backend)
     if model == "exact":
         return exact_batch(params, r_A, v_A, vdot_A, friction=friction, wrench=wrench)
     if model == "published":
@@ -222,9 +297,9 @@ def evaluate_batch(model: str, params: MechanismParams, r_A, v_A=None, vdot_A=No
     raise InputShapeError(f"model {model!r}: must be one of {MODELS}")
 
 
-def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> dict:
+def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False, backend: str = "compiled") -> dict:
     """The CLI's ``inverse`` keys for any model (batched; None where undefined)."""
-    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction, decompose=False)
+    b = evaluate_batch(model, params, r_A, v_A, vdot_A, friction=friction, decompose=False, backend=backend)
     out = {"model": model, "diagnostics": list(b.diagnostics)}
     for key, name in (("F", "F"), ("M_CI", "Mci"), ("MCI", "MCI"), ("L", "L"), ("Ldot", "Ldot"),
                       ("Lddot", "Lddot"), ("F_a", "F_a"), ("F_b", "F_b"), ("F_n", "F_n")):
@@ -232,3 +307,10 @@ def inverse_outputs(model: str, params, r_A, v_A, vdot_A, *, friction=False) -> 
         # one value per state: the whole quantity, or None where the model cannot evaluate it
         out[name] = [b[key][k] if m[k] else None for k in range(b.n)]
     return out
+
+
+def add_backend_option(parser) -> None:
+    """The ``--backend {compiled,python}`` option of every command (argparse parser)."""
+    parser.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0],
+                        help="reference backend: compiled (the C++ core, default) or python "
+                             "(the per-state Python reference, the oracle); same results")

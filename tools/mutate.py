@@ -149,11 +149,34 @@ def scratch_copy(root: Path = ROOT) -> Path:
     files = _git_files(root)
     if files is None:
         shutil.copytree(root, dest, ignore=shutil.ignore_patterns(*IGNORE))
-        return dest
-    for f in files:
-        (dest / f).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(root / f, dest / f)
+    else:
+        for f in files:
+            (dest / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(root / f, dest / f)
+    _add_compiled_core(dest)
     return dest
+
+
+_NO_REDIRECT = """# written by tools/mutate.py: the editable install (scikit-build-core, redirect mode)
+# puts a finder first on sys.meta_path that imports the packages from the source tree;
+# the mutated scratch copy on PYTHONPATH must win instead
+import sys
+sys.meta_path[:] = [f for f in sys.meta_path if type(f).__name__ != "ScikitBuildRedirectingFinder"]
+"""
+
+
+def _add_compiled_core(dest: Path) -> None:
+    """The compiled reference core is built into site-packages, not the source tree: copy it
+    next to the scratch copy's pinmodel/ and disable the editable redirect in the children
+    (a sitecustomize.py on their PYTHONPATH), so that they import the scratch copy only."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("pinmodel._core")
+    if spec is not None and spec.origin and Path(spec.origin).is_file():
+        shutil.copy2(spec.origin, dest / "pinmodel" / Path(spec.origin).name)
+    site = dest.parent / "site"
+    site.mkdir(exist_ok=True)
+    (site / "sitecustomize.py").write_text(_NO_REDIRECT)
 
 
 def remove_scratch(dest: Path) -> None:
@@ -162,7 +185,8 @@ def remove_scratch(dest: Path) -> None:
 
 def environment(dest: Path) -> dict:
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(dest) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env["PYTHONPATH"] = os.pathsep.join([str(dest), str(dest.parent / "site")]
+                                        + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     env["MPLBACKEND"] = "Agg"
     return env
@@ -261,7 +285,7 @@ def sanity(timeout: float) -> None:
     dest = scratch_copy()
     try:
         check_imports(dest)
-        geo = dest / "explicit" / "geometry.py"
+        geo = dest / "explicit" / "pkm_3ups_up" / "geometry.py"
         geo.write_text(geo.read_text(encoding="utf-8") + '\nraise RuntimeError("mutation-runner sanity check")\n',
                        encoding="utf-8")
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "tests/test_explicit_geometry.py"]

@@ -10,11 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from pinmodel.dynamics import Dynamics, FrictionOptions, InverseDynamicsResult, ReducedTerms
 from pinmodel.kinematics import ClosedLoopState, solve_state
-from pinmodel.model import LWA, ClosedLoopModel
+from pinmodel.model import ClosedLoopModel
+from pinmodel.terms import StateTerms
 from urdf.pkm_3ups_up.generate import make_closure_spec, make_urdf
 from urdf.pkm_3ups_up.params import MechanismParams, default_params
 
@@ -160,21 +160,8 @@ class ReferenceModel:
 
     def kinematics(self, st: ClosedLoopState) -> PkmKinematics:
         """Angular-velocity and centroid Jacobians, and their Jdot v_A terms."""
-        m = self.model
-        model, data = m.model, m.data
-        pin.computeJointJacobians(model, data, st.q)
-        pin.forwardKinematics(model, data, st.q, st.qdot, st.gamma)  # vdot_A = 0
-        pin.updateFramePlacements(model, data)
-
-        def ang(frame):
-            fid = m.body_frames[frame].frame_id
-            J = pin.getFrameJacobian(model, data, fid, LWA)[3:] @ st.G
-            return J, pin.getFrameAcceleration(model, data, fid, LWA).angular.copy()
-
-        def com(link):
-            fid = m.com_points[link].frame_id
-            J = pin.getFrameJacobian(model, data, fid, LWA)[:3] @ st.G
-            return J, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear.copy()
+        s = StateTerms.at(self.dyn, st)  # one velocity-level pass at vdot_A = 0
+        ang, com = s.angular_jacobian, s.centroid_jacobian
 
         J_w, Jw_v = ang("platform")
         wi = [ang(f"{n}_rod") for n in LEGS]
@@ -182,7 +169,7 @@ class ReferenceModel:
         cu = [com(f"{n}_cylinder") for n in LEGS]
         c4 = com("UP_leg")
         return PkmKinematics(
-            J=st.J, Jdot_v=st.gamma[m.act_v].copy(), J_w=J_w, Jdot_w_v=Jw_v,
+            J=st.J, Jdot_v=s.actuator_drift().copy(), J_w=J_w, Jdot_w_v=Jw_v,
             J_wi=np.array([x[0] for x in wi]), Jdot_wi_v=np.array([x[1] for x in wi]),
             J_Cr=np.array([x[0] for x in cr]), Jdot_Cr_v=np.array([x[1] for x in cr]),
             J_Cu=np.array([x[0] for x in cu]), Jdot_Cu_v=np.array([x[1] for x in cu]),

@@ -21,7 +21,8 @@ import pinocchio as pin
 
 from pinmodel.dynamics import Dynamics, InverseDynamicsResult, ReducedTerms
 from pinmodel.kinematics import ClosedLoopState, solve_state
-from pinmodel.model import LWA, ClosedLoopModel
+from pinmodel.model import ClosedLoopModel
+from pinmodel.terms import StateTerms
 from urdf.errors import InputShapeError
 from urdf.stewart import LEG_NAMES, StewartParams, default_stewart_params, make_stewart_closure_spec, make_stewart_urdf
 
@@ -178,30 +179,18 @@ class StewartReference:
 
     def kinematics(self, st: ClosedLoopState) -> StewartKinematics:
         """Angular-velocity and centroid Jacobians w.r.t. xdot, and their Jdot xdot terms."""
-        m = self.model
-        model, data = m.model, m.data
-        pin.computeJointJacobians(model, data, st.q)
-        pin.forwardKinematics(model, data, st.q, st.qdot, st.gamma)  # xddot = 0
-        pin.updateFramePlacements(model, data)
-
-        def ang(link):
-            fid = m.body_frames[link].frame_id
-            J = pin.getFrameJacobian(model, data, fid, LWA)[3:] @ st.G
-            return J, pin.getFrameAcceleration(model, data, fid, LWA).angular.copy()
-
-        def point(fid):
-            J = pin.getFrameJacobian(model, data, fid, LWA)[:3] @ st.G
-            return J, pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear.copy()
+        s = StateTerms.at(self.dyn, st)  # one velocity-level pass at xddot = 0
+        ang, com = s.angular_jacobian, s.centroid_jacobian
 
         J_w, Jw_v = ang("platform")
-        J_P, _ = point(m.body_frames["platform"].frame_id)
+        J_P, _ = s.origin_jacobian("platform")
         wi = [ang(f"{n}_rod") for n in LEG_NAMES]
-        cr = [point(m.com_points[f"{n}_rod"].frame_id) for n in LEG_NAMES]
-        cu = [point(m.com_points[f"{n}_cylinder"].frame_id) for n in LEG_NAMES]
-        cp = point(m.com_points["platform"].frame_id)
+        cr = [com(f"{n}_rod") for n in LEG_NAMES]
+        cu = [com(f"{n}_cylinder") for n in LEG_NAMES]
+        cp = com("platform")
         J_tw = st.J @ np.linalg.inv(np.vstack([J_P, J_w]))  # twist = [J_P; J_w] xdot
         return StewartKinematics(
-            J=st.J, Jdot_v=st.gamma[m.act_v].copy(), J_tw=J_tw, J_w=J_w, Jdot_w_v=Jw_v,
+            J=st.J, Jdot_v=s.actuator_drift().copy(), J_tw=J_tw, J_w=J_w, Jdot_w_v=Jw_v,
             J_wi=np.array([w[0] for w in wi]), Jdot_wi_v=np.array([w[1] for w in wi]),
             J_Cri=np.array([c[0] for c in cr]), Jdot_Cri_v=np.array([c[1] for c in cr]),
             J_Cui=np.array([c[0] for c in cu]), Jdot_Cui_v=np.array([c[1] for c in cu]),

@@ -108,6 +108,14 @@ class StateTerms:
         J = pin.getFrameJacobian(m.model, m.data, fid, LWA)[:3] @ st.G
         return J, pin.getFrameClassicalAcceleration(m.model, m.data, fid, LWA).linear.copy()
 
+    def origin_jacobian(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """v_O = J_O xdot of the link frame's origin: (3, nt), and Jdot_O xdot (3,), m/s^2."""
+        self._kinematics()
+        m, st = self.m, self.st
+        fid = self._frame(m.body_frames, link, "link")
+        J = pin.getFrameJacobian(m.model, m.data, fid, LWA)[:3] @ st.G
+        return J, pin.getFrameClassicalAcceleration(m.model, m.data, fid, LWA).linear.copy()
+
     def joint_reaction(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
         """Force (N) and moment about the joint origin (N*m) the parent exerts on the
         child through ``joint``, world frame (closure forces, friction and wrench included)."""

@@ -207,17 +207,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
     doc["parameters"] = params.to_dict()
     doc["versions"] = versions()
     doc["reference_backend"] = backend
-    summary = {}
-    for t in doc["terms"]:
-        s = summary.setdefault(t["variant"], {"agrees": 0, "differs": 0, "undefined": 0})
-        s[t["verdict"]] += 1
-    doc["summary"] = summary
-    doc["elapsed_s"] = round(time.perf_counter() - t_start, 2)
-    if out_dir is not None or json_path is not None:
-        from compare.report import write_reports
-
-        write_reports(doc, out_dir if out_dir is not None else json_path.parent, figures, json_path)
-    return doc
+    return _finish(doc, t_start, figures, out_dir, json_path)
 
 
 def _claim_alternatives(c: dict) -> str:
@@ -234,6 +224,21 @@ def _claim_alternatives(c: dict) -> str:
 def _round(x: float) -> str:
     """Two significant digits, in exponent form below 0.01."""
     return f"{x:.2g}" if x == 0 or abs(x) >= 0.01 else f"{x:.1e}"
+
+
+def _finish(doc: dict, t_start: float, figures: list[Path], out_dir: Path | None, json_path: Path | None) -> dict:
+    """Verdict counts per variant, the run time, and the report files (when asked for)."""
+    summary: dict = {}
+    for t in doc["terms"]:
+        s = summary.setdefault(t["variant"], {"agrees": 0, "differs": 0, "undefined": 0})
+        s[t["verdict"]] += 1
+    doc["summary"] = summary
+    doc["elapsed_s"] = round(time.perf_counter() - t_start, 2)
+    if out_dir is not None or json_path is not None:
+        from compare.report import write_reports
+
+        write_reports(doc, out_dir if out_dir is not None else json_path.parent, figures, json_path)
+    return doc
 
 
 def print_summary(doc: dict, file=None, report: Path | None = None, also=(), width: int = 80) -> None:
@@ -408,17 +413,7 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
         doc["figure_captions"] = mech.figure_captions(figures)
     doc["parameters"] = mech.params_dict(params)
     doc["versions"] = versions()
-    summary: dict = {}
-    for t in doc["terms"]:
-        s = summary.setdefault(t["variant"], {"agrees": 0, "differs": 0, "undefined": 0})
-        s[t["verdict"]] += 1
-    doc["summary"] = summary
-    doc["elapsed_s"] = round(time.perf_counter() - t_start, 2)
-    if out_dir is not None or json_path is not None:
-        from compare.report import write_reports
-
-        write_reports(doc, out_dir if out_dir is not None else json_path.parent, figures, json_path)
-    return doc
+    return _finish(doc, t_start, figures, out_dir, json_path)
 
 
 def _run_check_mechanism(mech, args) -> int:

@@ -369,9 +369,10 @@ def run_check(args) -> int:
 # ------------------------------------------------------------------ any mechanism
 def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed: int = 0,
                   friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, backend: str = "compiled") -> dict:
     """The check of any :class:`compare.mechanisms.Mechanism`: every declared variant against
     the generic reference at the trajectory plus random workspace states, with root causes.
+    ``backend``: the reference's (:meth:`compare.mechanisms.Mechanism.reference_batch`).
 
     Same JSON keys as :func:`run` where they apply, plus ``mechanism_name``,
     ``lowest_differing`` (variant -> terms) and ``input_attribution``.
@@ -387,7 +388,7 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
     batches = {}
     with _progress(progress) as task:
         R = mech.reference_batch(params, states.x, states.xdot, states.xddot, friction=friction, ref=ref,
-                                 progress=task("reference (Pinocchio)", states.n))
+                                 progress=task("reference (Pinocchio)", states.n), backend=backend)
         terms, lowest, shares, diagnostics = [], {}, [], []
         for name in mech.variants:
             B = mech.evaluate(name, params, states.x, states.xdot, states.xddot, friction=friction)
@@ -413,17 +414,21 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
         doc["figure_captions"] = mech.figure_captions(figures)
     doc["parameters"] = mech.params_dict(params)
     doc["versions"] = versions()
+    doc["reference_backend"] = backend
     return _finish(doc, t_start, figures, out_dir, json_path)
 
 
 def _run_check_mechanism(mech, args) -> int:
+    from compare.cli import _backend
+
+    backend = _backend(args)
     params = mech.load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         doc = run_mechanism(mech, params, samples=args.samples, random_n=args.random, seed=args.seed,
                             friction=args.friction, out_dir=Path(args.out),
                             json_path=Path(args.json) if args.json else None,
-                            progress=not args.no_progress and sys.stderr.isatty())
+                            progress=not args.no_progress and sys.stderr.isatty(), backend=backend)
     print_mechanism_summary(mech, doc)
     print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
           + (f", {args.json}" if args.json else ""))

@@ -140,11 +140,11 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
 
 
-def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool) -> dict:
+def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool, backend: str = "compiled") -> dict:
     """One state of any mechanism through one model: its declared terms, SI (None where undefined)."""
     x, xd, xdd = mech.as_states(x, xdot, xddot)
     if model == "reference":
-        b = mech.reference_batch(params, x, xd, xdd, friction=friction)
+        b = mech.reference_batch(params, x, xd, xdd, friction=friction, backend=backend)
     elif model in mech.variants:
         b = mech.evaluate(model, params, x, xd, xdd, friction=friction)
     else:
@@ -170,7 +170,7 @@ def _cmd_inverse(args) -> int:
     params = mech.load_params(args.params)
     if mech.name != "3ups_up":
         out = _jsonable(inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
-                                        args.acceleration or None, args.friction))
+                                        args.acceleration or None, args.friction, backend=_backend(args)))
         if args.json:
             print(json.dumps(out))
         else:

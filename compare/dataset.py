@@ -777,6 +777,7 @@ def _generic_conventions(cfg: DatasetConfig) -> dict[str, Any]:
 def _generic_config(args: argparse.Namespace, mech) -> DatasetConfig:
     """``--mechanism NAME`` (not the paper's): trajectory or random states of the mechanism."""
     from compare.dataset_mechanism import validate
+    from pinmodel.compiled import check_backend
 
     try:
         models = validate(args, mech)["models"]
@@ -796,7 +797,7 @@ def _generic_config(args: argparse.Namespace, mech) -> DatasetConfig:
     _check_out(out)
     return DatasetConfig(params=mech.load_params(args.params), sampling=sampling, friction=bool(args.friction),
                          models=models, chunk_size=int(args.chunk_size), out=out, mechanism=mech.name,
-                         backend="python")  # the generic reference: the compiled core serves the 3UPS/UP
+                         backend=check_backend(getattr(args, "backend", "compiled")))
 
 
 def config_from_args(args: argparse.Namespace) -> DatasetConfig:

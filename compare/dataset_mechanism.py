@@ -104,13 +104,21 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     ref = mech.reference(params)
     # the dataset terms need no per-leg split: skip it where the mechanism's reference offers that
     extra = {"decompose": False} if "decompose" in inspect.signature(mech.reference_batch).parameters else {}
-    for k in range(len(x)):  # one state at a time: a state the reference rejects is skipped, not fatal
-        try:
-            b = mech.reference_batch(params, x[k:k + 1], xd[k:k + 1], xdd[k:k + 1], ref=ref, **extra)
-        except PoseError as exc:
-            skipped[type(exc).__name__] = skipped.get(type(exc).__name__, 0) + 1
-            continue
-        vals = [np.asarray(b[by[n].key][0], float) for n in mech.dataset_terms]
+    extra["backend"] = job.get("backend", "compiled")
+    try:  # the whole chunk in one batch; where a state is rejected, one state at a time
+        whole = mech.reference_batch(params, x, xd, xdd, ref=ref, **extra)
+    except PoseError:
+        whole = None
+    for k in range(len(x)):  # a state the reference rejects is skipped, not fatal
+        if whole is not None:
+            vals = [np.asarray(whole[by[n].key][k], float) for n in mech.dataset_terms]
+        else:
+            try:
+                b = mech.reference_batch(params, x[k:k + 1], xd[k:k + 1], xdd[k:k + 1], ref=ref, **extra)
+            except PoseError as exc:
+                skipped[type(exc).__name__] = skipped.get(type(exc).__name__, 0) + 1
+                continue
+            vals = [np.asarray(b[by[n].key][0], float) for n in mech.dataset_terms]
         if not all(np.all(np.isfinite(v)) for v in vals):
             skipped["NonFiniteReference"] = skipped.get("NonFiniteReference", 0) + 1
             continue

@@ -90,6 +90,35 @@ def check_backend(backend: str) -> str:
     return backend
 
 
+NEAR = 0.05  # task-space distance (max norm) under which a state starts from the previous one's path
+
+
+def _visiting_order(X: np.ndarray, near: float = NEAR) -> list[int] | None:
+    """Z-order (Morton) permutation of a batch that is not a path, else None.
+
+    Random states far apart cost the Newton solve 3 steps from the nearest recently
+    solved state; visited along a Z curve through their bounding box, consecutive
+    states are close (1e5 states in the 3UPS/UP workspace: median step 0.012 m) and
+    Newton needs 2. A batch whose steps are mostly shorter than ``near`` is a path and
+    keeps its order.
+    """
+    n, nt = X.shape
+    if n < 3:
+        return None
+    steps = np.abs(np.diff(X, axis=0)).max(axis=1)
+    if not np.all(np.isfinite(X)) or np.mean(steps >= near) <= 0.5:
+        return None
+    bits = min(63 // nt, 52)  # cells exact in float64, the key within 63 bits
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    cell = np.minimum(np.floor((X - lo) / span * 2.0 ** bits), 2.0 ** bits - 1).astype(np.uint64)
+    key = np.zeros(n, np.uint64)
+    for b in range(bits):  # interleave the bits of the nt coordinates
+        for d in range(nt):
+            key |= ((cell[:, d] >> np.uint64(b)) & np.uint64(1)) << np.uint64(b * nt + d)
+    return np.argsort(key, kind="stable").tolist()
+
+
 @dataclass(frozen=True)
 class CompiledBatch:
     """Outputs of the compiled core at N states (SI, world frame).
@@ -304,7 +333,9 @@ class CompiledModel:
             coordinate, else from its q (the rule of reference_batch's Python loop);
             ``"auto"`` (default): the same along paths, but a state far from the
             previous one starts from the nearest of the last 64 solved states (q + G dx),
-            which halves the Newton iterations of random batches; ``"previous"``: from
+            and a batch that is not a path (most steps longer than 0.05) is visited in
+            Z order (:func:`_visiting_order`) so that each state starts next to the one
+            before; outputs stay in the input order. ``"previous"``: from
             the previous state's q; ``"cold"``: from the closure file's home
             configuration. The first state starts from home. The solution does not
             depend on the start (Newton to 1e-13) unless a start falls into another
@@ -331,10 +362,13 @@ class CompiledModel:
         opts = options or FrictionOptions()
         w = None if wrench is None else _vec("wrench", wrench, 6).tolist()
         kin = bool(len(angular_frames) or len(point_frames) or len(rotation_frames))
+        order = _visiting_order(X, NEAR) if warm == "auto" else None
         vals = self.core.evaluate(X, XD, XDD, {
             "friction": bool(friction), "gravity": bool(gravity), "check": bool(check), "kinematics": kin,
-            "reduced": bool(reduced), "decompose": bool(decompose), "stop_on_error": on_error == "raise",
-            "wrench": w, "warm": _WARM[warm], "predictor": int(predictor), "near": 0.05,
+            "reduced": bool(reduced), "decompose": bool(decompose),
+            # out of order, the first state that fails is known only when all have run
+            "stop_on_error": on_error == "raise" and order is None, "order": order,
+            "wrench": w, "warm": _WARM[warm], "predictor": int(predictor), "near": NEAR,
             "smooth": float(opts.smooth), "zero_rate": float(opts.zero_rate), "tol": float(opts.tol),
             "max_iter": int(opts.max_iter), "threads": int(threads),
             "angular_frames": [int(f) for f in angular_frames], "point_frames": [int(f) for f in point_frames],

@@ -214,6 +214,71 @@ class StewartReference:
         return {"M_i": np.stack(cols, axis=-1), "C_i": C, "G_i": G}
 
     # ------------------------------------------------------------ N states
+    def compiled(self):
+        """The compiled core of this model (:class:`pinmodel.compiled.CompiledModel`),
+        built on first use (BackendUnavailableError if it cannot be used)."""
+        core = self.__dict__.get("_compiled")
+        if core is None:
+            from pinmodel.compiled import CompiledModel
+
+            core = self._compiled = CompiledModel(self.model, self.dyn)
+        return core
+
+    def evaluate_compiled(self, x, xdot=None, xddot=None, *, decompose: bool = True,
+                          check: bool = True) -> dict[str, np.ndarray]:
+        """The keys of :meth:`evaluate` at N states by the compiled core (one C++ loop).
+
+        The same quantities as the Python path, mapped from the core's generic outputs:
+        angular Jacobians of the platform and the rods, centroid Jacobians of the rods,
+        cylinders and platform, the platform origin (for J_tw), the rods' z axes (e_j),
+        the closure forces (F_a), the universal-joint and prismatic reactions, the reduced
+        terms, and the linear term split (M_i, C_i, G_i, by the core's unit-acceleration,
+        velocity-product and gravity solves instead of 8 inverse solves per state).
+        """
+        x, xd, xdd = _task_states(x, xdot, xddot)
+        m = self.model
+        rods = [m.body_frames[f"{n}_rod"].frame_id for n in LEG_NAMES]
+        ang = [m.body_frames["platform"].frame_id] + rods
+        pts = ([m.com_points[f"{n}_rod"].frame_id for n in LEG_NAMES]
+               + [m.com_points[f"{n}_cylinder"].frame_id for n in LEG_NAMES]
+               + [m.com_points["platform"].frame_id, m.body_frames["platform"].frame_id])
+        b = self.compiled().evaluate(x, xd, xdd, check=check, decompose=decompose, angular_frames=ang,
+                                     point_frames=pts, rotation_frames=rods)
+        V, n, av, nl = b.values, b.n, m.act_v, len(LEG_NAMES)
+        jrow = {name: k - 1 for k, name in enumerate(m.joint_names)}
+        e = V["rotation"][:, :, :, 2]  # leg axis e_j = z axis of the rod frame
+        aJ, aa, pJ, pa = V["angular_J"], V["angular_acc"], V["point_J"], V["point_acc"]
+        J, Jdot_v, Lddot = V["J"], V["gamma"][:, av], V["qddot"][:, av]
+
+        def tau_leg(F, lam):  # F_nut e_j - F_a, F_a = -lam per leg
+            return F[..., None] * e + lam.reshape(lam.shape[:-1] + (nl, 3))
+
+        F = V["F"]
+        f_p = V["joint_force"][:, [jrow[f"{k}_prismatic"] for k in LEG_NAMES]]
+        out = {
+            "L": V["q"][:, av], "Ldot": V["qdot"][:, av], "Lddot": Lddot, "J": J, "Jdot_v": Jdot_v,
+            "J_tw": J @ np.linalg.inv(np.concatenate([pJ[:, 13], aJ[:, 0]], axis=1)),
+            "J_w": aJ[:, 0], "Jdot_w_v": aa[:, 0], "J_wi": aJ[:, 1:], "Jdot_wi_v": aa[:, 1:],
+            "J_Cri": pJ[:, 0:6], "Jdot_Cri_v": pa[:, 0:6], "J_Cui": pJ[:, 6:12], "Jdot_Cui_v": pa[:, 6:12],
+            "J_Cp": pJ[:, 12], "Jdot_Cp_v": pa[:, 12],
+            "tau_i": tau_leg(F - self.M_s * Lddot, V["lam"]),
+            "F_a": -V["lam"].reshape(n, nl, 3),
+            "F_b": V["joint_force"][:, [jrow[f"{k}_u1"] for k in LEG_NAMES]],
+            "F_n": f_p - np.einsum("nij,nij->ni", f_p, e)[..., None] * e, "F": F,
+            "M_red": V["M_red"], "h": V["h"], "g": V["g"], "M_CI": V["M_CI"], "lam": V["lam_ci"],
+            "MCI": V["MCI"],
+        }
+        if decompose:
+            na = len(av)
+            sM, sC, sG = V["sol_M"], V["sol_C"], V["sol_G"]
+            # row k of sol_M: unit task acceleration e_k at rest without gravity (lddot = J e_k)
+            FM = sM[..., :na] - self.M_s * np.swapaxes(J, 1, 2)
+            cols = FM[..., None] * e[:, None] + sM[..., na:].reshape(n, N_TASK, nl, 3)  # (N, k, leg, 3)
+            out["M_i"] = cols.transpose(0, 2, 3, 1)
+            out["C_i"] = tau_leg(sC[..., :na] - self.M_s * Jdot_v, sC[..., na:])
+            out["G_i"] = tau_leg(sG[..., :na], sG[..., na:])
+        return out
+
     def evaluate(self, x, xdot=None, xddot=None, *, decompose: bool = True, check: bool = True,
                  progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
         """Every named term at N states (arrays with the state in axis 0).

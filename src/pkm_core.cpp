@@ -6,12 +6,16 @@
 //   Newton solve of [c(q); t(q) - x] = 0, limit checks, K = [J_c; J_t], G = K^-1 [0; I],
 //   gamma = -K^-1 [Jdot_c qdot; Jdot_t qdot], frame Jacobians and accelerations,
 //   inverse dynamics [S^T J_c^T] [F; lambda] = rnea - tau_f - J_ref^T w (friction by the
-//   fixed point of Eqs. 28-30), joint reactions by subtree incidence, CRBA, M_red, h, g,
-//   M_CI (Eq. 32), lambda_i and MCI (Eq. 33), and the linear term split of
+//   fixed point of Eqs. 28-30), joint reactions by subtree incidence, M (CRBA), M_red, h,
+//   g, M_CI (Eq. 32), lambda_i and MCI (Eq. 33), and the linear term split of
 //   compare.models.reference_batch.
 //
-// Every formula mirrors the Python reference (the oracle) operation by operation where
-// that is cheap, so that the two agree to rounding. Nothing here is specific to one
+// Per state: two computeJointJacobians in the Newton solve along a path (three for
+// scattered states), then one RNEA at qddot = 0 without gravity and one world-convention
+// CRBA; the dynamics at the actual qddot and with gravity follow by linearity.
+//
+// The Python reference (the oracle) computes the same quantities with more passes; the
+// two agree to rounding (tests: <= 1e-12 relative per output). Nothing here is specific to one
 // mechanism: the description (closures, frames, limits, friction elements) comes from
 // pinmodel.ClosedLoopModel through pinmodel/compiled.py. Errors are returned per state
 // as a status code plus an integer detail and a value; Python turns them into the same
@@ -44,6 +48,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace py = pybind11;
@@ -271,6 +276,80 @@ namespace pkm
     return norm1(A) * norm1(Ainv);
   }
 
+  // ------------------------------------------------------------------ small products
+  // Dense products of the small per-state matrices (nv, nt ~ 3-30) on column-major
+  // storage, in the order the compiler vectorises. Eigen's dynamic-size products cost
+  // 5-10 instructions per multiply-add at these sizes (a tenth of a state in all).
+  // C = alpha A B (+ C if acc); A: m x k (lda), B: k x n (ldb), C: m x n (ldc).
+  inline void gemm(const double * A, const double * B, double * C, int m, int k, int n, int lda, int ldb,
+                   int ldc, bool acc = false, double alpha = 1.0)
+  {
+    for (int j = 0; j < n; ++j)
+    {
+      double * c = C + (size_t)j * ldc;
+      if (!acc)
+        for (int i = 0; i < m; ++i)
+          c[i] = 0.0;
+      for (int p = 0; p < k; ++p)
+      {
+        const double b = alpha * B[p + (size_t)j * ldb];
+        const double * a = A + (size_t)p * lda;
+        for (int i = 0; i < m; ++i)
+          c[i] += a[i] * b;
+      }
+    }
+  }
+
+  // C = A^T B (+ C if acc); A: k x m (lda), B: k x n (ldb), C: m x n (ldc).
+  inline void gemm_tn(const double * A, const double * B, double * C, int m, int k, int n, int lda, int ldb,
+                      int ldc, bool acc = false)
+  {
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < m; ++i)
+      {
+        const double * a = A + (size_t)i * lda;
+        const double * b = B + (size_t)j * ldb;
+        double s = 0.0;
+        for (int p = 0; p < k; ++p)
+          s += a[p] * b[p];
+        C[i + (size_t)j * ldc] = acc ? C[i + (size_t)j * ldc] + s : s;
+      }
+  }
+
+  // Eigen-typed forms (column-major dynamic matrices and vectors; outputs sized here).
+  inline void mul(const Mat & A, const Mat & B, Mat & C)
+  {
+    C.resize(A.rows(), B.cols());
+    gemm(A.data(), B.data(), C.data(), (int)A.rows(), (int)A.cols(), (int)B.cols(), (int)A.rows(),
+         (int)B.rows(), (int)C.rows());
+  }
+  inline void mul_tn(const Mat & A, const Mat & B, Mat & C) // C = A^T B
+  {
+    C.resize(A.cols(), B.cols());
+    gemm_tn(A.data(), B.data(), C.data(), (int)A.cols(), (int)A.rows(), (int)B.cols(), (int)A.rows(),
+            (int)B.rows(), (int)C.rows());
+  }
+  template<class Y>
+  inline void fit(Y & y, Eigen::Index n)
+  {
+    if constexpr (std::is_same_v<Y, Vec>)
+      y.resize(n); // no-op at the same size
+  }
+  template<class X, class Y>
+  inline void mul(const Mat & A, const X & x, Y & y, bool acc = false, double alpha = 1.0) // y = alpha A x
+  {
+    fit(y, A.rows());
+    gemm(A.data(), x.data(), y.data(), (int)A.rows(), (int)A.cols(), 1, (int)A.rows(), (int)A.cols(),
+         (int)A.rows(), acc, alpha);
+  }
+  template<class X, class Y>
+  inline void mul_tn(const Mat & A, const X & x, Y & y) // y = A^T x
+  {
+    fit(y, A.cols());
+    gemm_tn(A.data(), x.data(), y.data(), (int)A.cols(), (int)A.rows(), 1, (int)A.rows(), (int)A.rows(),
+            (int)A.cols());
+  }
+
   // Row-wise cross product, same formula as dynamics._cross_rows.
   inline V3 cross(const V3 & a, const V3 & b)
   {
@@ -344,6 +423,7 @@ namespace pkm
     int fmax = 200;
     int threads = 1;
     std::vector<int> ang_frames, pt_frames, rot_frames;
+    std::vector<int64_t> order; // visiting order of the states (empty: 0..N-1)
   };
 
   // Output buffers (row-major, state-major); null when not requested.
@@ -387,6 +467,9 @@ namespace pkm
     std::vector<V3> O, F0, M0, Fj, Mj;         // per joint: origin, tree wrench, reaction
     std::vector<V3> Wf, Wc, PF;                // per application: force, couple, moment about O
     std::vector<V3> sph;                       // spherical couples per closure
+    // tree_wrenches: qddot part of the subtree accelerations and wrenches (world, origin)
+    std::vector<pin::Motion, Eigen::aligned_allocator<pin::Motion>> Aq;
+    std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> Own, Sq;
     std::vector<char> sph_set;
     std::vector<double> power;
     Work(const Model & model)
@@ -413,6 +496,7 @@ namespace pkm
     // matrices (K, the force matrix A), both from urdf/workspace.py as in the Python reference
     double pos_tol = 1e-13, sing_cond = 1e9, numeric_cond = 1e12;
     int max_newton = 60;
+    std::vector<std::vector<int>> support_cols; // per joint: velocity indices of its supporting joints
 
     Core(const std::string & urdf, const py::dict & d);
 
@@ -428,9 +512,58 @@ namespace pkm
       pin::getFrameJacobian(model, data, (pin::FrameIndex)fid, LWA, Jout);
     }
 
+    // World position of a frame: the translation of oMi * placement without its rotation
+    // product (point closures and application points need no more).
+    V3 frame_point(const Data & data, int fid) const
+    {
+      const auto & fr = model.frames[(size_t)fid];
+      const SE3 & M = data.oMi[fr.parentJoint];
+      return M.rotation() * fr.placement.translation() + M.translation();
+    }
+
+    // Rows of the LOCAL_WORLD_ALIGNED frame Jacobian straight from data.J (joint columns
+    // (v_j, w_j) in world axes at the world origin): linear row a of a point p is
+    // v_j + w_j x p, angular row a is w_j, for the columns supporting the frame's joint
+    // and zero elsewhere. It is what getFrameJacobian computes (the same operations), but
+    // without its 6 x nv copy and zeroing: the Newton evaluations call it for every
+    // closure row, and it was a third of an evaluation. `sign` adds (+1) or subtracts (-1).
+    template<class Row>
+    void add_point_row(const Data & data, int fid, const V3 & p, int ax, double sign, Row && row) const
+    {
+      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+      {
+        const auto col = data.J.col(c);
+        const double v = ax == 0 ? col[0] + (col[4] * p[2] - col[5] * p[1])
+                         : ax == 1 ? col[1] + (col[5] * p[0] - col[3] * p[2])
+                                   : col[2] + (col[3] * p[1] - col[4] * p[0]);
+        row[c] += sign * v;
+      }
+    }
+
+    // Angular rows (3 x nv) of a frame: the sum of w_j over the supporting columns.
+    void angular_rows(const Data & data, int fid, Mat3x & out) const
+    {
+      out.setZero(3, nv);
+      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+        out.col(c) = data.J.col(c).tail<3>();
+    }
+
+    // Linear rows (3 x nv) of a point frame.
+    void point_rows(const Data & data, int fid, Mat3x & out) const
+    {
+      out.setZero(3, nv);
+      const V3 p = frame_point(data, fid);
+      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+      {
+        const auto col = data.J.col(c);
+        out.col(c) = col.head<3>() + cross(V3(col.tail<3>()), p);
+      }
+    }
+
     void residual_and_jacobian(Work & w, const Vec & x) const;
     int newton(Work & w, const Vec & x, int & iters, double & err) const;
-    void drift(Work & w, const Vec & qdot) const;
+    void drift(Work & w) const;
+    void tree_wrenches(Work & w, bool gravity) const;
     void internal_wrenches(Work & w, const double * lam, const Options & o) const;
     void friction_terms(Work & w, const double * lam, const Options & o, Vec & tau) const;
     int32_t solve_one(Work & w, const double * x, const double * xd, const double * xdd,
@@ -579,6 +712,12 @@ namespace pkm
     sing_cond = get<double>(d, "singular_cond");
     numeric_cond = get<double>(d, "numeric_cond");
     max_newton = get<int>(d, "max_newton");
+    support_cols.resize((size_t)model.njoints);
+    for (int j = 1; j < model.njoints; ++j)
+      for (const auto s : model.supports[(size_t)j])
+        if (s > 0)
+          for (int c = 0; c < model.joints[s].nv(); ++c)
+            support_cols[(size_t)j].push_back(model.joints[s].idx_v() + c);
   }
 
   // ------------------------------------------------------------------ kinematics
@@ -589,6 +728,20 @@ namespace pkm
     pin::computeJointJacobians(model, data, w.q);
     for (const auto & c : closures)
     {
+      if (!c.six) // point closure: translations and linear rows only
+      {
+        const V3 p1 = frame_point(data, c.f1), p2 = frame_point(data, c.f2);
+        for (size_t i = 0; i < c.axes.size(); ++i)
+        {
+          const int ax = c.axes[i], r = c.row0 + (int)i;
+          w.r[r] = p1[ax] - p2[ax];
+          auto row = w.K.row(r);
+          row.setZero();
+          add_point_row(data, c.f1, p1, ax, 1.0, row);
+          add_point_row(data, c.f2, p2, ax, -1.0, row);
+        }
+        continue;
+      }
       const SE3 p1 = oMf(data, c.f1), p2 = oMf(data, c.f2);
       frame_jacobian(data, c.f1, w.Jf1);
       frame_jacobian(data, c.f2, w.Jf2);
@@ -614,12 +767,14 @@ namespace pkm
     }
     else
     {
-      const SE3 pr = oMf(data, ref_frame);
-      frame_jacobian(data, ref_frame, w.Jf1);
+      const V3 pr = frame_point(data, ref_frame);
       for (int i = 0; i < nt; ++i)
       {
-        w.r[nc + i] = pr.translation()[ref_axes[(size_t)i]] - x[i];
-        w.K.row(nc + i) = w.Jf1.row(ref_axes[(size_t)i]);
+        const int ax = ref_axes[(size_t)i];
+        w.r[nc + i] = pr[ax] - x[i];
+        auto row = w.K.row(nc + i);
+        row.setZero();
+        add_point_row(data, ref_frame, pr, ax, 1.0, row);
       }
     }
   }
@@ -657,11 +812,11 @@ namespace pkm
     return ASSEMBLY;
   }
 
-  // kinematics._drift: [Jdot_c qdot; Jdot_t qdot] at qddot = 0 (data.J untouched).
-  void Core::drift(Work & w, const Vec & qdot) const
+  // kinematics._drift: [Jdot_c qdot; Jdot_t qdot] at qddot = 0, from the accelerations
+  // data.v, data.a of a pass at (q, qdot, qddot = 0) (computeAllTerms).
+  void Core::drift(Work & w) const
   {
-    Data & data = w.data;
-    pin::forwardKinematics(model, data, w.q, qdot, w.zero);
+    const Data & data = w.data;
     for (const auto & c : closures)
     {
       const pin::Motion a1 = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)c.f1, LWA);
@@ -683,6 +838,52 @@ namespace pkm
   }
 
   // ------------------------------------------------------------------ dynamics
+  // The wrench each joint transmits to its subtree at (q, qdot, qddot), world axes, about
+  // the joint origin (what rnea with gravity leaves in data.f, rotated): the wrenches of
+  // the RNEA at qddot = 0 without gravity plus, by linearity, the parts of qddot and
+  // gravity. Body b of the subtree of joint i moves with A_b = sum_{j <= b} J_j qddot_j
+  // (world, at the origin) and gravity acts as the base acceleration a_g = -g, so these
+  // parts are oYcrb_i (A_i + a_g) + sum_{j in subtree(i), j != i} oYcrb_j J_j qddot_j,
+  // with the composite inertias oYcrb of the world-convention CRBA.
+  void Core::tree_wrenches(Work & w, bool gravity) const
+  {
+    const Data & data = w.data;
+    const size_t n = (size_t)model.njoints;
+    w.Aq[0].setZero();
+    if (gravity)
+      w.Aq[0].linear(-model.gravity.linear());
+    for (size_t i = 1; i < n; ++i)
+    {
+      const auto & jm = model.joints[i];
+      const int iv = jm.idx_v(), nvj = jm.nv();
+      V6 mv;
+      if (nvj == 1)
+        mv = data.J.col(iv) * w.qddot[iv];
+      else
+        mv = data.J.middleCols(iv, nvj).lazyProduct(w.qddot.segment(iv, nvj));
+      const pin::Motion m(mv);
+      w.Aq[i] = w.Aq[(size_t)model.parents[i]] + m;
+      w.Own[i] = data.oYcrb[i] * m;
+      w.Sq[i].setZero();
+    }
+    for (size_t i = n - 1; i > 0; --i)
+    {
+      const size_t p = (size_t)model.parents[i];
+      if (p > 0)
+        w.Sq[p] += w.Sq[i] + w.Own[i];
+    }
+    for (int j = 0; j < nj; ++j)
+    {
+      const size_t i = (size_t)j + 1;
+      const SE3 & oMi = data.oMi[i];
+      const pin::Force & f = data.f[i];
+      const pin::Force fa = data.oYcrb[i] * w.Aq[i] + w.Sq[i]; // about the world origin
+      w.O[(size_t)j] = oMi.translation();
+      w.F0[(size_t)j] = oMi.rotation() * f.linear() + fa.linear();
+      w.M0[(size_t)j] = oMi.rotation() * f.angular() + (fa.angular() - cross(w.O[(size_t)j], fa.linear()));
+    }
+  }
+
   // Dynamics._internal_wrenches: joint reactions = tree wrenches minus the applied
   // forces of the subtree (closure forces, spherical-friction couples, wrench).
   void Core::internal_wrenches(Work & w, const double * lam, const Options & o) const
@@ -762,8 +963,8 @@ namespace pkm
         const Mat3x & J1 = w.sJ1[e];
         const Mat3x & Jd = w.sJd[e];
         V3 wr, w1;
-        wr.noalias() = Jd * w.qdot;
-        w1.noalias() = J1 * w.qdot;
+        wr = Jd.lazyProduct(w.qdot);
+        w1 = J1.lazyProduct(w.qdot);
         const V3 w_world = el.relative ? wr : w1;
         const M3 & R1 = w.sR1[e];
         const V3 wl = R1.transpose() * w_world; // components on the link1 axes
@@ -776,7 +977,7 @@ namespace pkm
         for (int i = 0; i < 3; ++i)
           mom_l[i] = -el.radii[(size_t)i] * (el.mu_v * el.radii[(size_t)i] * wl[i] + el.mu_c * reaction * dir[i]); // Eq. (29)
         const V3 mom = R1 * mom_l; // couple on link1 (world); link2 gets -mom
-        tau.noalias() += Jd.transpose() * mom;
+        tau += Jd.transpose().lazyProduct(mom);
         w.sph[k] = mom;
         w.sph_set[k] = 1;
         w.power[e] = mom.dot(wr);
@@ -860,7 +1061,7 @@ namespace pkm
     if (path && w.has_prev && max_abs(x - w.prev_x) < o.near)
     {
       w.dx = x - w.prev_x;
-      w.tmp_v.noalias() = w.prev_G * w.dx; // first order: q + G dx
+      mul(w.prev_G, w.dx, w.tmp_v); // first order: q + G dx
       const double dd = w.has_prev2 ? w.prev_dx.squaredNorm() : 0.0;
       if (o.predictor >= 2 && dd > 0.0)
       {
@@ -868,7 +1069,7 @@ namespace pkm
         // curvature term 1/2 H[dx, dx] ~ 1/2 c (G_1 - G_0) dx, c = dx . dx_0 / |dx_0|^2
         const double c = 0.5 * w.dx.dot(w.prev_dx) / dd;
         w.GJ.noalias() = w.prev_G - w.prev_G0; // scratch (nv x nt)
-        w.tmp_v.noalias() += c * (w.GJ * w.dx);
+        mul(w.GJ, w.dx, w.tmp_v, true, c);
       }
       pin::integrate(model, w.prev_q, w.tmp_v, w.qn);
       w.q = w.qn;
@@ -889,7 +1090,7 @@ namespace pkm
         }
       }
       w.dx = x - w.cache_x[best];
-      w.tmp_v.noalias() = w.cache_G[best] * w.dx;
+      mul(w.cache_G[best], w.dx, w.tmp_v);
       pin::integrate(model, w.cache_q[best], w.tmp_v, w.qn);
       w.q = w.qn;
     }
@@ -971,41 +1172,65 @@ namespace pkm
       const Friction & el = fric[e];
       if (el.type == SPHERICAL)
       {
-        frame_jacobian(data, el.b1, w.Jf1);
-        frame_jacobian(data, el.b2, w.Jf2);
-        w.sJ1[e] = w.Jf1.bottomRows(3);
-        w.sJd[e] = w.Jf1.bottomRows(3) - w.Jf2.bottomRows(3);
+        angular_rows(data, el.b1, w.sJ1[e]);
+        angular_rows(data, el.b2, w.sJd[e]);
+        w.sJd[e] = w.sJ1[e] - w.sJd[e];
         w.sR1[e] = oMf(data, el.b1).rotation();
       }
       else if (el.type == PRISMATIC)
         w.pe[e] = data.J.col(el.iv[0]).head<3>();
     }
     for (size_t a = 0; a < app_frames.size(); ++a)
-      w.P[a] = oMf(data, app_frames[a]).translation();
+      w.P[a] = frame_point(data, app_frames[a]);
     const size_t nts = (size_t)nt, nvs = (size_t)nv;
     const size_t nang = o.ang_frames.size(), npt = o.pt_frames.size();
     w.kinJ.resize(nang + npt);
     for (size_t i = 0; i < nang + npt; ++i) // J_omega (angular frames), J_p (point frames)
     {
-      frame_jacobian(data, i < nang ? o.ang_frames[i] : o.pt_frames[i - nang], w.Jf1);
-      w.kinJ[i] = i < nang ? w.Jf1.bottomRows(3) : w.Jf1.topRows(3);
+      if (i < nang)
+        angular_rows(data, o.ang_frames[i], w.kinJ[i]);
+      else
+        point_rows(data, o.pt_frames[i - nang], w.kinJ[i]);
+      // (3 x nt, row-major) = rows x G over the supporting columns only
+      const int fid = i < nang ? o.ang_frames[i] : o.pt_frames[i - nang];
       double * dst = i < nang ? out.ang_J + (k * nang + i) * 3 * nts : out.pt_J + (k * npt + i - nang) * 3 * nts;
-      MapRow(dst, 3, nt).noalias() = w.kinJ[i] * w.G;
+      std::fill(dst, dst + 3 * nts, 0.0);
+      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+        for (int r = 0; r < 3; ++r)
+        {
+          const double a = w.kinJ[i](r, c);
+          for (int t = 0; t < nt; ++t)
+            dst[r * nt + t] += a * w.G(c, t);
+        }
     }
     for (size_t i = 0; i < o.rot_frames.size(); ++i)
       MapRow(out.rot + (k * o.rot_frames.size() + i) * 9, 3, 3) = oMf(data, o.rot_frames[i]).rotation();
 
     // ---- rates and accelerations
-    w.qdot.noalias() = w.G * w.xd;
-    drift(w, w.qdot); // leaves the accelerations of qddot = 0 in data
-    w.gamma.noalias() = w.Kinv * w.drift;
-    w.gamma = -w.gamma;
-    w.qddot.noalias() = w.G * w.xdd;
-    w.qddot += w.gamma;
+    mul(w.G, w.xd, w.qdot);
+    // Two passes instead of four: an RNEA without gravity at (q, qdot, qddot = 0) gives
+    // the accelerations at qddot = 0 (drift, frame accelerations; without gravity a_gf is
+    // the acceleration), the velocity-product forces C qdot and the subtree wrenches, and
+    // the world-convention CRBA gives M and the composite inertias oYcrb. Gravity and
+    // qddot enter by linearity (rnea(qddot) = C qdot + g + M qddot; wrenches in
+    // tree_wrenches; g = -Ag_lin^T gravity). A second-order kinematics pass, a full RNEA
+    // and a gravity pass each recomputed the placements (computeAllTerms does all of it
+    // in one pass, but its centroidal and energy terms cost more than the passes saved).
+    pin::rnea(model0, data, w.q, w.qdot, w.zero);
+    for (int i = 1; i < model.njoints; ++i)
+      data.a[(size_t)i] = data.a_gf[(size_t)i];
+    w.nle = data.tau; // C qdot
+    pin::crba(model, data, w.q, pin::Convention::WORLD);
+    drift(w);
+    mul(w.Kinv, w.drift, w.gamma, false, -1.0);
+    w.qddot = w.gamma;
+    mul(w.G, w.xdd, w.qddot, true);
     // frame accelerations at qddot = gamma (vdot_A = 0): the qddot = 0 ones plus J gamma
     for (size_t i = 0; i < nang + npt; ++i)
     {
-      w.v3.noalias() = w.kinJ[i] * w.gamma;
+      w.v3.setZero(3);
+      for (int c : support_cols[(size_t)model.frames[(size_t)(i < nang ? o.ang_frames[i] : o.pt_frames[i - nang])].parentJoint])
+        w.v3 += w.kinJ[i].col(c) * w.gamma[c];
       if (i < nang)
         MapVec(out.ang_a + (k * nang + i) * 3, 3) =
           pin::getFrameAcceleration(model, data, (pin::FrameIndex)o.ang_frames[i], LWA).angular() + w.v3;
@@ -1018,11 +1243,11 @@ namespace pkm
     // ---- inverse dynamics: A [F; lambda] = rnea - tau_f - J_ref^T w, A = [S^T J_c^T]
     // A^-1 from K^-1 = [K_c | G] and J^-1 instead of a third inversion: J_c G = 0,
     // J_c K_c = I and J = S G give A^-T = [G J^-1 | K_c - G J^-1 (S K_c)]
-    w.GJ.noalias() = w.G * w.Jinv;
+    mul(w.G, w.Jinv, w.GJ);
     for (int i = 0; i < na; ++i)
       w.SKc.row(i) = w.Kinv.row(act_v[(size_t)i]).head(nc);
     w.X2 = w.Kinv.leftCols(nc);
-    w.X2.noalias() -= w.GJ * w.SKc;
+    gemm(w.GJ.data(), w.SKc.data(), w.X2.data(), nv, na, nc, nv, na, nv, true, -1.0);
     w.Ainv.topRows(na) = w.GJ.transpose();
     w.Ainv.bottomRows(nc) = w.X2.transpose();
     double normA = 1.0; // columns of S: a single 1; columns of J_c^T: rows of J_c
@@ -1039,19 +1264,21 @@ namespace pkm
       value = condA;
       return SINGULAR_A;
     }
-    w.b0 = pin::rnea(o.gravity ? model : model0, data, w.q, w.qdot, w.qddot);
+    // M (upper triangle of the CRBA, armature included) and the RNEA at qddot by linearity
+    w.M = data.M;
+    for (int j = 0; j < nv; ++j) // the CRBA fills the upper triangle
+      for (int i = j + 1; i < nv; ++i)
+        w.M(i, j) = w.M(j, i);
+    w.gq = -data.Ag.topRows<3>().transpose().lazyProduct(model.gravity.linear());
+    w.b0 = w.nle;
+    if (o.gravity)
+      w.b0 += w.gq;
+    mul(w.M, w.qddot, w.b0, true);
     w.b0raw = w.b0;
     if (o.has_wrench)
-      w.b0.noalias() -= w.Jref.transpose() * o.wrench;
-    for (int j = 0; j < nj; ++j) // tree wrenches (data.f, no external forces), world axes
-    {
-      const SE3 & oMi = data.oMi[(size_t)j + 1];
-      const pin::Force & f = data.f[(size_t)j + 1];
-      w.F0[(size_t)j] = oMi.rotation() * f.linear();
-      w.M0[(size_t)j] = oMi.rotation() * f.angular();
-      w.O[(size_t)j] = oMi.translation();
-    }
-    w.sol.noalias() = w.Ainv * w.b0;
+      w.b0 -= w.Jref.transpose().lazyProduct(o.wrench);
+    tree_wrenches(w, o.gravity);
+    mul(w.Ainv, w.b0, w.sol);
     if (out.sol_nof)
       MapVec(out.sol_nof + k * nvs, nv) = w.sol;
     w.tau_f.setZero();
@@ -1067,7 +1294,7 @@ namespace pkm
       {
         friction_terms(w, w.sol.data() + na, o, w.tau_f);
         w.tmp_v = w.b0 - w.tau_f;
-        w.sol_new.noalias() = w.Ainv * w.tmp_v;
+        mul(w.Ainv, w.tmp_v, w.sol_new);
         change = max_abs(w.sol_new.head(na) - w.sol.head(na)) / std::max(1.0, max_abs(w.sol_new.head(na)));
         w.sol = w.sol_new;
         internal_wrenches(w, w.sol.data() + na, o);
@@ -1088,30 +1315,27 @@ namespace pkm
     // ---- reduced terms (Dynamics.reduced, ReducedTerms.build)
     if (o.reduced || o.decompose)
     {
-      pin::crba(model, data, w.q, pin::Convention::LOCAL);
-      w.M = data.M;
-      w.M.triangularView<Eigen::StrictlyLower>() = w.M.transpose().triangularView<Eigen::StrictlyLower>();
-      w.gq = pin::computeGeneralizedGravity(model, data, w.q);
-      w.MG.noalias() = w.M * w.G;
+      mul(w.M, w.G, w.MG);
       // M gamma + c (velocity products, no gravity) by linearity of the RNEA above,
-      // rnea = M G xddot + (M gamma + c) + g: no second RNEA. The Python reference's
-      // c = rnea(q, qdot, 0) - g carries the same rounding (of the size of g)
+      // rnea = M G xddot + (M gamma + c) + g. The Python reference's c = rnea(q, qdot, 0)
+      // - g carries the same rounding (of the size of g)
       w.tmp_v2 = w.b0raw;
       if (o.gravity)
         w.tmp_v2 -= w.gq;
-      w.tmp_v2.noalias() -= w.MG * w.xdd;
-      w.T1.noalias() = w.G.transpose() * w.MG;
+      mul(w.MG, w.xdd, w.tmp_v2, true, -1.0);
+      mul_tn(w.G, w.MG, w.T1);
       w.M_red = 0.5 * (w.T1 + w.T1.transpose());
-      w.T2.noalias() = w.Jinv.transpose() * w.M_red; // J^-T M_red
-      w.T1.noalias() = w.T2 * w.Jinv;
+      mul_tn(w.Jinv, w.M_red, w.T2); // J^-T M_red
+      mul(w.T2, w.Jinv, w.T1);
       w.M_CI = 0.5 * (w.T1 + w.T1.transpose());
       if (o.reduced)
       {
         MapRow(out.M_red + k * nts * nts, nt, nt) = w.M_red;
         MapRow(out.M_CI + k * nts * nts, nt, nt) = w.M_CI;
         MapRow(out.A_task + k * nts * nts, nt, nt) = w.T2;
-        MapVec(out.h + k * nts, nt).noalias() = w.G.transpose() * w.tmp_v2;
-        MapVec(out.g + k * nts, nt).noalias() = w.G.transpose() * w.gq;
+        MapVec hk(out.h + k * nts, nt), gk(out.g + k * nts, nt);
+        mul_tn(w.G, w.tmp_v2, hk);
+        mul_tn(w.G, w.gq, gk);
         for (int i = 0; i < nt; ++i) // Eq. (33)
         {
           const double dg = std::abs(w.M_CI(i, i));
@@ -1125,9 +1349,11 @@ namespace pkm
       }
       if (o.decompose) // linearity in (vdot_A, velocity products, gravity)
       {
-        MapRow(out.sol_M + k * nts * nvs, nt, nv).noalias() = w.MG.transpose() * w.Ainv.transpose();
-        MapVec(out.sol_C + k * nvs, nv).noalias() = w.Ainv * w.tmp_v2;
-        MapVec(out.sol_G + k * nvs, nv).noalias() = w.Ainv * w.gq;
+        // (nt, nv) row-major is the column-major nv x nt matrix Ainv MG
+        gemm(w.Ainv.data(), w.MG.data(), out.sol_M + k * nts * nvs, nv, nv, nt, nv, nv, nv);
+        MapVec ck(out.sol_C + k * nvs, nv), gk(out.sol_G + k * nvs, nv);
+        mul(w.Ainv, w.tmp_v2, ck);
+        mul(w.Ainv, w.gq, gk);
       }
     }
 
@@ -1212,11 +1438,15 @@ namespace pkm
     w.O.assign((size_t)nj, V3::Zero());
     w.F0 = w.M0 = w.Fj = w.Mj = w.O;
     w.sph.assign(closures.size(), V3::Zero());
+    w.Aq.assign((size_t)model.njoints, pin::Motion::Zero());
+    w.Own.assign((size_t)model.njoints, pin::Force::Zero());
+    w.Sq = w.Own;
     w.sph_set.assign(closures.size(), 0);
     const size_t nts = (size_t)nt;
     bool stopped = false;
-    for (size_t k = n0; k < n1; ++k)
+    for (size_t pos = n0; pos < n1; ++pos)
     {
+      const size_t k = o.order.empty() ? pos : (size_t)o.order[pos];
       if (stopped)
       {
         out.status[k] = NOT_EVALUATED;
@@ -1300,6 +1530,19 @@ namespace pkm
       o.ftol = opts["tol"].cast<double>();
     if (opts.contains("max_iter"))
       o.fmax = opts["max_iter"].cast<int>();
+    if (opts.contains("order") && !opts["order"].is_none())
+    {
+      o.order = opts["order"].cast<std::vector<int64_t>>();
+      if ((py::ssize_t)o.order.size() != N)
+        throw std::invalid_argument("order: expected a permutation of the N states");
+      std::vector<char> seen((size_t)N, 0);
+      for (const auto k : o.order)
+      {
+        if (k < 0 || k >= N || seen[(size_t)k])
+          throw std::invalid_argument("order: expected a permutation of the N states");
+        seen[(size_t)k] = 1;
+      }
+    }
     if (opts.contains("threads"))
       o.threads = std::max(1, opts["threads"].cast<int>());
     if (o.kinematics)

@@ -72,11 +72,11 @@ class Pkm3UpsUp(Mechanism):
         return evaluate_batch(variant, params, x, xdot, xddot, friction=friction)
 
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None,
-                        progress=None, decompose: bool = True) -> Batch:
+                        progress=None, decompose: bool = True, backend: str = "compiled") -> Batch:
         from compare.models import reference_batch
 
         return reference_batch(ref if ref is not None else self.reference(params), x, xdot, xddot,
-                               friction=friction, decompose=decompose, progress=progress)
+                               friction=friction, decompose=decompose, progress=progress, backend=backend)
 
     def trajectory(self, n: int, params=None) -> States:
         from compare.mechanisms.pkm_3ups_up.studies import circle_states

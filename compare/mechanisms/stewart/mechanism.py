@@ -92,11 +92,19 @@ class Stewart(Mechanism):
         return StewartReference.from_params(params)
 
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None, progress=None,
-                        decompose: bool = True) -> Batch:
+                        decompose: bool = True, backend: str = "compiled") -> Batch:
+        from pinmodel.compiled import check_backend
+
         _no_friction(friction)
         x, xd, xdd = self.as_states(x, xdot, xddot)
         ref = ref if ref is not None else self.reference(params)
-        return Batch("reference", x, xd, xdd, ref.evaluate(x, xd, xdd, decompose=decompose, progress=progress))
+        if check_backend(backend) == "compiled":
+            vals = ref.evaluate_compiled(x, xd, xdd, decompose=decompose)
+            if progress is not None:
+                progress(len(x))
+        else:
+            vals = ref.evaluate(x, xd, xdd, decompose=decompose, progress=progress)
+        return Batch("reference", x, xd, xdd, vals)
 
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
         from compare.mechanisms.stewart.studies import VARIANTS

@@ -1,0 +1,132 @@
+"""The compiled core on the other mechanisms, and the visiting order of random batches.
+
+The Stewart platform (its own mapping of the core's outputs to its 30 terms) and a
+plugin mechanism (the five-bar of docs/examples, whose declared builders run on
+:class:`pinmodel.terms.CompiledTerms`) against the Python reference, the oracle, to
+1e-12 relative per term; and :func:`pinmodel.compiled._visiting_order`: a permutation
+that keeps paths in order, with results and errors that do not depend on it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from compare.mechanisms import get
+from compare.mechanisms.stewart.studies import random_states, trajectory_states
+from pinmodel import ReferenceModel
+from pinmodel.compiled import _visiting_order
+from pinmodel.stewart import StewartReference
+from urdf.errors import PoseError
+from urdf.stewart import default_stewart_params
+
+RTOL = 1e-12
+
+
+def rel(c, p) -> float:
+    c, p = np.asarray(c, float), np.asarray(p, float)
+    assert c.shape == p.shape
+    s = np.abs(p).max(initial=0.0)
+    d = np.abs(c - p).max(initial=0.0)
+    return float(d / s) if s > 0 else float(d)
+
+
+@pytest.fixture(scope="module")
+def stewart():
+    return StewartReference.default()
+
+
+@pytest.fixture(scope="module")
+def stewart_states():
+    p = default_stewart_params()
+    _, x, xd, xdd = trajectory_states(p, 40)
+    rx, rxd, rxdd = random_states(p, 20, seed=3)
+    return np.vstack([x, rx]), np.vstack([xd, rxd]), np.vstack([xdd, rxdd])
+
+
+def test_stewart_every_term(stewart, stewart_states):
+    """All 30 terms (kinematics, forces, reactions, reduced terms, per-leg split) on the
+    trajectory and random workspace states."""
+    py = stewart.evaluate(*stewart_states, decompose=True)
+    co = stewart.evaluate_compiled(*stewart_states, decompose=True)
+    assert set(co) == set(py)
+    bad = {k: rel(co[k], py[k]) for k in py if not rel(co[k], py[k]) <= RTOL}
+    assert not bad, bad
+
+
+def test_stewart_mechanism_backends_agree(stewart_states):
+    mech = get("stewart")
+    p = mech.default_params()
+    a = mech.reference_batch(p, *stewart_states, backend="compiled")
+    b = mech.reference_batch(p, *stewart_states, backend="python")
+    for k in b.values:
+        assert rel(a[k], b[k]) <= RTOL, k
+
+
+def test_stewart_compiled_errors_name_the_leg(stewart):
+    """Outside the workspace: the same exception and message from both backends."""
+    x = np.array([[0.0, 0.0, 3.0, 0.0, 0.0, 0.0]])
+    errs = []
+    for fn in (lambda: stewart.evaluate(x, decompose=False), lambda: stewart.evaluate_compiled(x, decompose=False)):
+        with pytest.raises(PoseError) as e:
+            fn()
+        errs.append(e.value)
+    assert type(errs[0]) is type(errs[1]) and str(errs[0]) == str(errs[1])
+
+
+def test_plugin_mechanism_builders_on_the_compiled_core(fivebar_installed):
+    """A plugin's declared reference builders (five-bar) give the same values on both backends."""
+    mech = fivebar_installed
+    p = mech.default_params()
+    st = mech.check_states(p, 30, 15, seed=2)
+    a = mech.reference_batch(p, st.x, st.xdot, st.xddot, backend="compiled")
+    b = mech.reference_batch(p, st.x, st.xdot, st.xddot, backend="python")
+    assert set(a.values) == set(b.values) and len(b.values) >= 10
+    for k in b.values:
+        assert rel(a[k], b[k]) <= RTOL, k
+
+
+# ----------------------------------------------------------------------------- visiting order
+def test_visiting_order_is_a_permutation_that_keeps_paths():
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (500, 3))
+    o = _visiting_order(X)
+    assert sorted(o) == list(range(500)) and o != list(range(500))
+    steps = np.abs(np.diff(X[o], axis=0)).max(axis=1)
+    assert np.median(steps) < 0.5 * np.median(np.abs(np.diff(X, axis=0)).max(axis=1))
+    path = np.linspace([0, 0, 1], [0.3, 0.1, 1.2], 400)
+    assert _visiting_order(path) is None
+    # a monotonic 1-D batch with long steps is already in Z order, its last state included
+    line = np.linspace(0.0, 10.0, 50)[:, None]
+    assert _visiting_order(line) == list(range(50))
+    assert _visiting_order(X[:2]) is None
+
+
+def test_reordered_batch_results_and_first_error(ref_model_states):
+    """Random states visited in Z order: the same values, in input order, as cold starts;
+    a bad state raises the error of the first failing state in input order."""
+    ref, (r, v, a) = ref_model_states
+    cm = ref.compiled()
+    assert _visiting_order(r) is not None
+    auto, cold = cm.evaluate(r, v, a), cm.evaluate(r, v, a, warm="cold")
+    for key in ("q", "G", "F", "lam", "M_CI", "joint_force"):
+        assert rel(auto[key], cold[key]) <= RTOL, key
+    bad = r.copy()
+    bad[[5, 30]] = [(1.0, 0.0, 1.3), (0.0, 0.0, 3.0)]
+    with pytest.raises(PoseError) as e_auto:
+        cm.evaluate(bad, v, a)
+    with pytest.raises(PoseError) as e_cold:
+        cm.evaluate(bad, v, a, warm="cold")
+    assert str(e_auto.value) == str(e_cold.value)
+    skip = cm.evaluate(bad, v, a, on_error="skip")
+    assert np.flatnonzero(~skip.ok).tolist() == [5, 30]
+
+
+@pytest.fixture(scope="module")
+def ref_model_states():
+    ref = ReferenceModel.default()
+    rng = np.random.default_rng(4)
+    cand = rng.uniform([-0.35, -0.35, 1.1], [0.35, 0.35, 1.55], size=(400, 3))
+    ok = ref.batch(cand, kinematics=False, warm="cold", on_error="skip").ok
+    r = cand[ok][:120]
+    return ref, (r, rng.uniform(-0.5, 0.5, r.shape), rng.uniform(-2, 2, r.shape))

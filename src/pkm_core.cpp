@@ -468,7 +468,7 @@ namespace pkm
     std::vector<V3> Wf, Wc, PF;                // per application: force, couple, moment about O
     std::vector<V3> sph;                       // spherical couples per closure
     // tree_wrenches: qddot part of the subtree accelerations and wrenches (world, origin)
-    std::vector<pin::Motion, Eigen::aligned_allocator<pin::Motion>> Aq;
+    std::vector<pin::Motion, Eigen::aligned_allocator<pin::Motion>> Aq, ov, oa; // ov, oa: drift()
     std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> Own, Sq;
     std::vector<char> sph_set;
     std::vector<double> power;
@@ -563,6 +563,7 @@ namespace pkm
     void residual_and_jacobian(Work & w, const Vec & x) const;
     int newton(Work & w, const Vec & x, int & iters, double & err) const;
     void drift(Work & w) const;
+    V3 point_acceleration(const Work & w, int fid) const;
     void tree_wrenches(Work & w, bool gravity) const;
     void internal_wrenches(Work & w, const double * lam, const Options & o) const;
     void friction_terms(Work & w, const double * lam, const Options & o, Vec & tau) const;
@@ -817,13 +818,20 @@ namespace pkm
   void Core::drift(Work & w) const
   {
     const Data & data = w.data;
+    // world-frame spatial velocity and acceleration (at the world origin) of every joint
+    // body, once: each frame's classical acceleration is then a few cross products
+    // (what getFrameClassicalAcceleration computes per call, with two frame transforms)
+    for (int i = 1; i < model.njoints; ++i)
+    {
+      w.ov[(size_t)i] = data.oMi[(size_t)i].act(data.v[(size_t)i]);
+      w.oa[(size_t)i] = data.oMi[(size_t)i].act(data.a[(size_t)i]);
+    }
     for (const auto & c : closures)
     {
-      const pin::Motion a1 = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)c.f1, LWA);
-      const pin::Motion a2 = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)c.f2, LWA);
       V6 dd;
-      dd.head<3>() = a1.linear() - a2.linear();
-      dd.tail<3>() = a1.angular() - a2.angular();
+      dd.head<3>() = point_acceleration(w, c.f1) - point_acceleration(w, c.f2);
+      dd.tail<3>() = w.oa[model.frames[(size_t)c.f1].parentJoint].angular()
+                     - w.oa[model.frames[(size_t)c.f2].parentJoint].angular();
       for (size_t i = 0; i < c.axes.size(); ++i)
         w.drift[c.row0 + (int)i] = dd[c.axes[i]];
     }
@@ -831,10 +839,26 @@ namespace pkm
       w.drift.tail(nt).setZero();
     else
     {
-      const pin::Motion a = pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)ref_frame, LWA);
+      const V3 a = point_acceleration(w, ref_frame);
       for (int i = 0; i < nt; ++i)
-        w.drift[nc + i] = a.linear()[ref_axes[(size_t)i]];
+        w.drift[nc + i] = a[ref_axes[(size_t)i]];
     }
+  }
+
+  // Classical acceleration (world axes) of a frame's origin p from its body's world
+  // spatial velocity (v, w) and acceleration (a, alpha) at the world origin:
+  // a_p = a + alpha x p + w x (v + w x p).
+  V3 Core::point_acceleration(const Work & w, int fid) const
+  {
+    const auto j = model.frames[(size_t)fid].parentJoint;
+    if (j == 0)
+      return V3::Zero();
+    const V3 p = frame_point(w.data, fid);
+    const pin::Motion & v = w.ov[j];
+    const pin::Motion & a = w.oa[j];
+    const V3 om = v.angular();
+    const V3 vp = v.linear() + cross(om, p);
+    return a.linear() + cross(V3(a.angular()), p) + cross(om, vp);
   }
 
   // ------------------------------------------------------------------ dynamics
@@ -1232,12 +1256,12 @@ namespace pkm
       for (int c : support_cols[(size_t)model.frames[(size_t)(i < nang ? o.ang_frames[i] : o.pt_frames[i - nang])].parentJoint])
         w.v3 += w.kinJ[i].col(c) * w.gamma[c];
       if (i < nang)
-        MapVec(out.ang_a + (k * nang + i) * 3, 3) =
-          pin::getFrameAcceleration(model, data, (pin::FrameIndex)o.ang_frames[i], LWA).angular() + w.v3;
+      {
+        const auto j = model.frames[(size_t)o.ang_frames[i]].parentJoint;
+        MapVec(out.ang_a + (k * nang + i) * 3, 3) = (j == 0 ? V3::Zero() : V3(w.oa[j].angular())) + w.v3;
+      }
       else
-        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) =
-          pin::getFrameClassicalAcceleration(model, data, (pin::FrameIndex)o.pt_frames[i - nang], LWA).linear()
-          + w.v3;
+        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) = point_acceleration(w, o.pt_frames[i - nang]) + w.v3;
     }
 
     // ---- inverse dynamics: A [F; lambda] = rnea - tau_f - J_ref^T w, A = [S^T J_c^T]
@@ -1439,6 +1463,7 @@ namespace pkm
     w.F0 = w.M0 = w.Fj = w.Mj = w.O;
     w.sph.assign(closures.size(), V3::Zero());
     w.Aq.assign((size_t)model.njoints, pin::Motion::Zero());
+    w.ov = w.oa = w.Aq;
     w.Own.assign((size_t)model.njoints, pin::Force::Zero());
     w.Sq = w.Own;
     w.sph_set.assign(closures.size(), 0);

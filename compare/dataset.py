@@ -987,7 +987,9 @@ def _write_part(wd: Path, result: dict[str, Any], schema, chunk_info: tuple[int,
     path = _part_path(wd, chunk)
     tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
     with open(tmp, "wb") as f:
-        pq.write_table(table, f)
+        # temporary: no compression; no dictionary, which doubles never repeat enough for
+        # and whose fallback made writing 3x slower
+        pq.write_table(table, f, compression="none", use_dictionary=False)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
@@ -1213,12 +1215,98 @@ def _conventions() -> dict[str, Any]:
     }
 
 
-def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> dict[str, Any]:
-    """Stream the part files into the final file (temp + rename). Two passes over the parts
-    (checksum, then write) keep memory at one chunk."""
-    import pyarrow.parquet as pq
+class _FinalStream:
+    """The final file, written while later chunks are still being computed.
 
-    chunks = cfg.chunks()
+    Each part file is streamed, as soon as it and every part before it are complete,
+    into the final file (a temporary name in our work directory) and into the content
+    checksum; ``sample`` is checked to increase strictly across the parts. The stats and
+    the checksum are known only after the last row: :meth:`finish` adds them to the
+    file's key-value metadata and replaces its stored Arrow schema (``ARROW:schema``,
+    which ``pyarrow.parquet.read_schema`` reads) by the complete one, then renames the
+    file into place. Until then nothing exists beside ``out``; :meth:`abort` removes the
+    temporary file.
+    """
+
+    def __init__(self, cfg: DatasetConfig, wd: Path, schema):
+        self.cfg, self.wd = cfg, wd
+        self.schema = schema
+        self.meta = _file_metadata(cfg)
+        self.ck = _Checksum(schema.names, _units(schema), self.meta)
+        self.order = [c for c, _, _ in cfg.chunks()]
+        self.next = 0
+        self.last = -1
+        self.rows = 0
+        self.tmp = wd / f"final.tmp-{os.getpid()}"  # in our work directory (same file system as out)
+        self._f = self._w = None
+
+    def advance(self, done: dict) -> None:
+        """Stream the parts that are now complete in chunk order (``done``: chunk -> meta)."""
+        import pyarrow.parquet as pq
+
+        while self.next < len(self.order) and self.order[self.next] in done:
+            c = self.order[self.next]
+            t = pq.read_table(_part_path(self.wd, c), memory_map=True)  # uncompressed PLAIN: no copy
+            smp = t.column("sample").to_numpy()
+            if len(smp) and (smp[0] <= self.last or np.any(np.diff(smp) <= 0)):
+                raise DatasetError(f"part {c}: sample indices not increasing "
+                                   f"(corrupt work directory {str(self.wd)!r})")
+            if len(smp):
+                self.last = int(smp[-1])
+            self.rows += t.num_rows
+            self.ck.update(t)
+            if t.num_rows:
+                self._writer().write_table(t, row_group_size=max(self.cfg.chunk_size, 1))
+            self.next += 1
+
+    def _writer(self):
+        import pyarrow.parquet as pq
+
+        if self._w is None:
+            head = self.schema.with_metadata(_schema_metadata(self.meta))
+            self._f = open(self.tmp, "wb")  # noqa: SIM115 - closed in finish/abort
+            # no dictionary encoding: doubles never repeat enough for it, and its fallback
+            # tripled the writing time
+            self._w = pq.ParquetWriter(self._f, head, compression="zstd", use_dictionary=False)
+        return self._w
+
+    @property
+    def complete(self) -> bool:
+        return self.next == len(self.order)
+
+    def finish(self, meta: dict[str, Any]) -> None:
+        """Complete the metadata (``meta``: every key), close, fsync and rename to ``out``."""
+        import base64
+
+        w = self._writer()
+        full = self.schema.with_metadata(_schema_metadata(meta))
+        w.add_key_value_metadata({**_schema_metadata(meta),
+                                  "ARROW:schema": base64.b64encode(full.serialize().to_pybytes()).decode()})
+        w.close()
+        self._f.flush()
+        os.fsync(self._f.fileno())
+        self._f.close()
+        self._w = self._f = None
+        os.replace(self.tmp, self.cfg.out)
+        _fsync_dir(self.cfg.out.parent)
+
+    def abort(self) -> None:
+        with contextlib.suppress(Exception):
+            if self._w is not None:
+                self._w.close()
+        with contextlib.suppress(Exception):
+            if self._f is not None:
+                self._f.close()
+        self._w = self._f = None
+        with contextlib.suppress(OSError):
+            self.tmp.unlink()
+
+
+def _schema_metadata(meta: dict[str, Any]) -> dict[str, str]:
+    return {f"pkm_xval:{k}": json.dumps(v, sort_keys=True) for k, v in meta.items()}
+
+
+def _file_metadata(cfg: DatasetConfig) -> dict[str, Any]:
     s = cfg.sampling
     meta: dict[str, Any] = {
         "format": FORMAT,
@@ -1228,20 +1316,17 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
                 "chunk_size": cfg.chunk_size, "reference_backend": cfg.backend},
         "versions": _versions(),
     }
-    meta = json.loads(json.dumps(meta))  # exactly what a reader of the file gets back
-    ck = _Checksum(schema.names, _units(schema), meta)
-    last = -1
-    n_rows = 0
-    for c, _, _ in chunks:
-        t = pq.read_table(_part_path(wd, c))
-        smp = t.column("sample").to_numpy()
-        if len(smp) and (smp[0] <= last or np.any(np.diff(smp) <= 0)):
-            raise DatasetError(f"part {c}: sample indices not increasing "
-                               f"(corrupt work directory {str(wd)!r})")
-        if len(smp):
-            last = int(smp[-1])
-        n_rows += t.num_rows
-        ck.update(t)
+    return json.loads(json.dumps(meta))  # exactly what a reader of the file gets back
+
+
+def _assemble(cfg: DatasetConfig, stream: _FinalStream, chunk_meta: list[dict]) -> dict[str, Any]:
+    """Complete the final file streamed by ``stream``: stats, checksum, rename into place.
+    EmptyDatasetError (and no file) if no sample lies in the workspace."""
+    chunks = cfg.chunks()
+    s = cfg.sampling
+    if not stream.complete:
+        raise DatasetError(f"internal: {len(chunks) - stream.next} parts were not streamed")
+    meta, n_rows = dict(stream.meta), stream.rows
     skipped: dict[str, int] = {}
     candidates = 0
     for m in chunk_meta:
@@ -1249,6 +1334,7 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         for k, v in m["skipped"].items():
             skipped[k] = skipped.get(k, 0) + v
     if n_rows == 0:
+        stream.abort()
         why = ", ".join(f"{k} {v}" for k, v in sorted(skipped.items())) or "none"
         hints = "".join(plane_hint(cfg.params, z) for z in (s.planes or ()))[:200]
         raise EmptyDatasetError(f"no sample lies in the workspace: all {s.n_indices} sample indices were skipped "
@@ -1259,27 +1345,11 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
         nz, ny, nx = s.grid_shape()
         stats["grid_shape"] = {"nz": nz, "ny": ny, "nx": nx, "index": "sample = (iz * ny + iy) * nx + ix"}
     meta["stats"] = stats
-    meta["checksum"] = {"algorithm": CHECKSUM_ALGORITHM, "value": ck.hexdigest(),
+    meta["checksum"] = {"algorithm": CHECKSUM_ALGORITHM, "value": stream.ck.hexdigest(),
                         "definition": CHECKSUM_DEFINITION, "covers": ["rows", "column names and units"]
                         + [f"pkm_xval:{k}" for k in CHECKSUM_METADATA_KEYS],
                         "verify": "python -m compare.dataset --verify FILE"}
-    full = schema.with_metadata({f"pkm_xval:{k}": json.dumps(v, sort_keys=True) for k, v in meta.items()})
-    out = cfg.out
-    tmp = wd / f"final.tmp-{os.getpid()}"  # in our work directory (same file system as out), never beside out
-    try:
-        with open(tmp, "wb") as f:
-            with pq.ParquetWriter(f, full, compression="zstd") as w:
-                for c, _, _ in chunks:
-                    t = pq.read_table(_part_path(wd, c)).replace_schema_metadata(full.metadata)
-                    if t.num_rows:
-                        w.write_table(t, row_group_size=max(cfg.chunk_size, 1))
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, out)
-        _fsync_dir(out.parent)
-    finally:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+    stream.finish(meta)
     return meta
 
 
@@ -1287,6 +1357,18 @@ def _assemble(cfg: DatasetConfig, wd: Path, schema, chunk_meta: list[dict]) -> d
 def _serial(jobs: list[dict]) -> Iterator[dict]:
     for job in jobs:
         yield compute_chunk(job)
+
+
+def _compute_and_write(job: dict[str, Any]) -> dict[str, Any]:
+    """A worker process's job: compute the chunk and write its part file into the (locked)
+    work directory itself, so that Parquet encoding runs in parallel and only the chunk's
+    counts travel back to the driver."""
+    import pyarrow as pa
+
+    res = compute_chunk(job)
+    schema = pa.ipc.read_schema(pa.py_buffer(job["part_schema"]))
+    _write_part(Path(job["part_dir"]), res, schema, (job["chunk"], job["start"], job["stop"]))
+    return {k: res[k] for k in ("chunk", "rows", "skipped", "candidates")} | {"written": True}
 
 
 def _init_worker(params_json: str, mechanism: str = "3ups_up") -> None:
@@ -1324,7 +1406,7 @@ def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dic
         it = iter(jobs)
         try:
             for job in it:
-                pending.add(ex.submit(compute_chunk, job))
+                pending.add(ex.submit(_compute_and_write, job))
                 if len(pending) >= 2 * workers:
                     break
             while pending:
@@ -1333,7 +1415,7 @@ def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dic
                     yield fut.result()
                     nxt = next(it, None)
                     if nxt is not None:
-                        pending.add(ex.submit(compute_chunk, nxt))
+                        pending.add(ex.submit(_compute_and_write, nxt))
         except BrokenProcessPool as exc:
             raise DatasetError(
                 f"--workers {workers}: a worker process died ({exc or 'BrokenProcessPool'}); the finished "
@@ -1446,25 +1528,36 @@ def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeou
         if client is not None:
             results = _dask(jobs, client, worker_timeout)
         elif workers > 1 and len(jobs) > 1:
+            part_schema = schema.serialize().to_pybytes()
+            for job in jobs:
+                job.update(part_dir=str(wd), part_schema=part_schema)
             results = _processes(jobs, min(workers, len(jobs)), params_json)
         else:
             results = _serial(jobs)
         total_rows = cfg.sampling.n_indices
         done_rows = sum(e - s for c, s, e in chunks if c in metas)
-        with _progress(progress, total_rows, done_rows) as advance:
-            written = 0
-            for res in results:
-                info = by_chunk[res["chunk"]]
-                _write_part(wd, res, schema, info)
-                metas[info[0]] = {"skipped": res["skipped"], "candidates": res["candidates"]}
-                written += 1
-                advance(info[2] - info[1])
-                if after_chunk is not None:
-                    after_chunk(written)
+        stream = _FinalStream(cfg, wd, schema)
         try:
-            meta = _assemble(cfg, wd, schema, [metas[c] for c, _, _ in chunks])
-        except EmptyDatasetError as exc:
-            meta = exc  # nothing of value: every chunk is empty and a rerun finds the same
+            stream.advance(metas)  # parts of an interrupted run first
+            with _progress(progress, total_rows, done_rows) as advance:
+                written = 0
+                for res in results:
+                    info = by_chunk[res["chunk"]]
+                    if not res.get("written"):
+                        _write_part(wd, res, schema, info)
+                    metas[info[0]] = {"skipped": res["skipped"], "candidates": res["candidates"]}
+                    written += 1
+                    advance(info[2] - info[1])
+                    stream.advance(metas)  # into the final file while later chunks compute
+                    if after_chunk is not None:
+                        after_chunk(written)
+            stream.advance(metas)
+            try:
+                meta = _assemble(cfg, stream, [metas[c] for c, _, _ in chunks])
+            except EmptyDatasetError as exc:
+                meta = exc  # nothing of value: every chunk is empty and a rerun finds the same
+        finally:
+            stream.abort()  # a no-op once finish() has renamed the file
         _clear_work_dir(wd)
     with contextlib.suppress(OSError):
         wd.rmdir()  # unless another run has locked it again meanwhile

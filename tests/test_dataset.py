@@ -162,6 +162,23 @@ def test_metadata(circle_file, params):
     assert ds.verify_file(circle_file)[0]
 
 
+def test_late_metadata_reaches_every_reader(circle_file):
+    """The final file is written while chunks compute; stats and checksum, known after the
+    last row, must still be where docs/datasets.md says: the schema metadata that
+    pyarrow.parquet.read_schema and read_table return, the file's key-value metadata (for
+    non-Arrow readers), with the units on the fields."""
+    import pyarrow.parquet as pq
+
+    md = ds.read_metadata(circle_file)
+    for schema in (pq.read_schema(circle_file), pq.read_table(circle_file).schema):
+        got = {k.decode(): json.loads(v) for k, v in schema.metadata.items() if k.startswith(b"pkm_xval:")}
+        assert got == {f"pkm_xval:{k}": v for k, v in md.items()}
+        assert schema.field("ref_F1").metadata[b"unit"] == b"N" and schema.field("x").metadata[b"unit"] == b"m"
+    kv = pq.read_metadata(circle_file).metadata
+    assert json.loads(kv[b"pkm_xval:stats"]) == md["stats"] and b"pkm_xval:checksum" in kv
+    assert pq.read_table(circle_file).num_rows == md["stats"]["rows"]
+
+
 def test_checksum_detects_a_changed_value(circle_file, tmp_path):
     t = pq.read_table(circle_file)
     col = t.column("ref_F2").to_numpy().copy()

@@ -1,8 +1,9 @@
 """Benchmark: the 6-UPS Gough-Stewart models (reference per state, explicit batched).
 
 Reference: one period of the study trajectory (400 samples, warm-started), with and
-without the per-leg term split. Explicit: N random workspace states (default 1e4),
-one call each. Prints a markdown table. Run:
+without the per-leg term split, by the Python reference (``evaluate``, the oracle) and
+the compiled core (``evaluate_compiled``, same keys), and the compiled core on N random
+workspace states. Explicit: N random workspace states (default 1e4), one call each. Prints a markdown table. Run:
 ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_stewart.py [--n N]``.
 """
 
@@ -43,6 +44,12 @@ def main(argv=None) -> int:
         ("reference, every term but the split (evaluate, decompose=False)",
          lambda: ref.evaluate(xt, xdt, xddt, decompose=False), len(xt)),
         ("reference, every term (evaluate, with M_i, C_i, G_i)", lambda: ref.evaluate(xt, xdt, xddt), len(xt)),
+        ("reference, compiled core, every term but the split (evaluate_compiled, decompose=False)",
+         lambda: ref.evaluate_compiled(xt, xdt, xddt, decompose=False), len(xt)),
+        ("reference, compiled core, every term (evaluate_compiled)",
+         lambda: ref.evaluate_compiled(xt, xdt, xddt), len(xt)),
+        ("reference, compiled core, every term, random states (evaluate_compiled)",
+         lambda: ref.evaluate_compiled(x, xd, xdd), args.n),
         ("exact explicit, every term (evaluate_exact)", lambda: evaluate_exact(p, x, xd, xdd), args.n),
         ("massless legs, every term (evaluate_massless_legs)",
          lambda: evaluate_massless_legs(p, x, xd, xdd), args.n),

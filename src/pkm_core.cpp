@@ -447,7 +447,7 @@ namespace pkm
     Data data;
     Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, c, tmp_v, tmp_v2;
     Vec x, xd, xdd, dx, v3, b0raw;
-    std::vector<Mat3x> kinJ; // 3 x nv rows of the kinematics output frames
+    std::vector<V3> kp; // positions of the kinematics output point frames
     Mat K, Kinv, G, J, Jinv, Ainv, M, M_red, M_CI, MG, T1, T2, GJ, SKc, X2;
     Mat6x Jf1, Jf2;
     SmallLU luK, luJ, luN;
@@ -540,6 +540,15 @@ namespace pkm
       }
     }
 
+    // Row block (3) of column c of a frame's Jacobian: w_c (angular) or v_c + w_c x p (point p).
+    static V3 frame_row(const Data & data, int c, bool angular, const V3 & p)
+    {
+      const auto col = data.J.col(c);
+      const V3 om = col.tail<3>();
+      return angular ? om : V3(V3(col.head<3>()) + V3(om[1] * p[2] - om[2] * p[1], om[2] * p[0] - om[0] * p[2],
+                                                      om[0] * p[1] - om[1] * p[0]));
+    }
+
     // Angular rows (3 x nv) of a frame: the sum of w_j over the supporting columns.
     void angular_rows(const Data & data, int fid, Mat3x & out) const
     {
@@ -548,17 +557,6 @@ namespace pkm
         out.col(c) = data.J.col(c).tail<3>();
     }
 
-    // Linear rows (3 x nv) of a point frame.
-    void point_rows(const Data & data, int fid, Mat3x & out) const
-    {
-      out.setZero(3, nv);
-      const V3 p = frame_point(data, fid);
-      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
-      {
-        const auto col = data.J.col(c);
-        out.col(c) = col.head<3>() + cross(V3(col.tail<3>()), p);
-      }
-    }
 
     void residual_and_jacobian(Work & w, const Vec & x) const;
     int newton(Work & w, const Vec & x, int & iters, double & err) const;
@@ -1208,24 +1206,25 @@ namespace pkm
       w.P[a] = frame_point(data, app_frames[a]);
     const size_t nts = (size_t)nt, nvs = (size_t)nv;
     const size_t nang = o.ang_frames.size(), npt = o.pt_frames.size();
-    w.kinJ.resize(nang + npt);
-    for (size_t i = 0; i < nang + npt; ++i) // J_omega (angular frames), J_p (point frames)
+    // J_omega G (angular frames) and J_p G (point frames), (3 x nt) row-major, straight
+    // from the supporting columns of data.J (a frame row of column c: w_c, or v_c + w_c x p)
+    w.kp.resize(nang + npt);
+    const double * Gp = w.G.data();
+    for (size_t i = 0; i < nang + npt; ++i)
     {
-      if (i < nang)
-        angular_rows(data, o.ang_frames[i], w.kinJ[i]);
-      else
-        point_rows(data, o.pt_frames[i - nang], w.kinJ[i]);
-      // (3 x nt, row-major) = rows x G over the supporting columns only
-      const int fid = i < nang ? o.ang_frames[i] : o.pt_frames[i - nang];
-      double * dst = i < nang ? out.ang_J + (k * nang + i) * 3 * nts : out.pt_J + (k * npt + i - nang) * 3 * nts;
+      const bool ang = i < nang;
+      const int fid = ang ? o.ang_frames[i] : o.pt_frames[i - nang];
+      const V3 pf = ang ? V3::Zero() : frame_point(data, fid);
+      w.kp[i] = pf;
+      double * dst = ang ? out.ang_J + (k * nang + i) * 3 * nts : out.pt_J + (k * npt + i - nang) * 3 * nts;
       std::fill(dst, dst + 3 * nts, 0.0);
       for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+      {
+        const V3 row = frame_row(data, c, ang, pf);
         for (int r = 0; r < 3; ++r)
-        {
-          const double a = w.kinJ[i](r, c);
           for (int t = 0; t < nt; ++t)
-            dst[r * nt + t] += a * w.G(c, t);
-        }
+            dst[r * nt + t] += row[r] * Gp[c + (size_t)t * nvs];
+      }
     }
     for (size_t i = 0; i < o.rot_frames.size(); ++i)
       MapRow(out.rot + (k * o.rot_frames.size() + i) * 9, 3, 3) = oMf(data, o.rot_frames[i]).rotation();
@@ -1252,16 +1251,17 @@ namespace pkm
     // frame accelerations at qddot = gamma (vdot_A = 0): the qddot = 0 ones plus J gamma
     for (size_t i = 0; i < nang + npt; ++i)
     {
-      w.v3.setZero(3);
-      for (int c : support_cols[(size_t)model.frames[(size_t)(i < nang ? o.ang_frames[i] : o.pt_frames[i - nang])].parentJoint])
-        w.v3 += w.kinJ[i].col(c) * w.gamma[c];
+      V3 v3 = V3::Zero(); // J_frame gamma
+      const bool ang = i < nang;
+      for (int c : support_cols[(size_t)model.frames[(size_t)(ang ? o.ang_frames[i] : o.pt_frames[i - nang])].parentJoint])
+        v3 += frame_row(data, c, ang, w.kp[i]) * w.gamma[c];
       if (i < nang)
       {
         const auto j = model.frames[(size_t)o.ang_frames[i]].parentJoint;
-        MapVec(out.ang_a + (k * nang + i) * 3, 3) = (j == 0 ? V3::Zero() : V3(w.oa[j].angular())) + w.v3;
+        MapVec(out.ang_a + (k * nang + i) * 3, 3) = (j == 0 ? V3::Zero() : V3(w.oa[j].angular())) + v3;
       }
       else
-        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) = point_acceleration(w, o.pt_frames[i - nang]) + w.v3;
+        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) = point_acceleration(w, o.pt_frames[i - nang]) + v3;
     }
 
     // ---- inverse dynamics: A [F; lambda] = rnea - tau_f - J_ref^T w, A = [S^T J_c^T]

@@ -316,7 +316,7 @@ class CompiledModel:
                  options: FrictionOptions | None = None, check: bool = True, reduced: bool = True,
                  decompose: bool = False, angular_frames=(), point_frames=(), rotation_frames=(),
                  warm: str = "auto", predictor: int = 2, on_error: str = "raise",
-                 threads: int = 1) -> CompiledBatch:
+                 threads: int = 1, pinocchio_passes: bool = False) -> CompiledBatch:
         """Evaluate N states (x, xdot, xddot: (N, nt), SI, world frame).
 
         Parameters
@@ -342,6 +342,10 @@ class CompiledModel:
             assembly branch.
         on_error : ``"raise"`` (stop at the first failing state and raise its error,
             as the Python path does) or ``"skip"`` (NaN rows, see ``status``).
+        pinocchio_passes : compute the velocity, force and mass-matrix terms with
+            Pinocchio's RNEA and CRBA instead of the core's single world-frame pass over the
+            Newton solution (``world_pass``, used when every joint is revolute or
+            prismatic); the same values to rounding (a test hook).
         threads : worker threads; the batch is cut into contiguous chunks, each starting
             from home.
         """
@@ -370,7 +374,7 @@ class CompiledModel:
             "stop_on_error": on_error == "raise" and order is None, "order": order,
             "wrench": w, "warm": _WARM[warm], "predictor": int(predictor), "near": NEAR,
             "smooth": float(opts.smooth), "zero_rate": float(opts.zero_rate), "tol": float(opts.tol),
-            "max_iter": int(opts.max_iter), "threads": int(threads),
+            "max_iter": int(opts.max_iter), "threads": int(threads), "pinocchio_passes": bool(pinocchio_passes),
             "angular_frames": [int(f) for f in angular_frames], "point_frames": [int(f) for f in point_frames],
             "rotation_frames": [int(f) for f in rotation_frames],
         })

@@ -424,6 +424,7 @@ namespace pkm
     int threads = 1;
     std::vector<int> ang_frames, pt_frames, rot_frames;
     std::vector<int64_t> order; // visiting order of the states (empty: 0..N-1)
+    bool pinocchio_passes = false; // the RNEA + CRBA path even where world_pass applies (tests)
   };
 
   // Output buffers (row-major, state-major); null when not requested.
@@ -469,7 +470,8 @@ namespace pkm
     std::vector<V3> sph;                       // spherical couples per closure
     // tree_wrenches: qddot part of the subtree accelerations and wrenches (world, origin)
     std::vector<pin::Motion, Eigen::aligned_allocator<pin::Motion>> Aq, ov, oa; // ov, oa: drift()
-    std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> Own, Sq;
+    std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> Own, Sq, of; // of: subtree wrench, qddot = 0
+    std::vector<pin::Inertia, Eigen::aligned_allocator<pin::Inertia>> oY;   // composite inertias (world)
     std::vector<char> sph_set;
     std::vector<double> power;
     Work(const Model & model)
@@ -497,6 +499,7 @@ namespace pkm
     double pos_tol = 1e-13, sing_cond = 1e9, numeric_cond = 1e12;
     int max_newton = 60;
     std::vector<std::vector<int>> support_cols; // per joint: velocity indices of its supporting joints
+    bool world_ok = true; // every joint's motion subspace is constant in its frame (world_pass applies)
 
     Core(const std::string & urdf, const py::dict & d);
 
@@ -549,6 +552,27 @@ namespace pkm
                                                       om[0] * p[1] - om[1] * p[0]));
     }
 
+    // (3 x NT, row-major) = frame rows x G over the supporting columns, for the usual task
+    // dimensions at compile time (the generic loop cost ~7 instructions per multiply-add)
+    template<int NT>
+    static void frame_times_G(const Data & data, const std::vector<int> & cols, bool angular, const V3 & p,
+                              const double * Gp, size_t nv, double * dst)
+    {
+      double acc[3 * NT] = {};
+      for (int c : cols)
+      {
+        const V3 row = frame_row(data, c, angular, p);
+        for (int t = 0; t < NT; ++t)
+        {
+          const double g = Gp[c + (size_t)t * nv];
+          acc[t] += row[0] * g;
+          acc[NT + t] += row[1] * g;
+          acc[2 * NT + t] += row[2] * g;
+        }
+      }
+      std::copy(acc, acc + 3 * NT, dst);
+    }
+
     // Angular rows (3 x nv) of a frame: the sum of w_j over the supporting columns.
     void angular_rows(const Data & data, int fid, Mat3x & out) const
     {
@@ -563,6 +587,8 @@ namespace pkm
     void drift(Work & w) const;
     V3 point_acceleration(const Work & w, int fid) const;
     void tree_wrenches(Work & w, bool gravity) const;
+    void world_pass(Work & w) const;
+    void pinocchio_passes(Work & w) const;
     void internal_wrenches(Work & w, const double * lam, const Options & o) const;
     void friction_terms(Work & w, const double * lam, const Options & o, Vec & tau) const;
     int32_t solve_one(Work & w, const double * x, const double * xd, const double * xdd,
@@ -711,6 +737,15 @@ namespace pkm
     sing_cond = get<double>(d, "singular_cond");
     numeric_cond = get<double>(d, "numeric_cond");
     max_newton = get<int>(d, "max_newton");
+    static const char * const constant_s[] = {
+      "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned", "JointModelRUBX",
+      "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned", "JointModelPX", "JointModelPY",
+      "JointModelPZ", "JointModelPrismaticUnaligned"};
+    for (int j = 1; j < model.njoints; ++j)
+    {
+      const std::string sn = model.joints[(size_t)j].shortname();
+      world_ok = world_ok && std::find(std::begin(constant_s), std::end(constant_s), sn) != std::end(constant_s);
+    }
     support_cols.resize((size_t)model.njoints);
     for (int j = 1; j < model.njoints; ++j)
       for (const auto s : model.supports[(size_t)j])
@@ -815,15 +850,8 @@ namespace pkm
   // data.v, data.a of a pass at (q, qdot, qddot = 0) (computeAllTerms).
   void Core::drift(Work & w) const
   {
-    const Data & data = w.data;
-    // world-frame spatial velocity and acceleration (at the world origin) of every joint
-    // body, once: each frame's classical acceleration is then a few cross products
-    // (what getFrameClassicalAcceleration computes per call, with two frame transforms)
-    for (int i = 1; i < model.njoints; ++i)
-    {
-      w.ov[(size_t)i] = data.oMi[(size_t)i].act(data.v[(size_t)i]);
-      w.oa[(size_t)i] = data.oMi[(size_t)i].act(data.a[(size_t)i]);
-    }
+    // from the bodies' world spatial velocities and accelerations w.ov, w.oa (world_pass
+    // or pinocchio_passes): each frame's classical acceleration is a few cross products
     for (const auto & c : closures)
     {
       V6 dd;
@@ -860,13 +888,101 @@ namespace pkm
   }
 
   // ------------------------------------------------------------------ dynamics
+  // Everything velocity- and mass-dependent at (q, qdot, qddot = 0) in one pass over the
+  // Newton solution's placements oMi and joint Jacobians data.J (world frame, at the
+  // world origin), for trees whose joints have a motion subspace constant in their frame
+  // (revolute, prismatic: no bias c_J): the bodies' spatial velocities and accelerations
+  // ov_i = ov_p + J_i qdot_i, oa_i = oa_p + ov_i x J_i qdot_i; the subtree wrenches of
+  // f_i = oI_i oa_i + ov_i x* (oI_i ov_i) summed without frame changes and C qdot = J^T f
+  // (the RNEA without gravity); the composite inertias oYcrb_i, M_ji = J_j^T oYcrb_i J_i
+  // for j supporting i (the world-convention CRBA) and g = J^T oYcrb_i (-gravity).
+  // Pinocchio's rnea and crba compute the same with Pinocchio's spatial algebra used here,
+  // but each recomputes the forward kinematics the Newton solve has just done (a fifth
+  // of a state); pinocchio_passes() is that path, for other joint types.
+  void Core::world_pass(Work & w) const
+  {
+    const Data & data = w.data;
+    const size_t n = (size_t)model.njoints;
+    w.ov[0].setZero();
+    w.oa[0].setZero();
+    for (size_t i = 1; i < n; ++i)
+    {
+      const auto & jm = model.joints[i];
+      const int iv = jm.idx_v(), nvj = jm.nv();
+      V6 vj;
+      if (nvj == 1)
+        vj = data.J.col(iv) * w.qdot[iv];
+      else
+        vj = data.J.middleCols(iv, nvj).lazyProduct(w.qdot.segment(iv, nvj));
+      const pin::Motion mj(vj);
+      const size_t p = (size_t)model.parents[i];
+      w.ov[i] = w.ov[p] + mj;
+      w.oa[i] = w.oa[p] + w.ov[i].cross(mj);
+      w.oY[i] = data.oMi[i].act(model.inertias[i]);
+      const pin::Force h = w.oY[i] * w.ov[i];
+      w.of[i] = w.oY[i] * w.oa[i] + w.ov[i].cross(h);
+    }
+    w.M.setZero(nv, nv);
+    const pin::Motion ag(V3(-model.gravity.linear()), V3::Zero()); // gravity as a base acceleration
+    for (size_t i = n - 1; i > 0; --i) // children first: oY[i], of[i] are subtree totals here
+    {
+      const auto & jm = model.joints[i];
+      const int iv = jm.idx_v(), nvj = jm.nv();
+      const V6 fv = w.of[i].toVector(), fg = (w.oY[i] * ag).toVector();
+      for (int a = 0; a < nvj; ++a)
+      {
+        const auto Ja = data.J.col(iv + a);
+        w.nle[iv + a] = Ja.dot(fv);
+        w.gq[iv + a] = Ja.dot(fg);
+        const V6 Fa = (w.oY[i] * pin::Motion(V6(Ja))).toVector(); // column of the centroidal map
+        for (int c : support_cols[i])
+        {
+          const double mc = data.J.col(c).dot(Fa);
+          w.M(c, iv + a) = mc;
+          w.M(iv + a, c) = mc;
+        }
+      }
+      const size_t p = (size_t)model.parents[i];
+      if (p > 0)
+      {
+        w.oY[p] += w.oY[i];
+        w.of[p] += w.of[i];
+      }
+    }
+    w.M.diagonal() += model.armature;
+  }
+
+  // The same quantities by Pinocchio's own passes: an RNEA without gravity at qddot = 0
+  // (without gravity a_gf is the acceleration) and the world-convention CRBA.
+  void Core::pinocchio_passes(Work & w) const
+  {
+    Data & data = w.data;
+    pin::rnea(model0, data, w.q, w.qdot, w.zero);
+    w.nle = data.tau; // C qdot
+    for (int i = 1; i < model.njoints; ++i)
+    {
+      const SE3 & oMi = data.oMi[(size_t)i];
+      w.ov[(size_t)i] = oMi.act(data.v[(size_t)i]);
+      w.oa[(size_t)i] = oMi.act(data.a_gf[(size_t)i]);
+      w.of[(size_t)i] = oMi.act(data.f[(size_t)i]);
+    }
+    pin::crba(model, data, w.q, pin::Convention::WORLD);
+    for (int i = 1; i < model.njoints; ++i)
+      w.oY[(size_t)i] = data.oYcrb[(size_t)i];
+    w.M = data.M;
+    for (int j = 0; j < nv; ++j) // the CRBA fills the upper triangle
+      for (int i = j + 1; i < nv; ++i)
+        w.M(i, j) = w.M(j, i);
+    w.gq = -data.Ag.topRows<3>().transpose().lazyProduct(model.gravity.linear());
+  }
+
   // The wrench each joint transmits to its subtree at (q, qdot, qddot), world axes, about
   // the joint origin (what rnea with gravity leaves in data.f, rotated): the wrenches of
   // the RNEA at qddot = 0 without gravity plus, by linearity, the parts of qddot and
   // gravity. Body b of the subtree of joint i moves with A_b = sum_{j <= b} J_j qddot_j
   // (world, at the origin) and gravity acts as the base acceleration a_g = -g, so these
   // parts are oYcrb_i (A_i + a_g) + sum_{j in subtree(i), j != i} oYcrb_j J_j qddot_j,
-  // with the composite inertias oYcrb of the world-convention CRBA.
+  // with the composite inertias oYcrb (world_pass, or the world-convention CRBA).
   void Core::tree_wrenches(Work & w, bool gravity) const
   {
     const Data & data = w.data;
@@ -885,7 +1001,7 @@ namespace pkm
         mv = data.J.middleCols(iv, nvj).lazyProduct(w.qddot.segment(iv, nvj));
       const pin::Motion m(mv);
       w.Aq[i] = w.Aq[(size_t)model.parents[i]] + m;
-      w.Own[i] = data.oYcrb[i] * m;
+      w.Own[i] = w.oY[i] * m;
       w.Sq[i].setZero();
     }
     for (size_t i = n - 1; i > 0; --i)
@@ -897,12 +1013,10 @@ namespace pkm
     for (int j = 0; j < nj; ++j)
     {
       const size_t i = (size_t)j + 1;
-      const SE3 & oMi = data.oMi[i];
-      const pin::Force & f = data.f[i];
-      const pin::Force fa = data.oYcrb[i] * w.Aq[i] + w.Sq[i]; // about the world origin
-      w.O[(size_t)j] = oMi.translation();
-      w.F0[(size_t)j] = oMi.rotation() * f.linear() + fa.linear();
-      w.M0[(size_t)j] = oMi.rotation() * f.angular() + (fa.angular() - cross(w.O[(size_t)j], fa.linear()));
+      const pin::Force f = w.of[i] + w.oY[i] * w.Aq[i] + w.Sq[i]; // about the world origin
+      w.O[(size_t)j] = data.oMi[i].translation();
+      w.F0[(size_t)j] = f.linear();
+      w.M0[(size_t)j] = f.angular() - cross(w.O[(size_t)j], f.linear());
     }
   }
 
@@ -1217,13 +1331,21 @@ namespace pkm
       const V3 pf = ang ? V3::Zero() : frame_point(data, fid);
       w.kp[i] = pf;
       double * dst = ang ? out.ang_J + (k * nang + i) * 3 * nts : out.pt_J + (k * npt + i - nang) * 3 * nts;
-      std::fill(dst, dst + 3 * nts, 0.0);
-      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+      const auto & cols = support_cols[(size_t)model.frames[(size_t)fid].parentJoint];
+      if (nt == 3)
+        frame_times_G<3>(data, cols, ang, pf, Gp, nvs, dst);
+      else if (nt == 6)
+        frame_times_G<6>(data, cols, ang, pf, Gp, nvs, dst);
+      else
       {
-        const V3 row = frame_row(data, c, ang, pf);
-        for (int r = 0; r < 3; ++r)
-          for (int t = 0; t < nt; ++t)
-            dst[r * nt + t] += row[r] * Gp[c + (size_t)t * nvs];
+        std::fill(dst, dst + 3 * nts, 0.0);
+        for (int c : cols)
+        {
+          const V3 row = frame_row(data, c, ang, pf);
+          for (int r = 0; r < 3; ++r)
+            for (int t = 0; t < nt; ++t)
+              dst[r * nt + t] += row[r] * Gp[c + (size_t)t * nvs];
+        }
       }
     }
     for (size_t i = 0; i < o.rot_frames.size(); ++i)
@@ -1231,19 +1353,10 @@ namespace pkm
 
     // ---- rates and accelerations
     mul(w.G, w.xd, w.qdot);
-    // Two passes instead of four: an RNEA without gravity at (q, qdot, qddot = 0) gives
-    // the accelerations at qddot = 0 (drift, frame accelerations; without gravity a_gf is
-    // the acceleration), the velocity-product forces C qdot and the subtree wrenches, and
-    // the world-convention CRBA gives M and the composite inertias oYcrb. Gravity and
-    // qddot enter by linearity (rnea(qddot) = C qdot + g + M qddot; wrenches in
-    // tree_wrenches; g = -Ag_lin^T gravity). A second-order kinematics pass, a full RNEA
-    // and a gravity pass each recomputed the placements (computeAllTerms does all of it
-    // in one pass, but its centroidal and energy terms cost more than the passes saved).
-    pin::rnea(model0, data, w.q, w.qdot, w.zero);
-    for (int i = 1; i < model.njoints; ++i)
-      data.a[(size_t)i] = data.a_gf[(size_t)i];
-    w.nle = data.tau; // C qdot
-    pin::crba(model, data, w.q, pin::Convention::WORLD);
+    if (world_ok && !o.pinocchio_passes)
+      world_pass(w);
+    else
+      pinocchio_passes(w);
     drift(w);
     mul(w.Kinv, w.drift, w.gamma, false, -1.0);
     w.qddot = w.gamma;
@@ -1288,12 +1401,7 @@ namespace pkm
       value = condA;
       return SINGULAR_A;
     }
-    // M (upper triangle of the CRBA, armature included) and the RNEA at qddot by linearity
-    w.M = data.M;
-    for (int j = 0; j < nv; ++j) // the CRBA fills the upper triangle
-      for (int i = j + 1; i < nv; ++i)
-        w.M(i, j) = w.M(j, i);
-    w.gq = -data.Ag.topRows<3>().transpose().lazyProduct(model.gravity.linear());
+    // the RNEA at qddot and with gravity by linearity: C qdot + g + M qddot
     w.b0 = w.nle;
     if (o.gravity)
       w.b0 += w.gq;
@@ -1464,6 +1572,11 @@ namespace pkm
     w.sph.assign(closures.size(), V3::Zero());
     w.Aq.assign((size_t)model.njoints, pin::Motion::Zero());
     w.ov = w.oa = w.Aq;
+    w.of.assign((size_t)model.njoints, pin::Force::Zero());
+    w.oY.assign((size_t)model.njoints, pin::Inertia::Zero());
+    w.nle = Vec::Zero(nv);
+    w.gq = Vec::Zero(nv);
+    w.M = Mat::Zero(nv, nv);
     w.Own.assign((size_t)model.njoints, pin::Force::Zero());
     w.Sq = w.Own;
     w.sph_set.assign(closures.size(), 0);
@@ -1568,6 +1681,8 @@ namespace pkm
         seen[(size_t)k] = 1;
       }
     }
+    if (opts.contains("pinocchio_passes"))
+      o.pinocchio_passes = opts["pinocchio_passes"].cast<bool>();
     if (opts.contains("threads"))
       o.threads = std::max(1, opts["threads"].cast<int>());
     if (o.kinematics)
@@ -1682,5 +1797,6 @@ PYBIND11_MODULE(_core, m)
     .def_readonly("na", &pkm::Core::na)
     .def_readonly("njoints", &pkm::Core::nj)
     .def_property_readonly("nframes", [](const pkm::Core & c) { return (int)c.model.frames.size(); })
+    .def_readonly("world_pass", &pkm::Core::world_ok)
     .def("evaluate", &pkm::Core::evaluate, py::arg("x"), py::arg("xdot"), py::arg("xddot"), py::arg("options"));
 }

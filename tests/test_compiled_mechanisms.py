@@ -130,3 +130,33 @@ def ref_model_states():
     ok = ref.batch(cand, kinematics=False, warm="cold", on_error="skip").ok
     r = cand[ok][:120]
     return ref, (r, rng.uniform(-0.5, 0.5, r.shape), rng.uniform(-2, 2, r.shape))
+
+
+# ----------------------------------------------------------------------------- the two dynamics paths
+@pytest.mark.parametrize("kw", [{}, {"friction": True}, {"wrench": [20.0, -10.0, 50.0, 1.0, -2.0, 3.0]},
+                                {"gravity": False}, {"decompose": True}])
+def test_world_pass_equals_pinocchio_passes(ref_model_states, kw):
+    """The core's single world-frame pass (velocities, accelerations, subtree wrenches,
+    C qdot, M, g over the Newton solution's data.J) against Pinocchio's RNEA + CRBA on
+    the same states: the same outputs to rounding."""
+    ref, (r, v, a) = ref_model_states
+    cm = ref.compiled()
+    assert cm.core.world_pass  # revolute and prismatic joints only
+    frames = [f.frame_id for f in ref.model.body_frames.values()]
+    one = cm.evaluate(r, v, a, angular_frames=frames, point_frames=frames, **kw)
+    two = cm.evaluate(r, v, a, angular_frames=frames, point_frames=frames, pinocchio_passes=True, **kw)
+    assert set(one.values) == set(two.values)
+    # the fixed point's last relative change is rounding noise below its 1e-12 tolerance,
+    # and the iteration count can differ by one when that noise straddles the tolerance
+    assert np.abs(one["friction_iterations"] - two["friction_iterations"]).max() <= 1
+    assert one["friction_change"].max() <= 1e-12 and two["friction_change"].max() <= 1e-12
+    for key in set(one.values) - {"friction_change", "friction_iterations"}:
+        assert rel(one[key], two[key]) <= RTOL, key
+
+
+def test_stewart_world_pass_equals_pinocchio_passes(stewart, stewart_states):
+    cm = stewart.compiled()
+    one = cm.evaluate(*stewart_states, decompose=True)
+    two = cm.evaluate(*stewart_states, decompose=True, pinocchio_passes=True)
+    for key in one.values:
+        assert rel(one[key], two[key]) <= RTOL, key

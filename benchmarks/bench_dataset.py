@@ -90,7 +90,7 @@ def table(results: list[dict], args, cpu: str) -> str:
     best = max(big, key=lambda r: r["rows_per_s"])
     one = next((r for r in big if r["workers"] == 1), best)
     small = [r for r in results if r["rows"] < best["rows"] and r["workers"] == one["workers"]]
-    per = ", ".join(f"{1e6 / r['rows_per_s'] / 60:.0f} min with {r['workers']} "
+    per = ", ".join(f"{1e6 / r['rows_per_s']:.0f} s with {r['workers']} "
                     f"worker{'s' if r['workers'] > 1 else ''}" for r in big)
     lines += ["", "Extrapolation to 1e6 rows (not measured; time is linear in N since every chunk costs the "
               f"same): {per}; file size about {best['bytes'] / best['rows']:.0f} MB "

@@ -21,6 +21,7 @@ exception classes with the same messages as the Python path (:mod:`urdf.errors`)
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 from dataclasses import dataclass, field
 
@@ -93,14 +94,31 @@ def check_backend(backend: str) -> str:
 NEAR = 0.05  # task-space distance (max norm) under which a state starts from the previous one's path
 
 
-def _visiting_order(X: np.ndarray, near: float = NEAR) -> list[int] | None:
-    """Z-order (Morton) permutation of a batch that is not a path, else None.
+VISIT_BLOCK = 4096  # states per block of the visiting order (see _visiting_order)
+
+
+@functools.cache
+def _spread_table(nt: int) -> np.ndarray:
+    """For each byte value, its 8 bits moved to the positions 0, nt, 2 nt, ... (uint64)."""
+    t = np.zeros(256, np.uint64)
+    for v in range(256):
+        t[v] = sum(((v >> b) & 1) << (b * nt) for b in range(8))
+    return t
+
+
+def _visiting_order(X: np.ndarray, near: float = NEAR, block: int = VISIT_BLOCK) -> list[int] | None:
+    """Visiting order of a batch that is not a path (None for a path: keep its order).
 
     Random states far apart cost the Newton solve 3 steps from the nearest recently
-    solved state; visited along a Z curve through their bounding box, consecutive
-    states are close (1e5 states in the 3UPS/UP workspace: median step 0.012 m) and
-    Newton needs 2. A batch whose steps are mostly shorter than ``near`` is a path and
-    keeps its order.
+    solved state; visited along a Z (Morton) curve through their bounding box,
+    consecutive states are close (1e5 states in the 3UPS/UP workspace: median step
+    0.012 m) and Newton needs 2. The curve is followed within blocks of ``block``
+    consecutive input states, one block after the other: over the whole batch the
+    outputs of consecutive states land anywhere in the output arrays (about 3 KB per
+    state in 25 arrays, a cache and TLB miss each), within a block they stay within a
+    few MB, and the neighbours are still close (1e5 random states: 12.6 instead of
+    13.2 us per state, 2.09 instead of 2.00 Newton steps). A batch whose steps are
+    mostly shorter than ``near`` is a path.
     """
     n, nt = X.shape
     if n < 3:
@@ -112,11 +130,16 @@ def _visiting_order(X: np.ndarray, near: float = NEAR) -> list[int] | None:
     lo, hi = X.min(axis=0), X.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     cell = np.minimum(np.floor((X - lo) / span * 2.0 ** bits), 2.0 ** bits - 1).astype(np.uint64)
+    table = _spread_table(nt)
     key = np.zeros(n, np.uint64)
-    for b in range(bits):  # interleave the bits of the nt coordinates
-        for d in range(nt):
-            key |= ((cell[:, d] >> np.uint64(b)) & np.uint64(1)) << np.uint64(b * nt + d)
-    return np.argsort(key, kind="stable").tolist()
+    for d in range(nt):  # interleave the bits of the nt coordinates, a byte at a time
+        for byte in range((bits + 7) // 8):
+            part = table[(cell[:, d] >> np.uint64(8 * byte)) & np.uint64(255)]
+            key |= part << np.uint64(8 * byte * nt + d)
+    order = np.empty(n, np.int64)
+    for s in range(0, n, block):
+        order[s:s + block] = s + np.argsort(key[s:s + block], kind="stable")
+    return order.tolist()
 
 
 @dataclass(frozen=True)

@@ -100,6 +100,13 @@ def test_visiting_order_is_a_permutation_that_keeps_paths():
     line = np.linspace(0.0, 10.0, 50)[:, None]
     assert _visiting_order(line) == list(range(50))
     assert _visiting_order(X[:2]) is None
+    # blocks of consecutive input states are visited one after the other (the outputs of
+    # a block stay close in memory), each along the Z curve
+    o = np.array(_visiting_order(X, block=128))
+    for b in range(0, 500, 128):
+        assert sorted(o[b:b + 128]) == list(range(b, min(b + 128, 500)))
+    inner = np.abs(np.diff(X[o[:128]], axis=0)).max(axis=1)
+    assert np.median(inner) < np.median(np.abs(np.diff(X[:128], axis=0)).max(axis=1))
 
 
 def test_reordered_batch_results_and_first_error(ref_model_states):

@@ -91,6 +91,15 @@ def check_backend(backend: str) -> str:
     return backend
 
 
+def compiled_of(owner, m: ClosedLoopModel, dyn: Dynamics | None = None) -> CompiledModel:
+    """The compiled core of a reference object ``owner`` (whose model is ``m``, Dynamics
+    ``dyn``), built on first use and kept on it (BackendUnavailableError if it cannot be used)."""
+    core = owner.__dict__.get("_compiled_core")
+    if core is None:
+        core = owner._compiled_core = CompiledModel(m, dyn)
+    return core
+
+
 NEAR = 0.05  # task-space distance (max norm) under which a state starts from the previous one's path
 
 

@@ -180,12 +180,9 @@ class ReferenceModel:
     def compiled(self):
         """The compiled core of this model (:class:`pinmodel.compiled.CompiledModel`),
         built on first use (BackendUnavailableError if it cannot be used)."""
-        core = self.__dict__.get("_compiled")
-        if core is None:
-            from pinmodel.compiled import CompiledModel
+        from pinmodel.compiled import compiled_of
 
-            core = self._compiled = CompiledModel(self.model, self.dyn)
-        return core
+        return compiled_of(self, self.model, self.dyn)
 
     def batch(self, r_A, v_A=None, a_A=None, *, friction: bool = False, wrench=None, gravity: bool = True,
               options: FrictionOptions | None = None, check: bool = True, kinematics: bool = True,

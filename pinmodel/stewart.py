@@ -217,12 +217,9 @@ class StewartReference:
     def compiled(self):
         """The compiled core of this model (:class:`pinmodel.compiled.CompiledModel`),
         built on first use (BackendUnavailableError if it cannot be used)."""
-        core = self.__dict__.get("_compiled")
-        if core is None:
-            from pinmodel.compiled import CompiledModel
+        from pinmodel.compiled import compiled_of
 
-            core = self._compiled = CompiledModel(self.model, self.dyn)
-        return core
+        return compiled_of(self, self.model, self.dyn)
 
     def evaluate_compiled(self, x, xdot=None, xddot=None, *, decompose: bool = True,
                           check: bool = True) -> dict[str, np.ndarray]:

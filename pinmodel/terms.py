@@ -161,21 +161,17 @@ class CompiledTerms:
 
     def __init__(self, dyn: Dynamics, x, xdot, xddot, *, friction: bool = False, wrench=None,
                  gravity: bool = True, core=None):
-        from pinmodel.compiled import CompiledModel
+        from pinmodel.compiled import compiled_of
 
         m = dyn.m
         self.m, self.dyn = m, dyn
-        self._bodies = sorted(m.body_frames)
-        self._coms = sorted(m.com_points)
-        self._ang = {name: k for k, name in enumerate(self._bodies)}
-        self._pt = {name: k for k, name in enumerate(self._coms)}
-        self._org = {name: len(self._coms) + k for k, name in enumerate(self._bodies)}
-        core = core if core is not None else CompiledModel(m, dyn)
-        self.batch = core.evaluate(
-            x, xdot, xddot, friction=friction, wrench=wrench, gravity=gravity,
-            angular_frames=[m.body_frames[b].frame_id for b in self._bodies],
-            point_frames=[m.com_points[c].frame_id for c in self._coms] + [m.body_frames[b].frame_id
-                                                                            for b in self._bodies])
+        links = [m.body_frames[b].frame_id for b in sorted(m.body_frames)]
+        points = [m.com_points[c].frame_id for c in sorted(m.com_points)] + links  # centroids, link origins
+        self.angular = {fid: k for k, fid in enumerate(links)}  # frame id -> index of the outputs
+        self.point = {fid: k for k, fid in enumerate(points)}
+        core = core if core is not None else compiled_of(dyn, m, dyn)
+        self.batch = core.evaluate(x, xdot, xddot, friction=friction, wrench=wrench, gravity=gravity,
+                                   angular_frames=links, point_frames=points)
         self.n = self.batch.n
         self.x, self.xdot, self.xddot = (np.asarray(v, dtype=float).reshape(self.n, -1) for v in (x, xdot, xddot))
 
@@ -183,73 +179,46 @@ class CompiledTerms:
         return _CompiledState(self, k)
 
 
-class _CompiledState:
-    """One state of :class:`CompiledTerms` with the :class:`StateTerms` builder API."""
+class _CompiledState(StateTerms):
+    """One state of :class:`CompiledTerms`: :class:`StateTerms` whose shared passes read
+    the compiled core's outputs instead of running Pinocchio."""
 
     def __init__(self, terms: CompiledTerms, k: int):
-        self._t, self._k = terms, k
-        self.m, self.dyn = terms.m, terms.dyn
         V = terms.batch.values
-        self._V = V
-        m = terms.m
-        self.st = ClosedLoopState(x=terms.x[k], xdot=terms.xdot[k], xddot=terms.xddot[k], q=V["q"][k],
-                                  qdot=V["qdot"][k], qddot=V["qddot"][k], G=V["G"][k], gamma=V["gamma"][k],
-                                  J=V["J"][k], closure_residual=float(V["closure_residual"][k]),
-                                  cond_K=float(V["cond_K"][k]))
-        object.__setattr__(self.st, "_act_v", m.act_v)
-
-    def _row(self, key: str) -> np.ndarray:
-        return self._V[key][self._k]
+        st = ClosedLoopState(x=terms.x[k], xdot=terms.xdot[k], xddot=terms.xddot[k], q=V["q"][k],
+                             qdot=V["qdot"][k], qddot=V["qddot"][k], G=V["G"][k], gamma=V["gamma"][k],
+                             J=V["J"][k], closure_residual=float(V["closure_residual"][k]),
+                             cond_K=float(V["cond_K"][k]))
+        object.__setattr__(st, "_act_v", terms.m.act_v)
+        super().__init__(terms.m, terms.dyn, st)
+        self._terms, self._k, self._V = terms, k, V
 
     def inverse(self) -> InverseDynamicsResult:
-        V, k, names = self._V, self._k, self.m.joint_names
-        return InverseDynamicsResult(
-            F=V["F"][k], lam=V["lam"][k], tau_f=V["tau_f"][k],
-            joint_force={names[j + 1]: V["joint_force"][k, j] for j in range(len(names) - 1)},
-            joint_moment={names[j + 1]: V["joint_moment"][k, j] for j in range(len(names) - 1)},
-            friction_iterations=int(V["friction_iterations"][k]), friction_change=float(V["friction_change"][k]))
+        if self._inv is None:
+            V, k, names = self._V, self._k, self.m.joint_names
+            self._inv = InverseDynamicsResult(
+                F=V["F"][k], lam=V["lam"][k], tau_f=V["tau_f"][k],
+                joint_force={names[j + 1]: V["joint_force"][k, j] for j in range(len(names) - 1)},
+                joint_moment={names[j + 1]: V["joint_moment"][k, j] for j in range(len(names) - 1)},
+                friction_iterations=int(V["friction_iterations"][k]),
+                friction_change=float(V["friction_change"][k]))
+        return self._inv
 
     def reduced(self) -> ReducedTerms:
-        V, k = self._V, self._k
-        return ReducedTerms(J=V["J"][k], G=V["G"][k], M_red=V["M_red"][k], h=V["h"][k], g=V["g"][k],
-                            M_CI=V["M_CI"][k], lam=V["lam_ci"][k], MCI=V["MCI"][k])
-
-    def actuator_jacobian(self) -> np.ndarray:
-        return self._row("J")
-
-    def actuator_drift(self) -> np.ndarray:
-        return self._row("gamma")[self.m.act_v]
-
-    def actuator_forces(self) -> np.ndarray:
-        return self._row("F")
-
-    def _index(self, table: dict, name: str, frames: dict, what: str) -> int:
-        if name not in table:
-            raise DescriptionError(f"{what} {name!r} is not a link of the URDF (links: {sorted(table)})")
-        return frames[name]
+        if self._red is None:
+            V, k = self._V, self._k
+            self._red = ReducedTerms(J=V["J"][k], G=V["G"][k], M_red=V["M_red"][k], h=V["h"][k], g=V["g"][k],
+                                     M_CI=V["M_CI"][k], lam=V["lam_ci"][k], MCI=V["MCI"][k])
+        return self._red
 
     def angular_jacobian(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        i = self._index(self.m.body_frames, link, self._t._ang, "link")
+        i = self._terms.angular[self._frame(self.m.body_frames, link, "link")]
         return self._V["angular_J"][self._k, i], self._V["angular_acc"][self._k, i]
 
     def centroid_jacobian(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        i = self._index(self.m.com_points, link, self._t._pt, "link with an inertial")
+        i = self._terms.point[self._frame(self.m.com_points, link, "link with an inertial")]
         return self._V["point_J"][self._k, i], self._V["point_acc"][self._k, i]
 
     def origin_jacobian(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        i = self._index(self.m.body_frames, link, self._t._org, "link")
+        i = self._terms.point[self._frame(self.m.body_frames, link, "link")]
         return self._V["point_J"][self._k, i], self._V["point_acc"][self._k, i]
-
-    def joint_reaction(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
-        names = self.m.joint_names
-        if joint not in names[1:]:
-            raise DescriptionError(f"joint {joint!r} is not a joint of the URDF (joints: {sorted(names[1:])})")
-        j = names.index(joint) - 1
-        return self._V["joint_force"][self._k, j], self._V["joint_moment"][self._k, j]
-
-    def closure_force(self, closure: str) -> np.ndarray:
-        k = self.dyn._cid.get(closure)
-        if k is None:
-            raise DescriptionError(f"closure {closure!r} is not in the closure file "
-                                   f"(closures: {sorted(self.dyn._cid)})")
-        return self._row("lam")[self.dyn._rows[k]].copy()

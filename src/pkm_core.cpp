@@ -11,8 +11,10 @@
 //   compare.models.reference_batch.
 //
 // Per state: two computeJointJacobians in the Newton solve along a path (three for
-// scattered states), then one RNEA at qddot = 0 without gravity and one world-convention
-// CRBA; the dynamics at the actual qddot and with gravity follow by linearity.
+// scattered states), then one world-frame pass over that solution's placements and joint
+// Jacobians for the velocity, force and mass-matrix terms at qddot = 0 without gravity
+// (world_pass; Pinocchio's RNEA and CRBA for other joint types); the dynamics at the
+// actual qddot and with gravity follow by linearity.
 //
 // The Python reference (the oracle) computes the same quantities with more passes; the
 // two agree to rounding (tests: <= 1e-12 relative per output). Nothing here is specific to one
@@ -446,8 +448,8 @@ namespace pkm
   struct Work
   {
     Data data;
-    Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, c, tmp_v, tmp_v2;
-    Vec x, xd, xdd, dx, v3, b0raw;
+    Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, tmp_v, tmp_v2;
+    Vec x, xd, xdd, dx, b0raw;
     std::vector<V3> kp; // positions of the kinematics output point frames
     Mat K, Kinv, G, J, Jinv, Ainv, M, M_red, M_CI, MG, T1, T2, GJ, SKc, X2;
     Mat6x Jf1, Jf2;
@@ -571,6 +573,17 @@ namespace pkm
         }
       }
       std::copy(acc, acc + 3 * NT, dst);
+    }
+
+    // J_i v_i: the spatial motion (world, at the origin) that joint i's own components of
+    // v (qdot or qddot) give its body.
+    pin::Motion joint_motion(const Data & data, size_t i, const Vec & v) const
+    {
+      const auto & jm = model.joints[i];
+      const int iv = jm.idx_v(), nvj = jm.nv();
+      if (nvj == 1)
+        return pin::Motion(V6(data.J.col(iv) * v[iv]));
+      return pin::Motion(V6(data.J.middleCols(iv, nvj).lazyProduct(v.segment(iv, nvj))));
     }
 
     // Angular rows (3 x nv) of a frame: the sum of w_j over the supporting columns.
@@ -907,14 +920,7 @@ namespace pkm
     w.oa[0].setZero();
     for (size_t i = 1; i < n; ++i)
     {
-      const auto & jm = model.joints[i];
-      const int iv = jm.idx_v(), nvj = jm.nv();
-      V6 vj;
-      if (nvj == 1)
-        vj = data.J.col(iv) * w.qdot[iv];
-      else
-        vj = data.J.middleCols(iv, nvj).lazyProduct(w.qdot.segment(iv, nvj));
-      const pin::Motion mj(vj);
+      const pin::Motion mj = joint_motion(data, i, w.qdot);
       const size_t p = (size_t)model.parents[i];
       w.ov[i] = w.ov[p] + mj;
       w.oa[i] = w.oa[p] + w.ov[i].cross(mj);
@@ -992,14 +998,7 @@ namespace pkm
       w.Aq[0].linear(-model.gravity.linear());
     for (size_t i = 1; i < n; ++i)
     {
-      const auto & jm = model.joints[i];
-      const int iv = jm.idx_v(), nvj = jm.nv();
-      V6 mv;
-      if (nvj == 1)
-        mv = data.J.col(iv) * w.qddot[iv];
-      else
-        mv = data.J.middleCols(iv, nvj).lazyProduct(w.qddot.segment(iv, nvj));
-      const pin::Motion m(mv);
+      const pin::Motion m = joint_motion(data, i, w.qddot);
       w.Aq[i] = w.Aq[(size_t)model.parents[i]] + m;
       w.Own[i] = w.oY[i] * m;
       w.Sq[i].setZero();

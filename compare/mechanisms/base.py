@@ -242,33 +242,24 @@ class Mechanism(abc.ABC):
         Newton solve started from the previous state's first-order prediction when it is
         near (paths), from the home pose otherwise.
         """
-        from pinmodel import solve_state
         from pinmodel.compiled import check_backend
-        from pinmodel.terms import CompiledTerms, StateTerms
+        from pinmodel.terms import CompiledTerms
 
         x, xd, xdd = self.as_states(x, xdot, xddot)
         dyn = ref if ref is not None else self.reference(params)
         keys = {t.key: t.ref for t in self.terms if t.ref is not None}
         out: dict[str, list] = {k: [] for k in keys}
         if check_backend(backend) == "compiled":
-            ct = CompiledTerms(dyn, x, xd, xdd, friction=friction, core=_compiled_core(dyn))
+            ct = CompiledTerms(dyn, x, xd, xdd, friction=friction)
             views = (ct.at(k) for k in range(len(x)))
         else:
-            views = self._python_views(dyn, x, xd, xdd, friction, solve_state, StateTerms)
+            views = _python_states(dyn, x, xd, xdd, friction)
         for s in views:
             for key, build in keys.items():
                 out[key].append(np.asarray(build(s), dtype=float))
             if progress is not None:
                 progress(1)
         return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
-
-    @staticmethod
-    def _python_views(dyn, x, xd, xdd, friction, solve_state, StateTerms):
-        prev = None
-        for k in range(len(x)):
-            near = prev is not None and np.abs(x[k] - prev.x).max() < 0.05
-            prev = solve_state(dyn.m, x[k], xd[k], xdd[k], previous=prev if near else None)
-            yield StateTerms.at(dyn, prev, friction=friction)
 
     def figures(self, params, states: States, batches: dict, out_dir) -> list[Path]:
         """The figures of ``check`` (PNG paths): by default each of :attr:`figure_terms` along
@@ -309,12 +300,15 @@ class Mechanism(abc.ABC):
         }
 
 
-def _compiled_core(dyn):
-    """The compiled core of a reference :class:`pinmodel.Dynamics`, built once per object."""
-    core = getattr(dyn, "_pkm_compiled", None)
-    if core is None:
-        from pinmodel.compiled import CompiledModel
+def _python_states(dyn, x, xd, xdd, friction):
+    """The Python reference's StateTerms at each state, solved in order: each Newton solve
+    from the previous state's first-order prediction when it is near (paths), from the
+    home pose otherwise."""
+    from pinmodel import solve_state
+    from pinmodel.terms import StateTerms
 
-        core = CompiledModel(dyn.m, dyn)
-        dyn._pkm_compiled = core
-    return core
+    prev = None
+    for k in range(len(x)):
+        near = prev is not None and np.abs(x[k] - prev.x).max() < 0.05
+        prev = solve_state(dyn.m, x[k], xd[k], xdd[k], previous=prev if near else None)
+        yield StateTerms.at(dyn, prev, friction=friction)

@@ -1215,6 +1215,9 @@ def _conventions() -> dict[str, Any]:
     }
 
 
+SYNC_BYTES = 64 << 20  # the final file is synced to disk every 64 MB of streamed parts
+
+
 class _FinalStream:
     """The final file, written while later chunks are still being computed.
 
@@ -1239,6 +1242,7 @@ class _FinalStream:
         self.rows = 0
         self.tmp = wd / f"final.tmp-{os.getpid()}"  # in our work directory (same file system as out)
         self._f = self._w = None
+        self._unsynced = 0  # bytes of parts written since the last fdatasync
 
     def advance(self, done: dict) -> None:
         """Stream the parts that are now complete in chunk order (``done``: chunk -> meta)."""
@@ -1257,7 +1261,14 @@ class _FinalStream:
             self.ck.update(t)
             if t.num_rows:
                 self._writer().write_table(t, row_group_size=max(self.cfg.chunk_size, 1))
+                self._unsynced += t.nbytes
             self.next += 1
+        if self._unsynced > SYNC_BYTES:
+            # flush what is written while the workers compute: the fsync of finish() then
+            # waits for the last part only, not for the whole file (hundreds of MB)
+            self._f.flush()
+            getattr(os, "fdatasync", os.fsync)(self._f.fileno())  # macOS has fsync only
+            self._unsynced = 0
 
     def _writer(self):
         import pyarrow.parquet as pq
@@ -1365,16 +1376,43 @@ def _compute_and_write(job: dict[str, Any]) -> dict[str, Any]:
     counts travel back to the driver."""
     import pyarrow as pa
 
+    from urdf.validate import remember_summaries
+
+    remember_summaries(job.get("urdf_summaries", {}))  # validated by the driver
     res = compute_chunk(job)
     schema = pa.ipc.read_schema(pa.py_buffer(job["part_schema"]))
     _write_part(Path(job["part_dir"]), res, schema, (job["chunk"], job["start"], job["stop"]))
     return {k: res[k] for k in ("chunk", "rows", "skipped", "candidates")} | {"written": True}
 
 
-def _init_worker(params_json: str, mechanism: str = "3ups_up") -> None:
+def _init_worker(sampling: dict | None = None) -> None:
+    """What a worker process can do while the driver validates the description: its
+    imports and the paper's circle trajectory (one per process)."""
     warnings.simplefilter("ignore")
-    if mechanism == "3ups_up":
-        _reference(params_json)  # build the model once per process
+    import pinmodel.compiled  # noqa: F401 - Pinocchio and the compiled core
+    import pinmodel.pkm_3ups_up  # noqa: F401
+
+    if sampling is not None and sampling.get("mode") == "trajectory":
+        _circle_cached(int(sampling["samples"]))
+
+
+def _warm_up() -> None:
+    """A no-op job: submitting one per worker starts the processes (and their imports)."""
+
+
+def _validated_description(job: dict[str, Any]) -> dict:
+    """The driver validates the mechanism's URDF once (yourdfpy; about a second, mostly its
+    import) while the workers start; the workers adopt the summary
+    (:func:`urdf.validate.remember_summaries`) instead of importing yourdfpy each."""
+    from compare.mechanisms import get
+    from urdf.validate import known_summaries, summarize_urdf
+
+    mech = get(job.get("mechanism"))
+    d = json.loads(job["params_json"])
+    params = params_from_dict(d) if job.get("mechanism", "3ups_up") == "3ups_up" \
+        else type(mech.default_params())(**d)
+    summarize_urdf(mech.description(params)[0])
+    return known_summaries()
 
 
 _BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -1395,16 +1433,21 @@ def _single_threaded_blas():
             os.environ.pop(k, None)
 
 
-def _processes(jobs: list[dict], workers: int, params_json: str) -> Iterator[dict]:
+def _processes(jobs: list[dict], workers: int) -> Iterator[dict]:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")  # no fork of a process that may hold threads (progress bar, dask)
-    with _single_threaded_blas(), ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                                       initializer=_init_worker,
-                             initargs=(params_json, jobs[0].get("mechanism", "3ups_up") if jobs else "3ups_up")) as ex:
+    paper = bool(jobs) and jobs[0].get("mechanism", "3ups_up") == "3ups_up"
+    with _single_threaded_blas(), ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                                       initargs=(jobs[0]["sampling"] if paper else None,)) as ex:
         pending = set()
         it = iter(jobs)
         try:
+            for _ in range(workers):  # spawn the processes now: their start-up overlaps the validation
+                ex.submit(_warm_up)
+            summaries = _validated_description(jobs[0]) if jobs else {}
+            for job in jobs:
+                job["urdf_summaries"] = summaries
             for job in it:
                 pending.add(ex.submit(_compute_and_write, job))
                 if len(pending) >= 2 * workers:
@@ -1531,7 +1574,7 @@ def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeou
             part_schema = schema.serialize().to_pybytes()
             for job in jobs:
                 job.update(part_dir=str(wd), part_schema=part_schema)
-            results = _processes(jobs, min(workers, len(jobs)), params_json)
+            results = _processes(jobs, min(workers, len(jobs)))
         else:
             results = _serial(jobs)
         total_rows = cfg.sampling.n_indices

@@ -68,6 +68,7 @@ from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
 from compare.inputs import metres_hint, nonfinite_keys, overflow_error, plane_hint, quiet_numerics
 from compare.models import add_backend_option
 from urdf.errors import PkmXvalError, PoseError
+from urdf.files import refuse_existing, write_new
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
 MASS_PARAMS = ("m_l", "m_u", "m", "m_c")
@@ -576,8 +577,10 @@ def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> str
     title = _legend(result)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
-    fig.savefig(path, dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
     plt.close(fig)
+    write_new(path, buf.getvalue(), "--plot")
     return title
 
 
@@ -655,7 +658,7 @@ def _run_generic(args: argparse.Namespace, mech) -> int:
     else:
         text = gs.format_table(result)
     if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+        write_new(args.out, text)
     else:
         sys.stdout.write(text)
     if not args.quiet:
@@ -684,12 +687,23 @@ def _check_pose(params: MechanismParams, args: argparse.Namespace) -> None:
         raise overflow_error(at, args.vel, args.acc, bad, names=("--vel", "--acc"))
 
 
+def _check_targets(args: argparse.Namespace) -> None:
+    """--out and --plot: an existing directory, no existing file (never overwritten)."""
+    for target, option in ((args.out, "--out"), (getattr(args, "plot", None), "--plot")):
+        if target is not None:
+            parent = Path(target).resolve().parent
+            if not parent.is_dir():
+                raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
+            refuse_existing([target], option)
+
+
 def run_sensitivity(args: argparse.Namespace) -> int:
     """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
     try:
         from compare.mechanisms import DEFAULT, get
 
         mech = get(getattr(args, "mechanism", None))
+        _check_targets(args)  # before the minutes of computing
         if mech.name != DEFAULT:
             return _run_generic(args, mech)
         if args.circle_samples < 1:
@@ -714,11 +728,6 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         if fmt is None:
             suffix = Path(args.out).suffix.lower().lstrip(".") if args.out else ""
             fmt = {"csv": "csv", "json": "json"}.get(suffix, "md")
-        for target in (args.out, args.plot):
-            if target is not None:
-                parent = Path(target).resolve().parent
-                if not parent.is_dir():
-                    raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
         from pinmodel.compiled import check_backend
 
         backend = check_backend(getattr(args, "backend", "compiled"))
@@ -735,7 +744,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
                                    step_tol=args.step_tol, check=args.check, progress=progress, backend=backend)
         text = format_table(result, fmt)
         if args.out:
-            Path(args.out).write_text(text, encoding="utf-8")
+            write_new(args.out, text)
         elif fmt == "md" and args.format is None and sys.stdout.isatty():
             print_table(result)  # a terminal gets a table that fits its width; a pipe gets Markdown
         else:

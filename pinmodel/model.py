@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from urdf.closure import ClosureSpec, load_closure_spec
 from urdf.errors import DescriptionError
-from urdf.validate import link_inertials, load_urdf_checked
+from urdf.validate import summarize_urdf
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -48,7 +48,7 @@ class ClosedLoopModel:
     """
 
     def __init__(self, urdf_text: str, spec: ClosureSpec):
-        robot = load_urdf_checked(urdf_text)
+        info = summarize_urdf(urdf_text)
         try:
             model = pin.buildModelFromXML(urdf_text)
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError variants
@@ -60,9 +60,9 @@ class ClosedLoopModel:
         self.model = model
         self.spec = spec
         self.urdf_text = urdf_text  # the compiled core (pinmodel.compiled) parses the same text
-        self.inertials = link_inertials(robot)
+        self.inertials = dict(info.inertials)
         self.joint_names = list(model.names)
-        self.link_names = [link.name for link in robot.robot.links]
+        self.link_names = list(info.link_names)
         model.gravity.linear = np.asarray(spec.gravity, dtype=float)
         for jname, value in spec.armature.items():
             model.armature[self.v_index(jname, "armature")] = value

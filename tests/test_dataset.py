@@ -752,3 +752,17 @@ def test_reference_cache_per_parameters_and_thread(params):
     th.start()
     th.join()
     assert box[0] is not first and box[0] is not other and box[0].params.m == params.m
+
+
+def test_the_final_file_is_synced_while_it_streams(tmp_path, monkeypatch):
+    """With a sync threshold of one byte every streamed part is flushed to disk as it is
+    written (the final fsync then waits for the last part only); the file is unchanged."""
+    calls = []
+    real = getattr(os, "fdatasync", os.fsync)
+    monkeypatch.setattr(ds, "SYNC_BYTES", 1)
+    monkeypatch.setattr(os, "fdatasync" if hasattr(os, "fdatasync") else "fsync",
+                        lambda fd: (calls.append(fd), real(fd))[1])
+    out = tmp_path / "s.parquet"
+    meta = ds.generate(_cfg("--trajectory", "circle", "--samples", "40", "--chunk-size", "10", "--out", str(out)))
+    assert len(calls) >= 4  # one per streamed part (plus the final fsync where fdatasync is fsync)
+    assert ds.verify_file(out)[0] and meta["stats"]["rows"] == pq.read_table(out).num_rows

@@ -210,3 +210,15 @@ def test_bad_arguments_exit_2(argv, fragment, capsys):
                                  if "--circle-samples" not in argv and "--grid-step" not in argv else argv)
     err = capsys.readouterr().err
     assert code == 2 and fragment in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("option", ["--out", "--plot"])
+def test_cli_never_overwrites_an_existing_file(tmp_path, option, capsys):
+    target = tmp_path / ("s.json" if option == "--out" else "s.png")
+    target.write_bytes(b"user data")
+    argv = ["--circle-samples", "6", "--grid-step", "0.5", "--grid-extent", "0.5", "--only", "m_l", "--quiet",
+            option, str(target)]
+    assert sens.sensitivity_main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "exists" in err and option in err
+    assert target.read_bytes() == b"user data"

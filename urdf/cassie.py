@@ -26,7 +26,6 @@ Choices (reasons in docs/cassie.md):
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -34,7 +33,8 @@ from importlib import metadata
 from pathlib import Path
 
 from urdf.closure import FORMAT, VERSION, ClosureSpec, parse_closure_spec
-from urdf.errors import DescriptionError
+from urdf.errors import DescriptionError, PkmXvalError
+from urdf.files import write_new_files
 from urdf.sdf import SdfDescription, SdfModel, load_sdf, sdf_to_urdf
 
 DISTRIBUTION = "example-robot-data"
@@ -171,17 +171,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _write_new(path: Path, text: str) -> None:
-    # exclusive create: never overwrite a file this run did not create
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "x", encoding="utf-8") as fh:
-        fh.write(text)
-    try:
-        os.link(tmp, path)  # fails if path exists
-    finally:
-        tmp.unlink()
-
-
 def report_lines() -> list[str]:
     """One block per shipped Cassie SDF: counts, loop joints, what is not represented."""
     out = []
@@ -218,15 +207,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         stem = Path(args.sdf).stem
-        targets = (out / f"{stem}.urdf", out / f"{stem}.closures.json")
-        for t in targets:
-            if t.exists():
-                raise DescriptionError(f"{str(t)!r} exists; choose another --out (files are never overwritten)")
-        for t, text in zip(targets, (desc.urdf, spec.dumps()), strict=True):
-            _write_new(t, text)
+        for t in write_new_files([(out / f"{stem}.urdf", desc.urdf), (out / f"{stem}.closures.json", spec.dumps())]):
             print(t)
         return 0
-    except (DescriptionError, OSError) as exc:
+    except (PkmXvalError, OSError) as exc:
         print(f"python -m urdf.cassie: error: {exc}", file=sys.stderr)
         return 2
 

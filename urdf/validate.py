@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
 from dataclasses import dataclass
 
@@ -62,3 +63,46 @@ def link_inertials(robot) -> dict[str, LinkInertial]:
             mass=float(ine.mass), com=T[:3, 3].copy(), inertia=rot @ np.asarray(ine.inertia) @ rot.T
         )
     return out
+
+
+@dataclass(frozen=True)
+class UrdfSummary:
+    """What the models take from a validated URDF: the link names (file order) and the
+    inertials of the links with mass (see :func:`link_inertials`)."""
+
+    link_names: tuple[str, ...]
+    inertials: dict[str, LinkInertial]
+
+
+_SUMMARIES: dict[str, UrdfSummary] = {}  # sha256 of the URDF text -> its summary
+_MAX_SUMMARIES = 64  # parameter studies build many models: keep the most recent
+
+
+def _key(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def summarize_urdf(text: str) -> UrdfSummary:
+    """Validate URDF text (:func:`load_urdf_checked`) and summarise it; a text already
+    validated in this process, or handed over by :func:`remember_summaries`, is not
+    parsed again (importing yourdfpy alone takes about a second)."""
+    key = _key(text)
+    s = _SUMMARIES.get(key)
+    if s is None:
+        robot = load_urdf_checked(text)
+        s = UrdfSummary(tuple(link.name for link in robot.robot.links), link_inertials(robot))
+        remember_summaries({key: s})
+    return s
+
+
+def known_summaries() -> dict[str, UrdfSummary]:
+    """The summaries of the URDF texts validated in this process (sha256 of the text -> summary)."""
+    return dict(_SUMMARIES)
+
+
+def remember_summaries(summaries: dict[str, UrdfSummary]) -> None:
+    """Adopt summaries that another process of the same run validated (the dataset workers
+    get the driver's): keyed by the text's sha256, a different text is validated anew."""
+    _SUMMARIES.update(summaries)
+    while len(_SUMMARIES) > _MAX_SUMMARIES:
+        del _SUMMARIES[next(iter(_SUMMARIES))]

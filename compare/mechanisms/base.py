@@ -136,14 +136,14 @@ class Mechanism(abc.ABC):
 
     # ------------------------------------------------------------ description
     def write_description(self, params, out_dir: str | Path) -> list[Path]:
-        """Write ``<name>.urdf`` and ``<name>.closures.json`` into ``out_dir``; returns the paths."""
+        """Write ``<name>.urdf`` and ``<name>.closures.json`` into ``out_dir``; returns the
+        paths. Existing files are not overwritten (:class:`urdf.files.OutputExistsError`)."""
+        from urdf.files import write_new_files
+
         text, spec = self.description(params)
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [out / f"{self.name}.urdf", out / f"{self.name}.closures.json"]
-        paths[0].write_text(text, encoding="utf-8")
-        paths[1].write_text(spec.dumps(), encoding="utf-8")
-        return paths
+        return write_new_files([(out / f"{self.name}.urdf", text), (out / f"{self.name}.closures.json", spec.dumps())])
 
     def dynamics(self, params):
         """The generic reference: :class:`pinmodel.Dynamics` of the generated description."""

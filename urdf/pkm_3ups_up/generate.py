@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from urdf.closure import ClosureSpec, parse_closure_spec
+from urdf.files import write_new_files
 from urdf.pkm_3ups_up.params import MechanismParams
 
 URDF_NAME = "pkm_3ups_up.urdf"
@@ -166,16 +167,12 @@ def make_closure_spec(p: MechanismParams) -> ClosureSpec:
 
 
 def write_description(p: MechanismParams, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write the URDF and the closure file into ``out_dir``; return both paths.
-
-    Each file is written to a temporary name and renamed, so an interrupted run
-    never leaves a half-written description.
+    """Write the URDF and the closure file into ``out_dir`` (created if needed); return
+    both paths. Existing files are not overwritten (:class:`urdf.files.OutputExistsError`,
+    nothing written); see :mod:`urdf.files`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = (out_dir / URDF_NAME, out_dir / CLOSURE_NAME)
-    for path, text in zip(paths, (make_urdf(p), make_closure_spec(p).dumps()), strict=True):
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
-    return paths
+    a, b = write_new_files([(out_dir / URDF_NAME, make_urdf(p)),
+                            (out_dir / CLOSURE_NAME, make_closure_spec(p).dumps())])
+    return a, b

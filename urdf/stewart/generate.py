@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from urdf.closure import ClosureSpec, parse_closure_spec
+from urdf.files import write_new_files
 from urdf.pkm_3ups_up.generate import _inertial, _joint, _link
 from urdf.stewart.params import LEG_NAMES, StewartParams
 
@@ -137,16 +138,12 @@ def make_stewart_closure_spec(p: StewartParams) -> ClosureSpec:
 
 
 def write_stewart_description(p: StewartParams, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write the URDF and the closure file into ``out_dir``; return both paths.
-
-    Each file is written to a temporary name and renamed, so an interrupted run never
-    leaves a half-written description.
+    """Write the URDF and the closure file into ``out_dir`` (created if needed); return
+    both paths. Existing files are not overwritten (:class:`urdf.files.OutputExistsError`,
+    nothing written); see :mod:`urdf.files`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = (out_dir / STEWART_URDF_NAME, out_dir / STEWART_CLOSURE_NAME)
-    for path, text in zip(paths, (make_stewart_urdf(p), make_stewart_closure_spec(p).dumps()), strict=True):
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
-    return paths
+    a, b = write_new_files([(out_dir / STEWART_URDF_NAME, make_stewart_urdf(p)),
+                            (out_dir / STEWART_CLOSURE_NAME, make_stewart_closure_spec(p).dumps())])
+    return a, b

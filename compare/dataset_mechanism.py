@@ -105,20 +105,25 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     # the dataset terms need no per-leg split: skip it where the mechanism's reference offers that
     extra = {"decompose": False} if "decompose" in inspect.signature(mech.reference_batch).parameters else {}
     extra["backend"] = job.get("backend", "compiled")
-    try:  # the whole chunk in one batch; where a state is rejected, one state at a time
-        whole = mech.reference_batch(params, x, xd, xdd, ref=ref, **extra)
-    except PoseError:
-        whole = None
-    for k in range(len(x)):  # a state the reference rejects is skipped, not fatal
-        if whole is not None:
-            vals = [np.asarray(whole[by[n].key][k], float) for n in mech.dataset_terms]
-        else:
-            try:
-                b = mech.reference_batch(params, x[k:k + 1], xd[k:k + 1], xdd[k:k + 1], ref=ref, **extra)
-            except PoseError as exc:
+    # the whole chunk in one batch; a batch with a rejected state is halved until the
+    # rejected states stand alone (they are skipped, not fatal): O(bad log n) batches
+    pieces: list[tuple[int, Any]] = []
+
+    def evaluate(lo: int, hi: int) -> None:
+        try:
+            pieces.append((lo, mech.reference_batch(params, x[lo:hi], xd[lo:hi], xdd[lo:hi], ref=ref, **extra)))
+        except PoseError as exc:
+            if hi - lo == 1:
                 skipped[type(exc).__name__] = skipped.get(type(exc).__name__, 0) + 1
-                continue
-            vals = [np.asarray(b[by[n].key][0], float) for n in mech.dataset_terms]
+                return
+            evaluate(lo, (lo + hi) // 2)
+            evaluate((lo + hi) // 2, hi)
+
+    if len(x):
+        evaluate(0, len(x))
+    rows_of = [(lo + i, b, i) for lo, b in pieces for i in range(b.n)]  # (state, its batch, row in it)
+    for k, batch, i in rows_of:
+        vals = [np.asarray(batch[by[n].key][i], float) for n in mech.dataset_terms]
         if not all(np.all(np.isfinite(v)) for v in vals):
             skipped["NonFiniteReference"] = skipped.get("NonFiniteReference", 0) + 1
             continue

@@ -46,6 +46,8 @@ DEFAULT_BACKEND = "compiled"
 # status codes of pinmodel._core (src/pkm_core.cpp, enum Status)
 NOT_EVALUATED, OK, ASSEMBLY, CONE_LIMIT, JOINT_LIMIT, URDF_LIMIT = -1, 0, 1, 2, 3, 4
 SINGULAR_K, SINGULAR_J, SINGULAR_A, FRICTION_DIVERGED = 5, 6, 7, 8
+#: the statuses of pinmodel.kinematics.solve_state's errors (the others come from the dynamics)
+KINEMATIC_ERRORS = (ASSEMBLY, CONE_LIMIT, JOINT_LIMIT, URDF_LIMIT, SINGULAR_K, SINGULAR_J)
 _WARM = {"path": 0, "previous": 1, "cold": 2, "auto": 3}
 
 

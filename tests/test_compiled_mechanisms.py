@@ -86,6 +86,40 @@ def test_plugin_mechanism_builders_on_the_compiled_core(fivebar_installed):
         assert rel(a[k], b[k]) <= RTOL, k
 
 
+def test_plugin_workspace_test_on_the_compiled_core(fivebar_installed):
+    """The generic workspace test (random states of plugins) gives the Python loop's verdicts
+    pose by pose, inside and outside the workspace and on its edge."""
+    mech = fivebar_installed
+    p = mech.default_params()
+    lo, hi, _, _ = mech.random_box(p)
+    rng = np.random.default_rng(5)
+    x = rng.uniform(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo), (300, mech.nt))
+    ref = mech.reference(p)
+    a = mech.in_workspace(p, x, ref, backend="compiled")
+    b = mech.in_workspace(p, x, ref, backend="python")
+    assert 30 < b.sum() < 270  # both kinds of pose are exercised
+    np.testing.assert_array_equal(a, b)
+
+
+def test_generic_workspace_test_sees_every_limit():
+    """The generic test (base class) on the paper's mechanism, whose limits the five-bar
+    lacks: the compiled batch and the Python loop agree where poses fail by a stroke or a
+    joint-angle limit (the paper overrides the test with Eq. 34; this is the generic one)."""
+    from compare.mechanisms import Mechanism, get
+    from pinmodel import compiled
+
+    mech = get("3ups_up")
+    p = mech.default_params()
+    dyn = mech.reference(p).dyn
+    x = np.random.default_rng(5).uniform([-0.8, -0.8, 0.6], [0.8, 0.8, 2.2], (400, 3))
+    status = compiled.compiled_of(dyn, dyn.m, dyn).evaluate(x, reduced=False, warm="cold", on_error="skip").status
+    assert {compiled.CONE_LIMIT, compiled.JOINT_LIMIT} <= set(status.tolist())
+    a = Mechanism.in_workspace(mech, p, x, dyn, backend="compiled")
+    b = Mechanism.in_workspace(mech, p, x, dyn, backend="python")
+    assert 50 < b.sum() < 350
+    np.testing.assert_array_equal(a, b)
+
+
 # ----------------------------------------------------------------------------- visiting order
 def test_visiting_order_is_a_permutation_that_keeps_paths():
     rng = np.random.default_rng(0)

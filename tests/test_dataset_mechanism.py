@@ -83,3 +83,40 @@ def test_a_plugin_mechanism_dataset(fivebar_installed, tmp_path):
                 "--models", "exact,sign_error")
     ref, ex, bad = (t.column(f"{m}_tau_1").to_numpy() for m in ("ref", "exact", "sign_error"))
     assert np.abs(ref - ex).max() <= 1e-9 * np.abs(ref).max() < np.abs(ref - bad).max()
+
+
+def test_rejected_states_are_skipped_by_halving_the_batch(monkeypatch):
+    """A chunk whose batch is rejected is halved until each rejected state stands alone:
+    exactly those states are skipped (counted by error class), every other row carries the
+    values of the whole batch, and far fewer batches run than one per state."""
+    import json
+
+    from compare.dataset_mechanism import compute_chunk
+    from urdf.errors import PoseError
+
+    mech = get("stewart")
+    p = mech.default_params()
+    st = mech.trajectory(40, p)
+    bad = {5, 6, 23}
+    cls = type(mech)
+    real = cls.reference_batch
+    calls = []
+
+    def picky(self, params, x, *args, **kw):
+        calls.append(len(x))
+        hit = [k for k in bad if np.any(np.all(np.asarray(x) == st.x[k], axis=1))]
+        if hit:
+            raise PoseError(f"state {hit[0]} rejected")
+        return real(self, params, x, *args, **kw)
+
+    whole = real(mech, p, st.x, st.xdot, st.xddot, decompose=False)
+    monkeypatch.setattr(cls, "reference_batch", picky)
+    job = {"mechanism": "stewart", "params_json": json.dumps(mech.params_dict(p)), "friction": False,
+           "sampling": {"mode": "trajectory", "samples": 40}, "models": [], "chunk": 0, "start": 0, "stop": 40,
+           "backend": "compiled"}
+    res = compute_chunk(job)
+    keep = [k for k in range(40) if k not in bad]
+    assert res["skipped"] == {"PoseError": 3} and res["rows"] == 37
+    np.testing.assert_array_equal(res["columns"]["sample"], keep)
+    np.testing.assert_allclose(res["columns"]["ref_tau_1"], whole["F"][keep, 0], rtol=1e-12, atol=0)
+    assert len(calls) < 25  # one batch per state would be 41

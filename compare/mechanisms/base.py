@@ -193,14 +193,24 @@ class Mechanism(abc.ABC):
         per component; override to change."""
         raise PkmXvalError(f"mechanism {self.name!r} declares no random-state box")
 
-    def in_workspace(self, params, x: np.ndarray, ref=None) -> np.ndarray:
-        """(N,) True where pose x (N, nt) assembles within every limit of the reference.
-        Override with a closed-form test where one exists (it must apply the same rule)."""
-        from pinmodel import solve_state
+    def in_workspace(self, params, x: np.ndarray, ref=None, backend: str = "compiled") -> np.ndarray:
+        """(N,) True where pose x (N, nt) assembles within every limit of the reference
+        (:func:`pinmodel.solve_state` from the home configuration succeeds). Override with
+        a closed-form test where one exists (it must apply the same rule).
+
+        ``backend="compiled"`` (default, when the compiled core can be used) solves all
+        poses in one batch of the compiled core, each from home as the Python loop does;
+        a pose is in the workspace unless the core reports one of solve_state's errors
+        (assembly, a limit, a singular [J_c; J_t] or J)."""
+        from pinmodel import compiled, solve_state
 
         dyn = ref if ref is not None else self.reference(params)
+        x = np.asarray(x, float).reshape(-1, self.nt)
+        if backend == "compiled" and compiled.available() and len(x):
+            b = compiled.compiled_of(dyn, dyn.m, dyn).evaluate(x, reduced=False, warm="cold", on_error="skip")
+            return ~np.isin(b.status, compiled.KINEMATIC_ERRORS)
         ok = np.zeros(len(x), bool)
-        for k, xk in enumerate(np.asarray(x, float)):
+        for k, xk in enumerate(x):
             try:
                 solve_state(dyn.m, xk)
             except PoseError:

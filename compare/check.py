@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import inspect
 import math
 import sys
 import time
@@ -410,7 +411,8 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
                diagnostics=sorted(set(diagnostics)), claims=[])
     figures: list[Path] = []
     if out_dir is not None:
-        figures = mech.figures(params, states, {"reference": R, **batches}, out_dir)
+        extra = {"backend": backend} if "backend" in inspect.signature(mech.figures).parameters else {}
+        figures = mech.figures(params, states, {"reference": R, **batches}, out_dir, **extra)
         doc["figure_captions"] = mech.figure_captions(figures)
     doc["parameters"] = mech.params_dict(params)
     doc["versions"] = versions()

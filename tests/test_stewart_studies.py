@@ -85,3 +85,20 @@ def test_command_line(tmp_path, capsys):
     assert main(["--samples", "x"]) == 2
     err = capsys.readouterr().err
     assert "--samples" in err and err.count("\n") == 2  # one line each for --random and --samples
+
+
+@pytest.mark.parametrize("backend, unused", [("compiled", "evaluate"), ("python", "evaluate_compiled")])
+def test_check_figures_use_the_runs_backend(tmp_path, monkeypatch, backend, unused):
+    """check --mechanism stewart --backend B: the home-height slice of the figures is
+    evaluated by backend B too (the other path would raise here)."""
+    from compare.check import run_mechanism
+    from compare.mechanisms import get
+
+    def refuse(*a, **k):
+        raise AssertionError(f"StewartReference.{unused} called with --backend {backend}")
+
+    monkeypatch.setattr(StewartReference, unused, refuse)
+    mech = get("stewart")
+    doc = run_mechanism(mech, mech.default_params(), samples=8, random_n=0, out_dir=tmp_path, backend=backend)
+    assert doc["reference_backend"] == backend
+    assert {p.stem for p in tmp_path.glob("*.png")} >= {"stewart_F_slice", "stewart_MCI_slice"}

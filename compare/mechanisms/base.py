@@ -271,9 +271,11 @@ class Mechanism(abc.ABC):
                 progress(1)
         return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
 
-    def figures(self, params, states: States, batches: dict, out_dir) -> list[Path]:
+    def figures(self, params, states: States, batches: dict, out_dir, backend: str = "compiled") -> list[Path]:
         """The figures of ``check`` (PNG paths): by default each of :attr:`figure_terms` along
-        the trajectory, every model overlaid (``batches``: model name -> :class:`Batch`)."""
+        the trajectory, every model overlaid (``batches``: model name -> :class:`Batch`).
+        ``backend``: the reference backend of the run, for figures that evaluate states of
+        their own (``check`` passes it to overrides that declare it)."""
         from compare.plots import trajectory_figures
 
         return trajectory_figures(self, states, batches, out_dir)

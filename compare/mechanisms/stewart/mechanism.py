@@ -133,18 +133,22 @@ class Stewart(Mechanism):
         x, xd, xdd = random_states(params, n, seed)
         return States(x, xd, xdd, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
 
-    def figures(self, params, states: States, batches: dict, out_dir) -> list[Path]:
-        """Driving forces and MCI along the trajectory, and over the home-height slice at rest."""
+    def figures(self, params, states: States, batches: dict, out_dir, backend: str = "compiled") -> list[Path]:
+        """Driving forces and MCI along the trajectory, and over the home-height slice at rest
+        (evaluated by the run's reference ``backend``)."""
         from compare.mechanisms.stewart.figures import make_stewart_figures
         from compare.mechanisms.stewart.studies import VARIANTS, StewartStudy, slice_states
+        from pinmodel.compiled import check_backend
 
         on = np.isfinite(states.t)
         sl = slice_states(params, step=0.02)
         zero = np.zeros_like(sl.x)
+        ref = self.reference(params)
+        at_rest = ref.evaluate_compiled if check_backend(backend) == "compiled" else ref.evaluate
         study = StewartStudy(
             t=states.t[on], x=states.x, xdot=states.xdot, xddot=states.xddot, ref=batches["reference"].values,
             variants={k: batches[k].values for k in VARIANTS}, slice=sl,
-            slice_ref=self.reference(params).evaluate(sl.x, zero, zero, decompose=False),
+            slice_ref=at_rest(sl.x, zero, zero, decompose=False),
             slice_variants={k: fn(params, sl.x, zero, zero).as_dict() for k, fn in VARIANTS.items()}, seed=0)
         return make_stewart_figures(study, out_dir)
 

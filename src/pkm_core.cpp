@@ -132,6 +132,83 @@ namespace pkm
   // unblocked, no allocation after the first use (Eigen's dynamic-size PartialPivLU and
   // its inverse cost a third of a state). Same pivot rule as LAPACK's getrf (largest
   // |a_ik|); an exactly zero pivot is numpy's LinAlgError ("singular matrix").
+  // The loops are written once with the size as a template parameter (0: at run time)
+  // and instantiated for the usual sizes, where the compiler unrolls them: the same
+  // operations in the same order, hence the same bits.
+  template<int N>
+  bool lu_factor(double * a, int * piv, int nrt)
+  {
+    const int n = N > 0 ? N : nrt;
+    bool ok = true;
+    for (int k = 0; k < n; ++k)
+    {
+      int p = k;
+      double best = std::abs(a[k + k * n]);
+      for (int i = k + 1; i < n; ++i)
+      {
+        const double v = std::abs(a[i + k * n]);
+        if (v > best)
+        {
+          best = v;
+          p = i;
+        }
+      }
+      piv[k] = p;
+      if (p != k)
+        for (int j = 0; j < n; ++j)
+          std::swap(a[k + j * n], a[p + j * n]);
+      const double d = a[k + k * n];
+      if (d == 0.0)
+      {
+        ok = false;
+        continue;
+      }
+      double * ck = a + k * n;
+      for (int i = k + 1; i < n; ++i)
+        ck[i] /= d;
+      for (int j = k + 1; j < n; ++j)
+      {
+        double * cj = a + j * n;
+        const double u = cj[k];
+        if (u != 0.0)
+          for (int i = k + 1; i < n; ++i)
+            cj[i] -= ck[i] * u;
+      }
+    }
+    return ok;
+  }
+
+  // b <- U^-1 L^-1 b for b already permuted (P b); entries before `first` are zero.
+  template<int N>
+  void lu_solve_permuted(const double * a, double * b, int first, int nrt)
+  {
+    const int n = N > 0 ? N : nrt;
+    for (int j = first; j < n; ++j) // L y = P b, unit diagonal
+    {
+      const double y = b[j];
+      if (y != 0.0)
+      {
+        const double * cj = a + j * n;
+        for (int i = j + 1; i < n; ++i)
+          b[i] -= cj[i] * y;
+      }
+    }
+    for (int j = n - 1; j >= 0; --j) // U x = y
+    {
+      const double * cj = a + j * n;
+      b[j] /= cj[j];
+      const double x = b[j];
+      if (x != 0.0)
+        for (int i = 0; i < j; ++i)
+          b[i] -= cj[i] * x;
+    }
+  }
+
+  // the sizes of the shipped mechanisms (nt = 3, 6; nv = nc + nt = 12) at compile time
+#define PKM_BY_SIZE(n, F, ...)                                                                        \
+  ((n) == 3 ? F<3>(__VA_ARGS__) : (n) == 6 ? F<6>(__VA_ARGS__) : (n) == 12 ? F<12>(__VA_ARGS__)      \
+                                                                 : F<0>(__VA_ARGS__))
+
   struct SmallLU
   {
     Mat LU; // column-major: LU(i, j) = a[i + j n]
@@ -143,74 +220,18 @@ namespace pkm
       const int n = (int)A.rows();
       LU = A;
       piv.resize((size_t)n);
-      singular = false;
-      double * a = LU.data();
-      for (int k = 0; k < n; ++k)
-      {
-        int p = k;
-        double best = std::abs(a[k + k * n]);
-        for (int i = k + 1; i < n; ++i)
-        {
-          const double v = std::abs(a[i + k * n]);
-          if (v > best)
-          {
-            best = v;
-            p = i;
-          }
-        }
-        piv[(size_t)k] = p;
-        if (p != k)
-          for (int j = 0; j < n; ++j)
-            std::swap(a[k + j * n], a[p + j * n]);
-        const double d = a[k + k * n];
-        if (d == 0.0)
-        {
-          singular = true;
-          continue;
-        }
-        double * ck = a + k * n;
-        for (int i = k + 1; i < n; ++i)
-          ck[i] /= d;
-        for (int j = k + 1; j < n; ++j)
-        {
-          double * cj = a + j * n;
-          const double u = cj[k];
-          if (u != 0.0)
-            for (int i = k + 1; i < n; ++i)
-              cj[i] -= ck[i] * u;
-        }
-      }
+      singular = !PKM_BY_SIZE(n, lu_factor, LU.data(), piv.data(), n);
       return !singular;
     }
 
-    // b <- A^-1 b for a contiguous b (after a successful factor); entries of P b before
-    // `first` are known to be zero (unit right-hand sides of the inverse)
-    void solve(double * b, int first = 0) const
+    // b <- A^-1 b for a contiguous b (after a successful factor)
+    void solve(double * b) const
     {
       const int n = (int)LU.rows();
-      const double * a = LU.data();
       for (int k = 0; k < n; ++k)
         if (piv[(size_t)k] != k)
           std::swap(b[k], b[piv[(size_t)k]]);
-      for (int j = first; j < n; ++j) // L y = P b, unit diagonal
-      {
-        const double y = b[j];
-        if (y != 0.0)
-        {
-          const double * cj = a + j * n;
-          for (int i = j + 1; i < n; ++i)
-            b[i] -= cj[i] * y;
-        }
-      }
-      for (int j = n - 1; j >= 0; --j) // U x = y
-      {
-        const double * cj = a + j * n;
-        b[j] /= cj[j];
-        const double x = b[j];
-        if (x != 0.0)
-          for (int i = 0; i < j; ++i)
-            b[i] -= cj[i] * x;
-      }
+      PKM_BY_SIZE(n, lu_solve_permuted, LU.data(), b, 0, n);
     }
 
     template<class V>
@@ -235,37 +256,12 @@ namespace pkm
       {
         double * b = Ainv.data() + pos[(size_t)i] * n;
         b[i] = 1.0;
-        solve_permuted(b, i);
+        PKM_BY_SIZE(n, lu_solve_permuted, LU.data(), b, i, n);
       }
     }
 
   private:
     std::vector<int> pos_;
-    // solve() without the row swaps (b is already P b), starting at `first`
-    void solve_permuted(double * b, int first) const
-    {
-      const int n = (int)LU.rows();
-      const double * a = LU.data();
-      for (int j = first; j < n; ++j)
-      {
-        const double y = b[j];
-        if (y != 0.0)
-        {
-          const double * cj = a + j * n;
-          for (int i = j + 1; i < n; ++i)
-            b[i] -= cj[i] * y;
-        }
-      }
-      for (int j = n - 1; j >= 0; --j)
-      {
-        const double * cj = a + j * n;
-        b[j] /= cj[j];
-        const double x = b[j];
-        if (x != 0.0)
-          for (int i = 0; i < j; ++i)
-            b[i] -= cj[i] * x;
-      }
-    }
   };
 
   // cond1(A, inv(A)) of kinematics.cond1, inf when A is exactly singular (numpy's
@@ -283,9 +279,11 @@ namespace pkm
   // storage, in the order the compiler vectorises. Eigen's dynamic-size products cost
   // 5-10 instructions per multiply-add at these sizes (a tenth of a state in all).
   // C = alpha A B (+ C if acc); A: m x k (lda), B: k x n (ldb), C: m x n (ldc).
-  inline void gemm(const double * A, const double * B, double * C, int m, int k, int n, int lda, int ldb,
-                   int ldc, bool acc = false, double alpha = 1.0)
+  template<int M>
+  void gemm_m(const double * A, const double * B, double * C, int mrt, int k, int n, int lda, int ldb, int ldc,
+              bool acc, double alpha)
   {
+    const int m = M > 0 ? M : mrt;
     for (int j = 0; j < n; ++j)
     {
       double * c = C + (size_t)j * ldc;
@@ -302,10 +300,18 @@ namespace pkm
     }
   }
 
-  // C = A^T B (+ C if acc); A: k x m (lda), B: k x n (ldb), C: m x n (ldc).
-  inline void gemm_tn(const double * A, const double * B, double * C, int m, int k, int n, int lda, int ldb,
-                      int ldc, bool acc = false)
+  inline void gemm(const double * A, const double * B, double * C, int m, int k, int n, int lda, int ldb,
+                   int ldc, bool acc = false, double alpha = 1.0)
   {
+    PKM_BY_SIZE(m, gemm_m, A, B, C, m, k, n, lda, ldb, ldc, acc, alpha);
+  }
+
+  // C = A^T B (+ C if acc); A: k x m (lda), B: k x n (ldb), C: m x n (ldc).
+  template<int K>
+  void gemm_tn_k(const double * A, const double * B, double * C, int m, int krt, int n, int lda, int ldb,
+                 int ldc, bool acc)
+  {
+    const int k = K > 0 ? K : krt;
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < m; ++i)
       {
@@ -316,6 +322,12 @@ namespace pkm
           s += a[p] * b[p];
         C[i + (size_t)j * ldc] = acc ? C[i + (size_t)j * ldc] + s : s;
       }
+  }
+
+  inline void gemm_tn(const double * A, const double * B, double * C, int m, int k, int n, int lda, int ldb,
+                      int ldc, bool acc = false)
+  {
+    PKM_BY_SIZE(k, gemm_tn_k, A, B, C, m, k, n, lda, ldb, ldc, acc);
   }
 
   // Eigen-typed forms (column-major dynamic matrices and vectors; outputs sized here).

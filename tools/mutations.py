@@ -206,4 +206,15 @@ MUTATIONS: tuple[M, ...] = (
     M("compare/dataset.py", '"ARROW:schema": base64.b64encode(full.serialize().to_pybytes()).decode()})',
       '"pkm_xval:arrow": base64.b64encode(full.serialize().to_pybytes()).decode()})',
       "[dropped] the final file's stored Arrow schema keeps the metadata of its first row"),
+    # ---------------------------------------------------------- session: files, workers, generic batches
+    M("urdf/files.py", "        if p.exists() or p.is_symlink():", "        if p.is_symlink():",
+      "[dropped] an existing output file is not refused before writing"),
+    M("urdf/validate.py", "    key = _key(text)\n    s = _SUMMARIES.get(key)", "    key = _key(text[:50])\n    s = _SUMMARIES.get(key)",
+      "[index] URDF summaries keyed by the text's start (another mechanism's summary reused)"),
+    M("pinmodel/compiled.py", "KINEMATIC_ERRORS = (ASSEMBLY, CONE_LIMIT, JOINT_LIMIT, URDF_LIMIT, SINGULAR_K, SINGULAR_J)",
+      "KINEMATIC_ERRORS = (ASSEMBLY, CONE_LIMIT, URDF_LIMIT, SINGULAR_K, SINGULAR_J)",
+      "[dropped] the compiled workspace test ignores joint limits"),
+    M("compare/dataset_mechanism.py", "            evaluate(lo, (lo + hi) // 2)\n            evaluate((lo + hi) // 2, hi)",
+      "            evaluate(lo, (lo + hi) // 2)",
+      "[dropped] a rejected batch keeps only its first half"),
 )

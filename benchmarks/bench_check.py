@@ -47,12 +47,12 @@ def main(argv=None) -> int:
     import compare.cli
     import compare.mechanisms.pkm_3ups_up.claims
     import compare.mechanisms.pkm_3ups_up.figures
+    import compare.mechanisms.pkm_3ups_up.models
     import compare.mechanisms.pkm_3ups_up.studies
-    import compare.models
     import compare.report
 
     acc: dict = {}
-    for mod in (compare.models, compare.check, compare.mechanisms.pkm_3ups_up.studies):
+    for mod in (compare.mechanisms.pkm_3ups_up.models, compare.check, compare.mechanisms.pkm_3ups_up.studies):
         _wrap(mod, "reference_batch", "reference (every call)", acc)
     _wrap(compare.mechanisms.pkm_3ups_up.claims, "evaluate_claims", "claims", acc)
     _wrap(compare.mechanisms.pkm_3ups_up.figures, "make_figures", "figures", acc)

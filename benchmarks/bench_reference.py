@@ -2,7 +2,7 @@
 
 Cases: the 1000-sample circle of Eq. (31) (warm-started along the path) and N random
 workspace states (default 1e5; cold starts). For each backend, all outputs of
-``compare.models.reference_batch`` (closed-loop state, Jacobians and their rates,
+``compare.mechanisms.pkm_3ups_up.models.reference_batch`` (closed-loop state, Jacobians and their rates,
 driving forces, joint reactions, M_red, M_CI, MCI) without and with the per-leg term
 split (``decompose``), and the bare compiled core (``CompiledModel.evaluate``, arrays
 only, no Python mapping). The Python backend runs the random case on the first
@@ -26,8 +26,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+from compare.mechanisms.pkm_3ups_up.models import reference_batch  # noqa: E402
 from compare.mechanisms.pkm_3ups_up.studies import circle_states  # noqa: E402
-from compare.models import reference_batch  # noqa: E402
 from pinmodel import ReferenceModel  # noqa: E402
 
 

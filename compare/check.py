@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.mechanisms.pkm_3ups_up.models import evaluate_batch, reference_batch
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
-from compare.models import add_backend_option, evaluate_batch, reference_batch
+from compare.models import add_backend_option
 from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
@@ -124,7 +125,7 @@ def _fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
     the reference, the exact variant, and the printed model with only the projection of
     Eq. 25 repaired (``explicit.pkm_3ups_up.exact.paper_form``; it has no friction terms, so that curve
     is frictionless). ``summary`` holds the errors for the JSON document."""
-    from compare.models import exact_batch
+    from compare.mechanisms.pkm_3ups_up.models import exact_batch
     from explicit.pkm_3ups_up.exact import CORRECTIONS, paper_form
 
     F_ref = np.asarray(ref_friction["F"])
@@ -150,7 +151,7 @@ def run(params, *, samples: int = 500, random_n: int = 100, seed: int = 0, frict
         out_dir: Path | None = None, json_path: Path | None = None, progress: bool = False,
         studies: bool = True, grid_step: float = 0.05, backend: str = "compiled") -> dict:
     """Run the whole check and return the JSON document (see the README's schema);
-    ``backend``: the reference's (:func:`compare.models.reference_batch`)."""
+    ``backend``: the reference's (:func:`compare.mechanisms.pkm_3ups_up.models.reference_batch`)."""
     from compare.mechanisms.pkm_3ups_up.attribution import ablations, attribute_forces, attribute_mci
     from compare.mechanisms.pkm_3ups_up.structure import inertia_findings, published_structure
     from pinmodel import ReferenceModel

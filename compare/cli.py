@@ -133,7 +133,7 @@ def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool
     ``L`` [m], ``Ldot`` [m/s], ``Lddot`` [m/s^2], ``F_a`` 3x3 [N] (force of leg i on
     the platform, {B}), ``diagnostics`` (list of strings).
     """
-    from compare.models import inverse_outputs
+    from compare.mechanisms.pkm_3ups_up.models import inverse_outputs
 
     r, v, a = (np.asarray(x, float)[None] for x in (pose, velocity, acceleration))
     res = inverse_outputs(model, params, r, v, a, friction=friction, backend=backend)

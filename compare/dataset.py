@@ -4,7 +4,8 @@ Every row is one state (r_A, v_A, vdot_A) of the platform point A in the base fr
 {B} (SI units) with the exact reference outputs of :class:`pinmodel.ReferenceModel`
 (leg kinematics, driving forces, joint-space inertia M_CI, coupling index MCI and
 the joint reaction forces) and, on request, the same outputs of the explicit models
-(``explicit.pkm_3ups_up.exact``, ``explicit.pkm_3ups_up.published``, through :func:`compare.models.evaluate_batch`).
+(``explicit.pkm_3ups_up.exact``, ``explicit.pkm_3ups_up.published``, through
+:func:`compare.mechanisms.pkm_3ups_up.models.evaluate_batch`).
 Column list, units, metadata and the checksum definition: ``docs/datasets.md`` (and
 :data:`COLUMN_DOCS`).
 
@@ -59,8 +60,9 @@ from typing import Any
 import numpy as np
 
 from compare.inputs import metres_hint, plane_hint
+from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
-from compare.models import add_backend_option, evaluate_batch
+from compare.models import add_backend_option
 from urdf.errors import PkmXvalError, PoseError
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
@@ -338,7 +340,7 @@ def _model_failure(name: str, chunk: int, samples, exc: Exception) -> DatasetErr
 
 
 def _evaluate_model(name: str, params, r, v, a, friction: bool, chunk: int, samples) -> dict[str, np.ndarray]:
-    """One explicit model over the accepted states of a chunk (compare.models.evaluate_batch).
+    """One explicit model over the accepted states of a chunk (compare.mechanisms.pkm_3ups_up.models.evaluate_batch).
     A pkm-xval error of the batch (e.g. a pose the model rejects) is retried state by state
     and only the failing states stay null; any other exception is a DatasetError."""
     n = r.shape[0]

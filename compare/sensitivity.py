@@ -670,7 +670,7 @@ def _run_generic(args: argparse.Namespace, mech) -> int:
 def _check_pose(params: MechanismParams, args: argparse.Namespace) -> None:
     """The state of --pose/--vel/--acc through the reference once: a pose outside the workspace
     (with the metres hint) or an overflow is bad input before any differentiation."""
-    from compare.models import inverse_outputs
+    from compare.mechanisms.pkm_3ups_up.models import inverse_outputs
 
     def at(v, a):
         out = inverse_outputs("reference", params, [args.pose], [v], [a], friction=bool(args.friction))

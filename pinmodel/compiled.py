@@ -7,7 +7,7 @@ of N task states and in one C++ loop on the Pinocchio library of the pin wheel, 
 solve, the limit and conditioning checks, G, gamma, frame Jacobians and accelerations,
 actuator and closure forces (friction fixed point of Eqs. 28-30, external wrench,
 gravity on or off), joint reactions, M_red, h, g, M_CI (Eq. 32), lambda_i and MCI
-(Eq. 33), and the linear term split used by :func:`compare.models.reference_batch`.
+(Eq. 33), and the linear term split used by :func:`compare.mechanisms.pkm_3ups_up.models.reference_batch`.
 
 Generic like the Python reference: the description comes from a
 :class:`pinmodel.ClosedLoopModel`; the compiled core parses the same URDF text with

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from compare.mechanisms.pkm_3ups_up.attribution import ablations, attribute_mci
+from compare.mechanisms.pkm_3ups_up.models import reference_batch
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
-from compare.models import reference_batch
 from explicit.pkm_3ups_up.published import evaluate_published
 
 

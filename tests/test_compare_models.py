@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from compare.mechanisms.pkm_3ups_up.models import KEYS, as_states, exact_batch, reference_batch
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
-from compare.models import KEYS, as_states, exact_batch, reference_batch
 
 LEGS = ("L1", "L2", "L3")
 
@@ -34,12 +34,14 @@ def states(random_states):
 
 @pytest.fixture(scope="module")
 def batches(ref, params, states):
+    # the reference on both backends: the Python one is the oracle the compiled one is checked against
     return {("reference", False): reference_batch(ref, *states), ("reference", True): reference_batch(
-        ref, *states, friction=True), ("exact", False): exact_batch(params, *states),
-        ("exact", True): exact_batch(params, *states, friction=True)}
+        ref, *states, friction=True), ("reference_python", False): reference_batch(ref, *states, backend="python"),
+        ("reference_python", True): reference_batch(ref, *states, friction=True, backend="python"),
+        ("exact", False): exact_batch(params, *states), ("exact", True): exact_batch(params, *states, friction=True)}
 
 
-@pytest.fixture(scope="module", params=["reference", "exact"])
+@pytest.fixture(scope="module", params=["reference", "reference_python", "exact"])
 def model(request):
     return request.param
 

@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.terms import AXES, SPEC
-from compare.models import Batch, evaluate_batch
+from compare.models import Batch
 from compare.own_terms import (
     STATE_ID,
     OwnTermsError,

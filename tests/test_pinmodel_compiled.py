@@ -3,7 +3,7 @@
 Every output is compared as max |compiled - python| / max |python| over the states
 of a case, <= 1e-12, on every mechanism the project ships: the 3UPS/UP (circle of
 Eq. 31, random workspace states, friction on, an external wrench, gravity off, the
-linear term split of compare.models.reference_batch), the planar four-bar (point
+linear term split of compare.mechanisms.pkm_3ups_up.models.reference_batch), the planar four-bar (point
 closure with a row subset, a joint coordinate as task coordinate, revolute actuator)
 and the welded wheels (6D closure keeping one row). The same bad inputs raise the
 same exception classes with the same messages.
@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from compare.check import random_states as check_random_states
+from compare.mechanisms.pkm_3ups_up.models import KEYS, reference_batch, reference_batch_skipping
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
-from compare.models import KEYS, reference_batch, reference_batch_skipping
 from pinmodel import ClosedLoopModel, Dynamics, FrictionOptions, ReferenceModel, solve_state
 from pinmodel.compiled import BackendUnavailableError, CompiledModel, check_backend
 from pinmodel.kinematics import POSITION_TOL

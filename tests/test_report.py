@@ -142,8 +142,8 @@ def test_terms_carry_units_causes_and_peak_coordinates(run):
 
 def test_no_truncated_text_and_diagnostics_once(run, params):
     out, doc = run
+    from compare.mechanisms.pkm_3ups_up.models import published_batch
     from compare.mechanisms.pkm_3ups_up.studies import circle_states
-    from compare.models import published_batch
 
     _, r, v, a = circle_states(40)
     full = set(published_batch(params, r, v, a).diagnostics)

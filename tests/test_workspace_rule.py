@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
-from compare.models import evaluate_batch
+from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from explicit.pkm_3ups_up.geometry import pose, workspace_values
 from pinmodel import ReferenceModel
 from urdf.errors import PoseError, SingularPoseError

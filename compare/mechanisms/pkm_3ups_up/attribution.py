@@ -137,7 +137,7 @@ def ablations(params: MechanismParams, r, v, a, base: Batch, *, friction_batch: 
               backend: str = "compiled") -> list[Ablation]:
     """Reference driving forces and M_CI with rotor inertia, spin inertias, friction,
     gravity switched off, relative to ``base`` (same states, friction off)."""
-    from compare.models import reference_batch
+    from compare.mechanisms.pkm_3ups_up.models import reference_batch
     from pinmodel import ReferenceModel
 
     def spin_off(name):

@@ -274,7 +274,7 @@ def _mirror_other_convention(S):
     try:
         import warnings
 
-        from compare.models import exact_batch
+        from compare.mechanisms.pkm_3ups_up.models import exact_batch
 
         p = S.params
         other = "radial" if p.u_axis == "tangential" else "tangential"
@@ -434,7 +434,7 @@ def _f_undefined(S, cid, model, why):
 
 def _dynamic_part(S, F, mask):
     """F minus its static (rest) value at the circle states ``mask``, from the exact model."""
-    from compare.models import exact_batch
+    from compare.mechanisms.pkm_3ups_up.models import exact_batch
 
     try:
         return F - exact_batch(S.params, S.circle_r[mask])["F"]
@@ -551,7 +551,7 @@ def _vec(g) -> str:
 
 
 def _exact_circle(S, params):
-    from compare.models import exact_batch
+    from compare.mechanisms.pkm_3ups_up.models import exact_batch
 
     b = exact_batch(params, S.circle_r, S.circle_v, S.circle_a, friction=S.friction)
     return dataclasses.replace(S, params=params, models=("exact",), circle={"exact": b})

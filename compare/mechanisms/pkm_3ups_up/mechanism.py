@@ -67,13 +67,13 @@ class Pkm3UpsUp(Mechanism):
         return ReferenceModel.from_params(params)
 
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
-        from compare.models import evaluate_batch
+        from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 
         return evaluate_batch(variant, params, x, xdot, xddot, friction=friction)
 
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None,
                         progress=None, decompose: bool = True, backend: str = "compiled") -> Batch:
-        from compare.models import reference_batch
+        from compare.mechanisms.pkm_3ups_up.models import reference_batch
 
         return reference_batch(ref if ref is not None else self.reference(params), x, xdot, xddot,
                                friction=friction, decompose=decompose, progress=progress, backend=backend)

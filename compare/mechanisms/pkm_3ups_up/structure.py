@@ -99,7 +99,7 @@ def inertia_findings(params: MechanismParams, r_A=None, v_A=None, vdot_A=None) -
         d = {"name": name, "body": body, "principal": [float(v) for v in ev], "excess": excess,
              "relative": excess / float(ev[0] + ev[1]), "accepted": name in params.nonphysical_inertia_ok}
         if r_A is not None:
-            from compare.models import exact_batch
+            from compare.mechanisms.pkm_3ups_up.models import exact_batch
 
             ev2 = ev.copy()
             ev2[2] = ev[0] + ev[1]

@@ -31,7 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.models import MODELS, Batch, exact_batch, published_batch, reference_batch
+from compare.mechanisms.pkm_3ups_up.models import MODELS, exact_batch, published_batch, reference_batch
+from compare.models import Batch
 from explicit.pkm_3ups_up.geometry import pose, workspace_mask
 from urdf.errors import InputShapeError, PoseError
 from urdf.pkm_3ups_up.params import MechanismParams
@@ -244,7 +245,7 @@ def _serpentine(grid: Grid) -> np.ndarray:
 def _reference_robust(ref, r, v, a, *, friction, progress, chunk=64, backend="compiled"):
     """reference_batch with failing poses skipped: returns (Batch or None, ok mask)."""
     if backend == "compiled":
-        from compare.models import reference_batch_skipping
+        from compare.mechanisms.pkm_3ups_up.models import reference_batch_skipping
 
         b, ok = reference_batch_skipping(ref, r, v, a, friction=friction, decompose=False, skip=PoseError)
         if progress is not None:

@@ -44,7 +44,8 @@ import warnings
 import numpy as np
 
 from compare.check import MECHANISM
-from compare.models import Batch, reference_batch
+from compare.mechanisms.pkm_3ups_up.models import reference_batch
+from compare.models import Batch
 from compare.own_terms import Coordinate, OwnTermsError, TermInfo, TermsSpec
 from compare.registry import TERM_BY_NAME
 from urdf.pkm_3ups_up.params import MechanismParams, default_params

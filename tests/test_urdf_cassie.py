@@ -52,7 +52,7 @@ def test_cli_writes_description_once_and_never_overwrites(tmp_path, capsys):
     before = urdf_path.read_bytes()
     assert main(["--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "exists" in err and "never overwrites" in err
+    assert err.count("\n") == 1 and "exists" in err and "never overwritten" in err
     assert urdf_path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cassie_v2.closures.json", "cassie_v2.urdf"]
 

@@ -22,8 +22,7 @@ class OutputExistsError(PkmXvalError, FileExistsError):
 
 
 def _exists_error(path: Path, option: str) -> OutputExistsError:
-    return OutputExistsError(f"{option} {str(path)!r} exists; pkm-xval never overwrites a file it did not "
-                             f"create: remove it or choose another {option}")
+    return OutputExistsError(f"{option} {str(path)!r} exists (never overwritten): remove it or choose another {option}")
 
 
 def refuse_existing(paths: Iterable[str | Path], option: str = "--out") -> None:

@@ -7,9 +7,12 @@ the reference solid and each explicit variant dashed, against the trajectory tim
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
+
+from urdf.files import PNG_METADATA, replace_own
 
 _STYLE = {"reference": dict(color="black", lw=1.6)}
 _VARIANT_STYLES = (dict(color="tab:blue", ls="--", lw=1.2), dict(color="tab:red", ls=":", lw=1.4),
@@ -55,8 +58,8 @@ def trajectory_figures(mech, states, batches: dict, out_dir: str | Path) -> list
         fig.suptitle(f"{mech.name}: {name} ({term.meaning}) along the trajectory", fontsize=10)
         fig.subplots_adjust(left=0.14, right=0.97, top=1 - 0.5 / (1.2 + 1.3 * k), bottom=0.5 / (1.2 + 1.3 * k),
                             hspace=0.15)
-        p = out / f"{mech.name}_{name}_trajectory.png"
-        fig.savefig(p, dpi=90)
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=90, format="png", metadata=PNG_METADATA)
         plt.close(fig)
-        paths.append(p)
+        paths.append(replace_own(out / f"{mech.name}_{name}_trajectory.png", buf.getvalue()))
     return paths

@@ -930,18 +930,19 @@ def to_html(doc: dict, figures: list[Path]) -> str:
 
 def write_reports(doc: dict, out_dir: Path, figures: list[Path], json_path: Path | None) -> list[Path]:
     """Write report.md, report.html (and the JSON document); atomic per file."""
+    from urdf.files import refuse_foreign, replace_own
+
     out_dir.mkdir(parents=True, exist_ok=True)
+    targets = [(out_dir / "report.md", "--out"), (out_dir / "report.html", "--out")]
+    if json_path is not None:
+        targets.append((json_path, "--json"))
+    for path, option in targets:  # all checked before any is written
+        refuse_foreign([path], option)
     written = []
     for path, text in ((out_dir / "report.md", markdown(doc, figures)), (out_dir / "report.html",
                                                                            to_html(doc, figures))):
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
-        written.append(path)
+        written.append(replace_own(path, text))
     if json_path is not None:
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = json_path.with_suffix(json_path.suffix + ".tmp")
-        tmp.write_text(json.dumps(doc, indent=2, allow_nan=False), encoding="utf-8")
-        tmp.replace(json_path)
-        written.append(json_path)
+        written.append(replace_own(json_path, json.dumps(doc, indent=2, allow_nan=False), "--json"))
     return written

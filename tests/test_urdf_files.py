@@ -64,3 +64,63 @@ def test_urdf_command_of_another_mechanism_refuses_too(tmp_path, capsys):
     assert main(["urdf", "--mechanism", "stewart", "--out", str(tmp_path)]) == 2
     assert sorted(os.listdir(tmp_path)) == names
     assert "exists" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ files pkm-xval rewrites (check --out)
+def test_replace_own_replaces_only_pkm_xval_files(tmp_path):
+    from urdf.files import is_ours, replace_own
+
+    md = tmp_path / "report.md"
+    replace_own(md, "# pkm-xval check: first\n")
+    replace_own(md, "# pkm-xval check: second\n")  # its own: replaced
+    assert md.read_text() == "# pkm-xval check: second\n" and sorted(os.listdir(tmp_path)) == ["report.md"]
+    notes = tmp_path / "notes.md"
+    notes.write_text("my notes about pkm-xval\n")  # names pkm-xval, but is not its report
+    assert not is_ours(notes)
+    with pytest.raises(OutputExistsError, match="not written by pkm-xval"):
+        replace_own(notes, "# pkm-xval check\n")
+    assert notes.read_text() == "my notes about pkm-xval\n"
+
+
+def test_is_ours_by_kind(tmp_path):
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from urdf.files import PNG_METADATA, is_ours
+
+    fig = Figure()
+    fig.add_subplot().plot([0, 1])
+    ours, theirs = tmp_path / "a.png", tmp_path / "b.png"
+    fig.savefig(ours, metadata=PNG_METADATA)
+    fig.savefig(theirs)  # matplotlib's own metadata only
+    assert is_ours(ours) and not is_ours(theirs)
+    j = tmp_path / "doc.json"
+    j.write_text(json.dumps({"terms": [], "versions": {"pkm-xval": "0.1.0"}}))
+    assert is_ours(j)
+    j.write_text(json.dumps({"pkm-xval": 1}))
+    assert not is_ours(j)
+    (tmp_path / "x.txt").write_text("pkm-xval")
+    assert not is_ours(tmp_path / "x.txt") and not is_ours(tmp_path / "missing.md")
+
+
+def test_check_keeps_files_it_did_not_write(tmp_path, capsys):
+    out = tmp_path / "rep"
+    argv = ["check", "--out", str(out), "--samples", "10", "--random", "0", "--no-progress"]
+    assert main(argv) == 0
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(argv) == 0  # its own report and figures: replaced
+    assert set(before) == {p.name for p in out.iterdir()}
+    (out / "report.html").write_text("<html>the user's page</html>")
+    capsys.readouterr()
+    assert main(argv) == 2  # refused before the run
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "report.html" in err and "not written by pkm-xval" in err
+    assert (out / "report.html").read_text() == "<html>the user's page</html>"
+    (out / "report.html").unlink()
+    (out / "fig6.png").write_bytes(b"\x89PNG\r\n\x1a\nsomebody's figure")
+    assert main(argv) == 2
+    assert (out / "fig6.png").read_bytes() == b"\x89PNG\r\n\x1a\nsomebody's figure"

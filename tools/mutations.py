@@ -217,4 +217,7 @@ MUTATIONS: tuple[M, ...] = (
     M("compare/dataset_mechanism.py", "            evaluate(lo, (lo + hi) // 2)\n            evaluate((lo + hi) // 2, hi)",
       "            evaluate(lo, (lo + hi) // 2)",
       "[dropped] a rejected batch keeps only its first half"),
+    M("urdf/files.py", 'return head.startswith(starts) and (path.suffix.lower() != ".png" or _PNG_TEXT in head)',
+      "return head.startswith(starts)",
+      "[dropped] any PNG counts as a pkm-xval figure (a user's figure would be replaced)"),
 )

@@ -14,9 +14,12 @@ every text to measure it), at a modest dpi and with fast PNG compression.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
+
+from urdf.files import PNG_METADATA, replace_own
 
 __all__ = ["FIGURES", "figure_facts", "make_figures"]
 
@@ -56,11 +59,9 @@ def _axes(fig, nrows, ncols, **kw):
 
 
 def _save(fig, out_dir: Path, name: str, paths: list) -> None:
-    path = out_dir / f"{name}.png"
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, dpi=_DPI, format="png", pil_kwargs=_PNG)
-    tmp.replace(path)
-    paths.append(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=_DPI, format="png", pil_kwargs=_PNG, metadata=PNG_METADATA)
+    paths.append(replace_own(out_dir / f"{name}.png", buf.getvalue()))
 
 
 def _values(batch, key):

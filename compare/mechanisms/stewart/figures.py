@@ -42,14 +42,12 @@ def _plt():
 
 
 def _save(fig, out_dir: Path, name: str, paths: list) -> None:
+    from urdf.files import PNG_METADATA, replace_own
+
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_DPI)
+    fig.savefig(buf, format="png", dpi=_DPI, metadata=PNG_METADATA)
     _plt().close(fig)
-    path = out_dir / f"{name}.png"
-    tmp = path.with_suffix(".png.tmp")
-    tmp.write_bytes(buf.getvalue())
-    tmp.replace(path)
-    paths.append(path)
+    paths.append(replace_own(out_dir / f"{name}.png", buf.getvalue()))
 
 
 def _trajectory(study: StewartStudy, key: str, ylabel: str, title: str):

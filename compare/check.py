@@ -349,12 +349,10 @@ def run_check(args) -> int:
         raise ParameterError(f"--seed = {args.seed}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
-    from urdf.files import refuse_foreign
+    from compare.report import check_report_targets
 
     # before the run: a report file of the same name that pkm-xval did not write is kept
-    refuse_foreign([Path(args.out) / "report.md", Path(args.out) / "report.html"])
-    if args.json:
-        refuse_foreign([Path(args.json)], "--json")
+    check_report_targets(Path(args.out), Path(args.json) if args.json else None)
     from compare.mechanisms import DEFAULT, get
 
     mech = get(args.mechanism)

@@ -1410,9 +1410,9 @@ def _validated_description(job: dict[str, Any]) -> dict:
     from urdf.validate import known_summaries, summarize_urdf
 
     mech = get(job.get("mechanism"))
-    d = json.loads(job["params_json"])
-    params = params_from_dict(d) if job.get("mechanism", "3ups_up") == "3ups_up" \
-        else type(mech.default_params())(**d)
+    with warnings.catch_warnings():  # the parameters were checked (and warned about) at the start
+        warnings.simplefilter("ignore")
+        params = type(mech.default_params())(**json.loads(job["params_json"]))
     summarize_urdf(mech.description(params)[0])
     return known_summaries()
 

@@ -21,7 +21,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Num", "Ref", "build", "markdown", "to_html", "write_reports", "resolve"]
+__all__ = ["Num", "Ref", "build", "check_report_targets", "markdown", "to_html", "write_reports", "resolve"]
 
 MODEL_NAME = {"reference": "reference", "exact": "exact variant", "published": "printed model"}
 VERDICT = {True: "holds", False: "fails", None: "not testable"}
@@ -928,16 +928,23 @@ def to_html(doc: dict, figures: list[Path]) -> str:
             f"<style>{_STYLE}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
 
 
+def check_report_targets(out_dir: Path, json_path: Path | None) -> None:
+    """OutputExistsError if report.md, report.html (in ``out_dir``) or the JSON document
+    exists and was not written by pkm-xval (:func:`urdf.files.refuse_foreign`); ``check``
+    calls it before the run, :func:`write_reports` again before writing."""
+    from urdf.files import refuse_foreign
+
+    refuse_foreign([out_dir / "report.md", out_dir / "report.html"])
+    if json_path is not None:
+        refuse_foreign([json_path], "--json")
+
+
 def write_reports(doc: dict, out_dir: Path, figures: list[Path], json_path: Path | None) -> list[Path]:
     """Write report.md, report.html (and the JSON document); atomic per file."""
-    from urdf.files import refuse_foreign, replace_own
+    from urdf.files import replace_own
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    targets = [(out_dir / "report.md", "--out"), (out_dir / "report.html", "--out")]
-    if json_path is not None:
-        targets.append((json_path, "--json"))
-    for path, option in targets:  # all checked before any is written
-        refuse_foreign([path], option)
+    check_report_targets(out_dir, json_path)  # all checked before any is written
     written = []
     for path, text in ((out_dir / "report.md", markdown(doc, figures)), (out_dir / "report.html",
                                                                            to_html(doc, figures))):

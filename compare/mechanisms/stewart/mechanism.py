@@ -138,17 +138,15 @@ class Stewart(Mechanism):
         (evaluated by the run's reference ``backend``)."""
         from compare.mechanisms.stewart.figures import make_stewart_figures
         from compare.mechanisms.stewart.studies import VARIANTS, StewartStudy, slice_states
-        from pinmodel.compiled import check_backend
 
         on = np.isfinite(states.t)
         sl = slice_states(params, step=0.02)
         zero = np.zeros_like(sl.x)
-        ref = self.reference(params)
-        at_rest = ref.evaluate_compiled if check_backend(backend) == "compiled" else ref.evaluate
+        at_rest = self.reference_batch(params, sl.x, zero, zero, decompose=False, backend=backend)
         study = StewartStudy(
             t=states.t[on], x=states.x, xdot=states.xdot, xddot=states.xddot, ref=batches["reference"].values,
             variants={k: batches[k].values for k in VARIANTS}, slice=sl,
-            slice_ref=at_rest(sl.x, zero, zero, decompose=False),
+            slice_ref=at_rest.values,
             slice_variants={k: fn(params, sl.x, zero, zero).as_dict() for k, fn in VARIANTS.items()}, seed=0)
         return make_stewart_figures(study, out_dir)
 

@@ -117,7 +117,7 @@ def _spread_table(nt: int) -> np.ndarray:
     return t
 
 
-def _visiting_order(X: np.ndarray, near: float = NEAR, block: int = VISIT_BLOCK) -> list[int] | None:
+def _visiting_order(X: np.ndarray, near: float = NEAR, block: int = VISIT_BLOCK) -> np.ndarray | None:
     """Visiting order of a batch that is not a path (None for a path: keep its order).
 
     Random states far apart cost the Newton solve 3 steps from the nearest recently
@@ -129,28 +129,35 @@ def _visiting_order(X: np.ndarray, near: float = NEAR, block: int = VISIT_BLOCK)
     state in 25 arrays, a cache and TLB miss each), within a block they stay within a
     few MB, and the neighbours are still close (1e5 random states: 12.6 instead of
     13.2 us per state, 2.09 instead of 2.00 Newton steps). A batch whose steps are
-    mostly shorter than ``near`` is a path.
+    mostly shorter than ``near`` is a path. The curve's cells are 2^-16 of the box
+    per axis (2^-10 for six coordinates), far below the spacing of any batch that
+    fits in memory; states sharing a cell keep their input order.
+
+    Returns the (N,) int64 permutation.
     """
     n, nt = X.shape
     if n < 3:
         return None
-    steps = np.abs(np.diff(X, axis=0)).max(axis=1)
-    if not np.all(np.isfinite(X)) or np.mean(steps >= near) <= 0.5:
+    XT = np.ascontiguousarray(X.T)  # coordinate-major: numpy's reductions over N are fast
+    if not np.all(np.isfinite(XT)):
         return None
-    bits = min(63 // nt, 52)  # cells exact in float64, the key within 63 bits
-    lo, hi = X.min(axis=0), X.max(axis=0)
-    span = np.where(hi > lo, hi - lo, 1.0)
-    cell = np.minimum(np.floor((X - lo) / span * 2.0 ** bits), 2.0 ** bits - 1).astype(np.uint64)
+    steps = np.maximum.reduce(np.abs(np.diff(XT, axis=1)))
+    if np.count_nonzero(steps >= near) <= 0.5 * (n - 1):
+        return None
+    bits = min(63 // nt, 16)  # the key within 63 bits, two bytes per coordinate
     table = _spread_table(nt)
     key = np.zeros(n, np.uint64)
     for d in range(nt):  # interleave the bits of the nt coordinates, a byte at a time
+        lo, hi = XT[d].min(), XT[d].max()
+        scale = 2.0 ** bits / (hi - lo) if hi > lo else 0.0
+        cell = np.minimum((XT[d] - lo) * scale, 2.0 ** bits - 1).astype(np.uint64)
         for byte in range((bits + 7) // 8):
-            part = table[(cell[:, d] >> np.uint64(8 * byte)) & np.uint64(255)]
+            part = table[(cell >> np.uint64(8 * byte)) & np.uint64(255)]
             key |= part << np.uint64(8 * byte * nt + d)
     order = np.empty(n, np.int64)
     for s in range(0, n, block):
         order[s:s + block] = s + np.argsort(key[s:s + block], kind="stable")
-    return order.tolist()
+    return order
 
 
 @dataclass(frozen=True)
@@ -346,11 +353,23 @@ class CompiledModel:
             "max_newton": MAX_NEWTON,
         }
 
+    @property
+    def k_blocks(self) -> list[int]:
+        """Sizes of the diagonal blocks of K = [J_c; J_t] in its block upper-triangular
+        form, in elimination order (empty: K is factored as one dense block).
+
+        A leg closure has entries only in the columns of its own joints and of the
+        joints carrying its platform-side frame, so K of a parallel mechanism permutes to
+        blocks (the 3UPS/UP: the three UPS legs, then the UP leg with the task rows) and
+        the Newton steps and K^-1 factor them one at a time.
+        """
+        return list(self.core.k_blocks)
+
     def evaluate(self, x, xdot=None, xddot=None, *, friction: bool = False, wrench=None, gravity: bool = True,
                  options: FrictionOptions | None = None, check: bool = True, reduced: bool = True,
                  decompose: bool = False, angular_frames=(), point_frames=(), rotation_frames=(),
                  warm: str = "auto", predictor: int = 2, on_error: str = "raise",
-                 threads: int = 1, pinocchio_passes: bool = False) -> CompiledBatch:
+                 threads: int = 1, pinocchio_passes: bool = False, dense_lu: bool = False) -> CompiledBatch:
         """Evaluate N states (x, xdot, xddot: (N, nt), SI, world frame).
 
         Parameters
@@ -376,10 +395,13 @@ class CompiledModel:
             assembly branch.
         on_error : ``"raise"`` (stop at the first failing state and raise its error,
             as the Python path does) or ``"skip"`` (NaN rows, see ``status``).
-        pinocchio_passes : compute the velocity, force and mass-matrix terms with
-            Pinocchio's RNEA and CRBA instead of the core's single world-frame pass over the
-            Newton solution (``world_pass``, used when every joint is revolute or
-            prismatic); the same values to rounding (a test hook).
+        pinocchio_passes : compute the joint placements and Jacobians with Pinocchio's
+            ``computeJointJacobians`` and the velocity, force and mass-matrix terms with its
+            RNEA and CRBA, instead of the core's own passes (``kinematics_pass`` and
+            ``world_pass``, used when every joint is revolute or prismatic about a fixed
+            axis); the same values to rounding (a test hook).
+        dense_lu : factor K = [J_c; J_t] as one dense matrix instead of block by block
+            (:attr:`k_blocks`); the same values to rounding (a test hook).
         threads : worker threads; the batch is cut into contiguous chunks, each starting
             from home.
         """
@@ -409,6 +431,7 @@ class CompiledModel:
             "wrench": w, "warm": _WARM[warm], "predictor": int(predictor), "near": NEAR,
             "smooth": float(opts.smooth), "zero_rate": float(opts.zero_rate), "tol": float(opts.tol),
             "max_iter": int(opts.max_iter), "threads": int(threads), "pinocchio_passes": bool(pinocchio_passes),
+            "dense_lu": bool(dense_lu),
             "angular_frames": [int(f) for f in angular_frames], "point_frames": [int(f) for f in point_frames],
             "rotation_frames": [int(f) for f in rotation_frames],
         })

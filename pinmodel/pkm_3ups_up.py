@@ -205,14 +205,17 @@ class ReferenceModel:
         n = b.n
         av = m.act_v
         jrow = {name: k - 1 for k, name in enumerate(m.joint_names)}
-        e = V["rotation"][:, :, :, 2]  # leg axis e_i = z axis of the rod frame
+        # leg axis e_i = z axis of the rod frame (contiguous: the products below run on it)
+        e = np.ascontiguousarray(V["rotation"][:, :, :, 2])
         F = V["F"]
         F_a = -V["lam"].reshape(n, 3, 3)
-        F_b = V["joint_force"][:, [jrow[f"{name}_u1"] for name in LEGS]]
-        f_p = V["joint_force"][:, [jrow[f"{name}_prismatic"] for name in LEGS]]
+        # np.take: a list index on a middle axis costs ten times more at 1e5 states
+        F_b = np.take(V["joint_force"], [jrow[f"{name}_u1"] for name in LEGS], axis=1)
+        f_p = np.take(V["joint_force"], [jrow[f"{name}_prismatic"] for name in LEGS], axis=1)
         out = {
             "q": V["q"], "qdot": V["qdot"], "qddot": V["qddot"], "G": V["G"], "gamma": V["gamma"],
-            "L": V["q"][:, av], "Ldot": V["qdot"][:, av], "Lddot": V["qddot"][:, av],
+            "L": np.take(V["q"], av, axis=1), "Ldot": np.take(V["qdot"], av, axis=1),
+            "Lddot": np.take(V["qddot"], av, axis=1),
             "J": V["J"], "Jdot_v": V["gamma"][:, av], "e": e, "F": F, "F_a": F_a, "F_b": F_b,
             "F_n": f_p - np.einsum("nij,nij->ni", f_p, e)[..., None] * e, "tau_leg": F[..., None] * e - F_a,
             "M_red": V["M_red"], "h": V["h"], "g": V["g"], "M_CI": V["M_CI"], "lam": V["lam_ci"],

@@ -10,11 +10,13 @@
 //   g, M_CI (Eq. 32), lambda_i and MCI (Eq. 33), and the linear term split of
 //   compare.models.reference_batch.
 //
-// Per state: two computeJointJacobians in the Newton solve along a path (three for
-// scattered states), then one world-frame pass over that solution's placements and joint
-// Jacobians for the velocity, force and mass-matrix terms at qddot = 0 without gravity
-// (world_pass; Pinocchio's RNEA and CRBA for other joint types); the dynamics at the
-// actual qddot and with gravity follow by linearity.
+// Per state: two evaluations of the joint placements and Jacobians in the Newton solve
+// along a path (three for scattered states; joint_jacobians, Pinocchio's
+// computeJointJacobians for other joint types), each step factoring K block by block
+// where its pattern allows (BlockForm), then one world-frame pass over that solution's
+// placements and joint Jacobians for the velocity, force and mass-matrix terms at
+// qddot = 0 without gravity (world_pass; Pinocchio's RNEA and CRBA for other joint
+// types); the dynamics at the actual qddot and with gravity follow by linearity.
 //
 // The Python reference (the oracle) computes the same quantities with more passes; the
 // two agree to rounding (tests: <= 1e-12 relative per output). Nothing here is specific to one
@@ -46,6 +48,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -209,18 +212,175 @@ namespace pkm
   ((n) == 3 ? F<3>(__VA_ARGS__) : (n) == 6 ? F<6>(__VA_ARGS__) : (n) == 12 ? F<12>(__VA_ARGS__)      \
                                                                  : F<0>(__VA_ARGS__))
 
+  // A block upper-triangular form of a sparsity pattern: Kp(i, j) = K(pr[i], pc[j]) is
+  // zero below its diagonal blocks, so that K = [J_c; J_t] of a parallel mechanism, whose
+  // leg closures couple only their own joints and the platform's, factors block by block
+  // (the 3UPS/UP: four 3 x 3 blocks instead of one 12 x 12). The same partial pivoting
+  // within each block; the entries outside the pattern are exact zeros, so no pivot
+  // would come from outside the block and nothing fills in. Found by a perfect matching
+  // (rows to columns) and the strongly connected components of the rows' dependence on
+  // each other's matched columns (Tarjan), in topological order.
+  struct BlockForm
+  {
+    bool active = false;       // false: one dense block (or structurally singular)
+    std::vector<int> pr, pc;   // row and column permutations
+    std::vector<int> bend;     // per position: one past the end of its diagonal block
+    std::vector<int> top;      // per column of U: first row that can be nonzero
+    std::vector<int> bstart;   // per position: start of its diagonal block
+    std::vector<std::vector<int>> cols; // per position: the later columns its block has entries in
+    std::vector<int> gather;   // Ap(i, j) = A.data()[gather[i + j n]] (column-major)
+    std::vector<int> lo;       // per position k: first row that can be nonzero in Ap^-1 e_k
+    std::vector<int> sizes;    // the diagonal blocks, in order
+
+    explicit BlockForm(const std::vector<std::vector<char>> & S = {})
+    {
+      const int n = (int)S.size();
+      if (n == 0)
+        return;
+      std::vector<int> rmatch((size_t)n, -1), cmatch((size_t)n, -1);
+      std::vector<char> seen;
+      std::function<bool(int)> augment = [&](int r) {
+        for (int c = 0; c < n; ++c)
+          if (S[(size_t)r][(size_t)c] && !seen[(size_t)c])
+          {
+            seen[(size_t)c] = 1;
+            if (cmatch[(size_t)c] < 0 || augment(cmatch[(size_t)c]))
+            {
+              cmatch[(size_t)c] = r;
+              rmatch[(size_t)r] = c;
+              return true;
+            }
+          }
+        return false;
+      };
+      for (int r = 0; r < n; ++r)
+      {
+        seen.assign((size_t)n, 0);
+        if (!augment(r))
+          return; // structurally singular: left to the dense factorisation to report
+      }
+      // row r depends on row r2 when r has an entry in the column matched to r2
+      std::vector<int> index((size_t)n, -1), low((size_t)n, 0), stack, comp((size_t)n, -1);
+      std::vector<char> on((size_t)n, 0);
+      std::vector<std::vector<int>> comps; // emitted dependencies first
+      int counter = 0;
+      std::function<void(int)> visit = [&](int r) {
+        index[(size_t)r] = low[(size_t)r] = counter++;
+        stack.push_back(r);
+        on[(size_t)r] = 1;
+        for (int c = 0; c < n; ++c)
+        {
+          if (!S[(size_t)r][(size_t)c])
+            continue;
+          const int r2 = cmatch[(size_t)c];
+          if (index[(size_t)r2] < 0)
+          {
+            visit(r2);
+            low[(size_t)r] = std::min(low[(size_t)r], low[(size_t)r2]);
+          }
+          else if (on[(size_t)r2])
+            low[(size_t)r] = std::min(low[(size_t)r], index[(size_t)r2]);
+        }
+        if (low[(size_t)r] == index[(size_t)r])
+        {
+          std::vector<int> cc;
+          int t;
+          do
+          {
+            t = stack.back();
+            stack.pop_back();
+            on[(size_t)t] = 0;
+            cc.push_back(t);
+          } while (t != r);
+          std::sort(cc.begin(), cc.end());
+          comps.push_back(cc);
+        }
+      };
+      for (int r = 0; r < n; ++r)
+        if (index[(size_t)r] < 0)
+          visit(r);
+      if (comps.size() < 2)
+        return;
+      std::reverse(comps.begin(), comps.end()); // a block before the blocks it depends on
+      std::vector<int> start((size_t)n);
+      for (const auto & cc : comps)
+      {
+        const int s0 = (int)pr.size();
+        for (int r : cc)
+        {
+          start[pr.size()] = s0;
+          pr.push_back(r);
+          pc.push_back(rmatch[(size_t)r]);
+        }
+        sizes.push_back((int)cc.size());
+        for (size_t i = (size_t)s0; i < pr.size(); ++i)
+          bend.push_back((int)pr.size());
+      }
+      // column j of U: rows of the blocks up to j's with an entry in it (the elimination
+      // inside a block spreads an entry of one of its rows over all of them)
+      top.assign((size_t)n, 0);
+      for (int j = 0; j < n; ++j)
+      {
+        int t = start[(size_t)j];
+        for (int i = 0; i < start[(size_t)j]; ++i)
+          if (S[(size_t)pr[(size_t)i]][(size_t)pc[(size_t)j]])
+          {
+            t = start[(size_t)i];
+            break;
+          }
+        top[(size_t)j] = t;
+      }
+      bstart = start;
+      cols.resize((size_t)n);
+      for (int k = 0; k < n; ++k)
+        for (int j = k + 1; j < n; ++j)
+        {
+          bool any = start[(size_t)j] == start[(size_t)k];
+          for (int i = start[(size_t)k]; i < bend[(size_t)k] && !any; ++i)
+            any = S[(size_t)pr[(size_t)i]][(size_t)pc[(size_t)j]];
+          if (any)
+            cols[(size_t)k].push_back(j);
+        }
+      // Ap^-1 e_k: L^-1 keeps it in k's block, each nonzero x_j of the back substitution
+      // reaches the rows from top[j] on: the rows from the fixed point of lo = min top[lo:]
+      lo.resize((size_t)n);
+      for (int k = 0; k < n; ++k)
+      {
+        int l = start[(size_t)k], prev = -1;
+        while (l != prev)
+        {
+          prev = l;
+          for (int j = l; j < bend[(size_t)k]; ++j)
+            l = std::min(l, top[(size_t)j]);
+        }
+        lo[(size_t)k] = l;
+      }
+      gather.resize((size_t)n * (size_t)n);
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+          gather[(size_t)(i + j * n)] = pr[(size_t)i] + pc[(size_t)j] * n;
+      active = true;
+    }
+  };
+
   struct SmallLU
   {
     Mat LU; // column-major: LU(i, j) = a[i + j n]
     std::vector<int> piv;
     bool singular = false;
+    const BlockForm * bf = nullptr; // factor block by block (the permuted matrix) if set
 
     bool factor(const Mat & A)
     {
       const int n = (int)A.rows();
-      LU = A;
       piv.resize((size_t)n);
-      singular = !PKM_BY_SIZE(n, lu_factor, LU.data(), piv.data(), n);
+      if (bf)
+        singular = !factor_blocks(A);
+      else
+      {
+        LU = A;
+        singular = !PKM_BY_SIZE(n, lu_factor, LU.data(), piv.data(), n);
+      }
       return !singular;
     }
 
@@ -228,6 +388,19 @@ namespace pkm
     void solve(double * b) const
     {
       const int n = (int)LU.rows();
+      if (bf)
+      {
+        double * t = t_.data();
+        for (int i = 0; i < n; ++i)
+          t[i] = b[bf->pr[(size_t)i]];
+        for (int k = 0; k < n; ++k)
+          if (piv[(size_t)k] != k)
+            std::swap(t[k], t[piv[(size_t)k]]);
+        solve_blocks(t, 0, n, 0);
+        for (int j = 0; j < n; ++j)
+          b[bf->pc[(size_t)j]] = t[j];
+        return;
+      }
       for (int k = 0; k < n; ++k)
         if (piv[(size_t)k] != k)
           std::swap(b[k], b[piv[(size_t)k]]);
@@ -252,6 +425,21 @@ namespace pkm
       for (int k = 0; k < n; ++k)
         std::swap(pos[(size_t)k], pos[(size_t)piv[(size_t)k]]);
       // pos[i] = original row now at position i; column j of P I has its 1 where pos[i] == j
+      if (bf) // A^-1 = P_c Ap^-1 P_r: A^-1(pc[i], pr[j]) = Ap^-1(i, j)
+      {
+        double * t = t_.data();
+        for (int i = 0; i < n; ++i)
+        {
+          const int l = bf->lo[(size_t)i], e = bf->bend[(size_t)i]; // the rows it can reach
+          std::fill(t + l, t + e, 0.0);
+          t[i] = 1.0;
+          solve_blocks(t, i, e, l);
+          double * col = Ainv.data() + (size_t)bf->pr[(size_t)pos[(size_t)i]] * (size_t)n;
+          for (int r = l; r < e; ++r)
+            col[bf->pc[(size_t)r]] = t[r];
+        }
+        return;
+      }
       for (int i = 0; i < n; ++i)
       {
         double * b = Ainv.data() + pos[(size_t)i] * n;
@@ -262,6 +450,87 @@ namespace pkm
 
   private:
     std::vector<int> pos_;
+    mutable std::vector<double> t_;
+
+    // lu_factor on Ap = A(pr, pc), its rows and updates bounded by the diagonal blocks
+    bool factor_blocks(const Mat & A)
+    {
+      const int n = (int)A.rows();
+      LU.resize(n, n);
+      t_.resize((size_t)n);
+      double * a = LU.data();
+      const double * src = A.data();
+      for (size_t t = 0, nn = (size_t)n * (size_t)n; t < nn; ++t)
+        a[t] = src[bf->gather[t]];
+      bool ok = true;
+      for (int k = 0; k < n; ++k)
+      {
+        const int e = bf->bend[(size_t)k];
+        int p = k;
+        double best = std::abs(a[k + k * n]);
+        for (int i = k + 1; i < e; ++i)
+        {
+          const double v = std::abs(a[i + k * n]);
+          if (v > best)
+          {
+            best = v;
+            p = i;
+          }
+        }
+        piv[(size_t)k] = p;
+        if (p != k) // both rows are zero left of their block
+          for (int j = bf->bstart[(size_t)k]; j < n; ++j)
+            std::swap(a[k + j * n], a[p + j * n]);
+        const double d = a[k + k * n];
+        if (d == 0.0)
+        {
+          ok = false;
+          continue;
+        }
+        double * ck = a + k * n;
+        for (int i = k + 1; i < e; ++i)
+          ck[i] /= d;
+        if (e == k + 1)
+          continue; // last row of its block: nothing to eliminate
+        for (int j : bf->cols[(size_t)k])
+        {
+          double * cj = a + j * n;
+          const double u = cj[k];
+          if (u != 0.0)
+            for (int i = k + 1; i < e; ++i)
+              cj[i] -= ck[i] * u;
+        }
+      }
+      return ok;
+    }
+
+    // lu_solve_permuted for the block form: L is block diagonal, U's column j starts at
+    // top[j]; b is zero before `first` and from `last` on, the solution before `lo`
+    void solve_blocks(double * b, int first, int last, int lo) const
+    {
+      const int n = (int)LU.rows();
+      const double * a = LU.data();
+      for (int j = first; j < last; ++j)
+      {
+        const double y = b[j];
+        if (y != 0.0)
+        {
+          const double * cj = a + j * n;
+          for (int i = j + 1, e = bf->bend[(size_t)j]; i < e; ++i)
+            b[i] -= cj[i] * y;
+        }
+      }
+      for (int j = last - 1; j >= lo; --j)
+      {
+        if (b[j] == 0.0) // 0 / u_jj: the rows of a unit vector's block only
+          continue;
+        const double * cj = a + j * n;
+        b[j] /= cj[j];
+        const double x = b[j];
+        for (int i = bf->top[(size_t)j]; i < j; ++i)
+          b[i] -= cj[i] * x;
+      }
+    }
   };
 
   // cond1(A, inv(A)) of kinematics.cond1, inf when A is exactly singular (numpy's
@@ -382,7 +651,59 @@ namespace pkm
     return V::Zero(w.size());
   }
 
+  // A spatial inertia about the world origin, world axes, in its additive form: mass m,
+  // first moment h = m c, rotational inertia I_O = I_c + m (|c|^2 1 - c c^T). The
+  // composite inertias of the subtrees are plain sums; pinocchio::Inertia (about the
+  // centre of mass) recombines the parallel-axis terms on every addition and product.
+  struct WorldInertia
+  {
+    double m = 0.0;
+    V3 h = V3::Zero();
+    M3 I = M3::Zero();
+
+    // inertia Y of a body at placement M (Y about the body's centre, in its axes)
+    static WorldInertia of(const SE3 & M, const pin::Inertia & Y)
+    {
+      WorldInertia w;
+      const M3 & R = M.rotation();
+      const V3 c = R * Y.lever() + M.translation();
+      w.m = Y.mass();
+      w.h = w.m * c;
+      w.I.noalias() = R * Y.inertia().matrix() * R.transpose();
+      w.I.noalias() -= w.m * c * c.transpose();
+      w.I.diagonal().array() += w.m * c.squaredNorm();
+      return w;
+    }
+
+    WorldInertia & operator+=(const WorldInertia & o)
+    {
+      m += o.m;
+      h += o.h;
+      I += o.I;
+      return *this;
+    }
+
+    // momentum of the twist v (at the origin): (m v - h x w, h x v + I_O w)
+    pin::Force operator*(const pin::Motion & v) const
+    {
+      return pin::Force(V3(m * v.linear() - h.cross(v.angular())), V3(h.cross(v.linear()) + I * v.angular()));
+    }
+  };
+
   // ------------------------------------------------------------------ description
+  // A joint of the kinematics pass (Core::joint_jacobians): revolute or prismatic about a
+  // constant axis a of its frame, placed by (R, p) in its parent's frame.
+  struct KinJoint
+  {
+    int type = 0; // 1 revolute, 2 prismatic
+    int axis = -1; // 0, 1, 2: a is the x, y, z unit vector; -1: any unit a
+    V3 a = V3::Zero();
+    M3 R = M3::Identity();
+    V3 p = V3::Zero();
+    bool rot_id = true, pos_zero = true; // (R, p) = (1, 0): most joints of a URDF leg
+    int parent = 0, iq = 0, iv = 0;
+  };
+
   struct Closure
   {
     bool six;
@@ -396,6 +717,8 @@ namespace pkm
     int f1, f2;
     V3 a1, a2;
     double cos_max;
+    int j1 = 0, j2 = 0; // the frames' joints
+    V3 b1, b2;          // a1, a2 in their joints' frames (the frame placements' rotations applied)
   };
 
   struct JointLimit
@@ -439,6 +762,7 @@ namespace pkm
     std::vector<int> ang_frames, pt_frames, rot_frames;
     std::vector<int64_t> order; // visiting order of the states (empty: 0..N-1)
     bool pinocchio_passes = false; // the RNEA + CRBA path even where world_pass applies (tests)
+    bool dense_lu = false;         // K factored as one dense block even where kform applies (tests)
   };
 
   // Output buffers (row-major, state-major); null when not requested.
@@ -463,9 +787,12 @@ namespace pkm
     Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, tmp_v, tmp_v2;
     Vec x, xd, xdd, dx, b0raw;
     std::vector<V3> kp; // positions of the kinematics output point frames
+    std::vector<double> Phi; // per body: J_body G (6 x nt, column-major), the output frames' rows
+    std::vector<V6> Gam;     // per body: J_body gamma
     Mat K, Kinv, G, J, Jinv, Ainv, M, M_red, M_CI, MG, T1, T2, GJ, SKc, X2;
     Mat6x Jf1, Jf2;
     SmallLU luK, luJ, luN;
+    bool pinocchio_kinematics = false; // computeJointJacobians even where Core::kin applies
     // previous accepted state (warm start)
     bool has_prev = false, has_prev2 = false; // prev2: the previous state was itself predicted
     std::vector<Vec> cache_x, cache_q;         // recently solved states (warm = auto)
@@ -485,7 +812,7 @@ namespace pkm
     // tree_wrenches: qddot part of the subtree accelerations and wrenches (world, origin)
     std::vector<pin::Motion, Eigen::aligned_allocator<pin::Motion>> Aq, ov, oa; // ov, oa: drift()
     std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> Own, Sq, of; // of: subtree wrench, qddot = 0
-    std::vector<pin::Inertia, Eigen::aligned_allocator<pin::Inertia>> oY;   // composite inertias (world)
+    std::vector<WorldInertia> oY;                                          // composite inertias (world)
     std::vector<char> sph_set;
     std::vector<double> power;
     Work(const Model & model)
@@ -514,6 +841,8 @@ namespace pkm
     int max_newton = 60;
     std::vector<std::vector<int>> support_cols; // per joint: velocity indices of its supporting joints
     bool world_ok = true; // every joint's motion subspace is constant in its frame (world_pass applies)
+    BlockForm kform;      // block form of K's pattern (the Newton and K^-1 factorisations)
+    std::vector<KinJoint> kin; // the kinematics pass's joints (empty: Pinocchio's computeJointJacobians)
 
     Core(const std::string & urdf, const py::dict & d);
 
@@ -527,6 +856,13 @@ namespace pkm
     {
       Jout.setZero();
       pin::getFrameJacobian(model, data, (pin::FrameIndex)fid, LWA, Jout);
+    }
+
+    // World rotation of a frame: the rotation of oMi * placement without its translation
+    M3 frame_rotation(const Data & data, int fid) const
+    {
+      const auto & fr = model.frames[(size_t)fid];
+      return data.oMi[fr.parentJoint].rotation() * fr.placement.rotation();
     }
 
     // World position of a frame: the translation of oMi * placement without its rotation
@@ -544,47 +880,19 @@ namespace pkm
     // and zero elsewhere. It is what getFrameJacobian computes (the same operations), but
     // without its 6 x nv copy and zeroing: the Newton evaluations call it for every
     // closure row, and it was a third of an evaluation. `sign` adds (+1) or subtracts (-1).
-    template<class Row>
-    void add_point_row(const Data & data, int fid, const V3 & p, int ax, double sign, Row && row) const
+    // Rows row0 + i (axis axes[i]) of K, one pass over the frame's columns.
+    void add_point_rows(const Data & data, int fid, const V3 & p, const std::vector<int> & axes, int row0,
+                        double sign, Mat & K) const
     {
       for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
       {
         const auto col = data.J.col(c);
-        const double v = ax == 0 ? col[0] + (col[4] * p[2] - col[5] * p[1])
-                         : ax == 1 ? col[1] + (col[5] * p[0] - col[3] * p[2])
-                                   : col[2] + (col[3] * p[1] - col[4] * p[0]);
-        row[c] += sign * v;
+        const double v[3] = {col[0] + (col[4] * p[2] - col[5] * p[1]), col[1] + (col[5] * p[0] - col[3] * p[2]),
+                             col[2] + (col[3] * p[1] - col[4] * p[0])};
+        double * kc = K.data() + (size_t)c * (size_t)K.rows() + row0;
+        for (size_t i = 0; i < axes.size(); ++i)
+          kc[i] += sign * v[axes[i]];
       }
-    }
-
-    // Row block (3) of column c of a frame's Jacobian: w_c (angular) or v_c + w_c x p (point p).
-    static V3 frame_row(const Data & data, int c, bool angular, const V3 & p)
-    {
-      const auto col = data.J.col(c);
-      const V3 om = col.tail<3>();
-      return angular ? om : V3(V3(col.head<3>()) + V3(om[1] * p[2] - om[2] * p[1], om[2] * p[0] - om[0] * p[2],
-                                                      om[0] * p[1] - om[1] * p[0]));
-    }
-
-    // (3 x NT, row-major) = frame rows x G over the supporting columns, for the usual task
-    // dimensions at compile time (the generic loop cost ~7 instructions per multiply-add)
-    template<int NT>
-    static void frame_times_G(const Data & data, const std::vector<int> & cols, bool angular, const V3 & p,
-                              const double * Gp, size_t nv, double * dst)
-    {
-      double acc[3 * NT] = {};
-      for (int c : cols)
-      {
-        const V3 row = frame_row(data, c, angular, p);
-        for (int t = 0; t < NT; ++t)
-        {
-          const double g = Gp[c + (size_t)t * nv];
-          acc[t] += row[0] * g;
-          acc[NT + t] += row[1] * g;
-          acc[2 * NT + t] += row[2] * g;
-        }
-      }
-      std::copy(acc, acc + 3 * NT, dst);
     }
 
     // J_i v_i: the spatial motion (world, at the origin) that joint i's own components of
@@ -607,6 +915,17 @@ namespace pkm
     }
 
 
+    void joint_jacobians(Work & w) const;
+
+    // pinocchio::integrate; q + v where every joint is revolute or prismatic of one
+    // coordinate (the kinematics pass's joints), which is what it computes for them
+    void integrate(const Vec & q, const Vec & v, Vec & out) const
+    {
+      if (kin.empty())
+        pin::integrate(model, q, v, out);
+      else
+        out = q + v;
+    }
     void residual_and_jacobian(Work & w, const Vec & x) const;
     int newton(Work & w, const Vec & x, int & iters, double & err) const;
     void drift(Work & w) const;
@@ -728,8 +1047,15 @@ namespace pkm
     {
       auto t = c.cast<py::tuple>();
       auto a1 = t[2].cast<std::vector<double>>(), a2 = t[3].cast<std::vector<double>>();
-      cones.push_back({t[0].cast<int>(), t[1].cast<int>(), V3(a1[0], a1[1], a1[2]), V3(a2[0], a2[1], a2[2]),
-                       t[4].cast<double>()});
+      Cone cn{t[0].cast<int>(), t[1].cast<int>(), V3(a1[0], a1[1], a1[2]), V3(a2[0], a2[1], a2[2]),
+              t[4].cast<double>()};
+      const auto & fr1 = model.frames[(size_t)cn.f1];
+      const auto & fr2 = model.frames[(size_t)cn.f2];
+      cn.j1 = (int)fr1.parentJoint;
+      cn.j2 = (int)fr2.parentJoint;
+      cn.b1 = fr1.placement.rotation() * cn.a1;
+      cn.b2 = fr2.placement.rotation() * cn.a2;
+      cones.push_back(cn);
     }
     for (const auto & c : get<py::list>(d, "joint_limits"))
     {
@@ -777,6 +1103,134 @@ namespace pkm
         if (s > 0)
           for (int c = 0; c < model.joints[s].nv(); ++c)
             support_cols[(size_t)j].push_back(model.joints[s].idx_v() + c);
+    // K's pattern: a closure or task row has entries in the columns supporting its frames
+    std::vector<std::vector<char>> S((size_t)nv, std::vector<char>((size_t)nv, 0));
+    const auto mark = [&](int r, int fid) {
+      for (int c : support_cols[(size_t)model.frames[(size_t)fid].parentJoint])
+        S[(size_t)r][(size_t)c] = 1;
+    };
+    for (const auto & c : closures)
+      for (size_t i = 0; i < c.axes.size(); ++i)
+      {
+        mark(c.row0 + (int)i, c.f1);
+        mark(c.row0 + (int)i, c.f2);
+      }
+    for (int i = 0; i < nt; ++i)
+      if (!coord_v.empty())
+        S[(size_t)(nc + i)][(size_t)coord_v[(size_t)i]] = 1;
+      else
+        mark(nc + i, ref_frame);
+    kform = BlockForm(S);
+    // the kinematics pass for revolute and prismatic joints of constant axis; their axes
+    // from Pinocchio's own joint Jacobian at the neutral configuration (S = oMi^-1 J_i)
+    static const char * const kin_s[] = {"JointModelRX", "JointModelRY", "JointModelRZ",
+                                         "JointModelRevoluteUnaligned", "JointModelPX", "JointModelPY",
+                                         "JointModelPZ"};
+    bool kin_ok = true;
+    for (int j = 1; j < model.njoints; ++j)
+    {
+      const std::string sn = model.joints[(size_t)j].shortname();
+      kin_ok = kin_ok && std::find(std::begin(kin_s), std::end(kin_s), sn) != std::end(kin_s);
+    }
+    if (kin_ok)
+    {
+      Data d0(model);
+      pin::computeJointJacobians(model, d0, pin::neutral(model));
+      kin.resize((size_t)model.njoints);
+      for (int j = 1; j < model.njoints; ++j)
+      {
+        KinJoint & kj = kin[(size_t)j];
+        const std::string sn = model.joints[(size_t)j].shortname();
+        kj.type = sn.find("JointModelR") == 0 ? 1 : 2;
+        kj.iq = model.joints[(size_t)j].idx_q();
+        kj.iv = model.joints[(size_t)j].idx_v();
+        kj.parent = (int)model.parents[(size_t)j];
+        kj.R = model.jointPlacements[(size_t)j].rotation();
+        kj.p = model.jointPlacements[(size_t)j].translation();
+        kj.rot_id = kj.R == M3::Identity();
+        kj.pos_zero = kj.p == V3::Zero();
+        const pin::Motion S = d0.oMi[(size_t)j].actInv(pin::Motion(V6(d0.J.col(kj.iv))));
+        kj.a = kj.type == 1 ? V3(S.angular()) : V3(S.linear());
+        const char last = sn.back();
+        kj.axis = last == 'X' ? 0 : last == 'Y' ? 1 : last == 'Z' ? 2 : -1;
+        if (kj.axis >= 0)
+          kj.a = V3::Unit(kj.axis);
+      }
+    }
+  }
+
+  // data.oMi and data.J (world, at the origin) at w.q: what computeJointJacobians leaves
+  // there, by the product of the placements with each joint's rotation about (or shift
+  // along) its axis. Pinocchio's generic joint dispatch cost 4000 instructions per
+  // evaluation of the 3UPS/UP, two fifths of a Newton step; this pass costs a third of that.
+  // Other joint types (and pinocchio_passes) keep Pinocchio's.
+  void Core::joint_jacobians(Work & w) const
+  {
+    Data & data = w.data;
+    if (kin.empty() || w.pinocchio_kinematics)
+    {
+      pin::computeJointJacobians(model, data, w.q);
+      return;
+    }
+    for (size_t i = 1; i < kin.size(); ++i)
+    {
+      const KinJoint & kj = kin[i];
+      const SE3 & oMp = data.oMi[(size_t)kj.parent];
+      M3 Ar;
+      if (!kj.rot_id)
+        Ar.noalias() = oMp.rotation() * kj.R;
+      const M3 & A = kj.rot_id ? oMp.rotation() : Ar; // the joint frame at q = 0
+      const V3 p = kj.pos_zero ? V3(oMp.translation()) : V3(oMp.rotation() * kj.p + oMp.translation());
+      SE3 & oMi = data.oMi[i];
+      auto col = data.J.col(kj.iv);
+      const double qi = w.q[kj.iq];
+      if (kj.type == 1)
+      {
+        const double c = std::cos(qi), sn = std::sin(qi);
+        M3 & R = oMi.rotation();
+        switch (kj.axis)
+        {
+        case 0:
+          R.col(0) = A.col(0);
+          R.col(1) = c * A.col(1) + sn * A.col(2);
+          R.col(2) = c * A.col(2) - sn * A.col(1);
+          break;
+        case 1:
+          R.col(0) = c * A.col(0) - sn * A.col(2);
+          R.col(1) = A.col(1);
+          R.col(2) = sn * A.col(0) + c * A.col(2);
+          break;
+        case 2:
+          R.col(0) = c * A.col(0) + sn * A.col(1);
+          R.col(1) = c * A.col(1) - sn * A.col(0);
+          R.col(2) = A.col(2);
+          break;
+        default: // Rodrigues: c 1 + s [a]x + (1 - c) a a^T
+        {
+          M3 Rj = c * M3::Identity() + (1.0 - c) * kj.a * kj.a.transpose();
+          Rj(0, 1) -= sn * kj.a[2];
+          Rj(1, 0) += sn * kj.a[2];
+          Rj(0, 2) += sn * kj.a[1];
+          Rj(2, 0) -= sn * kj.a[1];
+          Rj(1, 2) -= sn * kj.a[0];
+          Rj(2, 1) += sn * kj.a[0];
+          R.noalias() = A * Rj;
+        }
+        }
+        oMi.translation() = p;
+        const V3 wv = A * kj.a;
+        col.head<3>() = cross(p, wv);
+        col.tail<3>() = wv;
+      }
+      else
+      {
+        const V3 t = A * kj.a;
+        oMi.rotation() = A;
+        oMi.translation() = p + t * qi;
+        col.head<3>() = t;
+        col.tail<3>().setZero();
+      }
+    }
   }
 
   // ------------------------------------------------------------------ kinematics
@@ -784,21 +1238,17 @@ namespace pkm
   void Core::residual_and_jacobian(Work & w, const Vec & x) const
   {
     Data & data = w.data;
-    pin::computeJointJacobians(model, data, w.q);
+    joint_jacobians(w);
+    w.K.setZero();
     for (const auto & c : closures)
     {
       if (!c.six) // point closure: translations and linear rows only
       {
         const V3 p1 = frame_point(data, c.f1), p2 = frame_point(data, c.f2);
         for (size_t i = 0; i < c.axes.size(); ++i)
-        {
-          const int ax = c.axes[i], r = c.row0 + (int)i;
-          w.r[r] = p1[ax] - p2[ax];
-          auto row = w.K.row(r);
-          row.setZero();
-          add_point_row(data, c.f1, p1, ax, 1.0, row);
-          add_point_row(data, c.f2, p2, ax, -1.0, row);
-        }
+          w.r[c.row0 + (int)i] = p1[c.axes[i]] - p2[c.axes[i]];
+        add_point_rows(data, c.f1, p1, c.axes, c.row0, 1.0, w.K);
+        add_point_rows(data, c.f2, p2, c.axes, c.row0, -1.0, w.K);
         continue;
       }
       const SE3 p1 = oMf(data, c.f1), p2 = oMf(data, c.f2);
@@ -820,7 +1270,6 @@ namespace pkm
       for (int i = 0; i < nt; ++i)
       {
         w.r[nc + i] = w.q[coord_v[(size_t)i]] - x[i];
-        w.K.row(nc + i).setZero();
         w.K(nc + i, coord_v[(size_t)i]) = 1.0;
       }
     }
@@ -828,13 +1277,8 @@ namespace pkm
     {
       const V3 pr = frame_point(data, ref_frame);
       for (int i = 0; i < nt; ++i)
-      {
-        const int ax = ref_axes[(size_t)i];
-        w.r[nc + i] = pr[ax] - x[i];
-        auto row = w.K.row(nc + i);
-        row.setZero();
-        add_point_row(data, ref_frame, pr, ax, 1.0, row);
-      }
+        w.r[nc + i] = pr[ref_axes[(size_t)i]] - x[i];
+      add_point_rows(data, ref_frame, pr, ref_axes, nc, 1.0, w.K);
     }
   }
 
@@ -864,7 +1308,7 @@ namespace pkm
         w.tmp_v = -w.dq * (0.5 / step);
       else
         w.tmp_v = -w.dq;
-      pin::integrate(model, w.q, w.tmp_v, w.qn);
+      integrate(w.q, w.tmp_v, w.qn);
       w.q = w.qn;
     }
     iters = max_newton;
@@ -936,7 +1380,7 @@ namespace pkm
       const size_t p = (size_t)model.parents[i];
       w.ov[i] = w.ov[p] + mj;
       w.oa[i] = w.oa[p] + w.ov[i].cross(mj);
-      w.oY[i] = data.oMi[i].act(model.inertias[i]);
+      w.oY[i] = WorldInertia::of(data.oMi[i], model.inertias[i]);
       const pin::Force h = w.oY[i] * w.ov[i];
       w.of[i] = w.oY[i] * w.oa[i] + w.ov[i].cross(h);
     }
@@ -986,7 +1430,7 @@ namespace pkm
     }
     pin::crba(model, data, w.q, pin::Convention::WORLD);
     for (int i = 1; i < model.njoints; ++i)
-      w.oY[(size_t)i] = data.oYcrb[(size_t)i];
+      w.oY[(size_t)i] = WorldInertia::of(SE3::Identity(), data.oYcrb[(size_t)i]);
     w.M = data.M;
     for (int j = 0; j < nv; ++j) // the CRBA fills the upper triangle
       for (int i = j + 1; i < nv; ++i)
@@ -1218,7 +1662,7 @@ namespace pkm
         w.GJ.noalias() = w.prev_G - w.prev_G0; // scratch (nv x nt)
         mul(w.GJ, w.dx, w.tmp_v, true, c);
       }
-      pin::integrate(model, w.prev_q, w.tmp_v, w.qn);
+      integrate(w.prev_q, w.tmp_v, w.qn);
       w.q = w.qn;
       predicted = true;
     }
@@ -1229,7 +1673,10 @@ namespace pkm
       double bd = Inf;
       for (size_t i = 0; i < w.cache_x.size(); ++i)
       {
-        const double d = (x - w.cache_x[i]).squaredNorm();
+        const double * ci = w.cache_x[i].data();
+        double d = 0.0;
+        for (int a = 0; a < nt; ++a)
+          d += (x[a] - ci[a]) * (x[a] - ci[a]);
         if (d < bd)
         {
           bd = d;
@@ -1238,7 +1685,7 @@ namespace pkm
       }
       w.dx = x - w.cache_x[best];
       mul(w.cache_G[best], w.dx, w.tmp_v);
-      pin::integrate(model, w.cache_q[best], w.tmp_v, w.qn);
+      integrate(w.cache_q[best], w.tmp_v, w.qn);
       w.q = w.qn;
     }
     else if (o.warm != 2 && w.has_prev)
@@ -1262,8 +1709,8 @@ namespace pkm
       for (size_t i = 0; i < cones.size(); ++i)
       {
         const Cone & cn = cones[i];
-        const V3 a1 = oMf(data, cn.f1).rotation() * cn.a1;
-        const V3 a2 = oMf(data, cn.f2).rotation() * cn.a2;
+        const V3 a1 = data.oMi[(size_t)cn.j1].rotation() * cn.b1;
+        const V3 a2 = data.oMi[(size_t)cn.j2].rotation() * cn.b2;
         const double cs = a1.dot(a2);
         if (cs < cn.cos_max)
         {
@@ -1322,7 +1769,7 @@ namespace pkm
         angular_rows(data, el.b1, w.sJ1[e]);
         angular_rows(data, el.b2, w.sJd[e]);
         w.sJd[e] = w.sJ1[e] - w.sJd[e];
-        w.sR1[e] = oMf(data, el.b1).rotation();
+        w.sR1[e] = frame_rotation(data, el.b1);
       }
       else if (el.type == PRISMATIC)
         w.pe[e] = data.J.col(el.iv[0]).head<3>();
@@ -1331,10 +1778,35 @@ namespace pkm
       w.P[a] = frame_point(data, app_frames[a]);
     const size_t nts = (size_t)nt, nvs = (size_t)nv;
     const size_t nang = o.ang_frames.size(), npt = o.pt_frames.size();
-    // J_omega G (angular frames) and J_p G (point frames), (3 x nt) row-major, straight
-    // from the supporting columns of data.J (a frame row of column c: w_c, or v_c + w_c x p)
+    // J_omega G (angular frames) and J_p G (point frames), (3 x nt) row-major, for every
+    // body at once: Phi_j = Phi_parent + J_c G_c over joint j's own columns c (6 x nt,
+    // world, at the origin); a frame on body j reads Phi_j's angular rows, or its linear
+    // rows plus the angular ones x p at the frame's point p
     w.kp.resize(nang + npt);
     const double * Gp = w.G.data();
+    const size_t blk = 6 * nts;
+    if (nang + npt > 0)
+    {
+      w.Phi.resize((size_t)model.njoints * blk);
+      std::fill(w.Phi.begin(), w.Phi.begin() + (std::ptrdiff_t)blk, 0.0);
+      for (int j = 1; j < model.njoints; ++j)
+      {
+        double * P = w.Phi.data() + (size_t)j * blk;
+        const double * Pp = w.Phi.data() + (size_t)model.parents[(size_t)j] * blk;
+        std::copy(Pp, Pp + blk, P);
+        const auto & jm = model.joints[(size_t)j];
+        for (int c = jm.idx_v(); c < jm.idx_v() + jm.nv(); ++c)
+        {
+          const double * Jc = data.J.col(c).data();
+          for (size_t t = 0; t < nts; ++t)
+          {
+            const double g = Gp[(size_t)c + t * nvs];
+            for (size_t r = 0; r < 6; ++r)
+              P[t * 6 + r] += Jc[r] * g;
+          }
+        }
+      }
+    }
     for (size_t i = 0; i < nang + npt; ++i)
     {
       const bool ang = i < nang;
@@ -1342,25 +1814,23 @@ namespace pkm
       const V3 pf = ang ? V3::Zero() : frame_point(data, fid);
       w.kp[i] = pf;
       double * dst = ang ? out.ang_J + (k * nang + i) * 3 * nts : out.pt_J + (k * npt + i - nang) * 3 * nts;
-      const auto & cols = support_cols[(size_t)model.frames[(size_t)fid].parentJoint];
-      if (nt == 3)
-        frame_times_G<3>(data, cols, ang, pf, Gp, nvs, dst);
-      else if (nt == 6)
-        frame_times_G<6>(data, cols, ang, pf, Gp, nvs, dst);
-      else
+      const double * P = w.Phi.data() + (size_t)model.frames[(size_t)fid].parentJoint * blk;
+      for (size_t t = 0; t < nts; ++t)
       {
-        std::fill(dst, dst + 3 * nts, 0.0);
-        for (int c : cols)
+        const double * c = P + t * 6; // (v, w) of task coordinate t
+        if (ang)
+          for (size_t r = 0; r < 3; ++r)
+            dst[r * nts + t] = c[3 + r];
+        else
         {
-          const V3 row = frame_row(data, c, ang, pf);
-          for (int r = 0; r < 3; ++r)
-            for (int t = 0; t < nt; ++t)
-              dst[r * nt + t] += row[r] * Gp[c + (size_t)t * nvs];
+          dst[t] = c[0] + (c[4] * pf[2] - c[5] * pf[1]);
+          dst[nts + t] = c[1] + (c[5] * pf[0] - c[3] * pf[2]);
+          dst[2 * nts + t] = c[2] + (c[3] * pf[1] - c[4] * pf[0]);
         }
       }
     }
     for (size_t i = 0; i < o.rot_frames.size(); ++i)
-      MapRow(out.rot + (k * o.rot_frames.size() + i) * 9, 3, 3) = oMf(data, o.rot_frames[i]).rotation();
+      MapRow(out.rot + (k * o.rot_frames.size() + i) * 9, 3, 3) = frame_rotation(data, o.rot_frames[i]);
 
     // ---- rates and accelerations
     mul(w.G, w.xd, w.qdot);
@@ -1372,20 +1842,27 @@ namespace pkm
     mul(w.Kinv, w.drift, w.gamma, false, -1.0);
     w.qddot = w.gamma;
     mul(w.G, w.xdd, w.qddot, true);
-    // frame accelerations at qddot = gamma (vdot_A = 0): the qddot = 0 ones plus J gamma
+    // frame accelerations at qddot = gamma (vdot_A = 0): the qddot = 0 ones plus J gamma,
+    // the body motions J gamma summed down the tree as Phi above
+    if (nang + npt > 0)
+    {
+      w.Gam.resize((size_t)model.njoints);
+      w.Gam[0].setZero();
+      for (int j = 1; j < model.njoints; ++j)
+        w.Gam[(size_t)j] = w.Gam[(size_t)model.parents[(size_t)j]] + joint_motion(data, (size_t)j, w.gamma).toVector();
+    }
     for (size_t i = 0; i < nang + npt; ++i)
     {
-      V3 v3 = V3::Zero(); // J_frame gamma
       const bool ang = i < nang;
-      for (int c : support_cols[(size_t)model.frames[(size_t)(ang ? o.ang_frames[i] : o.pt_frames[i - nang])].parentJoint])
-        v3 += frame_row(data, c, ang, w.kp[i]) * w.gamma[c];
-      if (i < nang)
-      {
-        const auto j = model.frames[(size_t)o.ang_frames[i]].parentJoint;
-        MapVec(out.ang_a + (k * nang + i) * 3, 3) = (j == 0 ? V3::Zero() : V3(w.oa[j].angular())) + v3;
-      }
+      const int fid = ang ? o.ang_frames[i] : o.pt_frames[i - nang];
+      const auto j = model.frames[(size_t)fid].parentJoint;
+      const V6 & g = w.Gam[j];
+      const V3 gw = g.tail<3>();
+      if (ang)
+        MapVec(out.ang_a + (k * nang + i) * 3, 3) = (j == 0 ? V3::Zero() : V3(w.oa[j].angular())) + gw;
       else
-        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) = point_acceleration(w, o.pt_frames[i - nang]) + v3;
+        MapVec(out.pt_a + (k * npt + i - nang) * 3, 3) = point_acceleration(w, fid)
+                                                         + (V3(g.head<3>()) + cross(gw, w.kp[i]));
     }
 
     // ---- inverse dynamics: A [F; lambda] = rnea - tau_f - J_ref^T w, A = [S^T J_c^T]
@@ -1556,6 +2033,8 @@ namespace pkm
                  const Options & o, const Out & out) const
   {
     Work w(model);
+    w.luN.bf = w.luK.bf = kform.active && !o.dense_lu ? &kform : nullptr;
+    w.pinocchio_kinematics = o.pinocchio_passes;
     w.q = q_home;
     w.r.resize(nv);
     w.dq.resize(nv);
@@ -1584,7 +2063,7 @@ namespace pkm
     w.Aq.assign((size_t)model.njoints, pin::Motion::Zero());
     w.ov = w.oa = w.Aq;
     w.of.assign((size_t)model.njoints, pin::Force::Zero());
-    w.oY.assign((size_t)model.njoints, pin::Inertia::Zero());
+    w.oY.assign((size_t)model.njoints, WorldInertia());
     w.nle = Vec::Zero(nv);
     w.gq = Vec::Zero(nv);
     w.M = Mat::Zero(nv, nv);
@@ -1681,7 +2160,10 @@ namespace pkm
       o.fmax = opts["max_iter"].cast<int>();
     if (opts.contains("order") && !opts["order"].is_none())
     {
-      o.order = opts["order"].cast<std::vector<int64_t>>();
+      const auto ord = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(opts["order"]);
+      if (!ord || ord.ndim() != 1)
+        throw std::invalid_argument("order: expected a permutation of the N states");
+      o.order.assign(ord.data(), ord.data() + ord.size());
       if ((py::ssize_t)o.order.size() != N)
         throw std::invalid_argument("order: expected a permutation of the N states");
       std::vector<char> seen((size_t)N, 0);
@@ -1694,6 +2176,8 @@ namespace pkm
     }
     if (opts.contains("pinocchio_passes"))
       o.pinocchio_passes = opts["pinocchio_passes"].cast<bool>();
+    if (opts.contains("dense_lu"))
+      o.dense_lu = opts["dense_lu"].cast<bool>();
     if (opts.contains("threads"))
       o.threads = std::max(1, opts["threads"].cast<int>());
     if (o.kinematics)
@@ -1809,5 +2293,7 @@ PYBIND11_MODULE(_core, m)
     .def_readonly("njoints", &pkm::Core::nj)
     .def_property_readonly("nframes", [](const pkm::Core & c) { return (int)c.model.frames.size(); })
     .def_readonly("world_pass", &pkm::Core::world_ok)
+    .def_property_readonly("kinematics_pass", [](const pkm::Core & c) { return !c.kin.empty(); })
+    .def_property_readonly("k_blocks", [](const pkm::Core & c) { return c.kform.sizes; })
     .def("evaluate", &pkm::Core::evaluate, py::arg("x"), py::arg("xdot"), py::arg("xddot"), py::arg("options"));
 }

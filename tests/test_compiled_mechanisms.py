@@ -125,18 +125,19 @@ def test_visiting_order_is_a_permutation_that_keeps_paths():
     rng = np.random.default_rng(0)
     X = rng.uniform(-1, 1, (500, 3))
     o = _visiting_order(X)
-    assert sorted(o) == list(range(500)) and o != list(range(500))
+    assert o.dtype == np.int64
+    assert sorted(o) == list(range(500)) and list(o) != list(range(500))
     steps = np.abs(np.diff(X[o], axis=0)).max(axis=1)
     assert np.median(steps) < 0.5 * np.median(np.abs(np.diff(X, axis=0)).max(axis=1))
     path = np.linspace([0, 0, 1], [0.3, 0.1, 1.2], 400)
     assert _visiting_order(path) is None
     # a monotonic 1-D batch with long steps is already in Z order, its last state included
     line = np.linspace(0.0, 10.0, 50)[:, None]
-    assert _visiting_order(line) == list(range(50))
+    assert list(_visiting_order(line)) == list(range(50))
     assert _visiting_order(X[:2]) is None
     # blocks of consecutive input states are visited one after the other (the outputs of
     # a block stay close in memory), each along the Z curve
-    o = np.array(_visiting_order(X, block=128))
+    o = _visiting_order(X, block=128)
     for b in range(0, 500, 128):
         assert sorted(o[b:b + 128]) == list(range(b, min(b + 128, 500)))
     inner = np.abs(np.diff(X[o[:128]], axis=0)).max(axis=1)
@@ -177,12 +178,13 @@ def ref_model_states():
 @pytest.mark.parametrize("kw", [{}, {"friction": True}, {"wrench": [20.0, -10.0, 50.0, 1.0, -2.0, 3.0]},
                                 {"gravity": False}, {"decompose": True}])
 def test_world_pass_equals_pinocchio_passes(ref_model_states, kw):
-    """The core's single world-frame pass (velocities, accelerations, subtree wrenches,
-    C qdot, M, g over the Newton solution's data.J) against Pinocchio's RNEA + CRBA on
-    the same states: the same outputs to rounding."""
+    """The core's own passes (joint placements and Jacobians in every Newton step; then
+    velocities, accelerations, subtree wrenches, C qdot, M, g over the solution's data.J)
+    against Pinocchio's computeJointJacobians, RNEA and CRBA on the same states: the same
+    outputs to rounding."""
     ref, (r, v, a) = ref_model_states
     cm = ref.compiled()
-    assert cm.core.world_pass  # revolute and prismatic joints only
+    assert cm.core.world_pass and cm.core.kinematics_pass  # revolute and prismatic joints only
     frames = [f.frame_id for f in ref.model.body_frames.values()]
     one = cm.evaluate(r, v, a, angular_frames=frames, point_frames=frames, **kw)
     two = cm.evaluate(r, v, a, angular_frames=frames, point_frames=frames, pinocchio_passes=True, **kw)
@@ -191,13 +193,70 @@ def test_world_pass_equals_pinocchio_passes(ref_model_states, kw):
     # and the iteration count can differ by one when that noise straddles the tolerance
     assert np.abs(one["friction_iterations"] - two["friction_iterations"]).max() <= 1
     assert one["friction_change"].max() <= 1e-12 and two["friction_change"].max() <= 1e-12
-    for key in set(one.values) - {"friction_change", "friction_iterations"}:
+    # the closure residual is the Newton solution's rounding error, not a value
+    assert one["closure_residual"].max() < 1e-13 and two["closure_residual"].max() < 1e-13
+    for key in set(one.values) - {"friction_change", "friction_iterations", "closure_residual"}:
         assert rel(one[key], two[key]) <= RTOL, key
 
 
 def test_stewart_world_pass_equals_pinocchio_passes(stewart, stewart_states):
     cm = stewart.compiled()
+    assert cm.core.world_pass and cm.core.kinematics_pass
     one = cm.evaluate(*stewart_states, decompose=True)
     two = cm.evaluate(*stewart_states, decompose=True, pinocchio_passes=True)
-    for key in one.values:
+    assert one["closure_residual"].max() < 1e-13 and two["closure_residual"].max() < 1e-13
+    for key in set(one.values) - {"closure_residual"}:
+        assert rel(one[key], two[key]) <= RTOL, key
+
+
+# ----------------------------------------------------------------------------- block form of K
+def test_paper_K_factors_in_four_blocks(ref_model_states):
+    """The 3UPS/UP's K = [J_c; J_t] is block upper-triangular after permutation: each UPS
+    leg's closure rows have entries in its own three joints and the UP leg's, the task
+    rows (a platform point) in the UP leg's only: three 3 x 3 leg blocks, then the UP
+    block. Checked on the numbers: K permuted by the blocks' rows and columns found from
+    the pattern is exactly zero below the diagonal blocks at every state."""
+    ref, (r, _, _) = ref_model_states
+    cm = ref.compiled()
+    assert cm.k_blocks == [3, 3, 3, 3]
+    from pinmodel.kinematics import _residual_and_jacobian
+
+    q = cm.evaluate(r[:10])["q"]
+    m = ref.model
+    leg_v = {n: [m.model.joints[m.model.getJointId(f"{n}_{j}")].idx_v for j in ("u1", "u2", "prismatic")]
+             for n in ("L1", "L2", "L3")}  # closures S1-S3: rows 0-8 in that order
+    up_v = sorted(set(range(m.model.nv)) - {c for v in leg_v.values() for c in v})
+    assert len(up_v) == 3
+    for qk, x in zip(q, r[:10], strict=True):
+        K = _residual_and_jacobian(m, qk, x)[1]
+        assert not np.any(K[m.nc:, [c for v in leg_v.values() for c in v]])  # task rows: UP columns only
+        for i, cols in enumerate(leg_v.values()):
+            others = [c for n, v in leg_v.items() if v is not cols for c in v]
+            assert not np.any(K[3 * i:3 * i + 3, others])
+
+
+@pytest.mark.parametrize("kw", [{}, {"friction": True}, {"decompose": True}])
+def test_block_factorisation_equals_dense(ref_model_states, kw):
+    """Newton steps, K^-1 and every output from the block factorisation against the one
+    dense LU of K, random states and the circle: the same values to rounding, the same
+    Newton iteration counts."""
+    from compare.mechanisms.pkm_3ups_up.studies import circle_states
+
+    ref, (r, v, a) = ref_model_states
+    cm = ref.compiled()
+    _, rc, vc, ac = circle_states(60)
+    for X, XD, XDD in ((r, v, a), (rc, vc, ac)):
+        one = cm.evaluate(X, XD, XDD, **kw)
+        two = cm.evaluate(X, XD, XDD, dense_lu=True, **kw)
+        np.testing.assert_array_equal(one["newton_iterations"], two["newton_iterations"])
+        for key in set(one.values) - {"closure_residual", "friction_change", "friction_iterations"}:
+            assert rel(one[key], two[key]) <= RTOL, key
+        assert one["closure_residual"].max() <= 1e-13
+
+
+def test_stewart_block_factorisation_equals_dense(stewart, stewart_states):
+    cm = stewart.compiled()
+    one = cm.evaluate(*stewart_states, decompose=True)
+    two = cm.evaluate(*stewart_states, decompose=True, dense_lu=True)
+    for key in set(one.values) - {"closure_residual"}:
         assert rel(one[key], two[key]) <= RTOL, key

@@ -179,19 +179,18 @@ def test_fourbar(fourbar_files):
     assert_generic_match(m, t[::7], rate[::7], acc[::7], wrench=[1.0, 0.0, -2.0, 0.0, 0.3, 0.0], gravity=False)
 
 
-def _wheel(name, izz, x):
+def _wheel(name, izz, x, axis="0 0 1"):
     return (f'  <joint name="{name}_joint" type="revolute"><parent link="ground"/><child link="{name}"/>'
-            f'<origin xyz="{x} 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
+            f'<origin xyz="{x} 0 0" rpy="0 0 0"/><axis xyz="{axis}"/>'
             '<limit lower="-10" upper="10" effort="1" velocity="1"/></joint>\n'
             f'  <link name="{name}"><inertial><origin xyz="0.01 0 0" rpy="0.1 0 0"/><mass value="2.0"/>'
             f'<inertia ixx="1.0" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="{izz}"/></inertial></link>\n')
 
 
-@pytest.fixture(scope="module")
-def wheels():
+def _wheels(axis="0 0 1"):
     """tests/test_pinmodel_6d.py's welded wheels (6D closure, axes [5]), off-centre masses."""
     text = ('<?xml version="1.0"?>\n<robot name="wheels">\n  <link name="ground"/>\n'
-            + _wheel("wheel_a", 0.3, 0.0) + _wheel("wheel_b", 0.7, 0.5) + "</robot>\n")
+            + _wheel("wheel_a", 0.3, 0.0, axis) + _wheel("wheel_b", 0.7, 0.5, axis) + "</robot>\n")
     spec = parse_closure_spec({
         "format": "pkm-xval-closures", "version": 1, "name": "welded wheels",
         "closures": [{"name": "weld", "type": "6d", "link1": "wheel_a", "link2": "wheel_b", "axes": [5]}],
@@ -202,10 +201,35 @@ def wheels():
     return ClosedLoopModel(text, spec)
 
 
+@pytest.fixture(scope="module")
+def wheels():
+    return _wheels()
+
+
 def test_six_d_closure(wheels):
     th = np.linspace(-2.0, 2.0, 25)[:, None]
     got, _ = assert_generic_match(wheels, th, 1.3 + 0 * th, -2.0 + th)
     assert rel(got["q"][:, 1:2], th) <= RTOL  # theta_b = theta_a
+
+
+def test_unaligned_revolute_axes():
+    """The wheels turning about a tilted axis (Pinocchio's RevoluteUnaligned joint: the
+    core's kinematics pass by Rodrigues' formula) against the Python reference."""
+    m = _wheels("0.6 0 0.8")
+    assert {m.model.joints[j].shortname() for j in (1, 2)} == {"JointModelRevoluteUnaligned"}
+    assert CompiledModel(m).core.kinematics_pass
+    th = np.linspace(-2.0, 2.0, 25)[:, None]
+    x, xd, xdd = th, 1.3 + 0 * th, -2.0 + th
+    ref = python_states(m, x, xd, xdd)
+    got = CompiledModel(m).evaluate(x, xd, xdd).values
+    assert got["closure_residual"].max() < POSITION_TOL and ref.pop("closure_residual").max() < POSITION_TOL
+    # about a fixed axis the velocity terms vanish (gamma, h): both zero to rounding there
+    zero = {k for k, v in ref.items() if np.abs(v).max(initial=0.0) < 1e-12}
+    assert {"gamma", "h"} <= zero
+    assert all(np.abs(got[k]).max(initial=0.0) < 1e-12 for k in zero)
+    bad = {k: rel(got[k], v) for k, v in ref.items() if k not in zero and rel(got[k], v) > RTOL}
+    assert not bad, bad
+    assert rel(got["q"][:, 1:2], th) <= RTOL
 
 
 # ----------------------------------------------------------------------------- errors

@@ -178,8 +178,8 @@ def _compiled_values(ref, V: dict, a: np.ndarray, *, friction: bool, decompose: 
                                     "J_Cr4", "Jdot_Cr4_v", "F_a", "F_b", "F_n", "F", "A", "M_CI", "lam", "MCI")}
     vals.update(J_Cri=V["J_Cr"], Jdot_Cri_v=V["Jdot_Cr_v"], J_Cui=V["J_Cu"], Jdot_Cui_v=V["Jdot_Cu_v"])
     vals["tau_i"] = per_leg(V["F"] - Ms * V["Lddot"], V["F_a"])
-    proj = np.eye(3) - e[..., :, None] * e[..., None, :]
-    vals["F_a_normal"] = np.einsum("nijk,nik->nij", proj, V["F_a"])
+    # (I - e e^T) F_a as F_a - e (e . F_a): no (N, 3, 3, 3) projector
+    vals["F_a_normal"] = V["F_a"] - np.einsum("nij,nij->ni", V["F_a"], e)[..., None] * e
     vals["b"] = V["F"] - np.einsum("nij,nj->ni", V["A"], a)
     if decompose:
         # row j of F_M: unit task acceleration e_j; the nut convention removes M_s J e_j

@@ -49,6 +49,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <utility>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -228,7 +229,7 @@ namespace pkm
     std::vector<int> top;      // per column of U: first row that can be nonzero
     std::vector<int> bstart;   // per position: start of its diagonal block
     std::vector<std::vector<int>> cols; // per position: the later columns its block has entries in
-    std::vector<int> gather;   // Ap(i, j) = A.data()[gather[i + j n]] (column-major)
+    std::vector<std::pair<int, int>> nz; // Ap's entries that can be nonzero: (Ap index, A index)
     std::vector<int> lo;       // per position k: first row that can be nonzero in Ap^-1 e_k
     std::vector<int> sizes;    // the diagonal blocks, in order
 
@@ -355,10 +356,10 @@ namespace pkm
         }
         lo[(size_t)k] = l;
       }
-      gather.resize((size_t)n * (size_t)n);
       for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i)
-          gather[(size_t)(i + j * n)] = pr[(size_t)i] + pc[(size_t)j] * n;
+          if (S[(size_t)pr[(size_t)i]][(size_t)pc[(size_t)j]])
+            nz.emplace_back(i + j * n, pr[(size_t)i] + pc[(size_t)j] * n);
       active = true;
     }
   };
@@ -460,8 +461,9 @@ namespace pkm
       t_.resize((size_t)n);
       double * a = LU.data();
       const double * src = A.data();
-      for (size_t t = 0, nn = (size_t)n * (size_t)n; t < nn; ++t)
-        a[t] = src[bf->gather[t]];
+      std::fill(a, a + (size_t)n * (size_t)n, 0.0);
+      for (const auto & e : bf->nz) // outside the pattern A is an exact zero
+        a[e.first] = src[e.second];
       bool ok = true;
       for (int k = 0; k < n; ++k)
       {
@@ -478,9 +480,13 @@ namespace pkm
           }
         }
         piv[(size_t)k] = p;
-        if (p != k) // both rows are zero left of their block
-          for (int j = bf->bstart[(size_t)k]; j < n; ++j)
+        if (p != k) // both rows: zero left of their block and where the block has no entries
+        {
+          for (int j = bf->bstart[(size_t)k]; j <= k; ++j)
             std::swap(a[k + j * n], a[p + j * n]);
+          for (int j : bf->cols[(size_t)k])
+            std::swap(a[k + j * n], a[p + j * n]);
+        }
         const double d = a[k + k * n];
         if (d == 0.0)
         {
@@ -669,9 +675,15 @@ namespace pkm
       const V3 c = R * Y.lever() + M.translation();
       w.m = Y.mass();
       w.h = w.m * c;
-      w.I.noalias() = R * Y.inertia().matrix() * R.transpose();
-      w.I.noalias() -= w.m * c * c.transpose();
-      w.I.diagonal().array() += w.m * c.squaredNorm();
+      const M3 RI = R * Y.inertia().matrix();
+      const double cc = c.squaredNorm();
+      for (int a = 0; a < 3; ++a) // symmetric: the upper triangle, mirrored
+        for (int b = a; b < 3; ++b)
+        {
+          const double v = RI.row(a).dot(R.row(b)) - w.m * c[a] * c[b] + (a == b ? w.m * cc : 0.0);
+          w.I(a, b) = v;
+          w.I(b, a) = v;
+        }
       return w;
     }
 
@@ -843,6 +855,9 @@ namespace pkm
     bool world_ok = true; // every joint's motion subspace is constant in its frame (world_pass applies)
     BlockForm kform;      // block form of K's pattern (the Newton and K^-1 factorisations)
     std::vector<KinJoint> kin; // the kinematics pass's joints (empty: Pinocchio's computeJointJacobians)
+    std::vector<std::vector<int>> m_rows; // per column of M: the rows that can be nonzero (same branch)
+    std::vector<int> jv, jn;   // per joint: first velocity index, dimension (the joint variant's
+                               // idx_v() and nv() dispatch through a visitor on every call)
 
     Core(const std::string & urdf, const py::dict & d);
 
@@ -899,8 +914,7 @@ namespace pkm
     // v (qdot or qddot) give its body.
     pin::Motion joint_motion(const Data & data, size_t i, const Vec & v) const
     {
-      const auto & jm = model.joints[i];
-      const int iv = jm.idx_v(), nvj = jm.nv();
+      const int iv = jv[i], nvj = jn[i];
       if (nvj == 1)
         return pin::Motion(V6(data.J.col(iv) * v[iv]));
       return pin::Motion(V6(data.J.middleCols(iv, nvj).lazyProduct(v.segment(iv, nvj))));
@@ -916,6 +930,21 @@ namespace pkm
 
 
     void joint_jacobians(Work & w) const;
+
+    // y (+)= M x over M's pattern (m_rows): the same sums in the same order as the dense
+    // product, without the products with M's structural zeros
+    void mul_M(const Mat & M, const double * x, double * y, bool acc) const
+    {
+      if (!acc)
+        std::fill(y, y + nv, 0.0);
+      for (int j = 0; j < nv; ++j)
+      {
+        const double xj = x[j];
+        const double * mj = M.data() + (size_t)j * (size_t)nv;
+        for (int i : m_rows[(size_t)j])
+          y[i] += mj[i] * xj;
+      }
+    }
 
     // pinocchio::integrate; q + v where every joint is revolute or prismatic of one
     // coordinate (the kinematics pass's joints), which is what it computes for them
@@ -1097,12 +1126,36 @@ namespace pkm
       const std::string sn = model.joints[(size_t)j].shortname();
       world_ok = world_ok && std::find(std::begin(constant_s), std::end(constant_s), sn) != std::end(constant_s);
     }
+    jv.assign((size_t)model.njoints, 0);
+    jn.assign((size_t)model.njoints, 0);
+    for (int j = 1; j < model.njoints; ++j)
+    {
+      jv[(size_t)j] = model.joints[(size_t)j].idx_v();
+      jn[(size_t)j] = model.joints[(size_t)j].nv();
+    }
     support_cols.resize((size_t)model.njoints);
     for (int j = 1; j < model.njoints; ++j)
       for (const auto s : model.supports[(size_t)j])
         if (s > 0)
           for (int c = 0; c < model.joints[s].nv(); ++c)
             support_cols[(size_t)j].push_back(model.joints[s].idx_v() + c);
+    // M's pattern: M_ij != 0 only when joint i supports joint j or j supports i (the
+    // legs of a parallel mechanism are separate branches: M is block diagonal)
+    {
+      std::vector<int> dof_joint((size_t)nv, 0);
+      for (int j = 1; j < model.njoints; ++j)
+        for (int a = 0; a < jn[(size_t)j]; ++a)
+          dof_joint[(size_t)(jv[(size_t)j] + a)] = j;
+      const auto supports = [&](int i, int j) { // dof i in the support of dof j's joint
+        const auto & sc = support_cols[(size_t)dof_joint[(size_t)j]];
+        return std::find(sc.begin(), sc.end(), i) != sc.end();
+      };
+      m_rows.assign((size_t)nv, {});
+      for (int j = 0; j < nv; ++j)
+        for (int i = 0; i < nv; ++i)
+          if (supports(i, j) || supports(j, i))
+            m_rows[(size_t)j].push_back(i);
+    }
     // K's pattern: a closure or task row has entries in the columns supporting its frames
     std::vector<std::vector<char>> S((size_t)nv, std::vector<char>((size_t)nv, 0));
     const auto mark = [&](int r, int fid) {
@@ -1385,18 +1438,21 @@ namespace pkm
       w.of[i] = w.oY[i] * w.oa[i] + w.ov[i].cross(h);
     }
     w.M.setZero(nv, nv);
-    const pin::Motion ag(V3(-model.gravity.linear()), V3::Zero()); // gravity as a base acceleration
+    const V3 ag = -model.gravity.linear(); // gravity as a base acceleration
     for (size_t i = n - 1; i > 0; --i) // children first: oY[i], of[i] are subtree totals here
     {
-      const auto & jm = model.joints[i];
-      const int iv = jm.idx_v(), nvj = jm.nv();
-      const V6 fv = w.of[i].toVector(), fg = (w.oY[i] * ag).toVector();
+      const int iv = jv[i], nvj = jn[i];
+      const WorldInertia & Yi = w.oY[i];
+      V6 fg; // Y_i (a_g, 0) = (m a_g, h x a_g)
+      fg.head<3>() = Yi.m * ag;
+      fg.tail<3>() = Yi.h.cross(ag);
+      const V6 fv = w.of[i].toVector();
       for (int a = 0; a < nvj; ++a)
       {
         const auto Ja = data.J.col(iv + a);
         w.nle[iv + a] = Ja.dot(fv);
         w.gq[iv + a] = Ja.dot(fg);
-        const V6 Fa = (w.oY[i] * pin::Motion(V6(Ja))).toVector(); // column of the centroidal map
+        const V6 Fa = (Yi * pin::Motion(V6(Ja))).toVector(); // column of the centroidal map
         for (int c : support_cols[i])
         {
           const double mc = data.J.col(c).dot(Fa);
@@ -1794,8 +1850,7 @@ namespace pkm
         double * P = w.Phi.data() + (size_t)j * blk;
         const double * Pp = w.Phi.data() + (size_t)model.parents[(size_t)j] * blk;
         std::copy(Pp, Pp + blk, P);
-        const auto & jm = model.joints[(size_t)j];
-        for (int c = jm.idx_v(); c < jm.idx_v() + jm.nv(); ++c)
+        for (int c = jv[(size_t)j]; c < jv[(size_t)j] + jn[(size_t)j]; ++c)
         {
           const double * Jc = data.J.col(c).data();
           for (size_t t = 0; t < nts; ++t)
@@ -1893,7 +1948,7 @@ namespace pkm
     w.b0 = w.nle;
     if (o.gravity)
       w.b0 += w.gq;
-    mul(w.M, w.qddot, w.b0, true);
+    mul_M(w.M, w.qddot.data(), w.b0.data(), true);
     w.b0raw = w.b0;
     if (o.has_wrench)
       w.b0 -= w.Jref.transpose().lazyProduct(o.wrench);
@@ -1935,7 +1990,9 @@ namespace pkm
     // ---- reduced terms (Dynamics.reduced, ReducedTerms.build)
     if (o.reduced || o.decompose)
     {
-      mul(w.M, w.G, w.MG);
+      w.MG.resize(nv, nt);
+      for (int t = 0; t < nt; ++t)
+        mul_M(w.M, w.G.col(t).data(), w.MG.col(t).data(), false);
       // M gamma + c (velocity products, no gravity) by linearity of the RNEA above,
       // rnea = M G xddot + (M gamma + c) + g. The Python reference's c = rnea(q, qdot, 0)
       // - g carries the same rounding (of the size of g)

@@ -227,6 +227,6 @@ MUTATIONS: tuple[M, ...] = (
       "[sign] compiled F_a_normal adds the axial part instead of removing it"),
     M("pinmodel/pkm_3ups_up.py",
       'F_b = np.take(V["joint_force"], [jrow[f"{name}_u1"] for name in LEGS], axis=1)',
-      'F_b = np.take(V["joint_force"], [jrow[f"{name}_u2"] for name in LEGS], axis=1)',
-      "[index] compiled F_b read from the second universal axis's joint"),
+      'F_b = np.take(V["joint_force"], [jrow[f"{name}_prismatic"] for name in LEGS], axis=1)',
+      "[index] compiled F_b read from the prismatic joint's reaction (the u2 one is equivalent: massless cross)"),
 )

@@ -139,6 +139,47 @@ namespace pkm
   // The loops are written once with the size as a template parameter (0: at run time)
   // and instantiated for the usual sizes, where the compiler unrolls them: the same
   // operations in the same order, hence the same bits.
+  // Partial pivoting (LAPACK getrf's rule): the row of the largest |a_ik| in rows [k, end)
+  // of column k (column-major, leading dimension n).
+  inline int pivot_row(const double * a, int n, int k, int end)
+  {
+    int p = k;
+    double best = std::abs(a[k + k * n]);
+    for (int i = k + 1; i < end; ++i)
+    {
+      const double v = std::abs(a[i + k * n]);
+      if (v > best)
+      {
+        best = v;
+        p = i;
+      }
+    }
+    return p;
+  }
+
+  // The multipliers l_ik = a_ik / a_kk over rows (k, end); false on an exactly zero pivot.
+  inline bool scale_column(double * a, int n, int k, int end)
+  {
+    const double d = a[k + k * n];
+    if (d == 0.0)
+      return false;
+    double * ck = a + k * n;
+    for (int i = k + 1; i < end; ++i)
+      ck[i] /= d;
+    return true;
+  }
+
+  // Column j of the elimination step k over rows (k, end): a_ij -= l_ik a_kj.
+  inline void eliminate(double * a, int n, int k, int end, int j)
+  {
+    double * cj = a + j * n;
+    const double * ck = a + k * n;
+    const double u = cj[k];
+    if (u != 0.0)
+      for (int i = k + 1; i < end; ++i)
+        cj[i] -= ck[i] * u;
+  }
+
   template<int N>
   bool lu_factor(double * a, int * piv, int nrt)
   {
@@ -146,38 +187,18 @@ namespace pkm
     bool ok = true;
     for (int k = 0; k < n; ++k)
     {
-      int p = k;
-      double best = std::abs(a[k + k * n]);
-      for (int i = k + 1; i < n; ++i)
-      {
-        const double v = std::abs(a[i + k * n]);
-        if (v > best)
-        {
-          best = v;
-          p = i;
-        }
-      }
+      const int p = pivot_row(a, n, k, n);
       piv[k] = p;
       if (p != k)
         for (int j = 0; j < n; ++j)
           std::swap(a[k + j * n], a[p + j * n]);
-      const double d = a[k + k * n];
-      if (d == 0.0)
+      if (!scale_column(a, n, k, n))
       {
         ok = false;
         continue;
       }
-      double * ck = a + k * n;
-      for (int i = k + 1; i < n; ++i)
-        ck[i] /= d;
       for (int j = k + 1; j < n; ++j)
-      {
-        double * cj = a + j * n;
-        const double u = cj[k];
-        if (u != 0.0)
-          for (int i = k + 1; i < n; ++i)
-            cj[i] -= ck[i] * u;
-      }
+        eliminate(a, n, k, n, j);
     }
     return ok;
   }
@@ -468,17 +489,7 @@ namespace pkm
       for (int k = 0; k < n; ++k)
       {
         const int e = bf->bend[(size_t)k];
-        int p = k;
-        double best = std::abs(a[k + k * n]);
-        for (int i = k + 1; i < e; ++i)
-        {
-          const double v = std::abs(a[i + k * n]);
-          if (v > best)
-          {
-            best = v;
-            p = i;
-          }
-        }
+        const int p = pivot_row(a, n, k, e);
         piv[(size_t)k] = p;
         if (p != k) // both rows: zero left of their block and where the block has no entries
         {
@@ -487,25 +498,15 @@ namespace pkm
           for (int j : bf->cols[(size_t)k])
             std::swap(a[k + j * n], a[p + j * n]);
         }
-        const double d = a[k + k * n];
-        if (d == 0.0)
+        if (!scale_column(a, n, k, e))
         {
           ok = false;
           continue;
         }
-        double * ck = a + k * n;
-        for (int i = k + 1; i < e; ++i)
-          ck[i] /= d;
         if (e == k + 1)
           continue; // last row of its block: nothing to eliminate
         for (int j : bf->cols[(size_t)k])
-        {
-          double * cj = a + j * n;
-          const double u = cj[k];
-          if (u != 0.0)
-            for (int i = k + 1; i < e; ++i)
-              cj[i] -= ck[i] * u;
-        }
+          eliminate(a, n, k, e, j);
       }
       return ok;
     }

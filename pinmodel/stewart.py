@@ -23,7 +23,7 @@ from pinmodel.dynamics import Dynamics, InverseDynamicsResult, ReducedTerms
 from pinmodel.kinematics import ClosedLoopState, solve_state
 from pinmodel.model import ClosedLoopModel
 from pinmodel.terms import StateTerms
-from urdf.errors import InputShapeError
+from urdf.states import as_state_batches
 from urdf.stewart import LEG_NAMES, StewartParams, default_stewart_params, make_stewart_closure_spec, make_stewart_urdf
 
 N_TASK = 6
@@ -89,20 +89,7 @@ class StewartKinematics:
 
 
 def _task_states(x, xdot, xddot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim != 2 or arr.shape[1] != N_TASK or arr.shape[0] < 1:
-        raise InputShapeError(f"x: expected shape (N, 6) (x, y, z, roll, pitch, yaw), got {arr.shape}")
-    out = [arr]
-    for name, v in (("xdot", xdot), ("xddot", xddot)):
-        v = np.zeros_like(arr) if v is None else np.asarray(v, dtype=float)
-        if v.shape != arr.shape:
-            raise InputShapeError(f"{name}: expected shape {arr.shape}, got {v.shape}")
-        out.append(v)
-    for name, v in zip(("x", "xdot", "xddot"), out, strict=True):
-        if not np.all(np.isfinite(v)):
-            bad = np.argwhere(~np.isfinite(v))[0]
-            raise InputShapeError(f"{name}: entry [{bad[0]}, {bad[1]}] = {v[tuple(bad)]!r} is not finite")
-    return out[0], out[1], out[2]
+    return as_state_batches(x, xdot, xddot, N_TASK, coords="(x, y, z, roll, pitch, yaw)")
 
 
 class StewartReference:

@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
+from urdf.errors import SingularPoseError, WorkspaceError
 from urdf.pkm_3ups_up.params import MechanismParams
+from urdf.states import as_batch
 from urdf.workspace import outside, within
 
 __all__ = [
@@ -52,24 +53,9 @@ def as_states(name: str, x, n: int | None = None) -> np.ndarray:
 
     Raises :class:`InputShapeError` naming ``name`` if the shape is not (N, 3) with
     N >= 1 (a single state must be passed as shape (1, 3)), if ``n`` is given and
-    N != n, or if any entry is not finite.
+    N != n, or if any entry is not finite (:func:`urdf.states.as_batch`).
     """
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputShapeError(f"{name}: not a numeric array ({exc})") from exc
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
-        raise InputShapeError(
-            f"{name}: shape {arr.shape} is not (N, 3) with N >= 1; pass a single state as shape (1, 3)"
-        )
-    if n is not None and arr.shape[0] != n:
-        raise InputShapeError(f"{name}: shape {arr.shape} has N = {arr.shape[0]} states, expected N = {n}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InputShapeError(
-            f"{name}: entry [{bad[0]}, {bad[1]}] = {arr[bad[0], bad[1]]!r} is not finite"
-        )
-    return arr
+    return as_batch(name, x, 3, n)
 
 
 def skew(v: np.ndarray) -> np.ndarray:

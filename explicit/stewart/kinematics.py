@@ -50,12 +50,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from urdf.errors import InputShapeError, SingularPoseError, WorkspaceError
+from urdf.errors import SingularPoseError, WorkspaceError
+from urdf.states import as_batch
 from urdf.stewart import LEG_NAMES, StewartParams
 
 __all__ = ["SINGULAR_COND", "SINGULAR_COS", "Kinematics", "as_task_states", "cross", "kinematics",
            "rpy_matrix", "skew", "workspace_values"]
 
+TASK_COORDS = "(x, y, z, roll, pitch, yaw)"  # the columns of a task batch
 SINGULAR_COS = 1e-8  # cos(theta2_j) or cos(pitch) below this: gimbal lock of a U joint / of the angles
 SINGULAR_COND = 1e9  # 2-norm condition number of J above this: singular pose (the reference's bound)
 
@@ -64,23 +66,9 @@ def as_task_states(name: str, x, n: int | None = None) -> np.ndarray:
     """Validate a batch of task vectors: return ``x`` as a float array of shape (N, 6).
 
     Raises :class:`InputShapeError` naming ``name`` for another shape (a single state
-    is shape (1, 6)), a wrong N, or a non-finite entry.
+    is shape (1, 6)), a wrong N, or a non-finite entry (:func:`urdf.states.as_batch`).
     """
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputShapeError(f"{name}: not a numeric array ({exc})") from exc
-    if arr.ndim != 2 or arr.shape[1] != 6 or arr.shape[0] < 1:
-        raise InputShapeError(
-            f"{name}: shape {arr.shape} is not (N, 6) (x, y, z, roll, pitch, yaw) with N >= 1; "
-            "pass a single state as shape (1, 6)"
-        )
-    if n is not None and arr.shape[0] != n:
-        raise InputShapeError(f"{name}: shape {arr.shape} has N = {arr.shape[0]} states, expected N = {n}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InputShapeError(f"{name}: entry [{bad[0]}, {bad[1]}] = {arr[bad[0], bad[1]]!r} is not finite")
-    return arr
+    return as_batch(name, x, 6, n, TASK_COORDS)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ import numpy as np
 from compare.models import Batch
 from urdf.errors import InputShapeError, PoseError
 from urdf.pkm_3ups_up.params import MechanismParams
+from urdf.states import as_state_batches
 
 MODELS = ("reference", "exact", "published")
 
@@ -33,20 +34,8 @@ KEYS = (
 
 
 def as_states(r_A, v_A=None, vdot_A=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Validate (N, 3) state arrays (zeros for missing rates)."""
-    r = np.asarray(r_A, dtype=float)
-    if r.ndim != 2 or r.shape[1] != 3:
-        raise InputShapeError(f"r_A: expected shape (N, 3), got {r.shape}")
-    out = [r]
-    for name, x in (("v_A", v_A), ("vdot_A", vdot_A)):
-        x = np.zeros_like(r) if x is None else np.asarray(x, dtype=float)
-        if x.shape != r.shape:
-            raise InputShapeError(f"{name}: expected shape {r.shape}, got {x.shape}")
-        out.append(x)
-    for name, x in zip(("r_A", "v_A", "vdot_A"), out, strict=True):
-        if not np.all(np.isfinite(x)):
-            raise InputShapeError(f"{name}: entries must be finite")
-    return out[0], out[1], out[2]
+    """Validate (N, 3) state arrays, N >= 0 (zeros for missing rates)."""
+    return as_state_batches(r_A, v_A, vdot_A, 3, names=("r_A", "v_A", "vdot_A"), allow_empty=True)
 
 
 # ------------------------------------------------------------------ reference

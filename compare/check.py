@@ -24,6 +24,7 @@ from compare.mechanisms.pkm_3ups_up.models import evaluate_batch, reference_batc
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from compare.models import add_backend_option
 from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
+from compare.terminal import say
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
 MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
@@ -437,8 +438,8 @@ def _run_check_mechanism(mech, args) -> int:
                             json_path=Path(args.json) if args.json else None,
                             progress=not args.no_progress and sys.stderr.isatty(), backend=backend)
     print_mechanism_summary(mech, doc)
-    print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
-          + (f", {args.json}" if args.json else ""))
+    say(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
+        + (f", {args.json}" if args.json else ""))
     own = doc["summary"].get(mech.check_variant, {}) if mech.check_variant else {}
     return 0 if own.get("differs", 0) == 0 else 1
 

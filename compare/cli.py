@@ -20,6 +20,7 @@ from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_d
 from compare.inputs import quiet_numerics
 from compare.models import BACKENDS, add_backend_option
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
+from compare.terminal import say
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
@@ -97,14 +98,14 @@ def _cmd_mechanisms(args) -> int:
         return EXIT_OK
     for m in mechs.values():
         coords = ", ".join(f"{c.name} [{c.unit}]" for c in m.coordinates)
-        print(f"{m.name}: {m.title}")
+        say(f"{m.name}: {m.title}")
         if m.citation:
-            print(f"  citation:    {m.citation}")
-        print(f"  coordinates: {coords}")
-        print(f"  variants:    {', '.join(m.variants) or '-'}")
-        print(f"  terms:       {', '.join(t.name for t in m.terms)}")
+            say(f"  citation:    {m.citation}")
+        say(f"  coordinates: {coords}")
+        say(f"  variants:    {', '.join(m.variants) or '-'}")
+        say(f"  terms:       {', '.join(t.name for t in m.terms)}")
     for name, why in broken().items():
-        print(f"{name}: cannot be loaded ({why})")
+        say(f"{name}: cannot be loaded ({why})")
     return EXIT_OK
 
 
@@ -285,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _ArgumentError as exc:
         words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
         cmd = f" {words[0]}" if words and words[0] in _COMMANDS else ""
-        print(f"pkm-xval{cmd}: error: {exc} (see pkm-xval{cmd} --help)", file=sys.stderr)
+        say(f"pkm-xval{cmd}: error: {exc} (see pkm-xval{cmd} --help)", sys.stderr)
         return EXIT_USAGE
     except SystemExit as exc:  # --help and --version exit 0
         return int(exc.code or 0)
@@ -293,17 +294,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         with quiet_numerics():
             return int(args.func(args))
     except PkmXvalError as exc:
-        print(f"pkm-xval {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        say(f"pkm-xval {args.command}: error: {_one_line(exc)}", sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"pkm-xval {args.command}: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
-        print(f"pkm-xval {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        say(f"pkm-xval {args.command}: error: {_one_line(exc)}", sys.stderr)
         return EXIT_USAGE
     except Exception as exc:  # noqa: BLE001 - a defect of ours: one line, not a traceback
-        print(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
-              "(a bug in pkm-xval; please report it with the command line)", file=sys.stderr)
+        say(f"pkm-xval {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+            "(a bug in pkm-xval; please report it with the command line)", sys.stderr)
         return EXIT_FAIL
 
 

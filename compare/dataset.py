@@ -63,6 +63,7 @@ from compare.inputs import metres_hint, plane_hint
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
 from compare.models import add_backend_option
+from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
@@ -1708,8 +1709,9 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
 
 
 def _error(msg, prog: str = "pkm-xval dataset") -> int:
-    """Print ``prog: error: msg`` as one line on stderr; return exit status 2."""
-    print(f"{prog}: error: {' '.join(str(msg).split())}", file=sys.stderr)
+    """Print ``prog: error: msg`` on stderr (one line; at a terminal, folded to its width);
+    return exit status 2."""
+    say(f"{prog}: error: {' '.join(str(msg).split())}", sys.stderr)
     return 2
 
 
@@ -1727,10 +1729,9 @@ def run_dataset(args: argparse.Namespace) -> int:
                 raise DatasetError(f"--verify {args.verify!r}: no such file")
             ok, stored, computed = verify_file(args.verify)
             if ok:
-                print(f"{args.verify}: checksum OK ({CHECKSUM_ALGORITHM} {computed})")
+                say(f"{args.verify}: checksum OK ({CHECKSUM_ALGORITHM} {computed})")
                 return 0
-            print(f"{args.verify}: checksum MISMATCH (stored {stored or 'none'}, computed {computed})",
-                  file=sys.stderr)
+            say(f"{args.verify}: checksum MISMATCH (stored {stored or 'none'}, computed {computed})", sys.stderr)
             return 1
         cfg = config_from_args(args)
         resume = f"; finished chunks are kept in {str(work_dir(cfg.out))!r}: run the same command again to resume"
@@ -1740,15 +1741,15 @@ def run_dataset(args: argparse.Namespace) -> int:
         if not args.quiet:
             st = meta["stats"]
             skipped = ", ".join(f"{k} {v}" for k, v in st["skipped"].items()) or "none"
-            print(f"wrote {cfg.out}: {st['rows']} rows ({st['chunks']} chunks; skipped/rejected: {skipped}); "
-                  f"checksum {meta['checksum']['value'][:16]}...")
+            say(f"wrote {cfg.out}: {st['rows']} rows ({st['chunks']} chunks; skipped/rejected: {skipped}); "
+                f"checksum {meta['checksum']['value'][:16]}...")
         return 0
     except PkmXvalError as exc:
         return _error(exc)
     except OSError as exc:
         return _error(f"{exc.strerror or exc}: {exc.filename or ''}".strip(": "))
     except KeyboardInterrupt:
-        print("pkm-xval dataset: interrupted; run the same command again to resume", file=sys.stderr)
+        say("pkm-xval dataset: interrupted; run the same command again to resume", sys.stderr)
         return 130
     except MemoryError:
         return _error(f"out of memory{resume} (with a smaller --chunk-size or fewer --workers)")

@@ -48,6 +48,7 @@ import numpy as np
 from compare.models import Batch
 from compare.registry import DEFAULT_RTOL, Term, TermResult, compare_term
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
+from compare.terminal import say
 from urdf.errors import PkmXvalError
 
 STATES_FORMAT = "pkm-xval-states/1"
@@ -713,8 +714,8 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
                             json_path=Path(args.json) if args.json else None,
                             progress=not args.no_progress and sys.stderr.isatty())
     print_own_summary(doc)
-    print(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
-          + (f", {args.json}" if args.json else ""))
+    say(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
+        + (f", {args.json}" if args.json else ""))
     return 1 if doc["summary"][doc["variant"]]["differs"] else 0
 
 
@@ -814,8 +815,8 @@ def run_states(args, spec: TermsSpec | None = None) -> int:
     path = write_states(args.out, spec, params, q, qd, qdd, description=description, sampling=sampling)
     cols = [STATE_ID] + [n for n, _, _ in spec.state_columns]
     units = sorted({u for _, u, _ in spec.state_columns}, key=lambda u: (len(u), u))
-    print(f"wrote {path}: {len(q)} states, {description}")
-    print(f"columns: {', '.join(cols)} (SI: {', '.join(units)}); metadata: parameters, units, term columns")
-    print(f"next: evaluate your terms at these states, then: pkm-xval check --terms YOURS{Path(path).suffix} "
-          f"--states {path}")
+    say(f"wrote {path}: {len(q)} states, {description}")
+    say(f"columns: {', '.join(cols)} (SI: {', '.join(units)}); metadata: parameters, units, term columns")
+    say("next: evaluate your terms at these states, then run")
+    print(f"  pkm-xval check --terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
     return 0

@@ -67,6 +67,7 @@ import numpy as np
 from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
 from compare.inputs import metres_hint, nonfinite_keys, overflow_error, plane_hint, quiet_numerics
 from compare.models import add_backend_option
+from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError
 from urdf.files import refuse_existing, write_new
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
@@ -662,8 +663,8 @@ def _run_generic(args: argparse.Namespace, mech) -> int:
     else:
         sys.stdout.write(text)
     if not args.quiet:
-        print(f"{len(result['rows'])} sensitivities of {mech.name} in {result['seconds']:.1f} s"
-              + (f"; table {args.out}" if args.out else ""), file=sys.stderr)
+        say(f"{len(result['rows'])} sensitivities of {mech.name} in {result['seconds']:.1f} s"
+            + (f"; table {args.out}" if args.out else ""), sys.stderr)
     return 0
 
 
@@ -753,10 +754,9 @@ def run_sensitivity(args: argparse.Namespace) -> int:
             tornado_plot(result, args.plot, top=args.top)
         if not args.quiet:
             nflag = sum(r["flag"] for r in result["rows"])
-            print(f"{len(result['rows'])} sensitivities in {result['seconds']:.1f} s; {nflag} flagged"
-                  + (f"; table {args.out}" if args.out else "")
-                  + (f"; plot {args.plot}" if args.plot else ""),
-                  file=sys.stderr)
+            say(f"{len(result['rows'])} sensitivities in {result['seconds']:.1f} s; {nflag} flagged"
+                + (f"; table {args.out}" if args.out else "")
+                + (f"; plot {args.plot}" if args.plot else ""), sys.stderr)
         return 0
     except PkmXvalError as exc:
         return _error(exc, _PROG)

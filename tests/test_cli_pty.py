@@ -123,8 +123,40 @@ def test_command_in_a_terminal(runs, name, cols):
     for line in out.splitlines():
         if TABLE_CHARS & set(line):
             assert len(line) <= cols, f"table line of {len(line)} > {cols} columns: {line!r}"
+    _lines_fit(out + err, cols)
     assert not LONG_FLOAT.search(out), f"float with too many digits: {LONG_FLOAT.search(out).group()}"
     assert out.strip()
+
+
+def _lines_fit(text: str, cols: int) -> None:
+    """Every line within the terminal, except one word too long to fold (a path, a checksum)
+    and a command printed whole to be copied."""
+    for line in text.splitlines():
+        if len(line) > cols and len(line.split()) > 1 and not line.startswith("  pkm-xval "):
+            raise AssertionError(f"line of {len(line)} > {cols} columns: {line!r}")
+
+
+#: bad input at a terminal: exit 2, the message folded to the width, the words of the one-line form
+BAD = {
+    "missing-params": (["check", "--params", "/nonexistent/p.toml"], ("cannot read parameter file",
+                                                                       "'/nonexistent/p.toml'")),
+    "unreachable-pose": (["inverse", "--pose", "5", "0", "1.3"], ("beta_B", "outside the valid range")),
+    "not-parquet": (["dataset", "--trajectory", "circle", "--samples", "30", "--out", "x.csv"],
+                    ("written as Parquet only", "pyarrow.csv.write_csv")),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_input_in_a_terminal_is_folded_to_its_width(tmp_path, name):
+    args, fragments = BAD[name]
+    code, out, err = run_in_terminal(args, 80, tmp_path)
+    assert code == 2, f"exit {code}\nstdout:\n{out}\nstderr:\n{err}"
+    assert "Traceback" not in err and err.startswith(f"pkm-xval {args[0]}: error: "), err
+    _lines_fit(err, 80)
+    assert len(err.splitlines()) > 1, f"expected a message wider than 80 columns, folded:\n{err}"
+    joined = " ".join(err.split())
+    for f in fragments:
+        assert f in joined, f"{f!r} not in {joined!r}"
 
 
 def test_the_terminal_really_is_one(tmp_path):

@@ -1,0 +1,62 @@
+"""Prose lines for a person at a terminal, one line per message everywhere else.
+
+Messages (errors, a command's closing summary, the mechanism listing) are written as one
+line each, so that logs and pipes can be searched line by line. A line wider than the
+terminal it lands on would be folded by the terminal at any character, paths and numbers
+included; :func:`fit` folds it at spaces instead, at the terminal's width, continuing
+under the text after the line's label (``"  terms:       "``) or, for a message, two
+columns in. A word longer than the width (a path, a checksum) stays whole.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import textwrap
+from typing import TextIO
+
+__all__ = ["fit", "say", "terminal_columns"]
+
+#: a leading label whose value column the continuation lines align with: "  terms:   L, J"
+_LABEL = re.compile(r"(\s*[A-Za-z][\w /-]{0,20}:\s+)\S")
+MIN_COLUMNS = 40  # narrower than this, folding does more harm than good: leave the line
+
+
+def terminal_columns(stream: TextIO | None = None) -> int | None:
+    """Width in columns of the terminal ``stream`` writes to (default stdout), or None when
+    it is not a terminal (a file, a pipe, pytest's capture)."""
+    stream = sys.stdout if stream is None else stream
+    try:
+        if not stream.isatty():
+            return None
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, OSError, ValueError):  # closed or not a real file
+        return None
+
+
+def fit(text: str, columns: int | None) -> str:
+    """``text`` with each line folded at spaces to at most ``columns`` (None: unchanged).
+
+    A line of the form ``label: value`` continues under ``value`` when the label is short;
+    any other line continues two columns in. Words are never broken.
+    """
+    if columns is None or columns < MIN_COLUMNS:
+        return text
+    out = []
+    for line in text.split("\n"):
+        if len(line) <= columns:
+            out.append(line)
+            continue
+        m = _LABEL.match(line)
+        lead = len(line) - len(line.lstrip(" "))
+        indent = " " * (len(m.group(1)) if m and len(m.group(1)) <= columns // 3 else lead + 2)
+        out.append(textwrap.fill(line, width=columns, subsequent_indent=indent, break_long_words=False,
+                                 break_on_hyphens=False, drop_whitespace=True))
+    return "\n".join(out)
+
+
+def say(text: str, stream: TextIO | None = None) -> None:
+    """Print ``text`` to ``stream`` (default stdout), folded to its terminal's width."""
+    stream = sys.stdout if stream is None else stream
+    print(fit(text, terminal_columns(stream)), file=stream)

@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from urdf.closure import ClosureSpec, load_closure_spec
 from urdf.errors import DescriptionError
+from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
 from urdf.validate import summarize_urdf
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -121,10 +122,8 @@ class ClosedLoopModel:
     @classmethod
     def from_files(cls, urdf_path: str | Path, closure_path: str | Path) -> ClosedLoopModel:
         """Load a URDF and its closure file (:class:`DescriptionError` if malformed)."""
-        try:
-            text = Path(urdf_path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise DescriptionError(f"cannot read URDF {str(urdf_path)!r}: {exc.strerror}") from exc
+        text = read_text_file(urdf_path, f"URDF {str(urdf_path)!r}", DescriptionError, MAX_DESCRIPTION_BYTES,
+                              hint="give a URDF file")
         return cls(text, load_closure_spec(closure_path))
 
     def _link(self, link: str, where: str) -> str:

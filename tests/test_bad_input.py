@@ -115,13 +115,19 @@ def _cli_limited(argv: list[str]) -> subprocess.CompletedProcess:
                           preexec_fn=limit)
 
 
-def test_parameter_file_that_is_a_device_or_fifo_is_refused_without_reading(tmp_path, capsys):
-    one_line_error(capsys, ["inverse", *POSE, "--params", str(tmp_path)], "a directory")
+#: an inverse-dynamics call of each mechanism (each has its own parameter loader)
+INVERSE = {"3ups_up": ["inverse", *POSE],
+           "stewart": ["inverse", "--mechanism", "stewart", "--pose", "0.02", "-0.01", "0.8", "0.05", "-0.04", "0.1"]}
+
+
+@pytest.mark.parametrize("mech", sorted(INVERSE))
+def test_parameter_file_that_is_a_device_or_fifo_is_refused_without_reading(tmp_path, capsys, mech):
+    one_line_error(capsys, [*INVERSE[mech], "--params", str(tmp_path)], "a directory")
     fifo = tmp_path / "params.fifo"
     os.mkfifo(fifo)
     for path, kind in (("/dev/zero", "a device"), (str(fifo), "a FIFO")):
         try:
-            res = _cli_limited(["inverse", *POSE, "--params", path])
+            res = _cli_limited([*INVERSE[mech], "--params", path])
         except subprocess.TimeoutExpired:
             pytest.fail(f"--params {path}: still reading after 60 s")
         assert res.returncode == 2, res.stderr

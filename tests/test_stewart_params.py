@@ -99,3 +99,20 @@ def test_loader_errors(tmp_path):
     (tmp_path / "x.toml").write_text("base_radius_m = [", encoding="utf-8")
     with pytest.raises(ParameterError, match="not valid TOML"):
         load_stewart_params(tmp_path / "x.toml")
+
+
+@pytest.mark.parametrize(("section", "key", "value", "words"), [
+    ("geometry", "base_radius_m", "0.5", "got a string"),
+    ("mass", "m_rod_kg", True, "got a boolean"),
+    ("inertia", "I_rod_kg_m2", [0.01, "0.01", 0.001], "I_rod_kg_m2[1]"),
+])
+def test_a_value_that_is_not_a_number_is_refused_not_converted(section, key, value, words):
+    """``base_radius_m = "0.5"`` or ``m_rod_kg = true`` is a mistake in the file, not 0.5 m or
+    1 kg (numpy's float conversion accepted both)."""
+    data = {k: dict(v) for k, v in tomllib.loads(DEFAULT_STEWART_FILE.read_text()).items()}
+    sec = next(s for s, body in data.items() if key in body)
+    assert sec == section
+    data[sec][key] = value
+    with pytest.raises(ParameterError, match="must be a number") as exc:
+        stewart_params_from_mapping(data)
+    assert words in str(exc.value)

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from urdf.errors import DescriptionError
+from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
 
 FORMAT = "pkm-xval-closures"
 VERSION = 1
@@ -293,10 +294,8 @@ def load_closure_spec(path: str | Path) -> ClosureSpec:
         If the file cannot be read, is not JSON, or breaks the schema.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DescriptionError(f"cannot read closure file {str(path)!r}: {exc.strerror}") from exc
+    text = read_text_file(path, f"closure file {str(path)!r}", DescriptionError, MAX_DESCRIPTION_BYTES,
+                          hint="give a closure JSON file")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

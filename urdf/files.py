@@ -1,4 +1,9 @@
-"""Writing output files: never over a file that pkm-xval did not write.
+"""Reading input files safely, and writing output files never over a file that pkm-xval
+did not write.
+
+Every description or parameter file a user names is read by :func:`read_text_file`: a
+regular file of bounded size, UTF-8; a FIFO, a device or /dev/zero is refused by name
+without reading it (reading would block or fill the memory).
 
 pkm-xval never deletes or overwrites a file it did not create. The commands that write
 named files (``urdf --out DIR``, ``sensitivity --out FILE --plot FILE``, ``python -m
@@ -17,10 +22,52 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 from collections.abc import Iterable
 from pathlib import Path
 
 from urdf.errors import PkmXvalError
+
+MAX_DESCRIPTION_BYTES = 64 << 20  # URDF, SDF and closure files: text, a few MB at most
+
+
+def read_text_file(path: str | Path, what: str, error: type[PkmXvalError], max_bytes: int,
+                   hint: str = "") -> str:
+    """The UTF-8 text of the regular file ``path`` of at most ``max_bytes`` bytes.
+
+    Raises ``error`` with ``what`` (e.g. "parameter file '/x.toml'") and ``hint`` (what to
+    give instead) if the file cannot be opened, is not a regular file (a directory, a FIFO
+    or a device: refused without reading, so that a FIFO cannot block and /dev/zero cannot
+    fill the memory), is larger, or is not UTF-8.
+    """
+    tail = f": {hint}" if hint else ""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO must not block the open
+    except OSError as exc:
+        raise error(f"cannot read {what}: {exc.strerror}") from exc
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                    else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "not a file")
+            raise error(f"{what} is {kind}, not a regular file{tail}")
+        chunks, size = [], 0
+        while size <= max_bytes:
+            b = os.read(fd, 1 << 16)
+            if not b:
+                break
+            chunks.append(b)
+            size += len(b)
+    except OSError as exc:
+        raise error(f"cannot read {what}: {exc.strerror}") from exc
+    finally:
+        os.close(fd)
+    if size > max_bytes:
+        raise error(f"{what} is larger than {max_bytes} bytes{tail}")
+    try:
+        return b"".join(chunks).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} is not UTF-8 text (byte {exc.start} = {exc.object[exc.start]:#04x}){tail}") from exc
 
 
 class OutputExistsError(PkmXvalError, FileExistsError):

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from urdf.errors import DescriptionError
+from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
 
 SUPPORTED_TREE_TYPES = ("revolute", "prismatic", "fixed", "continuous")
 SUPPORTED_LOOP_TYPES = ("ball", "fixed")
@@ -428,10 +429,8 @@ def parse_sdf(text: str, source: str = "<string>", model: str | None = None) -> 
 def load_sdf(path: str | Path, model: str | None = None) -> SdfModel:
     """Read and parse an SDF file (:class:`DescriptionError` if unreadable or malformed)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DescriptionError(f"cannot read SDF file {str(path)!r}: {exc.strerror}") from exc
+    text = read_text_file(path, f"SDF file {str(path)!r}", DescriptionError, MAX_DESCRIPTION_BYTES,
+                          hint="give an SDF file")
     return parse_sdf(text, source=path.name, model=model)
 
 

@@ -15,9 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import stat
-import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,26 +23,24 @@ from typing import Any
 import numpy as np
 
 from urdf.errors import ParameterError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
+from urdf.params_io import (
+    MAX_FILE_BYTES,  # noqa: F401 - re-exported (tests, callers)
+    UNIT_SUFFIXES,
+    ParamsMixin,
+    as_inertia,
+    as_number,
+    as_numbers,
+    check_inertia,
+    flat_keys,
+    kind,
+    read_toml,
+    show,
+)
 
 DEFAULT_PARAMS_FILE = Path(__file__).with_name("data") / "default.toml"
 
-# unit suffix -> factor to SI. Longest suffixes first so "_kg_mm2" wins over "_mm2".
-_UNIT_SUFFIXES: tuple[tuple[str, float], ...] = (
-    ("_N_s_per_m", 1.0),
-    ("_kg_mm2", 1e-6),
-    ("_kg_m2", 1.0),
-    ("_m_s2", 1.0),
-    ("_deg", math.pi / 180.0),
-    ("_rad", 1.0),
-    ("_kg", 1.0),
-    ("_mm", 1e-3),
-    ("_m", 1.0),
-)
+_UNIT_SUFFIXES = UNIT_SUFFIXES
+_show, _kind, _as_inertia = show, kind, as_inertia
 
 _LENGTHS = ("a", "b", "l_r1", "l_r", "l_u2", "l_c1", "l_m", "p")
 _MASSES = ("m_l", "m_u", "m", "m_c")
@@ -56,8 +51,6 @@ _MU_VISCOUS = ("mu_vh", "mu_vs", "mu_vb")
 U_AXIS_CONVENTIONS = ("tangential", "radial")
 SPHERICAL_FRICTION_FRAMES = ("relative", "omega_i")
 
-
-MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
 
 #: Stated bounds (SI, closed intervals) of the numeric parameters. Within them every result
 #: is finite for states of the workspace, and the term-by-term check stays consistent (the
@@ -81,55 +74,8 @@ MAX_PLATFORM_TO_LEG_MASS = 1e4  # (m + m_c + max moment of I_m + I_c / l_max^2) 
 MAX_SCREW_TO_LEG_MASS = 1e3  # M_s / (m_l + m_u)
 
 
-def _show(value: Any) -> str:
-    """repr of a user value, shortened (a 400-digit integer is not printed whole)."""
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:24]}...({len(text)} characters)"
-
-
-def _kind(value: Any) -> str:
-    return {bool: "a boolean", str: "a string", list: "a list", dict: "a table"}.get(type(value),
-                                                                                   type(value).__name__)
-
-
-def as_number(name: str, value: Any) -> float:
-    """A parameter value as a finite float: an int or float of the file, never a boolean or a
-    string (``a_mm = true`` or ``a_mm = "150"`` is an error, not 1 mm or 150 mm)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"{name} = {_show(value)}: must be a number, got {_kind(value)}")
-    try:
-        x = float(value)
-    except OverflowError as exc:
-        raise ParameterError(f"{name} = {_show(value)}: integer too large for a floating-point number "
-                             "(must be a finite number)") from exc
-    if not math.isfinite(x):
-        raise ParameterError(f"{name} = {x!r}: must be a finite number")
-    return x
-
-
-def as_numbers(name: str, value: Any) -> np.ndarray:
-    """A (nested) list of numbers as a float array, each entry checked by :func:`as_number`."""
-    if isinstance(value, (list, tuple, np.ndarray)):
-        items = [as_numbers(f"{name}[{k}]", v) for k, v in enumerate(value)]
-        if len({x.shape for x in items}) > 1:
-            raise ParameterError(f"{name} = {_show(value)}: rows of unequal length")
-        return np.array(items, dtype=float) if items else np.zeros(0)
-    return np.array(as_number(name, value))
-
-
-def _as_inertia(name: str, value: Any) -> tuple[tuple[float, float, float], ...]:
-    arr = as_numbers(name, value)
-    if arr.shape == (3,):
-        arr = np.diag(arr)
-    if arr.shape != (3, 3):
-        raise ParameterError(
-            f"{name}: inertia must be 3 principal moments or a 3x3 matrix, got shape {arr.shape}"
-        )
-    return tuple(tuple(float(x) for x in row) for row in arr)
-
-
 @dataclass(frozen=True)
-class MechanismParams:
+class MechanismParams(ParamsMixin):
     """Parameters of the 3UPS/UP manipulator, SI units, validated on construction.
 
     Geometry (Table 1), m: ``a`` circumradius of the spherical joints A_i, ``b``
@@ -158,6 +104,8 @@ class MechanismParams:
     inequality is accepted (with a warning) instead of rejected; the shipped
     default needs it for ``I_u`` because Table 3 prints an impossible tensor.
     """
+
+    INERTIA_FIELDS = ("I_l", "I_c", "I_m", "I_u")
 
     a: float
     b: float
@@ -286,23 +234,8 @@ class MechanismParams:
             )
 
     def _validate_inertia(self, name: str) -> None:
-        arr = np.array(getattr(self, name))
-        if not np.all(np.isfinite(arr)):
-            raise ParameterError(f"{name} = {arr.tolist()}: entries must be finite")
-        if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
-            raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: must be symmetric")
-        ev = np.linalg.eigvalsh(arr)
-        if ev[0] <= 0:
-            raise ParameterError(
-                f"{name}: principal moments {ev.tolist()} kg*m^2 must all be > 0 (positive definite)"
-            )
-        # A rigid body satisfies I_a + I_b >= I_c for its principal moments.
-        worst = max(ev[k] - ev[(k + 1) % 3] - ev[(k + 2) % 3] for k in range(3))
-        if worst > 1e-12 * ev.sum():
-            msg = (
-                f"{name}: principal moments {ev.tolist()} kg*m^2 violate the triangle inequality "
-                f"I_a + I_b >= I_c by {worst:.6g} kg*m^2 (no rigid body has this tensor)"
-            )
+        msg = check_inertia(name, np.array(getattr(self, name)))
+        if msg is not None:  # the paper's Table 3 I_u is such a tensor: accepted only when listed
             if name not in self.nonphysical_inertia_ok:
                 raise ParameterError(
                     msg + f"; list {name!r} in nonphysical_inertia_ok to accept it knowingly"
@@ -341,21 +274,6 @@ class MechanismParams:
         """
         ang = np.arctan2(_UNIT_TRIAD[:, 1], _UNIT_TRIAD[:, 0])
         return ang + (math.pi / 2 if self.u_axis == "tangential" else 0.0)
-
-    @property
-    def g(self) -> np.ndarray:
-        """Gravity acceleration in {B}, m/s^2, shape (3,)."""
-        return np.array(self.gravity)
-
-    def inertia(self, name: str) -> np.ndarray:
-        """Inertia tensor ``name`` (one of I_l, I_c, I_m, I_u) as a 3x3 array, kg*m^2."""
-        if name not in _INERTIAS:
-            raise ParameterError(f"inertia name {name!r}: must be one of {_INERTIAS}")
-        return np.array(getattr(self, name))
-
-    def replace(self, **changes: Any) -> MechanismParams:
-        """A copy with ``changes`` applied (and validated again)."""
-        return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary of every field, SI units (keys are field names)."""
@@ -423,18 +341,8 @@ def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
 
 def params_from_mapping(data: dict[str, Any]) -> MechanismParams:
     """Build parameters from a (possibly sectioned) mapping of unit-suffixed keys."""
-    flat: dict[str, Any] = {}
-    gravity_tilt: dict[str, float] = {}
-    for section, body in data.items():
-        items = body.items() if isinstance(body, dict) else [(section, body)]
-        for key, value in items:
-            if key in ("gravity_magnitude_m_s2", "base_tilt_deg"):
-                gravity_tilt[key] = as_number(key, value)
-                continue
-            name, v = _key_to_field(key, value)
-            if name in flat:
-                raise ParameterError(f"parameter {name!r} given twice (last as {key!r})")
-            flat[name] = v
+    flat, apart = flat_keys(data, _key_to_field, passthrough=("gravity_magnitude_m_s2", "base_tilt_deg"))
+    gravity_tilt = {key: as_number(key, value) for key, value in apart.items()}
     if gravity_tilt:
         if "gravity" in flat or len(gravity_tilt) != 2:
             raise ParameterError(
@@ -472,49 +380,10 @@ def load_params(path: str | Path | None = None) -> MechanismParams:
     Raises
     ------
     ParameterError
-        If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
+        If the file is missing, not a regular file, too large, not TOML, has unknown keys,
+        or a value breaks a rule.
     """
-    path = DEFAULT_PARAMS_FILE if path is None else Path(path)
-    text = _read_text(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from exc
-    return params_from_mapping(data)
-
-
-def _read_text(path: Path) -> str:
-    """The UTF-8 text of a regular file of at most MAX_FILE_BYTES (a FIFO, a device or
-    /dev/zero is refused without reading it)."""
-    where = f"parameter file {str(path)!r}"
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # a FIFO must not block the open
-    except OSError as exc:
-        raise ParameterError(f"cannot read {where}: {exc.strerror}") from exc
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
-                    else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "not a file")
-            raise ParameterError(f"{where} is {kind}, not a regular file: give a TOML file")
-        chunks, size = [], 0
-        while size <= MAX_FILE_BYTES:
-            b = os.read(fd, 1 << 16)
-            if not b:
-                break
-            chunks.append(b)
-            size += len(b)
-    except OSError as exc:
-        raise ParameterError(f"cannot read {where}: {exc.strerror}") from exc
-    finally:
-        os.close(fd)
-    if size > MAX_FILE_BYTES:
-        raise ParameterError(f"{where} is larger than {MAX_FILE_BYTES} bytes: not a parameter file")
-    try:
-        return b"".join(chunks).decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"{where} is not UTF-8 text (byte {exc.start} = {exc.object[exc.start]:#04x}): "
-                             "give a TOML file") from exc
+    return params_from_mapping(read_toml(DEFAULT_PARAMS_FILE if path is None else path))
 
 
 def default_params() -> MechanismParams:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,12 +27,16 @@ from typing import Any
 import numpy as np
 
 from urdf.errors import ParameterError
-from urdf.pkm_3ups_up.params import _UNIT_SUFFIXES, _as_inertia
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
+from urdf.params_io import (
+    UNIT_SUFFIXES,
+    ParamsMixin,
+    as_inertia,
+    as_number,
+    as_numbers,
+    check_inertia,
+    flat_keys,
+    read_toml,
+)
 
 DEFAULT_STEWART_FILE = Path(__file__).with_name("data") / "default.toml"
 N_LEGS = 6
@@ -48,7 +51,7 @@ _VECTORS = ("platform_com", "gravity")
 
 
 @dataclass(frozen=True)
-class StewartParams:
+class StewartParams(ParamsMixin):
     """A 6-UPS Gough-Stewart platform, SI units (m, kg, kg*m^2, rad, m/s^2).
 
     Geometry: ``base_radius``, ``platform_radius`` radii of the joint circles (m);
@@ -74,6 +77,8 @@ class StewartParams:
     between the base normal Z and the leg axis; ``s_joint_max`` between the platform
     normal z_P and the leg axis.
     """
+
+    INERTIA_FIELDS = _INERTIAS
 
     base_radius: float
     platform_radius: float
@@ -101,7 +106,7 @@ class StewartParams:
 
     def __post_init__(self) -> None:
         for name in _INERTIAS:
-            object.__setattr__(self, name, _as_inertia(name, getattr(self, name)))
+            object.__setattr__(self, name, as_inertia(name, getattr(self, name)))
         for name in _VECTORS:
             try:
                 v = tuple(float(x) for x in np.asarray(getattr(self, name), dtype=float).ravel())
@@ -136,7 +141,9 @@ class StewartParams:
             if not 0 < v < math.pi / 2:
                 raise ParameterError(f"{name} = {math.degrees(v):.6g} deg: must lie in (0, 90) deg")
         for name in _INERTIAS:
-            _check_inertia(name, np.array(getattr(self, name)))
+            msg = check_inertia(name, np.array(getattr(self, name)))
+            if msg is not None:
+                raise ParameterError(msg)
         if not self.l_min < self.l_max:
             raise ParameterError(
                 f"stroke l_min = {self.l_min!r} m, l_max = {self.l_max!r} m: need 0 < l_min < l_max"
@@ -238,21 +245,6 @@ class StewartParams:
         d = self.a_points[0] - self.b_points[0]
         return math.atan2(math.hypot(d[0], d[1]), self.home_height)
 
-    @property
-    def g(self) -> np.ndarray:
-        """Gravity acceleration in {B}, m/s^2, shape (3,)."""
-        return np.array(self.gravity)
-
-    def inertia(self, name: str) -> np.ndarray:
-        """Inertia tensor ``name`` (I_cylinder, I_rod, I_platform) as a 3x3 array, kg*m^2."""
-        if name not in _INERTIAS:
-            raise ParameterError(f"inertia name {name!r}: must be one of {_INERTIAS}")
-        return np.array(getattr(self, name))
-
-    def replace(self, **changes: Any) -> StewartParams:
-        """A copy with ``changes`` applied (and validated again)."""
-        return dataclasses.replace(self, **changes)
-
     def to_toml(self) -> str:
         """TOML text (SI keys with unit suffixes) that :func:`load_stewart_params` reads back."""
         lines = ["# pkm-xval 6-UPS Gough-Stewart parameters, SI units", "[parameters]"]
@@ -275,49 +267,24 @@ class StewartParams:
         return "\n".join(lines) + "\n"
 
 
-def _check_inertia(name: str, arr: np.ndarray) -> None:
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} = {arr.tolist()}: entries must be finite")
-    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
-        raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: must be symmetric")
-    ev = np.linalg.eigvalsh(arr)
-    if ev[0] <= 0:
-        raise ParameterError(f"{name}: principal moments {ev.tolist()} kg*m^2 must all be > 0")
-    worst = max(ev[k] - ev[(k + 1) % 3] - ev[(k + 2) % 3] for k in range(3))
-    if worst > 1e-12 * ev.sum():
-        raise ParameterError(
-            f"{name}: principal moments {ev.tolist()} kg*m^2 violate the triangle inequality "
-            f"I_a + I_b >= I_c by {worst:.6g} kg*m^2 (no rigid body has this tensor)"
-        )
-
-
 _FIELD_NAMES = {f.name for f in dataclasses.fields(StewartParams)}
 
 
 def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
-    for suffix, factor in _UNIT_SUFFIXES:
+    for suffix, factor in UNIT_SUFFIXES:
         if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES:
-            name = key[: -len(suffix)]
-            try:
-                return name, (np.asarray(value, dtype=float) * factor).tolist()
-            except (TypeError, ValueError) as exc:
-                raise ParameterError(f"{key} = {value!r}: must be numeric") from exc
+            # numbers only: `true` or "0.5" is an error, not 1 or 0.5
+            arr = as_numbers(key, value) if isinstance(value, list) else as_number(key, value)
+            return key[: -len(suffix)], (np.asarray(arr) * factor).tolist()
     raise ParameterError(
         f"unknown parameter key {key!r}: use a field name with a unit suffix "
-        f"({', '.join(s for s, _ in _UNIT_SUFFIXES)}); fields: {sorted(_FIELD_NAMES)}"
+        f"({', '.join(s for s, _ in UNIT_SUFFIXES)}); fields: {sorted(_FIELD_NAMES)}"
     )
 
 
 def stewart_params_from_mapping(data: dict[str, Any]) -> StewartParams:
     """Build parameters from a (possibly sectioned) mapping of unit-suffixed keys."""
-    flat: dict[str, Any] = {}
-    for section, body in data.items():
-        items = body.items() if isinstance(body, dict) else [(section, body)]
-        for key, value in items:
-            name, v = _key_to_field(key, value)
-            if name in flat:
-                raise ParameterError(f"parameter {name!r} given twice (last as {key!r})")
-            flat[name] = v
+    flat, _ = flat_keys(data, _key_to_field)
     for name in _LENGTHS + _MASSES + _ANGLES + ("rotor_inertia",):
         if name in flat and isinstance(flat[name], list):
             raise ParameterError(f"{name} = {flat[name]!r}: must be a scalar")
@@ -335,16 +302,7 @@ def load_stewart_params(path: str | Path | None = None) -> StewartParams:
     ParameterError
         If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
     """
-    path = DEFAULT_STEWART_FILE if path is None else Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from exc
-    return stewart_params_from_mapping(data)
+    return stewart_params_from_mapping(read_toml(DEFAULT_STEWART_FILE if path is None else path))
 
 
 def default_stewart_params() -> StewartParams:

@@ -1,0 +1,178 @@
+"""Parameter files of every mechanism: TOML with the unit spelled in each key, read safely.
+
+A mechanism's parameter file is TOML whose keys are field names with a unit suffix
+(``a_mm = 150`` or ``a_m = 0.15``, ``I_rod_kg_m2 = [ixx, iyy, izz]``,
+``base_half_angle_deg = 12``); the loader converts by suffix to SI (:data:`UNIT_SUFFIXES`)
+and the mechanism's frozen parameter dataclass validates the values. What every mechanism's
+loader shares is here: reading the file (a regular file of at most :data:`MAX_FILE_BYTES`,
+UTF-8: a FIFO, a device, /dev/zero or a binary file is refused by name, never read into
+memory or waited on), TOML errors, sections, keys given twice, numbers that are numbers
+(``true`` and ``"150"`` are errors, not 1 and 150), inertia tensors, and the
+:class:`ParamsMixin` methods of the dataclasses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from urdf.errors import ParameterError
+from urdf.files import read_text_file
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+__all__ = ["MAX_FILE_BYTES", "UNIT_SUFFIXES", "ParamsMixin", "as_inertia", "as_number", "as_numbers",
+           "check_inertia", "flat_keys", "read_toml", "show"]
+
+MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
+
+#: unit suffix -> factor to SI. Longest suffixes first so "_kg_mm2" wins over "_mm2".
+UNIT_SUFFIXES: tuple[tuple[str, float], ...] = (
+    ("_N_s_per_m", 1.0),
+    ("_kg_mm2", 1e-6),
+    ("_kg_m2", 1.0),
+    ("_m_s2", 1.0),
+    ("_deg", math.pi / 180.0),
+    ("_rad", 1.0),
+    ("_kg", 1.0),
+    ("_mm", 1e-3),
+    ("_m", 1.0),
+)
+
+
+def show(value: Any) -> str:
+    """repr of a user value, shortened (a 400-digit integer is not printed whole)."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:24]}...({len(text)} characters)"
+
+
+def kind(value: Any) -> str:
+    """What a TOML value is, in words ("a string", "a boolean", ...)."""
+    return {bool: "a boolean", str: "a string", list: "a list", dict: "a table"}.get(type(value),
+                                                                                   type(value).__name__)
+
+
+def as_number(name: str, value: Any) -> float:
+    """A parameter value as a finite float: an int or float of the file, never a boolean or a
+    string (``a_mm = true`` or ``a_mm = "150"`` is an error, not 1 mm or 150 mm)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"{name} = {show(value)}: must be a number, got {kind(value)}")
+    try:
+        x = float(value)
+    except OverflowError as exc:
+        raise ParameterError(f"{name} = {show(value)}: integer too large for a floating-point number "
+                             "(must be a finite number)") from exc
+    if not math.isfinite(x):
+        raise ParameterError(f"{name} = {x!r}: must be a finite number")
+    return x
+
+
+def as_numbers(name: str, value: Any) -> np.ndarray:
+    """A (nested) list of numbers as a float array, each entry checked by :func:`as_number`."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        items = [as_numbers(f"{name}[{k}]", v) for k, v in enumerate(value)]
+        if len({x.shape for x in items}) > 1:
+            raise ParameterError(f"{name} = {show(value)}: rows of unequal length")
+        return np.array(items, dtype=float) if items else np.zeros(0)
+    return np.array(as_number(name, value))
+
+
+def as_inertia(name: str, value: Any) -> tuple[tuple[float, float, float], ...]:
+    """An inertia tensor given as 3 principal moments or a 3 x 3 matrix, as a nested tuple
+    (kg*m^2, the frame the mechanism's docstring names)."""
+    arr = as_numbers(name, value)
+    if arr.shape == (3,):
+        arr = np.diag(arr)
+    if arr.shape != (3, 3):
+        raise ParameterError(
+            f"{name}: inertia must be 3 principal moments or a 3x3 matrix, got shape {arr.shape}"
+        )
+    return tuple(tuple(float(x) for x in row) for row in arr)
+
+
+def check_inertia(name: str, arr: np.ndarray) -> str | None:
+    """Raise ParameterError unless ``arr`` (3 x 3, kg*m^2) is finite, symmetric and positive
+    definite; return the message of a violated triangle inequality I_a + I_b >= I_c of its
+    principal moments (no rigid body has such a tensor), or None. Whether that violation is
+    an error is the mechanism's rule (the paper's Table 3 has one)."""
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} = {arr.tolist()}: entries must be finite")
+    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
+        raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: must be symmetric")
+    ev = np.linalg.eigvalsh(arr)
+    if ev[0] <= 0:
+        raise ParameterError(f"{name}: principal moments {ev.tolist()} kg*m^2 must all be > 0 (positive definite)")
+    worst = max(ev[k] - ev[(k + 1) % 3] - ev[(k + 2) % 3] for k in range(3))
+    if worst > 1e-12 * ev.sum():
+        return (f"{name}: principal moments {ev.tolist()} kg*m^2 violate the triangle inequality "
+                f"I_a + I_b >= I_c by {worst:.6g} kg*m^2 (no rigid body has this tensor)")
+    return None
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The TOML document of a parameter file (ParameterError naming the file if it is not a
+    readable regular file of at most MAX_FILE_BYTES of UTF-8, or not TOML)."""
+    path = Path(path)
+    text = read_text_file(path, f"parameter file {str(path)!r}", ParameterError, MAX_FILE_BYTES,
+                          hint="give a TOML file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from exc
+
+
+def flat_keys(data: dict[str, Any], key_to_field: Callable[[str, Any], tuple[str, Any]],
+              passthrough: tuple[str, ...] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Field values of a (possibly sectioned) TOML mapping of unit-suffixed keys.
+
+    ``key_to_field(key, value)`` gives (field name, SI value) or raises; a field given twice
+    (``a_mm`` and ``a_m``) is an error. Keys in ``passthrough`` are returned apart, as given.
+    Returns (fields, passthrough values).
+    """
+    flat: dict[str, Any] = {}
+    apart: dict[str, Any] = {}
+    for section, body in data.items():
+        items = body.items() if isinstance(body, dict) else [(section, body)]
+        for key, value in items:
+            if key in passthrough:
+                apart[key] = value
+                continue
+            name, v = key_to_field(key, value)
+            if name in flat:
+                raise ParameterError(f"parameter {name!r} given twice (last as {key!r})")
+            flat[name] = v
+    return flat, apart
+
+
+class ParamsMixin:
+    """Methods every mechanism's frozen parameter dataclass shares (SI, base frame {B}).
+
+    The dataclass names its inertia fields in ``INERTIA_FIELDS`` and stores gravity as the
+    3-tuple field ``gravity``.
+    """
+
+    INERTIA_FIELDS: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def g(self) -> np.ndarray:
+        """Gravity acceleration in {B}, m/s^2, shape (3,)."""
+        return np.array(self.gravity)  # type: ignore[attr-defined]
+
+    def inertia(self, name: str) -> np.ndarray:
+        """Inertia tensor ``name`` (one of ``INERTIA_FIELDS``) as a 3x3 array, kg*m^2."""
+        if name not in self.INERTIA_FIELDS:
+            raise ParameterError(f"inertia name {name!r}: must be one of {self.INERTIA_FIELDS}")
+        return np.array(getattr(self, name))
+
+    def replace(self, **changes: Any):
+        """A copy with ``changes`` applied (and validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]

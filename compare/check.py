@@ -28,6 +28,9 @@ from compare.terminal import say
 
 MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
 MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
+#: states of each kind a check evaluates at most (its tables, figures and studies hold every
+#: state in memory: about 10 KB per state; datasets are the route to millions)
+MAX_STATES = 100_000
 PACKAGES = ("pkm-xval", "pin", "numpy", "yourdfpy", "example-robot-data", "matplotlib", "pyarrow", "rich")
 
 
@@ -322,8 +325,9 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--json", help="also write the JSON document here")
     p.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
                    help="joint friction (Eqs. 28-30) in every model")
-    p.add_argument("--samples", type=int, default=500, help=f"samples on the Eq. 31 circle (>= {MIN_SAMPLES})")
-    p.add_argument("--random", type=int, default=100, help="random workspace states added (>= 0)")
+    p.add_argument("--samples", type=int, default=500,
+                   help=f"samples on the Eq. 31 circle ({MIN_SAMPLES}..{MAX_STATES})")
+    p.add_argument("--random", type=int, default=100, help=f"random workspace states added (0..{MAX_STATES})")
     p.add_argument("--seed", type=int, default=0, help="seed of the random states (>= 0)")
     p.add_argument("--grid-step", type=float, default=0.05,
                    help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
@@ -342,21 +346,20 @@ def run_check(args) -> int:
         from compare.own_terms import run_terms_check
 
         return run_terms_check(args)
-    if args.samples < MIN_SAMPLES:
-        raise ParameterError(f"--samples = {args.samples}: must be >= {MIN_SAMPLES}")
-    if args.random < 0:
-        raise ParameterError(f"--random = {args.random}: must be >= 0")
+    if not MIN_SAMPLES <= args.samples <= MAX_STATES:
+        raise ParameterError(f"--samples = {args.samples}: must be in {MIN_SAMPLES}..{MAX_STATES}")
+    if not 0 <= args.random <= MAX_STATES:
+        raise ParameterError(f"--random = {args.random}: must be in 0..{MAX_STATES}")
     if args.seed < 0:
         raise ParameterError(f"--seed = {args.seed}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
+    from compare.mechanisms import DEFAULT, get
     from compare.report import check_report_targets
 
-    # before the run: a report file of the same name that pkm-xval did not write is kept
-    check_report_targets(Path(args.out), Path(args.json) if args.json else None)
-    from compare.mechanisms import DEFAULT, get
-
     mech = get(args.mechanism)
+    # before the run: a report or figure file of the same name that pkm-xval did not write is kept
+    check_report_targets(Path(args.out), Path(args.json) if args.json else None, mech.figure_files())
     if mech.name != DEFAULT:
         return _run_check_mechanism(mech, args)
     backend = _backend(args)

@@ -118,7 +118,10 @@ def _backend(args) -> str:
 
 # ------------------------------------------------------------------ urdf
 def _cmd_urdf(args) -> int:
+    from urdf.files import require_directory
+
     mech = _mechanism(args)
+    require_directory(args.out)
     paths = mech.write_description(mech.load_params(args.params), args.out)
     for p in paths:
         print(p)

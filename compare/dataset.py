@@ -26,7 +26,9 @@ indices. Each finished chunk is written to its own part file in the work directo
 ``<out>.work`` (temporary name, fsync, atomic rename); when every chunk is done the
 parts are streamed into ``<out>`` (again temp + rename) and the work directory is
 removed. A run that is killed resumes from the finished parts when started again
-with the same arguments (a different argument set is refused). A run first takes the
+with the same arguments (a different argument set is refused); a run that fails before
+finishing a chunk removes the work directory it created (nothing to resume, and its
+manifest would refuse the corrected command). A run first takes the
 lock ``<out>.work/lock`` (O_CREAT | O_EXCL; a dead process's lock is taken over) and
 only then deletes temporary files, and only those of dead processes. Chunks run in this
 process, in ``--workers`` local processes (each builds its own ReferenceModel once)
@@ -78,6 +80,13 @@ DEFAULT_BOX = (-1.0, 1.0, -1.0, 1.0, 0.9, 1.8)  # m: encloses the whole workspac
 DEFAULT_STEP = 0.02  # m
 DEFAULT_V_RANGE = (-0.5, 0.5)  # m/s, per component (random sampling)
 DEFAULT_A_RANGE = (-2.0, 2.0)  # m/s^2, per component (random sampling)
+# Bounds of --box / --v-range / --a-range: far beyond anything the 3UPS/UP can reach or
+# move at (legs of about 2 m; a box typed in millimetres still passes, and then gets the
+# metres hint of the reach check), yet small enough that box widths, sampled values and
+# the products of the dynamics (v^2 m, a m l) stay many decades away from float64 overflow.
+BOX_LIMIT = 1e4  # m, every box coordinate
+V_LIMIT = 1e3  # m/s, every velocity component
+A_LIMIT = 1e6  # m/s^2, every acceleration component
 MAX_REJECT_FACTOR = 200  # random: give up after this many candidates per requested row (+1000)
 _CANONICAL_NAN = np.frombuffer(np.array([0x7FF8000000000000], dtype="<u8").tobytes(), dtype="<f8")[0]
 
@@ -431,10 +440,7 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
                 break
             tried += 1
             if tried > limit or (tried > 2000 and not samples):
-                raise DatasetError(
-                    f"random sampling: only {len(samples)} of {want} poses of chunk {chunk} "
-                    f"accepted after {tried - 1} candidates; --box {list(s.box)} hardly intersects "
-                    "the workspace of Eq. (34)" + metres_hint(params, np.reshape(s.box, (3, 2)).mean(axis=1)))
+                raise _too_few_accepted(s, params, chunk, len(samples), want, tried - 1, skipped)
             k = start + len(samples)
         try:
             st = ref.state(r, v, a, q_guess=prev_q)
@@ -484,6 +490,25 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
                     cols[f"{prefix}_{key}{i + 1}_{ax}"] = g[key][:, i, c]
     return {"chunk": chunk, "columns": cols, "rows": n, "skipped": skipped,
             "candidates": tried if s.mode == "random" else want}
+
+
+def _too_few_accepted(s: Sampling, params, chunk: int, accepted: int, want: int, tried: int,
+                      skipped: dict[str, int]) -> DatasetError:
+    """The give-up error of random sampling, naming the rejection reasons and their likely
+    cause: the box when poses miss the workspace, the ranges when the outputs overflow."""
+    why = ", ".join(f"{k} {v}" for k, v in sorted(skipped.items())) or "none"
+    top = max(skipped, key=skipped.get) if skipped else ""
+    if top == NON_FINITE:
+        cause = (f"the reference outputs are not finite for these states (--v-range {s.v_range[0]:g} "
+                 f"{s.v_range[1]:g}, --a-range {s.a_range[0]:g} {s.a_range[1]:g})")
+    elif top == "FrictionDivergedError":
+        cause = (f"the friction fixed point diverges for these states (--v-range {s.v_range[0]:g} "
+                 f"{s.v_range[1]:g}, --a-range {s.a_range[0]:g} {s.a_range[1]:g}, --friction)")
+    else:
+        cause = (f"--box {list(s.box)} hardly intersects the workspace of Eq. (34)"
+                 + metres_hint(params, np.reshape(s.box, (3, 2)).mean(axis=1)))
+    return DatasetError(f"random sampling: only {accepted} of {want} poses of chunk {chunk} accepted after "
+                        f"{tried} candidates (rejected: {why}); {cause}")
 
 
 def _random_block(s: Sampling, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -540,10 +565,13 @@ def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, sto
             bad = np.flatnonzero((t > limit) | ((t > 2000) & (len(samples) + before[:end] == 0)))
             if len(bad):
                 i = int(bad[0])
-                raise DatasetError(
-                    f"random sampling: only {len(samples) + int(before[i])} of {want} poses of chunk {chunk} "
-                    f"accepted after {tried + i} candidates; --box {list(s.box)} hardly intersects "
-                    "the workspace of Eq. (34)")
+                so_far = dict(skipped)  # the rejections of the candidates before the give-up
+                names_i = pk.raw.error_names()
+                for j in np.flatnonzero(~accept[:i]):
+                    key = names_i[j] if not ok[j] else NON_FINITE
+                    so_far[key] = so_far.get(key, 0) + 1
+                raise _too_few_accepted(s, ref.params, chunk, len(samples) + int(before[i]), want, tried + i,
+                                        so_far)
             tried += end
             done = len(hit) > 0
         names = pk.raw.error_names()
@@ -762,13 +790,37 @@ def _versions() -> dict[str, str]:
             "pyarrow": pyarrow.__version__, "python": sys.version.split()[0]}
 
 
-def _range_arg(name: str, v) -> tuple | None:
+def _range_arg(name: str, v, limit: float, unit: str) -> tuple | None:
+    """``(LO, HI)`` of a ``--v-range`` / ``--a-range``; DatasetError naming the value and the
+    valid range if an end is not finite, lies outside [-limit, limit] or LO > HI."""
     if v is None:
         return None
     lo, hi = float(v[0]), float(v[1])
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise DatasetError(f"{name} {lo:g} {hi:g}: need finite LO <= HI")
+    for what, x in (("LO", lo), ("HI", hi)):
+        if not -limit <= x <= limit:  # also NaN and inf
+            raise DatasetError(f"{name} {lo:g} {hi:g}: {what} = {x:g} is outside the valid range "
+                               f"[{-limit:g}, {limit:g}] {unit}")
+    if lo > hi:
+        raise DatasetError(f"{name} {lo:g} {hi:g}: need LO <= HI (each in [{-limit:g}, {limit:g}] {unit})")
     return (lo, hi)
+
+
+def _box_arg(v) -> tuple:
+    """The six ``--box`` values (default :data:`DEFAULT_BOX`); DatasetError naming the value
+    and the valid range if one is not finite, lies outside [-BOX_LIMIT, BOX_LIMIT] or a
+    minimum exceeds its maximum."""
+    box = tuple(float(x) for x in (v if v is not None else DEFAULT_BOX))
+    shown = " ".join(f"{x:g}" for x in box)
+    names = ("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX")
+    for what, x in zip(names, box, strict=True):
+        if not -BOX_LIMIT <= x <= BOX_LIMIT:  # also NaN and inf
+            raise DatasetError(f"--box {shown}: {what} = {x:g} is outside the valid range "
+                               f"[{-BOX_LIMIT:g}, {BOX_LIMIT:g}] m")
+    for i in range(3):
+        if box[2 * i] > box[2 * i + 1]:
+            raise DatasetError(f"--box {shown}: {names[2 * i]} = {box[2 * i]:g} > {names[2 * i + 1]} = "
+                               f"{box[2 * i + 1]:g}; need XMIN <= XMAX, YMIN <= YMAX, ZMIN <= ZMAX")
+    return box
 
 
 def _generic_conventions(cfg: DatasetConfig) -> dict[str, Any]:
@@ -842,9 +894,9 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
         raise DatasetError(f"--seed {args.seed}: must be >= 0")
     if mech.name != DEFAULT:
         return _generic_config(args, mech)
-    box = tuple(float(x) for x in (args.box if args.box is not None else DEFAULT_BOX))
-    if not all(math.isfinite(x) for x in box) or any(box[2 * i] > box[2 * i + 1] for i in range(3)):
-        raise DatasetError(f"--box {list(box)}: need finite XMIN <= XMAX YMIN <= YMAX ZMIN <= ZMAX")
+    box = _box_arg(args.box)
+    v_range = _range_arg("--v-range", args.v_range, V_LIMIT, "m/s")
+    a_range = _range_arg("--a-range", args.a_range, A_LIMIT, "m/s^2")
     step = float(args.step)
     if not step > 0 or not math.isfinite(step):
         raise DatasetError(f"--step {args.step}: must be > 0 (m)")
@@ -860,7 +912,9 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     for m in models:
         _check_model(m)  # unknown or missing model: clear error before any work
     if len(set(models)) != len(models):
-        raise DatasetError(f"--models {args.models!r}: a model is listed twice")
+        twice = sorted({m for m in models if models.count(m) > 1})
+        raise DatasetError(f"--models {args.models!r}: a model is listed twice ({', '.join(twice)}); "
+                           "list each model once")
     params = load_params(args.params) if args.params is not None else default_params()
     for z in planes or ():
         if z - params.a > params.l_max:  # every A_i is above z - a: no leg of length <= l_max reaches it
@@ -876,8 +930,8 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
         trajectory="circle" if mode == "trajectory" else None, planes=planes,
         box=box, step=step, z_step=z_step,
         n_random=args.random if mode == "random" else None, seed=int(args.seed),
-        v_range=_range_arg("--v-range", args.v_range) or (DEFAULT_V_RANGE if mode == "random" else None),
-        a_range=_range_arg("--a-range", args.a_range) or (DEFAULT_A_RANGE if mode == "random" else None),
+        v_range=v_range or (DEFAULT_V_RANGE if mode == "random" else None),
+        a_range=a_range or (DEFAULT_A_RANGE if mode == "random" else None),
     )
     if mode == "grid" and sampling.n_indices > MAX_SAMPLE_INDICES:  # counted, nothing allocated
         raise DatasetError(f"--grid: {sampling.n_indices} grid points, more than {MAX_SAMPLE_INDICES}; "
@@ -1125,6 +1179,12 @@ def _is_our_work_dir(wd: Path) -> bool:
 def _open_work_dir(out: Path) -> Path:
     """The work directory of ``out``: created with our marker, or an existing one that carries
     it. A symbolic link, a file, or a directory without the marker is refused (never emptied)."""
+    return _make_work_dir(out)[0]
+
+
+def _make_work_dir(out: Path) -> tuple[Path, bool]:
+    """:func:`_open_work_dir`, and whether this call created the directory (only then may a
+    failed run remove it again)."""
     wd = work_dir(out)
     try:
         wd.mkdir()
@@ -1137,11 +1197,16 @@ def _open_work_dir(out: Path) -> Path:
         if not _is_our_work_dir(wd):
             raise DatasetError(f"{str(wd)!r} exists and is not a pkm-xval work directory (no {WORK_MARKER}); "
                                "refusing to use it: remove or rename it") from None
-        return wd
+        return wd, False
     except OSError as exc:
         raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
     _atomic_write_bytes(wd / WORK_MARKER, json.dumps({"format": WORK_FORMAT, "out": out.name}).encode())
-    return wd
+    return wd, True
+
+
+def _has_finished_part(wd: Path) -> bool:
+    """True if ``wd`` holds a finished part file (temporary ``*.tmp-PID`` names do not count)."""
+    return any(_OURS.match(q.name) and q.name.startswith("part-") for q in wd.iterdir())
 
 
 def _check_manifest(cfg: DatasetConfig, wd: Path) -> None:
@@ -1538,6 +1603,10 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
     ``after_chunk`` (tests): called with the number of chunks written in this run after each one.
     """
     schema = _schema(cfg.trajectory, cfg.models, cfg.mech() if cfg.generic else None)
+    if len(set(schema.names)) != len(schema.names):  # a DatasetConfig built without config_from_args
+        twice = sorted({m for m in cfg.models if list(cfg.models).count(m) > 1})
+        raise DatasetError(f"--models {','.join(cfg.models)}: a model is listed twice ({', '.join(twice)}); "
+                           "list each model once")
     client = _connect(scheduler) if scheduler is not None else None
     try:
         return _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout)
@@ -1547,68 +1616,96 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
 
 
 def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout=60.0) -> dict[str, Any]:
-    wd = _open_work_dir(cfg.out)
-    with _lock(wd):  # first: a refused run touches nothing of a live one
-        _check_manifest(cfg, wd)
-        _remove_dead_temps(cfg, wd)
-        chunks = cfg.chunks()
-        metas: dict[int, dict] = {}
-        todo = []
-        for info in chunks:
-            path = _part_path(wd, info[0])
-            m = _part_ok(path, schema, info) if path.exists() else None
-            if m is None:
-                with contextlib.suppress(OSError):
-                    path.unlink()
-                todo.append(info)
-            else:
-                metas[info[0]] = m
-        params_json = json.dumps(cfg.params_dict(), sort_keys=True)
-        jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
-                 "models": list(cfg.models), "chunk": c, "start": s, "stop": e, "backend": cfg.backend}
-                for c, s, e in todo]
-        if cfg.generic:
-            for job in jobs:
-                job["mechanism"] = cfg.mechanism
-        by_chunk = {c: (c, s, e) for c, s, e in chunks}
-        if client is not None:
-            results = _dask(jobs, client, worker_timeout)
-        elif workers > 1 and len(jobs) > 1:
-            part_schema = schema.serialize().to_pybytes()
-            for job in jobs:
-                job.update(part_dir=str(wd), part_schema=part_schema)
-            results = _processes(jobs, min(workers, len(jobs)))
-        else:
-            results = _serial(jobs)
-        total_rows = cfg.sampling.n_indices
-        done_rows = sum(e - s for c, s, e in chunks if c in metas)
-        stream = _FinalStream(cfg, wd, schema)
-        try:
-            stream.advance(metas)  # parts of an interrupted run first
-            with _progress(progress, total_rows, done_rows) as advance:
-                written = 0
-                for res in results:
-                    info = by_chunk[res["chunk"]]
-                    if not res.get("written"):
-                        _write_part(wd, res, schema, info)
-                    metas[info[0]] = {"skipped": res["skipped"], "candidates": res["candidates"]}
-                    written += 1
-                    advance(info[2] - info[1])
-                    stream.advance(metas)  # into the final file while later chunks compute
-                    if after_chunk is not None:
-                        after_chunk(written)
-            stream.advance(metas)
+    wd, created = _make_work_dir(cfg.out)
+    discard = False
+    try:
+        with _lock(wd):  # first: a refused run touches nothing of a live one
             try:
-                meta = _assemble(cfg, stream, [metas[c] for c, _, _ in chunks])
-            except EmptyDatasetError as exc:
-                meta = exc  # nothing of value: every chunk is empty and a rerun finds the same
-        finally:
-            stream.abort()  # a no-op once finish() has renamed the file
-        _clear_work_dir(wd)
+                meta = _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, worker_timeout)
+            except Exception:
+                # A directory this run created that holds no finished chunk has nothing to resume,
+                # but its manifest would refuse the corrected command ("cannot resume"). Ctrl-C
+                # (not an Exception) and runs with finished chunks keep it for the resume.
+                with contextlib.suppress(OSError):  # the run's own error is the one to report
+                    if created and not _has_finished_part(wd):
+                        _clear_work_dir(wd)
+                        discard = True
+                raise
+            _clear_work_dir(wd)
+    finally:
+        if discard:
+            with contextlib.suppress(OSError):
+                wd.rmdir()  # only if empty: a user's file keeps it
     with contextlib.suppress(OSError):
         wd.rmdir()  # unless another run has locked it again meanwhile
     if isinstance(meta, EmptyDatasetError):
         raise meta
+    return meta
+
+
+def _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, worker_timeout) -> dict[str, Any]:
+    """The body of :func:`_generate` with the lock of ``wd`` held: the metadata of the written
+    file, or the EmptyDatasetError to raise once the work directory is cleared."""
+    _check_manifest(cfg, wd)
+    _remove_dead_temps(cfg, wd)
+    chunks = cfg.chunks()
+    metas: dict[int, dict] = {}
+    todo = []
+    for info in chunks:
+        path = _part_path(wd, info[0])
+        m = _part_ok(path, schema, info) if path.exists() else None
+        if m is None:
+            with contextlib.suppress(OSError):
+                path.unlink()
+            todo.append(info)
+        else:
+            metas[info[0]] = m
+    params_json = json.dumps(cfg.params_dict(), sort_keys=True)
+    jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
+             "models": list(cfg.models), "chunk": c, "start": s, "stop": e, "backend": cfg.backend}
+            for c, s, e in todo]
+    if cfg.generic:
+        for job in jobs:
+            job["mechanism"] = cfg.mechanism
+    by_chunk = {c: (c, s, e) for c, s, e in chunks}
+    if client is not None:
+        results = _dask(jobs, client, worker_timeout)
+    elif workers > 1 and len(jobs) > 1:
+        part_schema = schema.serialize().to_pybytes()
+        for job in jobs:
+            job.update(part_dir=str(wd), part_schema=part_schema)
+        results = _processes(jobs, min(workers, len(jobs)))
+    else:
+        results = _serial(jobs)
+    total_rows = cfg.sampling.n_indices
+    done_rows = sum(e - s for c, s, e in chunks if c in metas)
+    stream = _FinalStream(cfg, wd, schema)
+    try:
+        stream.advance(metas)  # parts of an interrupted run first
+        with _progress(progress, total_rows, done_rows) as advance:
+            written = 0
+            for res in results:
+                info = by_chunk[res["chunk"]]
+                if not res.get("written"):
+                    _write_part(wd, res, schema, info)
+                metas[info[0]] = {"skipped": res["skipped"], "candidates": res["candidates"]}
+                written += 1
+                advance(info[2] - info[1])
+                stream.advance(metas)  # into the final file while later chunks compute
+                if after_chunk is not None:
+                    after_chunk(written)
+        stream.advance(metas)
+        try:
+            meta = _assemble(cfg, stream, [metas[c] for c, _, _ in chunks])
+        except EmptyDatasetError as exc:
+            meta = exc  # nothing of value: every chunk is empty and a rerun finds the same
+    finally:
+        stream.abort()  # a no-op once finish() has renamed the file
+        # stop the executor (cancel, wait for running chunks) before the caller looks at
+        # or clears the work directory: no worker may write into it afterwards
+        close = getattr(results, "close", None)
+        if close is not None:
+            close()
     return meta
 
 
@@ -1722,7 +1819,14 @@ def _unexpected(exc: BaseException, hint: str = "") -> str:
 def run_dataset(args: argparse.Namespace) -> int:
     """Run ``pkm-xval dataset`` with parsed arguments; 0 on success, 1 on a checksum mismatch
     (--verify), 2 on any error (one line on stderr, never a traceback), 130 on Ctrl-C."""
-    resume = ""
+    cfg = None
+
+    def resume() -> str:
+        # only while a work directory is left: a failed run that finished no chunk removes its own
+        if cfg is None or not work_dir(cfg.out).is_dir():
+            return ""
+        return f"; finished chunks are kept in {str(work_dir(cfg.out))!r}: run the same command again to resume"
+
     try:
         if getattr(args, "verify", None):
             if not Path(args.verify).is_file():
@@ -1734,7 +1838,6 @@ def run_dataset(args: argparse.Namespace) -> int:
             say(f"{args.verify}: checksum MISMATCH (stored {stored or 'none'}, computed {computed})", sys.stderr)
             return 1
         cfg = config_from_args(args)
-        resume = f"; finished chunks are kept in {str(work_dir(cfg.out))!r}: run the same command again to resume"
         show = not args.quiet and sys.stderr.isatty()
         meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show,
                         worker_timeout=args.worker_timeout)
@@ -1752,9 +1855,12 @@ def run_dataset(args: argparse.Namespace) -> int:
         say("pkm-xval dataset: interrupted; run the same command again to resume", sys.stderr)
         return 130
     except MemoryError:
-        return _error(f"out of memory{resume} (with a smaller --chunk-size or fewer --workers)")
+        if resume():  # the chunk size is part of the resume identity: only fewer workers resume
+            return _error(f"out of memory{resume()} with fewer --workers (a smaller --chunk-size needs the work "
+                          "directory removed first)")
+        return _error("out of memory: run again with a smaller --chunk-size or fewer --workers")
     except Exception as exc:  # noqa: BLE001 - never a traceback: one line, exit 2
-        return _error(_unexpected(exc, resume))
+        return _error(_unexpected(exc, resume()))
 
 
 def dataset_main(argv: list[str] | None = None) -> int:

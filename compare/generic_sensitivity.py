@@ -16,20 +16,34 @@ Routes:
   parameter is inertial when changing it leaves the kinematics (joint placements,
   closures, limits, gravity, URDF joint axes) unchanged and moves Pinocchio's stacked
   standard inertial parameters pi (and the armature) linearly (second difference at
-  +-10 % of the parameter below 1e-12 of pi). Then tau_tree = Y(q, qdot, qddot) pi + armature qddot is linear in the
-  parameter; F and the closure forces solve [S^T J_c^T] [F; lambda] = tau_tree, so
+  steps of 10 % of the parameter below 1e-12 of pi; central, or one-sided away from a
+  bound of the parameter's range, so a rotor inertia of 0 is still inertial). Then
+  tau_tree = Y(q, qdot, qddot) pi + armature qddot is linear in the parameter; F and
+  the closure forces solve [S^T J_c^T] [F; lambda] = tau_tree, so
   dF/dp = rows of [S^T J_c^T]^-1 (Y dpi/dp + darm/dp qddot), with
-  Y = ``pinocchio.computeJointTorqueRegressor``. dpi/dp itself is the central difference
-  of the generated models' pi at that step, exact for a linear map up to rounding. M_red = G^T M G
+  Y = ``pinocchio.computeJointTorqueRegressor``. dpi/dp itself is the difference
+  of the generated models' pi over that stencil, exact for a linear map up to rounding. M_red = G^T M G
   is linear in pi in the same way (columns Y(q, 0, G e_j) pi at zero gravity), M_CI =
   J^-T M_red J^-1, and MCI is differentiated analytically.
 - ``central-difference`` for every other parameter: the model is rebuilt at p (1 +- h)
-  (h = 1e-4) and every state solved again.
+  for two relative steps h1 > h2 (``--rel-steps``, default 1e-3 1e-4; absolute steps
+  where p = 0) and every state solved again; S is reported at h2 and ``step_diff`` =
+  |S(h1) - S(h2)| / max(|S(h2)|, 1e-3) is flagged above ``--step-tol``. Where p - h or
+  p + h is invalid (p at a bound of its range, e.g. a rotor inertia of 0) or a state is
+  unreachable there, the second-order one-sided difference away from it is used
+  (``forward-difference`` / ``backward-difference``); where neither side can be used, the
+  route says ``not differentiable (...)`` and dy_dp and S are left empty.
+
+``check`` (``--check``) also differences the inertial parameters (step h2) and reports
+``check_diff`` = |S_regressor - S_cd| / max(|S_cd|, 1e-3).
 """
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
+import json
 import math
 import time
 from typing import Any
@@ -39,7 +53,7 @@ import numpy as np
 from urdf.errors import PkmXvalError
 
 _AX = {"xx": 0, "yy": 1, "zz": 2}
-REL_STEP = 1e-4  # central differences of the other parameters
+S_FLOOR = 1e-3  # |S| below this is compared in absolute terms
 LINEARITY_STEP = 0.1
 LINEAR_TOL = 1e-12
 
@@ -92,30 +106,90 @@ def _kinematic_signature(dyn) -> tuple:
     return spec, placements.round(15).tobytes(), tuple(m.model.gravity.linear.round(15))
 
 
+def _stencil(build, p0: float, h: float) -> list:
+    """build() at three points spaced ``h`` apart, a < b < c, one of them ``p0``.
+
+    Central (p0 - h, p0, p0 + h) where both sides are valid; otherwise one-sided away from
+    the invalid side (a parameter at a bound of its valid range, e.g. a rotor inertia of 0).
+    Empty when neither side admits two steps.
+    """
+    cache: dict[float, Any] = {p0: build(p0)}
+
+    def at(v: float):
+        if v not in cache:
+            try:
+                cache[v] = build(v)
+            except PkmXvalError:
+                cache[v] = None
+        return cache[v]
+
+    for pts in ((p0 - h, p0, p0 + h), (p0, p0 + h, p0 + 2 * h), (p0 - 2 * h, p0 - h, p0)):
+        vals = [at(v) for v in pts]
+        if all(v is not None for v in vals):
+            return vals
+    return []
+
+
 def inertial_direction(mech, params, name: str, dyn0) -> tuple[np.ndarray, np.ndarray] | None:
     """(dpi/dp, darmature/dp) when ``name`` is inertial (see the module docstring), else None.
 
-    Linearity is tested at +-10 % of the parameter (a step that shows a quadratic
-    dependence, e.g. of pi on a centroid offset, far above rounding); the derivative
-    is the central difference at that step, exact for a linear map.
+    Linearity is tested at steps of 10 % of the parameter (0.1 where it is 0; a step that
+    shows a quadratic dependence, e.g. of pi on a centroid offset, far above rounding),
+    central where the parameter may move both ways, else one-sided away from its bound,
+    and at 10, 100 or 1000 times smaller steps where the valid range is narrower; the
+    derivative is the difference over that stencil, exact for a linear map.
     """
     p0 = param_value(params, name)
     h = LINEARITY_STEP * (abs(p0) if p0 != 0 else 1.0)
-    try:
-        plus = mech.dynamics(with_param(params, name, p0 + h))
-        minus = mech.dynamics(with_param(params, name, p0 - h))
-    except PkmXvalError:
+
+    def build(v: float):
+        return dyn0 if v == p0 else mech.dynamics(with_param(params, name, v))
+
+    # a nominal 0 has no scale of its own: shrink the step until the range admits it
+    for step in (h, h / 10, h / 100, h / 1000):
+        dyns = _stencil(build, p0, step)
+        if dyns:
+            break
+    else:
         return None
+    h = step
     sig0 = _kinematic_signature(dyn0)
-    if _kinematic_signature(plus) != sig0 or _kinematic_signature(minus) != sig0:
+    if any(_kinematic_signature(d) != sig0 for d in dyns):
         return None
-    pi0, pip, pim = _pi(dyn0.m.model), _pi(plus.m.model), _pi(minus.m.model)
-    a0, ap, am = dyn0.m.model.armature, plus.m.model.armature, minus.m.model.armature
+    (pim, pi0, pip), (am, a0, ap) = ([_pi(d.m.model) for d in dyns], [d.m.model.armature for d in dyns])
     scale = max(np.abs(pi0).max(), np.abs(a0).max(), 1e-300)
     if (np.abs(pip + pim - 2 * pi0).max() > LINEAR_TOL * scale
             or np.abs(ap + am - 2 * a0).max() > LINEAR_TOL * scale):
         return None
     return (pip - pim) / (2 * h), (ap - am) / (2 * h)
+
+
+def difference(evaluate, p0: float, h: float, y0: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """dy/dp at ``p0`` by a second-order difference of ``evaluate(p) -> y`` with step ``h``.
+
+    Central where p0 +- h are both valid; at a bound of the valid range (an invalid
+    parameter or an unreachable state on one side) the one-sided three-point formula away
+    from it. Returns (derivative, route) or (None, reason) when neither side can be used.
+    """
+    def at(v: float):
+        try:
+            return evaluate(v)
+        except PkmXvalError as exc:
+            return exc
+
+    plus, minus = at(p0 + h), at(p0 - h)
+    if not isinstance(plus, Exception) and not isinstance(minus, Exception):
+        return (plus - minus) / (2 * h), "central-difference"
+    if not isinstance(plus, Exception):
+        plus2 = at(p0 + 2 * h)
+        if not isinstance(plus2, Exception):
+            return (-3 * y0 + 4 * plus - plus2) / (2 * h), "forward-difference"
+    if not isinstance(minus, Exception):
+        minus2 = at(p0 - 2 * h)
+        if not isinstance(minus2, Exception):
+            return (3 * y0 - 4 * minus + minus2) / (2 * h), "backward-difference"
+    reason = minus if isinstance(minus, Exception) else plus
+    return None, f"not differentiable ({' '.join(str(reason).split())})"
 
 
 # ------------------------------------------------------------------ per state
@@ -214,19 +288,63 @@ def output_names(na: int) -> list[tuple[str, str]]:
             + [(f"Mci_{r + 1}{c + 1}", "M_CI(r,c) at the trajectory's first state") for r, c in pairs])
 
 
+def check_rel_steps(rel_steps) -> tuple[float, float]:
+    """(h1, h2) of ``--rel-steps``, or GenericSensitivityError naming them and the valid range."""
+    h1, h2 = (float(h) for h in rel_steps)
+    # written so that NaN fails too
+    if not (0 < h2 < h1 < 0.5):
+        raise GenericSensitivityError(f"--rel-steps {h1:g} {h2:g}: need 0 < H2 < H1 < 0.5")
+    return h1, h2
+
+
+def _rel(a: float, b: float) -> float:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return float("nan")
+    return abs(a - b) / max(abs(b), S_FLOOR)
+
+
+def _norm(dy: float, p: float, y: float) -> float:
+    return dy * p / y + 0.0 if y != 0 and math.isfinite(dy) else float("nan")  # + 0.0: no -0
+
+
 def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, workspace_states: int = 20,
-                      seed: int = 0, progress=None) -> dict[str, Any]:
-    """Rows {output, parameter, kind, p, y, dy_dp, S, route} for every output x parameter."""
+                      seed: int = 0, rel_steps=(1e-3, 1e-4), step_tol: float = 1e-3, check: bool = False,
+                      progress=None) -> dict[str, Any]:
+    """Normalised sensitivities of every output to every parameter of ``mech``.
+
+    Parameters
+    ----------
+    mech, params : the mechanism and its nominal parameters.
+    names : parameters to differentiate (default: :func:`parameter_names`); each once.
+    circle_samples, workspace_states, seed : the trajectory and the random workspace states.
+    rel_steps : (h1, h2), 0 < h2 < h1 < 0.5: relative difference steps (absolute where
+        the parameter is 0); S is reported at h2, ``step_diff`` compares it with h1.
+    step_tol : rows whose ``step_diff`` or ``check_diff`` exceed it are flagged.
+    check : also difference the inertial parameters (step h2) and report ``check_diff``.
+    progress : called with each parameter name when its rows are done.
+
+    Returns
+    -------
+    dict
+        ``rows`` {output, parameter, kind, p, y, dy_dp, S, route, S_h1, step_diff, check_S,
+        check_diff, flag} for every output x parameter, plus run information.
+    """
+    h1, h2 = check_rel_steps(rel_steps)
+    if not (math.isfinite(step_tol) and step_tol > 0):
+        raise GenericSensitivityError(f"--step-tol {step_tol}: must be > 0")
     t0 = time.perf_counter()
-    dyn0 = mech.dynamics(params)
-    traj = mech.trajectory(circle_samples, params)
-    pts = mech.random_states(params, workspace_states, seed, dyn0).x
     allowed = parameter_names(params)
     names = allowed if names is None else tuple(names)
     bad = [n for n in names if n not in allowed]
-    if bad:
+    if bad or not names:
         raise GenericSensitivityError(f"--only: unknown parameter(s) {bad} of {mech.name}; "
                                       f"choose from {', '.join(allowed)}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise GenericSensitivityError(f"--only: parameter(s) {', '.join(twice)} listed twice")
+    dyn0 = mech.dynamics(params)
+    traj = mech.trajectory(circle_samples, params)
+    pts = mech.random_states(params, workspace_states, seed, dyn0).x
     dirs = {n: inertial_direction(mech, params, n, dyn0) for n in names}
     inertial = [n for n in names if dirs[n] is not None]
     if inertial:
@@ -236,39 +354,84 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
     else:
         y0, dy = _outputs(mech, dyn0, traj, pts)
     outs = output_names(dyn0.na)
+    nan = np.full(len(outs), np.nan)
     rows = []
     for name in names:
         p0 = param_value(params, name)
+        scale = abs(p0) if p0 != 0 else 1.0  # a nominal 0 gets absolute steps
+
+        def y_at(v: float, name: str = name) -> np.ndarray:
+            return _outputs(mech, mech.dynamics(with_param(params, name, v)), traj, pts)[0]
+
+        d1 = chk = None
         if name in inertial:
             d = dy[:, inertial.index(name)]
             route, kind = "regressor", "inertial"
+            if check:
+                chk, _ = difference(y_at, p0, h2 * scale, y0)
         else:
-            h = REL_STEP * (abs(p0) if p0 != 0 else 1.0)
-            yp, _ = _outputs(mech, mech.dynamics(with_param(params, name, p0 + h)), traj, pts)
-            ym, _ = _outputs(mech, mech.dynamics(with_param(params, name, p0 - h)), traj, pts)
-            d = (yp - ym) / (2 * h)
-            route, kind = "central-difference", "other"
+            d, route = difference(y_at, p0, h2 * scale, y0)
+            d1, _ = difference(y_at, p0, h1 * scale, y0)
+            kind = "other"
+        d = nan if d is None else d
         for j, (out, _) in enumerate(outs):
-            S = float(d[j]) * p0 / y0[j] if y0[j] != 0 else float("nan")
+            S = _norm(float(d[j]), p0, y0[j])
+            s1 = _norm(float(d1[j]), p0, y0[j]) if d1 is not None else float("nan")
+            step_diff = _rel(s1, S)
+            check_S = _norm(float(chk[j]), p0, y0[j]) if chk is not None else float("nan")
+            check_diff = _rel(S, check_S)
+            flag = bool((math.isfinite(step_diff) and step_diff > step_tol)
+                        or (math.isfinite(check_diff) and check_diff > step_tol))
             rows.append({"output": out, "parameter": name, "kind": kind, "p": p0, "y": float(y0[j]),
-                         "dy_dp": float(d[j]), "S": S, "route": route})
+                         "dy_dp": float(d[j]), "S": S, "route": route, "S_h1": s1, "step_diff": step_diff,
+                         "check_S": check_S, "check_diff": check_diff, "flag": flag})
         if progress is not None:
             progress(name)
     return {"mechanism": mech.name, "rows": rows,
             "outputs": [{"name": o, "description": dsc} for o, dsc in outs],
-            "setup": {"trajectory_samples": circle_samples, "workspace_states": workspace_states, "seed": seed},
+            "setup": {"trajectory_samples": circle_samples, "workspace_states": workspace_states, "seed": seed,
+                      "friction": False},
+            "rel_steps": [h1, h2], "step_tol": step_tol, "s_floor": S_FLOOR,
             "parameters": mech.params_dict(params), "seconds": time.perf_counter() - t0}
 
 
-def format_table(result: dict[str, Any]) -> str:
-    """Markdown table of :func:`sensitivity_table`."""
-    cols = ("output", "parameter", "kind", "p", "y", "dy_dp", "S", "route")
+_COLS = ("output", "parameter", "kind", "p", "y", "dy_dp", "S", "route", "S_h1", "step_diff", "check_S",
+         "check_diff", "flag")
+
+
+def _cell(x, digits: int = 6) -> str:
+    """One table cell; a non-finite number (no value, e.g. S where y = 0) is left empty."""
+    if isinstance(x, bool):
+        return "FLAG" if x else ""
+    if isinstance(x, float):
+        return f"{x:.{digits}g}" if math.isfinite(x) else ""
+    return str(x)
+
+
+def format_table(result: dict[str, Any], fmt: str = "md") -> str:
+    """The rows of :func:`sensitivity_table` as ``fmt`` (md, csv or json; no NaN in any)."""
+    rows = result["rows"]
+    if fmt == "json":
+        def clean(v):
+            return None if isinstance(v, float) and not math.isfinite(v) else v
+        doc = {k: v for k, v in result.items() if k != "rows"}
+        doc["rows"] = [{k: clean(v) for k, v in r.items()} for r in rows]
+        return json.dumps(doc, indent=1) + "\n"
+    if fmt == "csv":
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(_COLS)
+        for r in rows:
+            w.writerow([int(r[c]) if isinstance(r[c], bool) else
+                        "" if isinstance(r[c], float) and not math.isfinite(r[c]) else r[c] for c in _COLS])
+        return buf.getvalue()
     s = result["setup"]
+    h1, h2 = result["rel_steps"]
     lines = [f"# Normalised sensitivities S = (dy/dp)(p/y) of the {result['mechanism']} reference", "",
              f"Trajectory: {s['trajectory_samples']} samples; mean MCI over {s['workspace_states']} random "
-             f"workspace states (seed {s['seed']}); friction off.", "",
-             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in result["rows"]:
-        lines.append("| " + " | ".join(f"{r[c]:.6g}" if isinstance(r[c], float) and math.isfinite(r[c])
-                                       else str(r[c]) for c in cols) + " |")
+             f"workspace states (seed {s['seed']}); friction off. Difference steps h1 = {h1:g}, h2 = {h2:g} "
+             f"(S at h2); flag: step_diff or check_diff > {result['step_tol']:g}.", "",
+             "| " + " | ".join(_COLS) + " |", "|" + "---|" * len(_COLS)]
+    for r in rows:
+        lines.append("| " + " | ".join(_cell(r[c]) for c in _COLS) + " |")
     return "\n".join(lines) + "\n"

@@ -105,6 +105,8 @@ class TermInfo:
         return tuple(n for _, n in self.axes)
 
 
+MAX_STATES = 1_000_000  # states a states file or a check of own terms holds at most
+
 @dataclass(frozen=True)
 class TermsSpec:
     """What this module needs of a mechanism.
@@ -705,7 +707,8 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
     if args.terms is None:
         raise OwnTermsError("--states and --name apply to --terms FILE only (the check of your own values)")
     if args.states is not None and not Path(args.states).is_file():
-        raise OwnTermsError(f"--states {args.states!r}: no such file")
+        raise OwnTermsError(f"--states {args.states!r}: " + ("not a regular file" if Path(args.states).exists()
+                                                             else "no such file"))
     params = _load_params(args.params) if args.params is not None else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -746,12 +749,17 @@ def mechanism_spec(mech) -> TermsSpec:
         return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)
 
     def sample(params, mode, **opt):
+        # the same ranges as the paper's mechanism (compare.mechanisms.pkm_3ups_up.terms.sample)
         if mode == "trajectory":
             if opt["trajectory"] not in ("default", mech.name):
                 raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: {mech.name} declares one trajectory, "
                                     f"'default'")
+            if not 2 <= opt["samples"] <= MAX_STATES:
+                raise OwnTermsError(f"--samples {opt['samples']}: must be in 2..{MAX_STATES}")
             st = mech.trajectory(opt["samples"], params)
         elif mode == "random":
+            if not 1 <= opt["n"] <= MAX_STATES:
+                raise OwnTermsError(f"--random {opt['n']}: must be in 1..{MAX_STATES}")
             if opt["seed"] < 0:
                 raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
             st = mech.random_states(params, opt["n"], opt["seed"])

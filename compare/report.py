@@ -52,6 +52,11 @@ def resolve(doc, pointer: str):
     return node
 
 
+def token(key: str) -> str:
+    """``key`` escaped as one RFC 6901 reference token (a variant named ``a/b`` is one key)."""
+    return str(key).replace("~", "~0").replace("/", "~1")
+
+
 @dataclass(frozen=True)
 class Num:
     """A number of the JSON document: pointer, value, Python format spec, display scale
@@ -728,8 +733,9 @@ def _generic_summary(D: _Doc) -> list:
     doc = D.doc
     items = []
     for v in doc.get("summary", {}):
-        items.append([f"`{v}`: ", D.num(f"/summary/{v}/agrees", "d"), " terms agree, ",
-                      D.num(f"/summary/{v}/differs", "d"), " differ, ", D.num(f"/summary/{v}/undefined", "d"),
+        t = token(v)
+        items.append([f"`{v}`: ", D.num(f"/summary/{t}/agrees", "d"), " terms agree, ",
+                      D.num(f"/summary/{t}/differs", "d"), " differ, ", D.num(f"/summary/{t}/undefined", "d"),
                       " undefined" + (" (the variant that must agree everywhere)."
                                       if v == doc.get("check_variant") else ".")])
     for v, names in doc.get("lowest_differing", {}).items():
@@ -928,13 +934,15 @@ def to_html(doc: dict, figures: list[Path]) -> str:
             f"<style>{_STYLE}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
 
 
-def check_report_targets(out_dir: Path, json_path: Path | None) -> None:
-    """OutputExistsError if report.md, report.html (in ``out_dir``) or the JSON document
-    exists and was not written by pkm-xval (:func:`urdf.files.refuse_foreign`); ``check``
-    calls it before the run, :func:`write_reports` again before writing."""
-    from urdf.files import refuse_foreign
+def check_report_targets(out_dir: Path, json_path: Path | None, figures: tuple[str, ...] = ()) -> None:
+    """OutputExistsError if report.md, report.html, a figure file named in ``figures`` (in
+    ``out_dir``) or the JSON document exists and was not written by pkm-xval
+    (:func:`urdf.files.refuse_foreign`); ``check`` calls it with the mechanism's figure files
+    before the run, :func:`write_reports` again before writing."""
+    from urdf.files import refuse_foreign, require_directory
 
-    refuse_foreign([out_dir / "report.md", out_dir / "report.html"])
+    require_directory(out_dir)
+    refuse_foreign([out_dir / "report.md", out_dir / "report.html", *(out_dir / f for f in figures)])
     if json_path is not None:
         refuse_foreign([json_path], "--json")
 

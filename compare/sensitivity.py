@@ -41,7 +41,10 @@ Routes (column ``route``):
   ``params.replace(p = p (1 +- h))`` for two relative steps h1 > h2 (``--rel-steps``,
   default 1e-3 and 1e-4); S is reported at h2; ``step_diff`` is
   |S(h1) - S(h2)| / max(|S(h2)|, 1e-3) and the row is flagged above ``--step-tol``
-  (default 1e-3).
+  (default 1e-3). A parameter at a bound of its valid range (p (1 - h) or p (1 + h)
+  refused, or the pose unreachable there) gets the one-sided second-order difference
+  away from it (route ``forward-difference`` / ``backward-difference``), never a value
+  the user did not give.
 
 ``--check`` also differentiates the inertial parameters by central differences (step
 h2) and reports ``check_diff`` = |S_route - S_cd| / max(|S_cd|, 1e-3).
@@ -396,7 +399,7 @@ def _rel(a: float, b: float) -> float:
 
 
 def _norm(dy: float, p: float, y: float) -> float:
-    return dy * p / y if y != 0 else float("nan")
+    return dy * p / y if y != 0 and math.isfinite(dy) else float("nan")
 
 
 def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS, rel_steps=(1e-3, 1e-4),
@@ -421,15 +424,22 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
     # once: with friction the nominal outputs (no derivatives) are all that is needed
     y0, dy_reg, info = evaluate(params, setup, grid_pts, derivs=use_reg, ref=ref0, backend=backend)
 
-    cd_cache: dict[tuple[str, float], np.ndarray] = {}
+    from compare.generic_sensitivity import difference
 
-    def central(name: str, h: float) -> np.ndarray:
+    cd_cache: dict[tuple[str, float], tuple[np.ndarray | None, str]] = {}
+    nan = np.full(len(OUTPUT_NAMES), np.nan)
+
+    def central(name: str, h: float) -> tuple[np.ndarray, str]:
+        """dy/dp at relative step h (absolute at p = 0; one-sided at a bound) and its route."""
         key = (name, h)
         if key not in cd_cache:
             p0 = param_value(params, name)
-            yp, _, _ = evaluate(with_param(params, name, p0 * (1 + h)), setup, grid_pts, backend=backend)
-            ym, _, _ = evaluate(with_param(params, name, p0 * (1 - h)), setup, grid_pts, backend=backend)
-            cd_cache[key] = (yp - ym) / (2 * h * p0)
+
+            def y_at(v: float) -> np.ndarray:
+                return evaluate(with_param(params, name, v), setup, grid_pts, backend=backend)[0]
+
+            d, route = difference(y_at, p0, h * (abs(p0) if p0 != 0 else 1.0), y0)
+            cd_cache[key] = (nan if d is None else d, route)
         return cd_cache[key]
 
     rows = []
@@ -437,12 +447,15 @@ def sensitivity_table(params: MechanismParams, setup: Setup, *, names=ALL_PARAMS
         p0 = param_value(params, name)
         kind = "geometric" if name in GEOMETRIC_PARAMS else "inertial"
         cd = cd1 = chk = None
+        cd_route = "central-difference"
         if kind == "geometric" or not use_reg:
-            cd, cd1 = central(name, h2), central(name, h1)
+            (cd, cd_route), (cd1, _) = central(name, h2), central(name, h1)
         elif check:
-            chk = central(name, h2)
+            chk, _ = central(name, h2)
         for j, (out, unit, _) in enumerate(OUTPUTS):
             route = _route(out, name, setup.friction)
+            if route == "central-difference":
+                route = cd_route  # one-sided at a bound of the parameter's range
             if cd is not None:
                 d = float(cd[j])
                 s1 = _norm(float(cd1[j]), p0, y0[j])
@@ -523,23 +536,27 @@ def print_table(result: dict[str, Any], file=None) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title="Normalised sensitivities S = (dy/dp)(p/y) of the reference model")
-    for c in _TERMINAL_COLS:
+    of = f"the {result['mechanism']} reference" if "mechanism" in result else "the reference model"
+    table = Table(title=f"Normalised sensitivities S = (dy/dp)(p/y) of {of}")
+    cols = [c for c in _TERMINAL_COLS if not result["rows"] or c in result["rows"][0]]  # generic: no unit
+    for c in cols:
         table.add_column(c, justify="right" if c in ("y", "S", "step_diff") else "left", overflow="fold")
     for r in result["rows"]:
-        table.add_row(*(_fmt(r[c], 4) for c in _TERMINAL_COLS))
+        table.add_row(*(_fmt(r[c], 4) for c in cols))
     Console(file=file).print(table)
 
 
-_ROUTE_WORDS = {"central-difference": "central differences", "regressor": "regressor",
+_ROUTE_WORDS = {"central-difference": "central differences", "forward-difference": "one-sided differences",
+                "backward-difference": "one-sided differences", "regressor": "regressor",
                 "regressor+envelope": "regressor", "regressor+chain": "regressor"}
 
 
 def _legend(result: dict[str, Any]) -> str:
     """Title of the tornado plot: the colours and the routes actually used for each kind."""
     parts = []
-    for kind, colour in (("inertial", "blue"), ("geometric", "orange")):
-        used = sorted({_ROUTE_WORDS.get(r["route"], r["route"]) for r in result["rows"] if r["kind"] == kind})
+    for kind, colour in (("inertial", "blue"), ("geometric", "orange"), ("other", "orange")):
+        used = sorted({_ROUTE_WORDS.get(r["route"], r["route"]) for r in result["rows"]
+                       if r["kind"] == kind and math.isfinite(r["S"])})
         if used:
             parts.append(f"{colour} {kind} ({', '.join(used)})")
     friction = " with friction" if result.get("setup", {}).get("friction") else ""
@@ -556,7 +573,7 @@ def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> str
     import matplotlib.pyplot as plt
 
     outs = [o["name"] for o in result["outputs"]]
-    ncol = 4
+    ncol = 4 if len(outs) <= 16 else 6  # a 6-actuator mechanism has 39 outputs
     nrow = math.ceil(len(outs) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 0.32 * top * nrow + 1.2 * nrow), squeeze=False)
     for ax, out in zip(axes.ravel()[: len(outs)], outs, strict=True):
@@ -600,20 +617,21 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
                         "outputs on its trajectory and random workspace states)")
     parser.add_argument("--params", metavar="TOML",
                         help="mechanism parameter file (default: the paper's values)")
-    parser.add_argument("--pose", type=float, nargs=3, metavar=("X", "Y", "Z"), default=list(d.pose),
-                        help="pose r_A for M_CI and F, m (default: circle at t = 0)")
-    parser.add_argument("--vel", type=float, nargs=3, metavar=("VX", "VY", "VZ"), default=list(d.vel),
-                        help="velocity v_A at the pose, m/s (default: circle at t = 0)")
-    parser.add_argument("--acc", type=float, nargs=3, metavar=("AX", "AY", "AZ"), default=list(d.acc),
-                        help="acceleration vdot_A at the pose, m/s^2 (default: circle at t = 0)")
+    # None: not given, so another mechanism can refuse what only 3ups_up implements
+    parser.add_argument("--pose", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                        help="pose r_A for M_CI and F, m (default: circle at t = 0; 3ups_up only)")
+    parser.add_argument("--vel", type=float, nargs=3, metavar=("VX", "VY", "VZ"), default=None,
+                        help="velocity v_A at the pose, m/s (default: circle at t = 0; 3ups_up only)")
+    parser.add_argument("--acc", type=float, nargs=3, metavar=("AX", "AY", "AZ"), default=None,
+                        help="acceleration vdot_A at the pose, m/s^2 (default: circle at t = 0; 3ups_up only)")
     parser.add_argument("--circle-samples", type=int, default=d.circle_samples,
                         help=f"samples of the circle for peak |F| (default {d.circle_samples})")
-    parser.add_argument("--plane-z", type=float, default=d.plane_z,
-                        help=f"plane for mean MCI, m (default {d.plane_z})")
-    parser.add_argument("--grid-step", type=float, default=d.grid_step,
-                        help=f"grid spacing, m (default {d.grid_step})")
-    parser.add_argument("--grid-extent", type=float, default=d.grid_extent,
-                        help=f"grid covers |X|, |Y| <= E, m (default {d.grid_extent})")
+    parser.add_argument("--plane-z", type=float, default=None,
+                        help=f"plane for mean MCI, m (default {d.plane_z}; 3ups_up only)")
+    parser.add_argument("--grid-step", type=float, default=None,
+                        help=f"grid spacing, m (default {d.grid_step}; 3ups_up only)")
+    parser.add_argument("--grid-extent", type=float, default=None,
+                        help=f"grid covers |X|, |Y| <= E, m (default {d.grid_extent}; 3ups_up only)")
     parser.add_argument("--only", metavar="LIST",
                         help="comma list of parameters (default: all): " + ", ".join(ALL_PARAMS))
     parser.add_argument("--rel-steps", type=float, nargs=2, metavar=("H1", "H2"), default=[1e-3, 1e-4],
@@ -622,8 +640,9 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
                         help="flag threshold of the step check (default 1e-3)")
     parser.add_argument("--check", action="store_true",
                         help="also differentiate inertial parameters by central differences and compare")
-    parser.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
-                        help="friction on (then every parameter by central differences; default off)")
+    parser.add_argument("--friction", action=argparse.BooleanOptionalAction, default=None,
+                        help="friction on (then every parameter by central differences; default off; "
+                        "3ups_up only)")
     parser.add_argument("--format", choices=("md", "csv", "json"), default=None,
                         help="table format (default: from --out suffix, else md)")
     parser.add_argument("--out", metavar="FILE", help="write the table here (default: stdout)")
@@ -631,40 +650,89 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--top", type=int, default=10, help="parameters per tornado panel (default 10)")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")
     add_backend_option(parser)
+    parser.set_defaults(backend=None)  # not given: compiled for 3ups_up
     return parser
+
+
+# options of the 3ups_up run that a generic mechanism's run has no counterpart for
+# (its outputs are on its own trajectory and random states, friction off, Python reference)
+_DEFAULT_ONLY = {"pose": "--pose", "vel": "--vel", "acc": "--acc", "plane_z": "--plane-z",
+                 "grid_step": "--grid-step", "grid_extent": "--grid-extent"}
+_GENERIC_OPTIONS = ("--params", "--only", "--circle-samples", "--rel-steps", "--step-tol", "--check",
+                    "--format", "--out", "--plot", "--top", "--quiet", "--backend python")
+
+
+def _refuse_default_only(args: argparse.Namespace, mech) -> None:
+    """A generic mechanism's run refuses, naming it, an option only 3ups_up implements."""
+    given = [opt for nm, opt in _DEFAULT_ONLY.items() if getattr(args, nm, None) is not None]
+    if getattr(args, "friction", None):
+        given.append("--friction")
+    if getattr(args, "backend", None) not in (None, "python"):
+        given.append(f"--backend {args.backend}")
+    if given:
+        raise SensitivityError(f"sensitivity --mechanism {mech.name} does not support {given[0]} "
+                               f"(only 3ups_up does); it supports {', '.join(_GENERIC_OPTIONS)}")
+
+
+def _names(only: str | None, allowed: tuple[str, ...] | None = None) -> tuple[str, ...] | None:
+    """The --only list (None: all), refusing an empty list and a name listed twice."""
+    if only is None:
+        return None
+    names = tuple(n.strip() for n in only.split(",") if n.strip())
+    if not names:
+        raise SensitivityError(f"--only {only!r}: no parameter named"
+                               + (f"; choose from {', '.join(allowed)}" if allowed else ""))
+    twice = [n for i, n in enumerate(names) if n in names[:i]]
+    if twice:
+        raise SensitivityError(f"--only {only!r}: {twice[0]} is listed twice")
+    if allowed is not None:
+        bad = [n for n in names if n not in allowed]
+        if bad:
+            raise SensitivityError(f"--only: unknown parameter(s) {bad}; choose from {', '.join(allowed)}")
+    return names
+
+
+def _progress(args: argparse.Namespace):
+    if args.quiet or not sys.stderr.isatty():
+        return None
+
+    def progress(name):
+        print(f"  done {name}", file=sys.stderr)
+    return progress
+
+
+def _format(args: argparse.Namespace) -> str:
+    if args.format is not None:
+        return args.format
+    suffix = Path(args.out).suffix.lower().lstrip(".") if args.out else ""
+    return {"csv": "csv", "json": "json"}.get(suffix, "md")
 
 
 def _run_generic(args: argparse.Namespace, mech) -> int:
     """``sensitivity --mechanism NAME`` for a mechanism other than the paper's."""
     from compare import generic_sensitivity as gs
 
+    _refuse_default_only(args, mech)
     params = mech.load_params(args.params)
-    names = tuple(n.strip() for n in args.only.split(",") if n.strip()) if args.only else None
-    progress = None
-    if not args.quiet and sys.stderr.isatty():
-        def progress(name):
-            print(f"  done {name}", file=sys.stderr)
+    names = _names(args.only)
     result = gs.sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples,
-                                  progress=progress)
-    fmt = args.format or {"csv": "csv", "json": "json"}.get(Path(args.out).suffix.lower().lstrip(".")
-                                                            if args.out else "", "md")
-    if fmt == "json":
-        text = json.dumps(result, indent=1) + "\n"
-    elif fmt == "csv":
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=list(result["rows"][0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows(result["rows"])
-        text = buf.getvalue()
-    else:
-        text = gs.format_table(result)
+                                  rel_steps=tuple(args.rel_steps), step_tol=args.step_tol, check=args.check,
+                                  progress=_progress(args))
+    fmt = _format(args)
+    text = gs.format_table(result, fmt)
     if args.out:
         write_new(args.out, text)
+    elif fmt == "md" and args.format is None and sys.stdout.isatty():
+        print_table(result)
     else:
         sys.stdout.write(text)
+    if args.plot:
+        tornado_plot(result, args.plot, top=args.top)
     if not args.quiet:
-        say(f"{len(result['rows'])} sensitivities of {mech.name} in {result['seconds']:.1f} s"
-            + (f"; table {args.out}" if args.out else ""), sys.stderr)
+        nflag = sum(r["flag"] for r in result["rows"])
+        say(f"{len(result['rows'])} sensitivities of {mech.name} in {result['seconds']:.1f} s; {nflag} flagged"
+            + (f"; table {args.out}" if args.out else "")
+            + (f"; plot {args.plot}" if args.plot else ""), sys.stderr)
     return 0
 
 
@@ -705,42 +773,40 @@ def run_sensitivity(args: argparse.Namespace) -> int:
 
         mech = get(getattr(args, "mechanism", None))
         _check_targets(args)  # before the minutes of computing
-        if mech.name != DEFAULT:
-            return _run_generic(args, mech)
+        # the options both runs implement, checked alike
         if args.circle_samples < 1:
             raise SensitivityError(f"--circle-samples {args.circle_samples}: must be >= 1")
-        for nm in ("grid_step", "grid_extent", "plane_z", "step_tol"):
+        if not (math.isfinite(args.step_tol) and args.step_tol > 0):
+            raise SensitivityError(f"--step-tol {args.step_tol:g}: must be > 0")
+        if args.top < 1:
+            raise SensitivityError(f"--top {args.top}: must be >= 1")
+        from compare.generic_sensitivity import check_rel_steps
+
+        check_rel_steps(args.rel_steps)
+        if mech.name != DEFAULT:
+            return _run_generic(args, mech)
+        d = Setup()
+        args = argparse.Namespace(**{**vars(args), **{
+            nm: (list(getattr(d, nm)) if nm in ("pose", "vel", "acc") else getattr(d, nm))
+            for nm in _DEFAULT_ONLY if getattr(args, nm, None) is None}})
+        for nm in ("grid_step", "grid_extent", "plane_z"):
             v = getattr(args, nm)
             if not (math.isfinite(v) and v > 0):
                 raise SensitivityError(f"--{nm.replace('_', '-')} {v}: must be > 0")
-        if args.top < 1:
-            raise SensitivityError(f"--top {args.top}: must be >= 1")
         for nm in ("pose", "vel", "acc"):
             if not all(math.isfinite(x) for x in getattr(args, nm)):
                 raise SensitivityError(f"--{nm}: components must be finite")
-        names = ALL_PARAMS
-        if args.only:
-            names = tuple(n.strip() for n in args.only.split(",") if n.strip())
-            bad = [n for n in names if n not in ALL_PARAMS]
-            if bad or not names:
-                raise SensitivityError(f"--only: unknown parameter(s) {bad}; "
-                                       f"choose from {', '.join(ALL_PARAMS)}")
-        fmt = args.format
-        if fmt is None:
-            suffix = Path(args.out).suffix.lower().lstrip(".") if args.out else ""
-            fmt = {"csv": "csv", "json": "json"}.get(suffix, "md")
+        names = _names(args.only, ALL_PARAMS) or ALL_PARAMS
+        fmt = _format(args)
         from pinmodel.compiled import check_backend
 
-        backend = check_backend(getattr(args, "backend", "compiled"))
+        backend = check_backend(getattr(args, "backend", None) or "compiled")
         params = load_params(args.params) if args.params is not None else default_params()
         _check_pose(params, args)
         setup = Setup(circle_samples=args.circle_samples, plane_z=args.plane_z, grid_step=args.grid_step,
                       grid_extent=args.grid_extent, pose=tuple(args.pose), vel=tuple(args.vel),
                       acc=tuple(args.acc), friction=bool(args.friction))
-        progress = None
-        if not args.quiet and sys.stderr.isatty():
-            def progress(name):
-                print(f"  done {name}", file=sys.stderr)
+        progress = _progress(args)
         result = sensitivity_table(params, setup, names=names, rel_steps=tuple(args.rel_steps),
                                    step_tol=args.step_tol, check=args.check, progress=progress, backend=backend)
         text = format_table(result, fmt)

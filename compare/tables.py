@@ -346,8 +346,8 @@ def read_table(path: str | Path) -> Table:
     """
     path = Path(path)
     fmt = table_format(path)
-    if not path.is_file():
-        raise TableError(f"{str(path)!r}: no such file")
+    if not path.is_file():  # a FIFO or a device is not read (it could block or never end)
+        raise TableError(f"{str(path)!r}: " + ("not a regular file" if path.exists() else "no such file"))
     units: dict[str, str] = {}
     try:
         if fmt == ".csv":

@@ -147,5 +147,7 @@ class ClosedLoopModel:
             raise DescriptionError(f"{where}: link {link!r} has no frame in the Pinocchio model")
         parent = model.frames[body]
         placement = parent.placement * pin.SE3(np.eye(3), np.asarray(xyz, dtype=float))
-        fid = model.addFrame(pin.Frame(name, parent.parentJoint, body, placement, pin.FrameType.OP_FRAME))
+        # a massless point: adding its zero inertia to the joint's would still round the
+        # joint's inertia (Pinocchio recombines centre of mass and rotational inertia)
+        fid = model.addFrame(pin.Frame(name, parent.parentJoint, body, placement, pin.FrameType.OP_FRAME), False)
         return BodyPoint(name, link, fid, parent.parentJoint)

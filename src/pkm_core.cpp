@@ -1040,7 +1040,9 @@ namespace pkm
           throw std::runtime_error("compiled core: frame '" + name + "' differs from the parsed URDF");
       }
       else
-        model.addFrame(pin::Frame(name, (pin::JointIndex)joint, (pin::FrameIndex)parent, SE3(R, p), pin::OP_FRAME));
+        // massless points, not appended to the joint's inertia (as pinmodel/model.py adds them)
+        model.addFrame(pin::Frame(name, (pin::JointIndex)joint, (pin::FrameIndex)parent, SE3(R, p), pin::OP_FRAME),
+                       false);
     }
     nq = model.nq;
     nv = model.nv;

@@ -183,8 +183,8 @@ def test_check_random_zero_is_accepted_and_negative_counts_are_exit_2(tmp_path, 
                            "--out", str(tmp_path / "r")], capsys)
     assert code == 0, err
     one_line_error(capsys, ["check", "--seed", "-1", "--out", str(tmp_path / "r")], "--seed", ">= 0")
-    one_line_error(capsys, ["check", "--random", "-1", "--out", str(tmp_path / "r")], "--random", ">= 0")
-    one_line_error(capsys, ["check", "--samples", "4", "--out", str(tmp_path / "r")], "--samples", ">= 5")
+    one_line_error(capsys, ["check", "--random", "-1", "--out", str(tmp_path / "r")], "--random", "in 0..100000")
+    one_line_error(capsys, ["check", "--samples", "4", "--out", str(tmp_path / "r")], "--samples", "in 5..100000")
 
 
 # ------------------------------------------------------------------ non-finite results
@@ -227,3 +227,24 @@ def test_no_runtime_warning_reaches_stderr_on_bad_input(tmp_path, capsys):
                  ["inverse", "--pose", "1e300", "1e300", "1e300"]):
         code, _, err, rw = run(argv, capsys)
         assert code == 2 and not rw and "Warning" not in err and len(err.strip().splitlines()) == 1, (argv, err)
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["urdf", "--out", "{file}"], "exists and is not a directory"),
+    (["check", "--samples", "5", "--random", "0", "--out", "{file}"], "exists and is not a directory"),
+    (["check", "--terms", "{terms}", "--states", "/dev/null", "--out", "{dir}"], "'/dev/null': not a regular file"),
+    (["check", "--terms", "/dev/null", "--out", "{dir}"], "unknown file type"),
+    (["check", "--terms", "{fifo}", "--out", "{dir}"], "not a regular file"),
+    (["check", "--random", "100001"], "--random = 100001: must be in 0..100000"),
+    (["check", "--samples", "100001"], "--samples = 100001: must be in 5..100000"),
+])
+def test_output_and_input_paths_of_the_wrong_kind_are_named(tmp_path, capsys, argv, words):
+    file = tmp_path / "afile"
+    file.write_text("the user's file")
+    terms = tmp_path / "t.csv"
+    terms.write_text("state_id,L_1\n0,1\n")
+    fifo = tmp_path / "t.fifo.csv"
+    os.mkfifo(fifo)
+    argv = [a.format(file=file, terms=terms, fifo=fifo, dir=tmp_path / "rep") for a in argv]
+    one_line_error(capsys, argv, words)
+    assert file.read_text() == "the user's file" and not (tmp_path / "rep").exists()

@@ -260,3 +260,20 @@ def test_stewart_block_factorisation_equals_dense(stewart, stewart_states):
     two = cm.evaluate(*stewart_states, decompose=True, dense_lu=True)
     for key in set(one.values) - {"closure_residual"}:
         assert rel(one[key], two[key]) <= RTOL, key
+
+
+@pytest.mark.parametrize("m_platform", [3.8, *np.round(np.geomspace(1.0, 100.0, 25), 6)])
+def test_the_compiled_core_builds_for_any_platform_mass(m_platform):
+    """The core checks that its own parse of the URDF is the Python model's, bit for bit. The
+    Python model used to append each massless closure point's zero inertia to its joint,
+    which rounded that joint's inertia (about 1 value in 8 of m_platform, 3.8 kg among them:
+    'inertia of joint platform_roll differs'); the points are now added without inertia on
+    both sides. (Up to 100 kg, 30 times the leg mass: from about 300 kg the legs' normal
+    reactions F_n, small beside their axial forces, differ between the backends by 1.1e-12 of
+    their own size at 316 kg and 2.2e-12 at 1000 kg: rounding of the whole-mechanism solve.)"""
+    p = default_stewart_params().replace(m_platform=float(m_platform))
+    ref = StewartReference.from_params(p)
+    x, xd, xdd = random_states(p, 3, seed=1)
+    co = ref.evaluate_compiled(x, xd, xdd)
+    py = ref.evaluate(x, xd, xdd)
+    assert all(rel(co[k], py[k]) <= RTOL for k in py)

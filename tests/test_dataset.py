@@ -766,3 +766,96 @@ def test_the_final_file_is_synced_while_it_streams(tmp_path, monkeypatch):
     meta = ds.generate(_cfg("--trajectory", "circle", "--samples", "40", "--chunk-size", "10", "--out", str(out)))
     assert len(calls) >= 4  # one per streamed part (plus the final fsync where fdatasync is fsync)
     assert ds.verify_file(out)[0] and meta["stats"]["rows"] == pq.read_table(out).num_rows
+
+
+# ------------------------------------------------------------------ bounds and refused runs
+@pytest.mark.parametrize("argv, fragments", [
+    (["--random", "10", "--box", "-1e308", "1e308", "-1", "1", "0.9", "1.8"],
+     ["--box -1e+308 1e+308", "XMIN = -1e+308", "[-10000, 10000] m"]),
+    (["--random", "10", "--box", "-1", "1", "-1", "1", "0.9", "nan"], ["--box", "ZMAX = nan", "[-10000, 10000] m"]),
+    (["--random", "10", "--a-range", "-1e308", "1e308"], ["--a-range -1e+308 1e+308", "[-1e+06, 1e+06] m/s^2"]),
+    (["--random", "10", "--v-range", "-1e200", "1e200"], ["--v-range -1e+200 1e+200", "[-1000, 1000] m/s"]),
+    (["--random", "10", "--v-range", "0", "inf"], ["--v-range 0 inf", "HI = inf", "[-1000, 1000] m/s"]),
+    (["--random", "10", "--v-range", "1", "-1"], ["--v-range 1 -1", "LO <= HI"]),
+    (["--grid", "--a-range", "-2e6", "0"], ["--a-range -2e+06 0", "LO = -2e+06", "[-1e+06, 1e+06] m/s^2"]),
+])
+def test_box_and_ranges_out_of_bounds_are_refused_up_front(argv, fragments, tmp_path, capsys):
+    """Values whose widths or products overflow float64 are named with the valid range before
+    the work directory exists (before: "x: entries must be finite", a wrong "hardly
+    intersects" and a stale <out>.work that refused the corrected command)."""
+    out = tmp_path / "e.parquet"
+    err = _one_line_error(capsys, ds.dataset_main([*argv, "--out", str(out), "--quiet"]), *fragments)
+    assert "finite" not in err.replace("not finite", "") and "hardly intersects" not in err and "unexpected" not in err
+    assert not ds.work_dir(out).exists()
+    assert ds.dataset_main(["--random", "10", "--out", str(out), "--quiet"]) == 0  # the corrected command
+
+
+def test_ranges_at_their_bounds_give_finite_rows(tmp_path):
+    out = tmp_path / "b.parquet"
+    assert ds.dataset_main(["--random", "6", "--v-range", "-1000", "1000", "--a-range", "-1e6", "1e6",
+                            "--out", str(out), "--quiet"]) == 0
+    t = pq.read_table(out)
+    assert t.num_rows == 6
+    v = np.column_stack([t.column(c).to_numpy() for c in ("vx", "vy", "vz")])
+    assert np.abs(v).max() <= 1000 and np.abs(v).max() > 10  # drawn from the whole range
+    for name in ("ref_F1", "ref_Fa1_x", "ref_Mci_12"):
+        assert np.all(np.isfinite(t.column(name).to_numpy())), name
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_first_chunk_refused_for_its_input_leaves_nothing_behind(workers, tmp_path, capsys):
+    """No finished chunk, and the run created the work directory: it is removed, so the
+    corrected command starts afresh instead of "cannot resume"."""
+    out = tmp_path / "h.parquet"
+    code = ds.dataset_main(["--random", "4", "--chunk-size", "2", "--workers", workers, "--box", "5", "6", "5", "6",
+                            "1", "1.2", "--out", str(out), "--quiet"])
+    err = _one_line_error(capsys, code, "hardly intersects", "rejected: WorkspaceError")
+    assert "resume" not in err and not ds.work_dir(out).exists() and not out.exists()
+    assert ds.dataset_main(["--random", "4", "--chunk-size", "2", "--out", str(out), "--quiet"]) == 0
+
+
+def test_an_unexpected_error_before_any_chunk_has_no_resume_hint(monkeypatch, tmp_path, capsys):
+    def boom(job):
+        raise RuntimeError("no chunk today")
+
+    monkeypatch.setattr(ds, "compute_chunk", boom)
+    out = tmp_path / "u.parquet"
+    err = _one_line_error(capsys, ds.dataset_main(["--random", "4", "--out", str(out), "--quiet"]), "no chunk today")
+    assert "finished chunks are kept" not in err and not ds.work_dir(out).exists()
+
+
+def test_finished_chunks_and_interrupted_runs_keep_their_work_directory(monkeypatch, tmp_path, capsys):
+    """The cleanup of a refused run stops where a resume has something to offer: a finished
+    chunk, a Ctrl-C, or a work directory an earlier run created."""
+    real = ds.compute_chunk
+
+    def argv(name):
+        return ["--random", "6", "--chunk-size", "2", "--out", str(tmp_path / name), "--quiet"]
+
+    def fail_on_chunk_1(job):
+        if job["chunk"] == 1:
+            raise ds.DatasetError("chunk 1 refused")
+        return real(job)
+
+    monkeypatch.setattr(ds, "compute_chunk", fail_on_chunk_1)
+    _one_line_error(capsys, ds.dataset_main(argv("a.parquet")), "chunk 1 refused")
+    assert [p.name for p in ds.work_dir(tmp_path / "a.parquet").glob("part-*")] == ["part-000000.parquet"]
+
+    def interrupted(job):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ds, "compute_chunk", interrupted)  # Ctrl-C before any chunk finished
+    assert ds.dataset_main(argv("b.parquet")) == 130
+    capsys.readouterr()
+    manifest = ds.work_dir(tmp_path / "b.parquet") / "manifest.json"
+    assert manifest.exists()
+
+    def refused(job):
+        raise ds.DatasetError("refused")
+
+    monkeypatch.setattr(ds, "compute_chunk", refused)  # the directory is the interrupted run's
+    _one_line_error(capsys, ds.dataset_main(argv("b.parquet")), "refused")
+    assert manifest.exists()
+    monkeypatch.undo()
+    assert ds.dataset_main(argv("a.parquet")) == 0 and ds.dataset_main(argv("b.parquet")) == 0
+    assert pq.read_table(tmp_path / "a.parquet").equals(pq.read_table(tmp_path / "b.parquet"))

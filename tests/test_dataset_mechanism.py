@@ -120,3 +120,58 @@ def test_rejected_states_are_skipped_by_halving_the_batch(monkeypatch):
     np.testing.assert_array_equal(res["columns"]["sample"], keep)
     np.testing.assert_allclose(res["columns"]["ref_tau_1"], whole["F"][keep, 0], rtol=1e-12, atol=0)
     assert len(calls) < 25  # one batch per state would be 41
+
+
+@pytest.mark.parametrize("mechanism", ["stewart", "3ups_up"])
+def test_a_model_listed_twice_is_refused_before_the_work_directory(mechanism, tmp_path, capsys):
+    """Before: stewart failed in Arrow ("Multiple matches for FieldRef") and left a work
+    directory that refused the corrected command ("cannot resume ... differs in: models")."""
+    out = tmp_path / "d3.parquet"
+    argv = ["--mechanism", mechanism, "--random", "4", "--out", str(out), "--quiet"]
+    assert ds.dataset_main([*argv, "--models", "exact,exact"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--models 'exact,exact': a model is listed twice (exact)" in err[0], err
+    assert not ds.work_dir(out).exists()
+    assert ds.dataset_main([*argv, "--models", "exact"]) == 0
+    assert [c for c in pq.read_table(out).column_names if c.startswith("exact_")]
+
+
+def test_a_generate_call_with_a_model_twice_is_refused(tmp_path):
+    import dataclasses
+
+    cfg = ds.config_from_args(ds.build_dataset_parser(ds._Parser()).parse_args(
+        ["--mechanism", "stewart", "--random", "3", "--models", "exact", "--out", str(tmp_path / "g.parquet")]))
+    with pytest.raises(ds.DatasetError, match="listed twice"):
+        ds.generate(dataclasses.replace(cfg, models=("exact", "exact")))
+    assert not ds.work_dir(tmp_path / "g.parquet").exists()
+
+
+def test_a_first_chunk_error_of_the_mechanism_leaves_no_work_directory(monkeypatch, tmp_path, capsys):
+    """The mechanism's sampler refuses (as for parameters whose workspace it cannot hit):
+    nothing finished, so nothing is left to refuse the next run."""
+    from urdf.errors import PkmXvalError
+
+    cls = type(get("stewart"))
+
+    def hopeless(self, params, n, seed, ref=None):
+        raise PkmXvalError(f"only 0 of {n} random poses in the workspace after 100000 draws")
+
+    monkeypatch.setattr(cls, "random_states", hopeless)
+    out = tmp_path / "s.parquet"
+    argv = ["--mechanism", "stewart", "--random", "4", "--out", str(out), "--quiet"]
+    assert ds.dataset_main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "only 0 of 4 random poses" in err[0], err
+    assert not ds.work_dir(out).exists()
+    monkeypatch.undo()
+    assert ds.dataset_main([*argv, "--seed", "3"]) == 0  # another identity: not "cannot resume"
+
+
+@pytest.mark.parametrize("option", [["--v-range", "-1e200", "1e200"], ["--a-range", "-1", "1"],
+                                    ["--box", "-1e308", "1e308", "-1", "1", "0", "1"]])
+def test_the_3ups_up_ranges_are_refused_for_stewart_up_front(option, tmp_path, capsys):
+    out = tmp_path / "r.parquet"
+    assert ds.dataset_main(["--mechanism", "stewart", "--random", "3", *option, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{option[0]}: applies to the 3ups_up mechanism only" in err[0], err
+    assert not ds.work_dir(out).exists()

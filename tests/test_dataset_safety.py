@@ -218,3 +218,24 @@ def test_unusable_scheduler_addresses_are_one_line(address, tmp_path):
 def test_worker_timeout_must_be_positive(tmp_path, capsys):
     code = ds.dataset_main(SMALL + ["--out", str(tmp_path / "x.parquet"), "--worker-timeout", "0"])
     _one_line_error(capsys, code, "--worker-timeout")
+
+
+def test_a_refused_first_chunk_removes_only_what_the_run_created(monkeypatch, tmp_path, capsys):
+    """A run that created its work directory and fails before finishing a chunk removes its
+    own files; a file someone put into the directory meanwhile survives (and so does the
+    directory), and nothing beside the output is touched."""
+    out = tmp_path / "x.parquet"
+    beside = _victims(tmp_path / "beside")
+    wd = ds.work_dir(out)
+    inside = {}
+
+    def refused(job):
+        inside.update(_victims(wd, 1))  # e.g. a user's file dropped into the directory
+        assert (wd / ds.WORK_MARKER).exists() and (wd / "manifest.json").exists()
+        raise ds.DatasetError("--box hardly intersects (simulated)")
+
+    monkeypatch.setattr(ds, "compute_chunk", refused)
+    _one_line_error(capsys, ds.dataset_main(SMALL + ["--out", str(out)]), "simulated")
+    assert _intact(inside) and _intact(beside)
+    assert sorted(p.name for p in wd.iterdir()) == sorted(p.name for p in inside)  # ours gone: marker, manifest, lock
+    assert not out.exists()

@@ -423,3 +423,60 @@ def test_octave_leg_kinematics_example(tmp_path, params):
                                                                    ("J_w", "differs")]
     causes = {c["term"]: c for c in doc["root_causes"]}
     assert causes["J_w"]["lowest"] and list(causes["J"]["explained_by"]) == ["J_w"]
+
+
+def test_check_terms_end_to_end_on_the_stewart_platform(tmp_path, capsys):
+    """The second mechanism through the same workflow: its states file (parameters recorded
+    in the metadata), its reference's values as the user's, then one term negated."""
+    from compare.mechanisms import get
+    from compare.own_terms import mechanism_spec
+
+    mech = get("stewart")
+    spec = mechanism_spec(mech)
+    states = tmp_path / "states.csv"
+    assert main(["states", "--mechanism", "stewart", "--random", "5", "--out", str(states)]) == 0
+    st = read_states(states, spec)
+    assert st.n == 5 and st.metadata["parameters"] == mech.default_params().to_dict()
+    ref = mech.reference_batch(mech.default_params(), st.q, st.qd, st.qdd)
+    good = write_terms(tmp_path / "good.csv", ref, spec, terms=["J", "tau", "M_CI"], with_states=False)
+    capsys.readouterr()
+    js = tmp_path / "c.json"
+    assert main(["check", "--mechanism", "stewart", "--terms", str(good), "--states", str(states),
+                 "--out", str(tmp_path / "rep"), "--json", str(js)]) == 0
+    assert json.loads(js.read_text())["summary"] == {"good": {"agrees": 3, "differs": 0, "undefined": 0}}
+    bad = write_terms(tmp_path / "bad.csv", _edit(ref, "F", lambda x: -x), spec, terms=["J", "tau"],  # key of tau: F
+                      with_states=False)
+    assert main(["check", "--mechanism", "stewart", "--terms", str(bad), "--states", str(states),
+                 "--out", str(tmp_path / "rep"), "--json", str(js)]) == 1
+    doc = json.loads(js.read_text())
+    assert [c["term"] for c in doc["root_causes"]] == ["tau"]
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--random", "-3"], "--random -3: must be in 1..1000000"),
+    (["--random", "1000001"], "--random 1000001"),
+    (["--trajectory", "default", "--samples", "1"], "--samples 1: must be in 2..1000000"),
+])
+def test_stewart_states_bad_counts_exit_2(tmp_path, capsys, argv, fragment):
+    out = tmp_path / "x.csv"
+    assert main(["states", "--mechanism", "stewart", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and len(err.strip().splitlines()) == 1 and "internal error" not in err
+    assert not out.exists()
+
+
+def test_a_variant_name_with_json_pointer_characters(tmp_path, capsys, params):
+    """--name is a free label: '/' and '~' are escaped in the report's JSON pointers (RFC 6901)."""
+    from compare.report import resolve, token
+
+    assert resolve({"summary": {"a/b~c": 1}}, f"/summary/{token('a/b~c')}") == 1
+    states = tmp_path / "states.csv"
+    assert main(["states", "--trajectory", "circle", "--samples", "4", "--out", str(states)]) == 0
+    st = read_states(states, SPEC)
+    good = write_terms(tmp_path / "good.csv", evaluate_batch("exact", params, st.q, st.qd, st.qdd), SPEC,
+                       terms=["J", "M_CI"], with_states=False)
+    out = tmp_path / "rep"
+    assert main(["check", "--terms", str(good), "--states", str(states), "--name", "mine/v2~x",
+                 "--out", str(out)]) == 0
+    assert "mine/v2~x: 2 agree, 0 differ, 0 undefined" in capsys.readouterr().out
+    assert "`mine/v2~x`: 2 terms agree" in (out / "report.md").read_text()

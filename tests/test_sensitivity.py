@@ -222,3 +222,107 @@ def test_cli_never_overwrites_an_existing_file(tmp_path, option, capsys):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "exists" in err and option in err
     assert target.read_bytes() == b"user data"
+
+
+# --------------------------------------------------------------- other mechanisms (stewart)
+STEWART = ["--mechanism", "stewart", "--circle-samples", "4", "--quiet"]
+
+
+def _one_line_error(argv, capsys, *fragments):
+    code = sens.sensitivity_main(argv)
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for f in fragments:
+        assert f in err, (f, err)
+    return err
+
+
+@pytest.mark.parametrize("extra, option", [
+    (["--pose", "5", "5", "5"], "--pose"), (["--vel", "0", "0", "0"], "--vel"), (["--acc", "0", "0", "0"], "--acc"),
+    (["--grid-step", "0"], "--grid-step"), (["--grid-extent", "1"], "--grid-extent"), (["--plane-z", "1"], "--plane-z"),
+    (["--friction"], "--friction"), (["--backend", "compiled"], "--backend compiled"),
+])
+def test_stewart_refuses_options_only_3ups_up_implements(extra, option, capsys):
+    err = _one_line_error(STEWART + ["--only", "m_rod"] + extra, capsys,
+                          f"--mechanism stewart does not support {option}", "it supports --params")
+    assert "--rel-steps" in err and "--plot" in err  # what it does support
+
+
+@pytest.mark.parametrize("extra, fragment", [
+    (["--rel-steps", "0", "0"], "--rel-steps 0 0: need 0 < H2 < H1 < 0.5"),
+    (["--rel-steps", "nan", "1e-4"], "--rel-steps nan 0.0001: need 0 < H2 < H1 < 0.5"),
+    (["--step-tol", "-1"], "--step-tol -1: must be > 0"),
+    (["--top", "0"], "--top 0: must be >= 1"),
+    (["--circle-samples", "0"], "--circle-samples 0: must be >= 1"),
+])
+@pytest.mark.parametrize("mechanism", [["--mechanism", "stewart"], []])
+def test_shared_options_are_validated_alike_for_every_mechanism(mechanism, extra, fragment, capsys):
+    _one_line_error(mechanism + ["--only", "m_rod" if mechanism else "m_l", "--quiet"] + extra, capsys, fragment)
+
+
+@pytest.mark.parametrize("argv, name", [
+    (STEWART + ["--only", "m_rod,m_rod"], "m_rod"),
+    (STEWART + ["--only", "m_rod, rod_com ,m_rod"], "m_rod"),
+    (["--only", "m_l,m_l", "--circle-samples", "4", "--quiet"], "m_l"),
+])
+def test_a_parameter_listed_twice_is_refused(argv, name, capsys):
+    _one_line_error(argv, capsys, f"{name} is listed twice")
+
+
+def test_stewart_check_rel_steps_and_plot(tmp_path, capsys):
+    out, png = tmp_path / "s.json", tmp_path / "s.png"
+    argv = STEWART + ["--only", "m_rod,screw_lead", "--check", "--rel-steps", "2e-3", "2e-4", "--step-tol", "1e-2",
+                      "--out", str(out), "--plot", str(png), "--top", "2"]
+    assert sens.sensitivity_main(argv) == 0, capsys.readouterr().err
+    doc = json.loads(out.read_text())
+    assert doc["rel_steps"] == [2e-3, 2e-4] and doc["step_tol"] == 1e-2
+    rows = {(r["output"], r["parameter"]): r for r in doc["rows"]}
+    assert rows[("F1", "m_rod")]["route"] == "regressor" and rows[("F1", "m_rod")]["check_diff"] < 1e-6
+    cd = rows[("F1", "screw_lead")]
+    assert cd["route"] == "central-difference" and cd["step_diff"] < 1e-3 and cd["check_diff"] is None
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _stewart_params_file(tmp_path, **values):
+    from pathlib import Path
+
+    text = (Path(sens.__file__).parents[1] / "urdf" / "stewart" / "data" / "default.toml").read_text()
+    lines = [next((f"{k} = {v}" for k, v in values.items() if ln.split("=")[0].strip() == k), ln)
+             for ln in text.splitlines()]
+    path = tmp_path / "p.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return str(path)
+
+
+def test_stewart_rotor_inertia_at_its_bound_zero(tmp_path, capsys):
+    """rotor_inertia = 0 (valid, >= 0): no step below 0, still the exact route. F and M_CI
+    are linear in it, so dy/dp at 0 equals dy/dp at the default 1e-4 kg m^2."""
+    argv = STEWART + ["--only", "rotor_inertia,screw_lead", "--format", "json"]
+    assert sens.sensitivity_main(argv + ["--params", _stewart_params_file(tmp_path, rotor_inertia_kg_m2="0.0")]) == 0
+    cap = capsys.readouterr()
+    assert "-0.0001" not in cap.err and "must be" not in cap.err
+    zero = {(r["output"], r["parameter"]): r for r in json.loads(cap.out)["rows"]}
+    assert sens.sensitivity_main(argv) == 0
+    nominal = {(r["output"], r["parameter"]): r for r in json.loads(capsys.readouterr().out)["rows"]}
+    for (out, par), r in zero.items():
+        if par != "rotor_inertia":
+            continue
+        assert r["p"] == 0.0 and r["route"] == "regressor" and r["S"] == 0.0, r
+        if out.startswith(("F", "Mci")):
+            ref = nominal[(out, par)]["dy_dp"]
+            group = max(abs(v["dy_dp"]) for (o, q), v in nominal.items() if q == par and o[0] == out[0])
+            assert r["dy_dp"] == pytest.approx(ref, rel=1e-9, abs=1e-12 * group), out
+    # nothing depends on the lead once the rotor has no inertia
+    assert all(r["dy_dp"] == 0.0 for (_, par), r in zero.items() if par == "screw_lead")
+
+
+def test_stewart_geometric_parameter_at_its_bound(tmp_path, capsys):
+    """l_min = rod_length (its lower bound, rod_length <= l_min): the forward difference,
+    said in the route (a kinematic parameter: no regressor)."""
+    argv = STEWART + ["--only", "l_min", "--format", "json",
+                      "--params", _stewart_params_file(tmp_path, rod_length_m="0.65")]
+    assert sens.sensitivity_main(argv) == 0, capsys.readouterr().err
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert {r["route"] for r in rows} == {"forward-difference"}
+    assert all(r["S"] is not None and math.isfinite(r["S"]) for r in rows if r["y"] != 0)
+    assert all(r["step_diff"] < 1e-2 for r in rows if r["step_diff"] is not None)

@@ -102,3 +102,81 @@ def test_check_figures_use_the_runs_backend(tmp_path, monkeypatch, backend, unus
     doc = run_mechanism(mech, mech.default_params(), samples=8, random_n=0, out_dir=tmp_path, backend=backend)
     assert doc["reference_backend"] == backend
     assert {p.stem for p in tmp_path.glob("*.png")} >= {"stewart_F_slice", "stewart_MCI_slice"}
+
+
+# ------------------------------------------------------------------ overflow is bad input
+_POSE = ["--pose", "0", "0", "0.8", "0", "0", "0"]
+_V200 = ["--velocity", "1e200", "0", "0", "0", "0", "0"]
+_V160 = ["--velocity", "1e160", "0", "0", "0", "0", "0"]
+_A307 = ["--acceleration"] + ["1e307"] * 6
+
+
+@pytest.mark.parametrize("json_flag", [[], ["--json"]], ids=["text", "json"])
+@pytest.mark.parametrize(("extra", "who"), [
+    (_V200, "--velocity 1e+200 0 0 0 0 0 (m/s, rad/s): "),
+    (_V160 + ["--model", "exact"], "--velocity 1e+160 0 0 0 0 0 (m/s, rad/s): "),
+    (_V160 + ["--model", "massless_legs"], "--velocity 1e+160 0 0 0 0 0 (m/s, rad/s): "),
+    (_V160 + ["--backend", "python"], "--velocity 1e+160 0 0 0 0 0 (m/s, rad/s): "),
+    (_A307, "--acceleration 1e+307 1e+307 1e+307 1e+307 1e+307 1e+307 (m/s^2, rad/s^2): "),
+    (_A307 + ["--model", "massless_legs"], "--acceleration 1e+307"),
+    (_V160 + _A307 + ["--backend", "python"], "--velocity 1e+160 0 0 0 0 0 (m/s, rad/s) with --acceleration 1e+307"),
+], ids=["reference", "exact", "massless_legs", "python", "acceleration", "massless_acceleration", "both"])
+def test_inverse_overflow_is_one_line_of_bad_input(capsys, extra, who, json_flag):
+    """Results beyond double precision are refused before anything is printed (exit 2), never
+    printed as NaN or null, never an internal error; the line names the input that causes it."""
+    from compare.cli import main
+
+    rc = main(["inverse", "--mechanism", "stewart", *_POSE, *extra, *json_flag])
+    out, err = capsys.readouterr()
+    assert rc == 2
+    assert out == ""
+    assert err.count("\n") == 1 and err.startswith("pkm-xval inverse: error: ")
+    assert who in err
+    assert "the results overflow (" in err and "tau" in err and err.rstrip().endswith("give smaller values")
+    assert "internal error" not in err and "nan" not in err.lower() and "null" not in err
+
+
+def test_inverse_overflowing_parameters_are_refused_by_their_bounds(capsys, tmp_path):
+    from compare.cli import main
+    from urdf.stewart import DEFAULT_STEWART_FILE
+
+    path = tmp_path / "g.toml"
+    path.write_text(DEFAULT_STEWART_FILE.read_text().replace("[0.0, 0.0, -9.81]", "[0, 0, -1e308]"))
+    for flag in ([], ["--json"]):
+        assert main(["inverse", "--mechanism", "stewart", *_POSE, "--params", str(path), *flag]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1
+        assert "gravity = [0.0, 0.0, -1e+308] m/s^2: every component must lie in [-1000, 1000] m/s^2" in err
+
+
+def test_an_overflowing_state_of_a_batch_is_named_by_its_index(p):
+    from compare.mechanisms.stewart import MECHANISM
+    from urdf.errors import NonFiniteResultError
+
+    x = np.tile(p.home_pose, (3, 1))
+    xd = np.zeros((3, 6))
+    xd[1, 0] = 1e200
+    for run in (lambda: MECHANISM.evaluate("exact", p, x, xd, np.zeros((3, 6))),
+                lambda: MECHANISM.reference_batch(p, x, xd, np.zeros((3, 6)))):
+        with np.errstate(all="ignore"), pytest.raises(
+                NonFiniteResultError, match=r"^state 1: --velocity 1e\+200 0 0 0 0 0 \(m/s, rad/s\): the results "):
+            run()
+    # finite results pass through unchanged
+    b = MECHANISM.evaluate("exact", p, x, np.zeros((3, 6)), np.zeros((3, 6)))
+    assert np.all(np.isfinite(b["F"]))
+
+
+def test_overflow_in_every_rate_names_the_parameters_when_rest_overflows(p, monkeypatch):
+    """When the state at rest overflows too, the parameters are named (unreachable within the
+    stated bounds, so the variant is patched to overflow at rest)."""
+    from compare.mechanisms.stewart import MECHANISM, studies
+    from urdf.errors import NonFiniteResultError
+
+    class Inf:
+        def as_dict(self):
+            return {"F": np.full((1, 6), np.inf)}
+
+    monkeypatch.setitem(studies.VARIANTS, "exact", lambda *a: Inf())
+    with pytest.raises(NonFiniteResultError, match=r"^the parameters \(masses, inertias, gravity\): the results "
+                                                   r"overflow \(tau not finite"):
+        MECHANISM.evaluate("exact", p, p.home_pose, None, None)

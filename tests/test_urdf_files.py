@@ -124,3 +124,20 @@ def test_check_keeps_files_it_did_not_write(tmp_path, capsys):
     (out / "fig6.png").write_bytes(b"\x89PNG\r\n\x1a\nsomebody's figure")
     assert main(argv) == 2
     assert (out / "fig6.png").read_bytes() == b"\x89PNG\r\n\x1a\nsomebody's figure"
+
+
+@pytest.mark.parametrize(("argv", "last"), [
+    (["--samples", "10", "--random", "0"], "fig11.png"),
+    (["--mechanism", "stewart", "--samples", "12", "--random", "0"], "stewart_MCI_slice.png"),
+])
+def test_check_refuses_a_foreign_figure_before_writing_anything(tmp_path, capsys, argv, last):
+    """The figure written last is somebody else's: the check stops before the run, so no
+    report or other figure is left beside it."""
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / last).write_bytes(b"\x89PNG\r\n\x1a\nsomebody's figure")
+    assert main(["check", "--out", str(out), "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert last in err and "not written by pkm-xval" in err and len(err.strip().splitlines()) == 1
+    assert [p.name for p in out.iterdir()] == [last]
+    assert (out / last).read_bytes() == b"\x89PNG\r\n\x1a\nsomebody's figure"

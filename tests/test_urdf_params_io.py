@@ -126,3 +126,26 @@ def test_the_mixin_methods_on_both_mechanisms():
     assert isinstance(s.replace(m_rod=2.0), StewartParams) and s.replace(m_rod=2.0).m_rod == 2.0
     with pytest.raises(ParameterError, match="m_rod"):
         s.replace(m_rod=-1.0)
+
+
+def test_nesting_too_deep_is_a_parameter_error_not_a_recursion_error(tmp_path):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a_mm = " + "[" * 500 + "1" + "]" * 500 + "\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match="nested too deeply"):
+        read_toml(deep)
+    with pytest.raises(ParameterError, match=r"I_l_kg_m2\[0\]\[0\]\[0\] = .*nested deeper than 3"):
+        as_numbers("I_l_kg_m2", [[[[1.0]]]])
+    assert as_numbers("I", [[1, 0, 0], [0, 1, 0], [0, 0, 1]]).shape == (3, 3)
+
+
+def test_to_dict_round_trips_through_the_constructor_on_both_mechanisms():
+    import json
+    import warnings
+
+    from urdf.pkm_3ups_up.params import MechanismParams, default_params
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the paper's I_u (accepted, listed)
+        for p, cls in ((default_params(), MechanismParams), (default_stewart_params(), StewartParams)):
+            d = json.loads(json.dumps(p.to_dict()))  # plain JSON
+            assert cls(**d) == p

@@ -145,6 +145,15 @@ def is_ours(path: str | Path) -> bool:
         return False
 
 
+def require_directory(path: str | Path, option: str = "--out") -> None:
+    """:class:`OutputExistsError` if ``path`` exists and is not a directory (an output
+    directory is created when missing; a file of that name is not ours to replace)."""
+    p = Path(path)
+    if (p.exists() or p.is_symlink()) and not p.is_dir():
+        raise OutputExistsError(f"{option} {str(p)!r} exists and is not a directory: give a directory "
+                                f"(created if missing)")
+
+
 def refuse_foreign(paths: Iterable[str | Path], option: str = "--out") -> None:
     """:class:`OutputExistsError` if any path exists and is not pkm-xval's own."""
     for p in paths:

@@ -76,10 +76,16 @@ def as_number(name: str, value: Any) -> float:
     return x
 
 
-def as_numbers(name: str, value: Any) -> np.ndarray:
+MAX_NESTING = 3  # a parameter is at most a matrix of rows: deeper lists are a mistake
+
+
+def as_numbers(name: str, value: Any, _depth: int = 0) -> np.ndarray:
     """A (nested) list of numbers as a float array, each entry checked by :func:`as_number`."""
     if isinstance(value, (list, tuple, np.ndarray)):
-        items = [as_numbers(f"{name}[{k}]", v) for k, v in enumerate(value)]
+        if _depth >= MAX_NESTING:
+            raise ParameterError(f"{name} = {show(value)}: lists nested deeper than {MAX_NESTING} levels "
+                                 "(a parameter is a number, a vector or a matrix)")
+        items = [as_numbers(f"{name}[{k}]", v, _depth + 1) for k, v in enumerate(value)]
         if len({x.shape for x in items}) > 1:
             raise ParameterError(f"{name} = {show(value)}: rows of unequal length")
         return np.array(items, dtype=float) if items else np.zeros(0)
@@ -128,6 +134,9 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"parameter file {str(path)!r} is not valid TOML: {exc}") from exc
+    except RecursionError as exc:  # tomllib parses nested arrays recursively: [[[...]]] 500 deep
+        raise ParameterError(f"parameter file {str(path)!r}: arrays or tables nested too deeply "
+                             "(a parameter is a number, a 3-vector or a 3 x 3 matrix)") from exc
 
 
 def flat_keys(data: dict[str, Any], key_to_field: Callable[[str, Any], tuple[str, Any]],
@@ -176,3 +185,11 @@ class ParamsMixin:
     def replace(self, **changes: Any):
         """A copy with ``changes`` applied (and validated again)."""
         return dataclasses.replace(self, **changes)  # type: ignore[type-var]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON dictionary of every field, SI units (keys are field names; tuples as
+        lists), which the dataclass's constructor takes back."""
+        def plain(v):
+            return [plain(x) for x in v] if isinstance(v, (tuple, list)) else v
+
+        return {f.name: plain(getattr(self, f.name)) for f in dataclasses.fields(self)}  # type: ignore[arg-type]

@@ -280,6 +280,12 @@ class Mechanism(abc.ABC):
 
         return trajectory_figures(self, states, batches, out_dir)
 
+    def figure_files(self) -> tuple[str, ...]:
+        """File names :meth:`figures` writes into the report directory, known before the run
+        so that ``check`` refuses a foreign file of the same name before writing anything.
+        Override together with :meth:`figures`."""
+        return tuple(f"{self.name}_{n}_trajectory.png" for n in self.figure_terms)
+
     def figure_captions(self, paths: list[Path]) -> dict[str, str]:
         """A caption per figure (file stem -> text) saying what to see."""
         by = {f"{self.name}_{n}_trajectory": n for n in self.figure_terms}

@@ -275,16 +275,6 @@ class MechanismParams(ParamsMixin):
         ang = np.arctan2(_UNIT_TRIAD[:, 1], _UNIT_TRIAD[:, 0])
         return ang + (math.pi / 2 if self.u_axis == "tangential" else 0.0)
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON dictionary of every field, SI units (keys are field names)."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            out[f.name] = [list(r) for r in v] if f.name in _INERTIAS else (
-                list(v) if isinstance(v, tuple) else v
-            )
-        return out
-
     def to_toml(self) -> str:
         """TOML text (SI keys with unit suffixes) that :func:`load_params` reads back."""
         lines = ["# pkm-xval mechanism parameters, SI units", "[parameters]"]

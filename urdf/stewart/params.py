@@ -49,6 +49,38 @@ _INERTIAS = ("I_cylinder", "I_rod", "I_platform")
 _ANGLES = ("base_half_angle", "platform_half_angle", "u_joint_max", "s_joint_max")
 _VECTORS = ("platform_com", "gravity")
 
+#: Stated bounds (SI, closed intervals) of the scalar parameters; the angles have their own
+#: open intervals below. Generous for real platforms (a desktop hexapod to a 100 t motion
+#: base), and inside them every term is finite at workspace states and the check stays
+#: consistent. Measured with `pkm-xval check --mechanism stewart --samples 12 --random 4 --out
+#: DIR` at files just inside the bounds (worst relative error of the exact variant, rtol 1e-9;
+#: all 30 terms agree in each): geometry scaled to l_max = 10 m 3.6e-14; base_radius, cylinder_com,
+#: rod_com at 1e-3 m 2.4e-11, platform_radius at 1e-3 m 2.0e-12; screw_lead 1e-5 m and 1 m
+#: 1.4e-13; every mass, inertia entry and rotor_inertia at its upper bound with gravity at
+#: 1e3 m/s^2 per component 2.9e-13, every mass at 1e-3 kg 2.5e-13; platform_com at 10 m per
+#: component 5.1e-12; m_platform and I_platform at 1e-300 (alone) 2.4e-13. Masses may be as
+#: small as 1e-300 kg for the explicit models' limits; the reference needs MIN_LEG_MASS and the
+#: ratios below (all masses at 1e-300: 14 terms differ). The error grows as about 1e-14 times
+#: the mass ratios (m_platform
+#: 1e6 kg on the default 4.5 kg legs, ratio 2.2e5: 1.3e-9, differs; M_s at 8.8e6 times the
+#: legs: 5.7e-8), hence their limits: at 0.999 of them 1.5e-10 (platform ratio, platform_com
+#: at 10 m), 4.2e-11 (screw ratio), 5.9e-11 (both, with gravity at 1e3 m/s^2).
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    **{n: (1e-3, 10.0, "m") for n in _LENGTHS if n != "screw_lead"},
+    "screw_lead": (1e-5, 1.0, "m"),
+    **{n: (1e-300, 1e5, "kg") for n in _MASSES},  # the explicit models' limits (massless legs)
+    "rotor_inertia": (0.0, 1.0, "kg*m^2"),
+}
+MAX_INERTIA = 1e5  # kg*m^2, every entry of I_cylinder, I_rod, I_platform
+MAX_GRAVITY = 1e3  # m/s^2, every component of gravity (about 100 g)
+MAX_PLATFORM_COM = 10.0  # m, every component of platform_com (as far as the longest leg)
+#: the reference's resolution (:meth:`StewartParams.check_reference_range`, checked where it is
+#: built): below this leg mass and beyond these ratios its per-leg split (leg forces from
+#: whole-mechanism solves) loses the digits that the check's rtol 1e-9 needs
+MIN_LEG_MASS = 1e-3  # kg, m_cylinder and m_rod (every mass scaled by 1e-12: the reference fails)
+MAX_PLATFORM_TO_LEG_MASS = 1e4  # (m_platform + max moment about P / l_max^2) / (m_cylinder + m_rod)
+MAX_SCREW_TO_LEG_MASS = 1e4  # M_s / (m_cylinder + m_rod)
+
 
 @dataclass(frozen=True)
 class StewartParams(ParamsMixin):
@@ -128,8 +160,7 @@ class StewartParams(ParamsMixin):
         for name in _LENGTHS + _MASSES:
             if getattr(self, name) <= 0:
                 raise ParameterError(f"{name} = {getattr(self, name)!r}: must be > 0")
-        if self.rotor_inertia < 0:
-            raise ParameterError(f"rotor_inertia = {self.rotor_inertia!r} kg*m^2: must be >= 0")
+        self._validate_bounds()
         for name in ("base_half_angle", "platform_half_angle"):
             v = getattr(self, name)
             if not 0 < v < math.pi / 3:
@@ -185,7 +216,67 @@ class StewartParams(ParamsMixin):
                     "need a larger limit or a higher home"
                 )
 
+    def _validate_bounds(self) -> None:
+        """The stated bounds (:data:`BOUNDS`, :data:`MAX_GRAVITY`, :data:`MAX_PLATFORM_COM`,
+        :data:`MAX_INERTIA`), before the rules that relate parameters, so that an out-of-range
+        value is named as such."""
+        for name, (lo, hi, unit) in BOUNDS.items():
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise ParameterError(f"{name} = {v!r} {unit}: must lie in [{lo:g}, {hi:g}] {unit} "
+                                     "(the stated bounds of pkm-xval, SI)")
+        for name, limit, unit in (("gravity", MAX_GRAVITY, "m/s^2"), ("platform_com", MAX_PLATFORM_COM, "m")):
+            v = getattr(self, name)
+            if max(abs(x) for x in v) > limit:
+                raise ParameterError(f"{name} = {list(v)} {unit}: every component must lie in "
+                                     f"[-{limit:g}, {limit:g}] {unit}")
+        for name in _INERTIAS:
+            arr = np.array(getattr(self, name))
+            if np.abs(arr).max() > MAX_INERTIA:
+                raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: every entry must lie in "
+                                     f"[-{MAX_INERTIA:g}, {MAX_INERTIA:g}] kg*m^2")
+
+    def check_reference_range(self) -> None:
+        """The reference's resolution limits (:data:`MIN_LEG_MASS` and the two ratios), checked
+        where the reference is built: the explicit models are accurate beyond them (their
+        massless-legs limit is taken at leg masses of 1e-12 kg), the reference's per-leg split is not.
+
+        Raises
+        ------
+        ParameterError
+            Naming the parameters, the ratio and its limit.
+        """
+        for name in ("m_cylinder", "m_rod"):
+            if getattr(self, name) < MIN_LEG_MASS:
+                raise ParameterError(f"{name} = {getattr(self, name)!r} kg: the reference needs leg masses of at "
+                                     f"least {MIN_LEG_MASS:g} kg (below it the check cannot resolve the leg terms)")
+        legs = self.m_cylinder + self.m_rod
+        plat = self.platform_equivalent_mass
+        if plat / legs > MAX_PLATFORM_TO_LEG_MASS:
+            raise ParameterError(
+                f"m_platform + (inertia about P) / l_max^2 = {plat:.6g} kg is {plat / legs:.3g} times the leg mass "
+                f"m_cylinder + m_rod = {legs:.6g} kg: must be at most {MAX_PLATFORM_TO_LEG_MASS:g} times (beyond "
+                "it the check cannot resolve the leg terms)")
+        if self.M_s / legs > MAX_SCREW_TO_LEG_MASS:
+            raise ParameterError(
+                f"reflected rotor inertia M_s = (2 pi / screw_lead)^2 rotor_inertia = {self.M_s:.6g} kg "
+                f"(screw_lead = {self.screw_lead!r} m, rotor_inertia = {self.rotor_inertia!r} kg*m^2) is "
+                f"{self.M_s / legs:.3g} times the leg mass m_cylinder + m_rod = {legs:.6g} kg: must be at most "
+                f"{MAX_SCREW_TO_LEG_MASS:g} times (beyond it the check cannot resolve the leg terms)")
+
     # ------------------------------------------------------------- derived
+    @property
+    def platform_equivalent_mass(self) -> float:
+        """m_platform + (largest principal moment of the platform about P) / l_max^2, kg.
+
+        The platform's inertia about the origin P of {P} (parallel-axis theorem from its
+        centroid at ``platform_com``) seen at the legs' reach: the mass that
+        :data:`MAX_PLATFORM_TO_LEG_MASS` compares with the legs'.
+        """
+        c = np.asarray(self.platform_com)
+        about_p = self.inertia("I_platform") + self.m_platform * (c @ c * np.eye(3) - np.outer(c, c))
+        return self.m_platform + float(np.linalg.eigvalsh(about_p)[-1]) / self.l_max**2
+
     @property
     def M_s(self) -> float:
         """Reflected rotor + screw inertia on each leg coordinate, kg: (2 pi / lead)^2 I_rotor."""

@@ -96,6 +96,12 @@ class Pkm3UpsUp(Mechanism):
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
 
 
+    def figure_files(self) -> tuple[str, ...]:
+        """The paper's Figs. 6-11 (``compare.check.run`` writes them)."""
+        from compare.mechanisms.pkm_3ups_up.figures import FIGURES
+
+        return tuple(f"{n}.png" for n in FIGURES)
+
     def terms_spec(self):
         from compare.mechanisms.pkm_3ups_up.terms import SPEC
 

@@ -46,7 +46,7 @@ import numpy as np
 from compare.check import MECHANISM
 from compare.mechanisms.pkm_3ups_up.models import reference_batch
 from compare.models import Batch
-from compare.own_terms import Coordinate, OwnTermsError, TermInfo, TermsSpec
+from compare.own_terms import MAX_STATES, Coordinate, OwnTermsError, TermInfo, TermsSpec
 from compare.registry import TERM_BY_NAME
 from urdf.pkm_3ups_up.params import MechanismParams, default_params
 
@@ -107,8 +107,8 @@ def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.nd
         if opt["trajectory"] != "circle":
             raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: only 'circle' (Eq. 31) is available")
         n = opt["samples"]
-        if not 2 <= n <= 1_000_000:
-            raise OwnTermsError(f"--samples {n}: must be in 2..1000000")
+        if not 2 <= n <= MAX_STATES:
+            raise OwnTermsError(f"--samples {n}: must be in 2..{MAX_STATES}")
         _, r, v, a = circle_states(n)
         return r, v, a, f"{n} instants t = 5 k / {n} s of the Eq. 31 circle (Z = {CIRCLE_Z} m)"
     if mode == "grid":
@@ -126,8 +126,8 @@ def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.nd
                                       "Eq. 34 poses only, at rest (v = a = 0)")
     if mode == "random":
         n = opt["n"]
-        if not 1 <= n <= 1_000_000:
-            raise OwnTermsError(f"--random {n}: must be in 1..1000000")
+        if not 1 <= n <= MAX_STATES:
+            raise OwnTermsError(f"--random {n}: must be in 1..{MAX_STATES}")
         if opt["seed"] < 0:
             raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
         r, v, a = random_states(params, n, opt["seed"])

@@ -10,6 +10,7 @@ on the generated description; its per-leg split (M_i, C_i, G_i) is included.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -89,6 +90,7 @@ class Stewart(Mechanism):
     def reference(self, params):
         from pinmodel.stewart import StewartReference
 
+        params.check_reference_range()  # a clear refusal, not a check that reports false differences
         return StewartReference.from_params(params)
 
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None, progress=None,
@@ -98,13 +100,17 @@ class Stewart(Mechanism):
         _no_friction(friction)
         x, xd, xdd = self.as_states(x, xdot, xddot)
         ref = ref if ref is not None else self.reference(params)
-        if check_backend(backend) == "compiled":
-            vals = ref.evaluate_compiled(x, xd, xdd, decompose=decompose)
-            if progress is not None:
-                progress(len(x))
-        else:
-            vals = ref.evaluate(x, xd, xdd, decompose=decompose, progress=progress)
-        return Batch("reference", x, xd, xdd, vals)
+        backend = check_backend(backend)
+
+        def values(x1, v, a, progress=None) -> dict:
+            if backend == "compiled":
+                out = ref.evaluate_compiled(x1, v, a, decompose=decompose)
+                if progress is not None:
+                    progress(len(x1))
+                return out
+            return ref.evaluate(x1, v, a, decompose=decompose, progress=progress)
+
+        return _finite(Batch("reference", x, xd, xdd, values(x, xd, xdd, progress)), values)
 
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
         from compare.mechanisms.stewart.studies import VARIANTS
@@ -114,7 +120,8 @@ class Stewart(Mechanism):
         if variant not in VARIANTS:
             raise InputShapeError(f"variant {variant!r}: stewart has {list(VARIANTS)}")
         x, xd, xdd = self.as_states(x, xdot, xddot)
-        return Batch(variant, x, xd, xdd, VARIANTS[variant](params, x, xd, xdd).as_dict())
+        return _finite(Batch(variant, x, xd, xdd, VARIANTS[variant](params, x, xd, xdd).as_dict()),
+                       lambda x1, v, a: VARIANTS[variant](params, x1, v, a).as_dict())
 
     def trajectory(self, n: int, params=None) -> States:
         from compare.mechanisms.stewart.studies import trajectory_states
@@ -132,6 +139,12 @@ class Stewart(Mechanism):
 
         x, xd, xdd = random_states(params, n, seed)
         return States(x, xd, xdd, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
+
+    def figure_files(self) -> tuple[str, ...]:
+        """The four figures :meth:`figures` writes (``STEWART_FIGURES``)."""
+        from compare.mechanisms.stewart.figures import STEWART_FIGURES
+
+        return tuple(f"{n}.png" for n in STEWART_FIGURES)
 
     def figures(self, params, states: States, batches: dict, out_dir, backend: str = "compiled") -> list[Path]:
         """Driving forces and MCI along the trajectory, and over the home-height slice at rest
@@ -163,6 +176,64 @@ class Stewart(Mechanism):
             "stewart_MCI_slice": "The same slice: left, the reference's largest MCI_j; right, the massless-legs "
             "error max_j |dMCI_j|.",
         }
+
+
+def _nonfinite_terms(values: dict, row: int | None = None) -> list[str]:
+    """Names (report spelling) of the terms in ``values`` with a non-finite entry (in ``row`` if given)."""
+    bad = []
+    for t in TERMS:
+        if t.key in values:
+            v = np.asarray(values[t.key], dtype=float)
+            if not np.all(np.isfinite(v if row is None else v[row])):
+                bad.append(t.name)
+    return bad
+
+
+def _finite(batch: Batch, evaluate: Callable[[np.ndarray, np.ndarray, np.ndarray], dict]) -> Batch:
+    """``batch`` if every term is finite; else raise the overflow error of its first bad state.
+
+    Every term is finite at workspace states for parameters within the stated bounds
+    (:data:`urdf.stewart.params.BOUNDS`), so a non-finite one comes from an input too large
+    for double precision: bad input, named as the first mechanism names it
+    (:func:`compare.inputs.overflow_error`), never a NaN printed or a ``null`` written as a
+    result. ``evaluate(x, v, a)`` gives the values of one state (each (1, 6)): the bad state is
+    retried with its velocity, then its acceleration, set to zero to find the culprit.
+
+    Raises
+    ------
+    NonFiniteResultError
+        Naming the velocity, the acceleration, both, or the parameters.
+    """
+    if not _nonfinite_terms(batch.values):
+        return batch
+    from urdf.errors import NonFiniteResultError, PkmXvalError
+
+    k = next(i for i in range(batch.n) if _nonfinite_terms(batch.values, i))
+    bad = _nonfinite_terms(batch.values, k)
+    x, v, a = batch.r_A[k:k + 1], batch.v_A[k:k + 1], batch.vdot_A[k:k + 1]
+    zero = np.zeros_like(v)
+
+    def finite(vv: np.ndarray, aa: np.ndarray) -> bool:
+        try:
+            return not _nonfinite_terms(evaluate(x, vv, aa))
+        except PkmXvalError:  # a retry that fails otherwise does not clear the input it zeroed
+            return False
+
+    def text(label: str, vec: np.ndarray, units: str) -> str:
+        return f"{label} {' '.join(f'{u:g}' for u in vec[0])} ({units})"
+
+    v_txt, a_txt = text("--velocity", v, "m/s, rad/s"), text("--acceleration", a, "m/s^2, rad/s^2")
+    if finite(zero, a):
+        who = v_txt
+    elif finite(v, zero):
+        who = a_txt
+    elif finite(zero, zero):
+        who = f"{v_txt} with {a_txt}"
+    else:
+        who = "the parameters (masses, inertias, gravity)"
+    where = "" if batch.n == 1 else f"state {k}: "
+    raise NonFiniteResultError(f"{where}{who}: the results overflow ({', '.join(bad)} not finite in double "
+                               "precision); give smaller values")
 
 
 def _no_friction(friction: bool) -> None:

@@ -17,6 +17,7 @@ Everything the tests compare the reference against is built here from docs/mecha
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -26,6 +27,10 @@ import pytest
 
 import urdf
 from pinmodel import ReferenceModel
+
+# the suite never reads or writes the user's cache of validated URDFs (urdf.validate): each
+# test sees yourdfpy validate; tests of the cache set their own directory
+os.environ["PKM_XVAL_CACHE"] = "off"
 
 DATA = Path(__file__).with_name("data")
 CS_H = 1e-30  # complex-step size: derivative exact to rounding

@@ -82,3 +82,61 @@ print(__import__("json").dumps({{"yourdfpy": "yourdfpy" in sys.modules, "F": F.t
 
     np.testing.assert_allclose(res["F"], ReferenceModel.default().compiled().evaluate([[0.0, 0.0, 1.3]])["F"],
                                rtol=1e-13)
+
+
+# ------------------------------------------------------------------ the cache on disk
+_SUMMARY_IN_A_NEW_PROCESS = """
+import json, sys
+import urdf.validate as V
+from urdf import default_params, make_urdf
+s = V.summarize_urdf(make_urdf(default_params()))
+print(json.dumps({"yourdfpy": "yourdfpy" in sys.modules, "summary": V._to_json("k", s)}))
+"""
+
+
+def _summary_in_a_new_process(cache) -> dict:
+    env = {**__import__("os").environ, "PKM_XVAL_CACHE": str(cache)}
+    out = subprocess.run([sys.executable, "-c", _SUMMARY_IN_A_NEW_PROCESS], capture_output=True, text=True,
+                         check=True, env=env)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_a_text_validated_by_an_earlier_command_is_not_parsed_again(tmp_path):
+    cache = tmp_path / "cache"
+    first = _summary_in_a_new_process(cache)
+    files = list(cache.iterdir())
+    assert first["yourdfpy"] is True and len(files) == 1
+    assert files[0].name.startswith(V._key(make_urdf(default_params()))) and "rules-1" in files[0].name
+    second = _summary_in_a_new_process(cache)
+    assert second["yourdfpy"] is False  # the second command never imports yourdfpy
+    assert second["summary"] == first["summary"]  # the same floats, bit for bit (JSON repr)
+    assert [p.name for p in cache.iterdir()] == [files[0].name]
+
+
+@pytest.mark.parametrize("damage", ["not json", '{"sha256": "x"}', "{}", "[]",
+                                    '{"sha256": "%s", "link_names": ["a"], "inertials": {"a": {"mass": true, '
+                                    '"com": [0, 0, 0], "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}}}'])
+def test_a_damaged_cache_file_is_ignored_and_left_alone(tmp_path, monkeypatch, damage):
+    monkeypatch.setenv("PKM_XVAL_CACHE", str(tmp_path))
+    text = make_urdf(default_params())
+    key = V._key(text)
+    path = V._cache_path(key)
+    path.write_text(damage.replace("%s", key))
+    s = V.summarize_urdf(text)  # validated by yourdfpy instead
+    robot = V.load_urdf_checked(text)
+    assert s.link_names == tuple(link.name for link in robot.robot.links)
+    assert path.read_text() == damage.replace("%s", key)  # not ours to overwrite
+
+
+def test_a_refused_text_is_never_cached_and_off_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv("PKM_XVAL_CACHE", str(tmp_path / "c"))
+    with pytest.raises(DescriptionError):
+        V.summarize_urdf("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")
+    assert not (tmp_path / "c").exists() or not list((tmp_path / "c").iterdir())
+    monkeypatch.setenv("PKM_XVAL_CACHE", "off")
+    assert V.cache_dir() is None
+    V.summarize_urdf(make_urdf(default_params()))
+    assert not (tmp_path / "c").exists() or not list((tmp_path / "c").iterdir())
+    monkeypatch.delenv("PKM_XVAL_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert V.cache_dir() == tmp_path / "xdg" / "pkm-xval" / "urdf"

@@ -1,10 +1,25 @@
-"""URDF loading and validation with yourdfpy (no Pinocchio here)."""
+"""URDF loading and validation with yourdfpy (no Pinocchio here).
+
+Importing yourdfpy (trimesh, scipy.spatial) takes about a second, more than a check of the
+paper's mechanism spends on anything else but its reference. A URDF text that yourdfpy has
+validated is therefore summarised once (:class:`UrdfSummary`) and the summary kept: in the
+process, handed to dataset workers (:func:`remember_summaries`), and on disk
+(:func:`cache_dir`, one JSON file per text, named by the text's sha256, yourdfpy's version
+and :data:`RULES`), so that the next command on the same description does not import
+yourdfpy at all. A cache file that cannot be read back exactly is ignored (and left alone);
+a text that fails validation is never cached; ``PKM_XVAL_CACHE=off`` turns the disk cache
+off, ``PKM_XVAL_CACHE=DIR`` moves it.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
+import json
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -82,15 +97,102 @@ def _key(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+RULES = 1  # version of load_urdf_checked's rules: a change of them must not reuse old verdicts
+CACHE_ENV = "PKM_XVAL_CACHE"
+
+
+def cache_dir() -> Path | None:
+    """Directory of the validated-URDF summaries: ``$PKM_XVAL_CACHE`` (``off``: none), else
+    ``$XDG_CACHE_HOME/pkm-xval/urdf`` (default ``~/.cache/pkm-xval/urdf``)."""
+    v = os.environ.get(CACHE_ENV, "")
+    if v.lower() == "off":
+        return None
+    if v:
+        return Path(v)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "pkm-xval" / "urdf"
+
+
+def _cache_path(key: str) -> Path | None:
+    d = cache_dir()
+    if d is None:
+        return None
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        yv = version("yourdfpy")
+    except PackageNotFoundError:
+        return None
+    return d / f"{key}-yourdfpy-{yv}-rules-{RULES}.json"
+
+
+def _to_json(key: str, s: UrdfSummary) -> str:
+    return json.dumps({"sha256": key, "link_names": list(s.link_names),
+                       "inertials": {n: {"mass": i.mass, "com": i.com.tolist(), "inertia": i.inertia.tolist()}
+                                     for n, i in s.inertials.items()}})
+
+
+def _from_json(key: str, text: str) -> UrdfSummary | None:
+    """The summary of a cache file, or None unless every field has the expected type and
+    shape (a damaged or foreign file is ignored, never trusted)."""
+    try:
+        d = json.loads(text)
+        names = d["link_names"]
+        if d["sha256"] != key or not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            return None
+        out = {}
+        for n, i in d["inertials"].items():
+            com, ine = np.array(i["com"], dtype=float), np.array(i["inertia"], dtype=float)
+            m = i["mass"]
+            if (n not in names or isinstance(m, bool) or not isinstance(m, (int, float)) or com.shape != (3,)
+                    or ine.shape != (3, 3) or not np.all(np.isfinite(com)) or not np.all(np.isfinite(ine))):
+                return None
+            out[n] = LinkInertial(mass=float(m), com=com, inertia=ine)
+        return UrdfSummary(tuple(names), out)
+    except (ValueError, TypeError, KeyError, AttributeError):
+        return None
+
+
+def _read_cached(key: str) -> UrdfSummary | None:
+    path = _cache_path(key)
+    if path is None:
+        return None
+    try:
+        with open(path, encoding="utf-8") as f:
+            return _from_json(key, f.read(1 << 22))
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _write_cached(key: str, s: UrdfSummary) -> None:
+    """Store a validated summary (best effort: a cache that cannot be written is no error);
+    written under a temporary name and linked into place, never over an existing file."""
+    path = _cache_path(key)
+    if path is None or path.exists():
+        return
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        try:
+            tmp.write_text(_to_json(key, s), encoding="utf-8")
+            os.link(tmp, path)  # fails if another process wrote it meanwhile: keep theirs
+        finally:
+            tmp.unlink(missing_ok=True)
+
+
 def summarize_urdf(text: str) -> UrdfSummary:
     """Validate URDF text (:func:`load_urdf_checked`) and summarise it; a text already
-    validated in this process, or handed over by :func:`remember_summaries`, is not
-    parsed again (importing yourdfpy alone takes about a second)."""
+    validated in this process, handed over by :func:`remember_summaries`, or validated by an
+    earlier command (:func:`cache_dir`), is not parsed again (importing yourdfpy alone takes
+    about a second)."""
     key = _key(text)
     s = _SUMMARIES.get(key)
     if s is None:
-        robot = load_urdf_checked(text)
-        s = UrdfSummary(tuple(link.name for link in robot.robot.links), link_inertials(robot))
+        s = _read_cached(key)
+        if s is None:
+            robot = load_urdf_checked(text)
+            s = UrdfSummary(tuple(link.name for link in robot.robot.links), link_inertials(robot))
+            _write_cached(key, s)
         remember_summaries({key: s})
     return s
 

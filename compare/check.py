@@ -31,6 +31,7 @@ MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke
 #: states of each kind a check evaluates at most (its tables, figures and studies hold every
 #: state in memory: about 10 KB per state; datasets are the route to millions)
 MAX_STATES = 100_000
+CHECK_DEFAULTS = {"samples": 500, "random": 100, "seed": 0, "grid_step": 0.05}
 PACKAGES = ("pkm-xval", "pin", "numpy", "yourdfpy", "example-robot-data", "matplotlib", "pyarrow", "rich")
 
 
@@ -325,12 +326,16 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--json", help="also write the JSON document here")
     p.add_argument("--friction", action=argparse.BooleanOptionalAction, default=False,
                    help="joint friction (Eqs. 28-30) in every model")
-    p.add_argument("--samples", type=int, default=500,
-                   help=f"samples on the Eq. 31 circle ({MIN_SAMPLES}..{MAX_STATES})")
-    p.add_argument("--random", type=int, default=100, help=f"random workspace states added (0..{MAX_STATES})")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random states (>= 0)")
-    p.add_argument("--grid-step", type=float, default=0.05,
-                   help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2)")
+    # defaults None: a sampling option given with --terms (which brings its own states), or
+    # --grid-step for a mechanism without the paper's grid studies, is refused, not ignored
+    p.add_argument("--samples", type=int, default=None,
+                   help=f"samples on the trajectory ({MIN_SAMPLES}..{MAX_STATES}, default {CHECK_DEFAULTS['samples']})")
+    p.add_argument("--random", type=int, default=None,
+                   help=f"random workspace states added (0..{MAX_STATES}, default {CHECK_DEFAULTS['random']})")
+    p.add_argument("--seed", type=int, default=None, help="seed of the random states (>= 0, default 0)")
+    p.add_argument("--grid-step", type=float, default=None,
+                   help="grid step of the workspace planes Z = 1.2, 1.3, 1.4 m, m (0.005..0.2, default 0.05; "
+                        "3ups_up only)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_backend_option(p)
     from compare.own_terms import add_terms_options
@@ -342,10 +347,23 @@ def run_check(args) -> int:
     from compare.cli import _backend, _load_params
     from urdf.errors import ParameterError
 
+    given = [f"--{k.replace('_', '-')}" for k in CHECK_DEFAULTS if getattr(args, k, None) is not None]
     if any(getattr(args, k, None) is not None for k in ("terms", "states", "name")):  # the user's own values
         from compare.own_terms import run_terms_check
 
+        if given:
+            raise ParameterError(f"{given[0]} does not apply to check --terms: the states are those of the "
+                                 "terms file (or of --states)")
         return run_terms_check(args)
+    from compare.mechanisms import DEFAULT, get
+
+    mech = get(args.mechanism)
+    if mech.name != DEFAULT and args.grid_step is not None:
+        raise ParameterError(f"--grid-step: check --mechanism {mech.name} has no grid studies (the paper's "
+                             "3ups_up only); its states are --samples on the trajectory and --random")
+    for k, v in CHECK_DEFAULTS.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
     if not MIN_SAMPLES <= args.samples <= MAX_STATES:
         raise ParameterError(f"--samples = {args.samples}: must be in {MIN_SAMPLES}..{MAX_STATES}")
     if not 0 <= args.random <= MAX_STATES:
@@ -354,10 +372,8 @@ def run_check(args) -> int:
         raise ParameterError(f"--seed = {args.seed}: must be >= 0")
     if not 0.005 <= args.grid_step <= 0.2:
         raise ParameterError(f"--grid-step = {args.grid_step} m: must lie in [0.005, 0.2]")
-    from compare.mechanisms import DEFAULT, get
     from compare.report import check_report_targets
 
-    mech = get(args.mechanism)
     # before the run: a report or figure file of the same name that pkm-xval did not write is kept
     check_report_targets(Path(args.out), Path(args.json) if args.json else None, mech.figure_files())
     if mech.name != DEFAULT:

@@ -7,6 +7,7 @@ unreachable poses, malformed files) print one line to stderr and return 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -173,8 +174,17 @@ def _cmd_inverse(args) -> int:
             raise InputShapeError(f"--{name} {' '.join(f'{x:g}' for x in vec)}: components must be finite")
     params = mech.load_params(args.params)
     if mech.name != "3ups_up":
-        out = _jsonable(inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
-                                        args.acceleration or None, args.friction, backend=_backend(args)))
+        try:
+            raw = inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
+                                  args.acceleration or None, args.friction, backend=_backend(args))
+        except PoseError as exc:
+            from compare.inputs import mechanism_metres_hint
+
+            hint = mechanism_metres_hint(mech, params, args.pose)
+            if hint:
+                raise PoseError(f"--pose {' '.join(f'{x:g}' for x in args.pose)}: {exc}{hint}") from exc
+            raise
+        out = _jsonable(raw)
         if args.json:
             print(json.dumps(out))
         else:
@@ -281,6 +291,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a reader that stopped early
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush of a closed pipe
+    raises nothing more."""
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def _rich_broken_pipe_raises() -> None:
+    """rich exits with status 1 when stdout's reader goes away (Console.on_broken_pipe), which
+    for ``check`` would read as "a term differs"; make it raise BrokenPipeError instead."""
+    from rich.console import Console
+
+    def on_broken_pipe(self) -> None:
+        if not self.quiet:
+            raise BrokenPipeError
+
+    Console.on_broken_pipe = on_broken_pipe
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pkm-xval`` console script; returns the exit code."""
     parser = build_parser()
@@ -293,9 +327,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except SystemExit as exc:  # --help and --version exit 0
         return int(exc.code or 0)
+    _rich_broken_pipe_raises()
     try:
         with quiet_numerics():
             return int(args.func(args))
+    except BrokenPipeError:  # `pkm-xval check ... | head`: not a verdict (1 means "differs")
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except PkmXvalError as exc:
         say(f"pkm-xval {args.command}: error: {_one_line(exc)}", sys.stderr)
         return EXIT_USAGE

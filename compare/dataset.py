@@ -1830,7 +1830,8 @@ def run_dataset(args: argparse.Namespace) -> int:
     try:
         if getattr(args, "verify", None):
             if not Path(args.verify).is_file():
-                raise DatasetError(f"--verify {args.verify!r}: no such file")
+                raise DatasetError(f"--verify {args.verify!r}: "
+                                   + ("not a regular file" if Path(args.verify).exists() else "no such file"))
             ok, stored, computed = verify_file(args.verify)
             if ok:
                 say(f"{args.verify}: checksum OK ({CHECKSUM_ALGORITHM} {computed})")

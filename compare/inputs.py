@@ -53,6 +53,22 @@ def metres_hint(params: MechanismParams, r_A) -> str:
     return f"; inputs are in metres (SI): did you mean {_fmt(r / MM_PER_M)}?"
 
 
+def mechanism_metres_hint(mech, params, x) -> str:
+    """:func:`metres_hint` for any mechanism: its length coordinates (unit m) divided by 1000
+    (angles kept) reach its workspace while ``x`` does not; else ``""``."""
+    x = np.asarray(x, dtype=float)
+    lengths = np.array([c.unit == "m" for c in mech.coordinates])
+    if x.shape != lengths.shape or not lengths.any() or not np.all(np.isfinite(x)):
+        return ""
+    scaled = np.where(lengths, x / MM_PER_M, x)
+    try:
+        if bool(mech.in_workspace(params, x[None])[0]) or not bool(mech.in_workspace(params, scaled[None])[0]):
+            return ""
+    except Exception:  # noqa: BLE001 - a hint never replaces the error it decorates
+        return ""
+    return f"; inputs are in metres (SI): did you mean {_fmt(scaled)}?"
+
+
 def plane_hint(params: MechanismParams, z: float) -> str:
     """The hint of :func:`metres_hint` for a workspace plane Z = z (tested at X = Y = 0)."""
     if in_workspace(params, [0.0, 0.0, z]) or not in_workspace(params, [0.0, 0.0, z / MM_PER_M]):

@@ -306,9 +306,24 @@ def _stack(block: Mapping[str, np.ndarray], spec: TermsSpec) -> tuple[np.ndarray
     return tuple(np.column_stack([block[getattr(x, a)] for x in c]) for a in ("name", "rate", "accel"))
 
 
+def _check_mechanism(table: Table, spec: TermsSpec) -> None:
+    """A file written for another mechanism (its metadata's ``mechanism_id``) is named as such,
+    not reported column by column."""
+    def cli(name: str) -> str:  # the paper's spec is named '3ups-up', its mechanism '3ups_up'
+        return "3ups_up" if name in ("3ups-up", "3ups_up") else name
+
+    mid = table.metadata.get("mechanism_id") if isinstance(table.metadata, dict) else None
+    if isinstance(mid, str) and cli(mid) != cli(spec.name):
+        theirs, ours = cli(mid), cli(spec.name)
+        raise OwnTermsError(f"{table.path}: written for mechanism {theirs!r}, not {ours!r}: "
+                            + (f"add --mechanism {theirs}" if ours == "3ups_up" else
+                               "omit --mechanism" if theirs == "3ups_up" else f"use --mechanism {theirs}"))
+
+
 def read_states(path: str | Path, spec: TermsSpec) -> StatesFile:
     """Read and validate a states file (every state column, no NaN, unique ``state_id``)."""
     table = read_table(path)
+    _check_mechanism(table, spec)
     _check_units(table, _state_units(spec))
     known = {STATE_ID} | {n for n, _, _ in spec.state_columns}
     ids = _state_ids(table)
@@ -343,6 +358,7 @@ def read_terms(path: str | Path, spec: TermsSpec, *, states: StatesFile | str | 
     ``defined`` mask that is False where all of a term's columns are NaN.
     """
     table = read_table(path)
+    _check_mechanism(table, spec)
     if states is not None and not isinstance(states, StatesFile):
         states = read_states(states, spec)
     index = _column_index(spec)

@@ -248,3 +248,16 @@ def test_output_and_input_paths_of_the_wrong_kind_are_named(tmp_path, capsys, ar
     argv = [a.format(file=file, terms=terms, fifo=fifo, dir=tmp_path / "rep") for a in argv]
     one_line_error(capsys, argv, words)
     assert file.read_text() == "the user's file" and not (tmp_path / "rep").exists()
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["check", "--mechanism", "stewart", "--grid-step", "0.05"], "--grid-step: check --mechanism stewart has no grid"),
+    (["check", "--terms", "{terms}", "--random", "5"], "--random does not apply to check --terms"),
+    (["check", "--terms", "{terms}", "--samples", "50"], "--samples does not apply to check --terms"),
+])
+def test_check_options_that_would_be_ignored_are_refused(tmp_path, capsys, argv, words):
+    terms = tmp_path / "t.csv"
+    terms.write_text("state_id,L_1\n0,1\n")
+    argv = [a.format(terms=terms) for a in argv] + ["--out", str(tmp_path / "rep")]
+    one_line_error(capsys, argv, words)
+    assert not (tmp_path / "rep").exists()

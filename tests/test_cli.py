@@ -72,3 +72,29 @@ def test_check_on_a_mechanism_without_the_papers_workspace_exits_2(tmp_path, par
     assert main(["check", "--params", str(f), "--out", str(tmp_path / "r"), "--samples", "10", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "outside the valid range" in err and "Traceback" not in err
+
+
+def test_a_reader_that_stops_early_is_not_a_verdict(tmp_path):
+    """`pkm-xval check ... | head -1`: the pipe closes before the summary is printed; exit 141
+    (128 + SIGPIPE), never 1 (which means "a term differs") or a traceback."""
+    import subprocess
+    import sys
+
+    code = "import sys; from compare.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, "check", "--samples", "5", "--random", "0",
+                             "--no-progress", "--out", str(tmp_path / "rep")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # the reader is gone before anything is written
+    err = proc.stderr.read()
+    assert proc.wait(timeout=300) == 141, err
+    assert "Traceback" not in err and "error" not in err, err
+    assert (tmp_path / "rep" / "report.html").is_file()  # the work itself completed
+
+
+def test_a_stewart_pose_in_millimetres_gets_the_metres_hint(capsys):
+    """As for the paper's mechanism: lengths divided by 1000 (angles kept) reach the workspace."""
+    assert main(["inverse", "--mechanism", "stewart", "--pose", "20", "-10", "800", "0.05", "-0.04", "0.1"]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "inputs are in metres (SI): did you mean 0.02 -0.01 0.8 0.05 -0.04 0.1?" in err
+    assert main(["inverse", "--mechanism", "stewart", "--pose", "0", "0", "8", "0", "0", "0"]) == 2
+    assert "did you mean" not in capsys.readouterr().err  # 8 mm is not in the workspace either

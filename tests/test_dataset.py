@@ -859,3 +859,12 @@ def test_finished_chunks_and_interrupted_runs_keep_their_work_directory(monkeypa
     monkeypatch.undo()
     assert ds.dataset_main(argv("a.parquet")) == 0 and ds.dataset_main(argv("b.parquet")) == 0
     assert pq.read_table(tmp_path / "a.parquet").equals(pq.read_table(tmp_path / "b.parquet"))
+
+
+def test_verify_names_a_path_that_is_not_a_regular_file(tmp_path, capsys):
+    fifo = tmp_path / "f.parquet"
+    os.mkfifo(fifo)
+    (tmp_path / "d.parquet").mkdir()
+    for p in (fifo, tmp_path / "d.parquet"):
+        _one_line_error(capsys, ds.dataset_main(["--verify", str(p)]), "not a regular file")
+    _one_line_error(capsys, ds.dataset_main(["--verify", str(tmp_path / "none.parquet")]), "no such file")

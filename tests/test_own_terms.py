@@ -480,3 +480,19 @@ def test_a_variant_name_with_json_pointer_characters(tmp_path, capsys, params):
                  "--out", str(out)]) == 0
     assert "mine/v2~x: 2 agree, 0 differ, 0 undefined" in capsys.readouterr().out
     assert "`mine/v2~x`: 2 terms agree" in (out / "report.md").read_text()
+
+
+def test_a_states_file_of_the_other_mechanism_is_named_as_such(tmp_path, capsys):
+    paper, stewart = tmp_path / "paper.csv", tmp_path / "stewart.csv"
+    assert main(["states", "--random", "3", "--out", str(paper)]) == 0
+    assert main(["states", "--mechanism", "stewart", "--random", "3", "--out", str(stewart)]) == 0
+    terms = tmp_path / "t.csv"
+    terms.write_text("state_id,L_1\n0,1\n")
+    capsys.readouterr()
+    assert main(["check", "--terms", str(terms), "--states", str(stewart), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "written for mechanism 'stewart', not '3ups_up': add --mechanism stewart" in " ".join(err.split())
+    assert main(["check", "--mechanism", "stewart", "--terms", str(terms), "--states", str(paper),
+                 "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "written for mechanism '3ups_up', not 'stewart': omit --mechanism" in " ".join(err.split())

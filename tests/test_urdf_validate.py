@@ -140,3 +140,22 @@ def test_a_refused_text_is_never_cached_and_off_writes_nothing(tmp_path, monkeyp
     monkeypatch.delenv("PKM_XVAL_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert V.cache_dir() == tmp_path / "xdg" / "pkm-xval" / "urdf"
+
+
+def test_a_fifo_in_the_cache_is_not_waited_on(tmp_path, monkeypatch):
+    """Reading it would block every command; it is ignored like any damaged entry."""
+    import os
+    import threading
+
+    monkeypatch.setenv("PKM_XVAL_CACHE", str(tmp_path))
+    text = make_urdf(default_params())
+    path = V._cache_path(V._key(text))
+    os.mkfifo(path)
+    done = []
+    t = threading.Thread(target=lambda: done.append(V.summarize_urdf(text)), daemon=True)
+    t.start()
+    t.join(60)
+    if t.is_alive():  # unblock the regressed reader so the suite goes on, then fail
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("summarize_urdf blocked on a FIFO in the cache")
+    assert done and done[0].link_names

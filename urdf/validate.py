@@ -157,10 +157,11 @@ def _read_cached(key: str) -> UrdfSummary | None:
     path = _cache_path(key)
     if path is None:
         return None
-    try:
-        with open(path, encoding="utf-8") as f:
-            return _from_json(key, f.read(1 << 22))
-    except (OSError, UnicodeDecodeError):
+    from urdf.files import read_text_file
+
+    try:  # a FIFO or a device in the cache is not read (it would block every command)
+        return _from_json(key, read_text_file(path, "cache file", DescriptionError, 1 << 22))
+    except DescriptionError:
         return None
 
 

@@ -408,8 +408,10 @@ def _cell(x, digits: int = 6) -> str:
     return str(x)
 
 
-def format_table(result: dict[str, Any], fmt: str = "md") -> str:
-    """The rows of :func:`sensitivity_table` as ``fmt`` (md, csv or json; no NaN in any)."""
+def data_table(result: dict[str, Any], cols: tuple[str, ...], fmt: str) -> str | None:
+    """A sensitivity result as ``fmt`` "json" (every key; NaN as null) or "csv" (``cols``; NaN
+    as an empty cell, flags as 0/1); None for another format. Shared by both mechanisms'
+    tables (``compare.sensitivity.format_table`` for the paper's)."""
     rows = result["rows"]
     if fmt == "json":
         def clean(v):
@@ -420,11 +422,20 @@ def format_table(result: dict[str, Any], fmt: str = "md") -> str:
     if fmt == "csv":
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(_COLS)
+        w.writerow(cols)
         for r in rows:
             w.writerow([int(r[c]) if isinstance(r[c], bool) else
-                        "" if isinstance(r[c], float) and not math.isfinite(r[c]) else r[c] for c in _COLS])
+                        "" if isinstance(r[c], float) and not math.isfinite(r[c]) else r[c] for c in cols])
         return buf.getvalue()
+    return None
+
+
+def format_table(result: dict[str, Any], fmt: str = "md") -> str:
+    """The rows of :func:`sensitivity_table` as ``fmt`` (md, csv or json; no NaN in any)."""
+    rows = result["rows"]
+    data = data_table(result, _COLS, fmt)
+    if data is not None:
+        return data
     s = result["setup"]
     h1, h2 = result["rel_steps"]
     lines = [f"# Normalised sensitivities S = (dy/dp)(p/y) of the {result['mechanism']} reference", "",

@@ -92,18 +92,24 @@ def nonfinite_keys(out: dict) -> list[str]:
 
 
 def overflow_error(evaluate: Callable[[list, list], dict], velocity, acceleration, bad: list[str], *,
-                   names: tuple[str, str] = ("--velocity", "--acceleration")) -> NonFiniteResultError:
+                   names: tuple[str, str] = ("--velocity", "--acceleration"),
+                   units: tuple[str, str] = ("m/s", "m/s^2"), where: str = "",
+                   nonfinite: Callable[[dict], list] | None = None) -> NonFiniteResultError:
     """The error for results ``bad`` that are not finite, naming the input that causes it:
-    ``evaluate(v, a)`` is retried with the velocity, then the acceleration, set to zero."""
-    zero = [0.0, 0.0, 0.0]
+    ``evaluate(v, a)`` is retried with the velocity, then the acceleration, set to zero.
+    ``units``: of the velocity and acceleration as printed; ``where``: a prefix naming the
+    state of a batch; ``nonfinite(result)``: its non-finite keys (default
+    :func:`nonfinite_keys`)."""
+    zero = [0.0] * len(velocity)
+    keys = nonfinite or nonfinite_keys
 
     def finite(v, a) -> bool:
         try:
-            return not nonfinite_keys(evaluate(v, a))
-        except PkmXvalError:
+            return not keys(evaluate(v, a))
+        except PkmXvalError:  # a retry that fails otherwise does not clear the input it zeroed
             return False
 
-    v_txt, a_txt = f"{names[0]} {_fmt(velocity)} m/s", f"{names[1]} {_fmt(acceleration)} m/s^2"
+    v_txt, a_txt = f"{names[0]} {_fmt(velocity)} {units[0]}", f"{names[1]} {_fmt(acceleration)} {units[1]}"
     if finite(zero, acceleration):
         who = v_txt
     elif finite(velocity, zero):
@@ -112,5 +118,5 @@ def overflow_error(evaluate: Callable[[list, list], dict], velocity, acceleratio
         who = f"{v_txt} with {a_txt}"
     else:
         who = "the parameters (masses, inertias, gravity)"
-    return NonFiniteResultError(f"{who}: the results overflow ({', '.join(bad)} not finite in double "
+    return NonFiniteResultError(f"{where}{who}: the results overflow ({', '.join(bad)} not finite in double "
                                 "precision); give smaller values")

@@ -54,9 +54,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import io
-import json
 import math
 import sys
 import time
@@ -496,21 +494,12 @@ _COLS = ("output", "unit", "parameter", "kind", "p", "y", "dy_dp", "S", "route",
 
 
 def format_table(result: dict[str, Any], fmt: str) -> str:
+    from compare.generic_sensitivity import data_table
+
     rows = result["rows"]
-    if fmt == "json":
-        def clean(v):
-            return None if isinstance(v, float) and not math.isfinite(v) else v
-        doc = {k: v for k, v in result.items() if k != "rows"}
-        doc["rows"] = [{k: clean(v) for k, v in r.items()} for r in rows]
-        return json.dumps(doc, indent=1, sort_keys=False) + "\n"
-    if fmt == "csv":
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(_COLS)
-        for r in rows:
-            w.writerow([("" if isinstance(r[c], float) and not math.isfinite(r[c]) else
-                         (int(r[c]) if isinstance(r[c], bool) else r[c])) for c in _COLS])
-        return buf.getvalue()
+    data = data_table(result, _COLS, fmt)
+    if data is not None:
+        return data
     s = result["setup"]
     lines = [
         "# Normalised sensitivities S = (dy/dp)(p/y) of the reference model", "",

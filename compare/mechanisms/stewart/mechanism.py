@@ -206,34 +206,14 @@ def _finite(batch: Batch, evaluate: Callable[[np.ndarray, np.ndarray, np.ndarray
     """
     if not _nonfinite_terms(batch.values):
         return batch
-    from urdf.errors import NonFiniteResultError, PkmXvalError
+    from compare.inputs import overflow_error
 
     k = next(i for i in range(batch.n) if _nonfinite_terms(batch.values, i))
     bad = _nonfinite_terms(batch.values, k)
     x, v, a = batch.r_A[k:k + 1], batch.v_A[k:k + 1], batch.vdot_A[k:k + 1]
-    zero = np.zeros_like(v)
-
-    def finite(vv: np.ndarray, aa: np.ndarray) -> bool:
-        try:
-            return not _nonfinite_terms(evaluate(x, vv, aa))
-        except PkmXvalError:  # a retry that fails otherwise does not clear the input it zeroed
-            return False
-
-    def text(label: str, vec: np.ndarray, units: str) -> str:
-        return f"{label} {' '.join(f'{u:g}' for u in vec[0])} ({units})"
-
-    v_txt, a_txt = text("--velocity", v, "m/s, rad/s"), text("--acceleration", a, "m/s^2, rad/s^2")
-    if finite(zero, a):
-        who = v_txt
-    elif finite(v, zero):
-        who = a_txt
-    elif finite(zero, zero):
-        who = f"{v_txt} with {a_txt}"
-    else:
-        who = "the parameters (masses, inertias, gravity)"
-    where = "" if batch.n == 1 else f"state {k}: "
-    raise NonFiniteResultError(f"{where}{who}: the results overflow ({', '.join(bad)} not finite in double "
-                               "precision); give smaller values")
+    raise overflow_error(lambda vv, aa: evaluate(x, np.array([vv], float), np.array([aa], float)),
+                         v[0].tolist(), a[0].tolist(), bad, units=("(m/s, rad/s)", "(m/s^2, rad/s^2)"),
+                         where="" if batch.n == 1 else f"state {k}: ", nonfinite=_nonfinite_terms)
 
 
 def _no_friction(friction: bool) -> None:

@@ -49,7 +49,7 @@ from compare.models import Batch
 from compare.registry import DEFAULT_RTOL, Term, TermResult, compare_term
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
 from compare.terminal import say
-from urdf.errors import PkmXvalError
+from urdf.errors import PkmXvalError, PoseError
 
 STATES_FORMAT = "pkm-xval-states/1"
 TERMS_FORMAT = "pkm-xval-terms/1"
@@ -762,7 +762,17 @@ def mechanism_spec(mech) -> TermsSpec:
                   for t in mech.terms if t.key in probe.values)
 
     def reference(params, q, qd, qdd, *, friction=False, keys=None, progress=None):
-        return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)
+        try:
+            return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)
+        except PoseError as exc:  # name the row, as the paper's mechanism does
+            bad = np.flatnonzero(~np.asarray(mech.in_workspace(params, np.asarray(q, float)), bool))
+            if not bad.size:
+                raise
+            k = int(bad[0])
+            names = ", ".join(c.name for c in mech.coordinates)
+            raise OwnTermsError(f"state in row {k + 1} ({names} = {np.asarray(q[k], float).tolist()}) is outside "
+                                f"the workspace of {mech.name} ({exc}); the reference cannot be evaluated "
+                                "there") from exc
 
     def sample(params, mode, **opt):
         # the same ranges as the paper's mechanism (compare.mechanisms.pkm_3ups_up.terms.sample)

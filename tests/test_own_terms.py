@@ -496,3 +496,22 @@ def test_a_states_file_of_the_other_mechanism_is_named_as_such(tmp_path, capsys)
                  "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert "written for mechanism '3ups_up', not 'stewart': omit --mechanism" in " ".join(err.split())
+
+
+def test_a_stewart_state_outside_the_workspace_is_named_by_its_row(tmp_path, capsys):
+    from compare.tables import read_table
+
+    states = tmp_path / "states.csv"
+    assert main(["states", "--mechanism", "stewart", "--random", "3", "--out", str(states)]) == 0
+    t = read_table(states)
+    z = t.columns["z"].copy()
+    z[1] = 5.0  # row 2: far above the legs' reach
+    write_table(tmp_path / "bad.csv", {**t.columns, "z": z}, t.metadata, t.units, struct_name="states")
+    terms = tmp_path / "t.csv"
+    terms.write_text("state_id,L_1,L_2,L_3,L_4,L_5,L_6\n" + "".join(f"{i},1,1,1,1,1,1\n" for i in range(3)))
+    capsys.readouterr()
+    assert main(["check", "--mechanism", "stewart", "--terms", str(terms), "--states", str(tmp_path / "bad.csv"),
+                 "--out", str(tmp_path / "r")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "state in row 2 (x, y, z, roll, pitch, yaw = [" in err and "outside the workspace of stewart" in err
+    assert "stroke" in err and "Traceback" not in err

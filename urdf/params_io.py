@@ -31,7 +31,7 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 __all__ = ["MAX_FILE_BYTES", "UNIT_SUFFIXES", "ParamsMixin", "as_inertia", "as_number", "as_numbers",
-           "check_inertia", "flat_keys", "read_toml", "show"]
+           "check_bound", "check_components", "check_inertia", "flat_keys", "read_toml", "show"]
 
 MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
 
@@ -103,6 +103,23 @@ def as_inertia(name: str, value: Any) -> tuple[tuple[float, float, float], ...]:
             f"{name}: inertia must be 3 principal moments or a 3x3 matrix, got shape {arr.shape}"
         )
     return tuple(tuple(float(x) for x in row) for row in arr)
+
+
+def check_bound(name: str, value: float, lo: float, hi: float, unit: str) -> None:
+    """ParameterError unless ``lo <= value <= hi`` (a stated bound of a mechanism, SI)."""
+    if not lo <= value <= hi:
+        u = f" {unit}" if unit else ""
+        raise ParameterError(f"{name} = {value!r}{u}: must lie in [{lo:g}, {hi:g}]{u} (the stated bounds of "
+                             "pkm-xval, SI)")
+
+
+def check_components(name: str, values, limit: float, unit: str, what: str = "component") -> None:
+    """ParameterError unless every entry of ``values`` (a vector or a matrix) lies in
+    [-limit, limit]."""
+    arr = np.asarray(values, dtype=float)
+    if np.abs(arr).max() > limit:
+        raise ParameterError(f"{name} = {arr.tolist()} {unit}: every {what} must lie in "
+                             f"[-{limit:g}, {limit:g}] {unit}")
 
 
 def check_inertia(name: str, arr: np.ndarray) -> str | None:

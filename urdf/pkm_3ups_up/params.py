@@ -30,6 +30,8 @@ from urdf.params_io import (
     as_inertia,
     as_number,
     as_numbers,
+    check_bound,
+    check_components,
     check_inertia,
     flat_keys,
     kind,
@@ -174,18 +176,10 @@ class MechanismParams(ParamsMixin):
             if getattr(self, name) < 0:
                 raise ParameterError(f"{name} = {getattr(self, name)!r}: must be >= 0")
         for name, (lo, hi, unit) in BOUNDS.items():
-            v = getattr(self, name)
-            if not lo <= v <= hi:
-                raise ParameterError(f"{name} = {v!r}{' ' + unit if unit else ''}: must lie in [{lo:g}, {hi:g}]"
-                                     f"{' ' + unit if unit else ''} (the stated bounds of pkm-xval, SI)")
-        if max(abs(x) for x in self.gravity) > MAX_GRAVITY:
-            raise ParameterError(f"gravity = {list(self.gravity)} m/s^2: every component must lie in "
-                                 f"[-{MAX_GRAVITY:g}, {MAX_GRAVITY:g}] m/s^2")
+            check_bound(name, getattr(self, name), lo, hi, unit)
+        check_components("gravity", self.gravity, MAX_GRAVITY, "m/s^2")
         for name in _INERTIAS:
-            arr = np.array(getattr(self, name))
-            if np.abs(arr).max() > MAX_INERTIA:
-                raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: every entry must lie in "
-                                     f"[-{MAX_INERTIA:g}, {MAX_INERTIA:g}] kg*m^2")
+            check_components(name, getattr(self, name), MAX_INERTIA, "kg*m^2", "entry")
             self._validate_inertia(name)
         legs = self.m_l + self.m_u
         plat = self.m + self.m_c + float(np.linalg.eigvalsh(self.inertia("I_m") + self.inertia("I_c"))[-1]

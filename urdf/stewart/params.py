@@ -33,6 +33,8 @@ from urdf.params_io import (
     as_inertia,
     as_number,
     as_numbers,
+    check_bound,
+    check_components,
     check_inertia,
     flat_keys,
     read_toml,
@@ -221,20 +223,11 @@ class StewartParams(ParamsMixin):
         :data:`MAX_INERTIA`), before the rules that relate parameters, so that an out-of-range
         value is named as such."""
         for name, (lo, hi, unit) in BOUNDS.items():
-            v = getattr(self, name)
-            if not lo <= v <= hi:
-                raise ParameterError(f"{name} = {v!r} {unit}: must lie in [{lo:g}, {hi:g}] {unit} "
-                                     "(the stated bounds of pkm-xval, SI)")
-        for name, limit, unit in (("gravity", MAX_GRAVITY, "m/s^2"), ("platform_com", MAX_PLATFORM_COM, "m")):
-            v = getattr(self, name)
-            if max(abs(x) for x in v) > limit:
-                raise ParameterError(f"{name} = {list(v)} {unit}: every component must lie in "
-                                     f"[-{limit:g}, {limit:g}] {unit}")
+            check_bound(name, getattr(self, name), lo, hi, unit)
+        check_components("gravity", self.gravity, MAX_GRAVITY, "m/s^2")
+        check_components("platform_com", self.platform_com, MAX_PLATFORM_COM, "m")
         for name in _INERTIAS:
-            arr = np.array(getattr(self, name))
-            if np.abs(arr).max() > MAX_INERTIA:
-                raise ParameterError(f"{name} = {arr.tolist()} kg*m^2: every entry must lie in "
-                                     f"[-{MAX_INERTIA:g}, {MAX_INERTIA:g}] kg*m^2")
+            check_components(name, getattr(self, name), MAX_INERTIA, "kg*m^2", "entry")
 
     def check_reference_range(self) -> None:
         """The reference's resolution limits (:data:`MIN_LEG_MASS` and the two ratios), checked

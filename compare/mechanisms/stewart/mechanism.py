@@ -204,11 +204,15 @@ def _finite(batch: Batch, evaluate: Callable[[np.ndarray, np.ndarray, np.ndarray
     NonFiniteResultError
         Naming the velocity, the acceleration, both, or the parameters.
     """
-    if not _nonfinite_terms(batch.values):
+    rows = np.zeros(batch.n, bool)  # the states with a non-finite entry in any term, in one pass
+    for t in TERMS if batch.n else ():  # (no state: nothing to reshape)
+        if t.key in batch.values:
+            rows |= ~np.isfinite(np.asarray(batch.values[t.key], float).reshape(batch.n, -1)).all(axis=1)
+    if not rows.any():
         return batch
     from compare.inputs import overflow_error
 
-    k = next(i for i in range(batch.n) if _nonfinite_terms(batch.values, i))
+    k = int(np.flatnonzero(rows)[0])
     bad = _nonfinite_terms(batch.values, k)
     x, v, a = batch.r_A[k:k + 1], batch.v_A[k:k + 1], batch.vdot_A[k:k + 1]
     raise overflow_error(lambda vv, aa: evaluate(x, np.array([vv], float), np.array([aa], float)),

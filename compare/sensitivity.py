@@ -708,7 +708,13 @@ def _run_generic(args: argparse.Namespace, mech) -> int:
                                   rel_steps=tuple(args.rel_steps), step_tol=args.step_tol, check=args.check,
                                   progress=_progress(args))
     fmt = _format(args)
-    text = gs.format_table(result, fmt)
+    _emit(args, result, gs.format_table(result, fmt), fmt, f" of {mech.name}")
+    return 0
+
+
+def _emit(args: argparse.Namespace, result: dict[str, Any], text: str, fmt: str, of: str = "") -> None:
+    """The table to ``--out`` (or stdout: at a terminal, without --format, a table that fits its
+    width; elsewhere ``text``), the ``--plot``, and the closing line on stderr."""
     if args.out:
         write_new(args.out, text)
     elif fmt == "md" and args.format is None and sys.stdout.isatty():
@@ -719,10 +725,9 @@ def _run_generic(args: argparse.Namespace, mech) -> int:
         tornado_plot(result, args.plot, top=args.top)
     if not args.quiet:
         nflag = sum(r["flag"] for r in result["rows"])
-        say(f"{len(result['rows'])} sensitivities of {mech.name} in {result['seconds']:.1f} s; {nflag} flagged"
+        say(f"{len(result['rows'])} sensitivities{of} in {result['seconds']:.1f} s; {nflag} flagged"
             + (f"; table {args.out}" if args.out else "")
             + (f"; plot {args.plot}" if args.plot else ""), sys.stderr)
-    return 0
 
 
 def _check_pose(params: MechanismParams, args: argparse.Namespace) -> None:
@@ -775,9 +780,9 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         if mech.name != DEFAULT:
             return _run_generic(args, mech)
         d = Setup()
-        args = argparse.Namespace(**{**vars(args), **{
-            nm: (list(getattr(d, nm)) if nm in ("pose", "vel", "acc") else getattr(d, nm))
-            for nm in _DEFAULT_ONLY if getattr(args, nm, None) is None}})
+        for nm in _DEFAULT_ONLY:  # the paper's defaults for what was not given
+            if getattr(args, nm, None) is None:
+                setattr(args, nm, list(getattr(d, nm)) if nm in ("pose", "vel", "acc") else getattr(d, nm))
         for nm in ("grid_step", "grid_extent", "plane_z"):
             v = getattr(args, nm)
             if not (math.isfinite(v) and v > 0):
@@ -798,20 +803,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         progress = _progress(args)
         result = sensitivity_table(params, setup, names=names, rel_steps=tuple(args.rel_steps),
                                    step_tol=args.step_tol, check=args.check, progress=progress, backend=backend)
-        text = format_table(result, fmt)
-        if args.out:
-            write_new(args.out, text)
-        elif fmt == "md" and args.format is None and sys.stdout.isatty():
-            print_table(result)  # a terminal gets a table that fits its width; a pipe gets Markdown
-        else:
-            sys.stdout.write(text)
-        if args.plot:
-            tornado_plot(result, args.plot, top=args.top)
-        if not args.quiet:
-            nflag = sum(r["flag"] for r in result["rows"])
-            say(f"{len(result['rows'])} sensitivities in {result['seconds']:.1f} s; {nflag} flagged"
-                + (f"; table {args.out}" if args.out else "")
-                + (f"; plot {args.plot}" if args.plot else ""), sys.stderr)
+        _emit(args, result, format_table(result, fmt), fmt)
         return 0
     except PkmXvalError as exc:
         return _error(exc, _PROG)

@@ -106,28 +106,37 @@ def _kinematic_signature(dyn) -> tuple:
     return spec, placements.round(15).tobytes(), tuple(m.model.gravity.linear.round(15))
 
 
-def _stencil(build, p0: float, h: float) -> list:
-    """build() at three points spaced ``h`` apart, a < b < c, one of them ``p0``.
-
-    Central (p0 - h, p0, p0 + h) where both sides are valid; otherwise one-sided away from
-    the invalid side (a parameter at a bound of its valid range, e.g. a rotor inertia of 0).
-    Empty when neither side admits two steps.
+def _stencil(build, p0: float, h: float) -> tuple[str, list]:
+    """(route, [f(a), f(b), f(c)]) of ``build`` at three points a < b < c spaced ``h`` apart,
+    one of them ``p0``: central (route ``central-difference``) where both sides are valid,
+    else one-sided away from the invalid side (``forward-difference``: a = p0,
+    ``backward-difference``: c = p0; a parameter at a bound of its valid range, e.g. a rotor
+    inertia of 0, or a state unreachable on one side); ("not differentiable (why)", []) when
+    neither side admits two steps. A point is built at most once.
     """
     cache: dict[float, Any] = {p0: build(p0)}
+    errors: list[Exception] = []
 
     def at(v: float):
         if v not in cache:
             try:
                 cache[v] = build(v)
-            except PkmXvalError:
+            except PkmXvalError as exc:
                 cache[v] = None
+                errors.append(exc)
         return cache[v]
 
-    for pts in ((p0 - h, p0, p0 + h), (p0, p0 + h, p0 + 2 * h), (p0 - 2 * h, p0 - h, p0)):
-        vals = [at(v) for v in pts]
-        if all(v is not None for v in vals):
-            return vals
-    return []
+    for route, pts in (("central-difference", (p0 - h, p0, p0 + h)), ("forward-difference", (p0, p0 + h, p0 + 2 * h)),
+                       ("backward-difference", (p0 - 2 * h, p0 - h, p0))):
+        vals = []
+        for v in pts:  # stop at the first invalid point: no point beyond it is built
+            y = at(v)
+            if y is None:
+                break
+            vals.append(y)
+        else:
+            return route, vals
+    return f"not differentiable ({' '.join(str(errors[0]).split())})", []
 
 
 def inertial_direction(mech, params, name: str, dyn0) -> tuple[np.ndarray, np.ndarray] | None:
@@ -147,7 +156,7 @@ def inertial_direction(mech, params, name: str, dyn0) -> tuple[np.ndarray, np.nd
 
     # a nominal 0 has no scale of its own: shrink the step until the range admits it
     for step in (h, h / 10, h / 100, h / 1000):
-        dyns = _stencil(build, p0, step)
+        _, dyns = _stencil(build, p0, step)
         if dyns:
             break
     else:
@@ -156,40 +165,27 @@ def inertial_direction(mech, params, name: str, dyn0) -> tuple[np.ndarray, np.nd
     sig0 = _kinematic_signature(dyn0)
     if any(_kinematic_signature(d) != sig0 for d in dyns):
         return None
-    (pim, pi0, pip), (am, a0, ap) = ([_pi(d.m.model) for d in dyns], [d.m.model.armature for d in dyns])
-    scale = max(np.abs(pi0).max(), np.abs(a0).max(), 1e-300)
-    if (np.abs(pip + pim - 2 * pi0).max() > LINEAR_TOL * scale
-            or np.abs(ap + am - 2 * a0).max() > LINEAR_TOL * scale):
+    # the stencil's three points in order (one of them p0): the second difference tests
+    # linearity, the outer difference is then the derivative wherever p0 lies
+    (pa, pb, pc), (aa, ab, ac) = ([_pi(d.m.model) for d in dyns], [d.m.model.armature for d in dyns])
+    scale = max(np.abs(pb).max(), np.abs(ab).max(), 1e-300)
+    if (np.abs(pa + pc - 2 * pb).max() > LINEAR_TOL * scale
+            or np.abs(aa + ac - 2 * ab).max() > LINEAR_TOL * scale):
         return None
-    return (pip - pim) / (2 * h), (ap - am) / (2 * h)
+    return (pc - pa) / (2 * h), (ac - aa) / (2 * h)
 
 
 def difference(evaluate, p0: float, h: float, y0: np.ndarray) -> tuple[np.ndarray | None, str]:
-    """dy/dp at ``p0`` by a second-order difference of ``evaluate(p) -> y`` with step ``h``.
-
-    Central where p0 +- h are both valid; at a bound of the valid range (an invalid
-    parameter or an unreachable state on one side) the one-sided three-point formula away
-    from it. Returns (derivative, route) or (None, reason) when neither side can be used.
-    """
-    def at(v: float):
-        try:
-            return evaluate(v)
-        except PkmXvalError as exc:
-            return exc
-
-    plus, minus = at(p0 + h), at(p0 - h)
-    if not isinstance(plus, Exception) and not isinstance(minus, Exception):
-        return (plus - minus) / (2 * h), "central-difference"
-    if not isinstance(plus, Exception):
-        plus2 = at(p0 + 2 * h)
-        if not isinstance(plus2, Exception):
-            return (-3 * y0 + 4 * plus - plus2) / (2 * h), "forward-difference"
-    if not isinstance(minus, Exception):
-        minus2 = at(p0 - 2 * h)
-        if not isinstance(minus2, Exception):
-            return (3 * y0 - 4 * minus + minus2) / (2 * h), "backward-difference"
-    reason = minus if isinstance(minus, Exception) else plus
-    return None, f"not differentiable ({' '.join(str(reason).split())})"
+    """dy/dp at ``p0`` by a second-order difference of ``evaluate(p) -> y`` (``y0`` at p0) with
+    step ``h``, on the stencil of :func:`_stencil`: central, or the one-sided three-point
+    formula away from a bound. Returns (derivative, route) or (None, reason)."""
+    route, vals = _stencil(lambda v: y0 if v == p0 else evaluate(v), p0, h)
+    if not vals:
+        return None, route
+    a, b, c = vals
+    d = {"central-difference": c - a, "forward-difference": -3 * a + 4 * b - c,
+         "backward-difference": 3 * c - 4 * b + a}[route]
+    return d / (2 * h), route
 
 
 # ------------------------------------------------------------------ per state

@@ -511,6 +511,14 @@ def _too_few_accepted(s: Sampling, params, chunk: int, accepted: int, want: int,
                         f"{tried} candidates (rejected: {why}); {cause}")
 
 
+def _count_rejections(into: dict[str, int], names, ok: np.ndarray, accept: np.ndarray, upto: int) -> None:
+    """Add to ``into`` the reason of each candidate before ``upto`` that was not accepted: its
+    error's name, or NON_FINITE for a state that evaluated to a non-finite output."""
+    for j in np.flatnonzero(~accept[:upto]):
+        key = names[j] if not ok[j] else NON_FINITE
+        into[key] = into.get(key, 0) + 1
+
+
 def _random_block(s: Sampling, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The next n random candidates of :func:`_candidates` at once (the same uniforms in
     the same order, the same arithmetic)."""
@@ -555,6 +563,8 @@ def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, sto
         finite = np.all([np.isfinite(x.reshape(n, -1)).all(axis=1) for x in vals.values()], axis=0)
         accept = ok & finite
         before = np.concatenate([[0], np.cumsum(accept)[:-1]])  # accepted rows before candidate i
+        names = pk.raw.error_names()
+
         end = n
         if rng is not None:
             need = want - len(samples)
@@ -566,18 +576,12 @@ def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, sto
             if len(bad):
                 i = int(bad[0])
                 so_far = dict(skipped)  # the rejections of the candidates before the give-up
-                names_i = pk.raw.error_names()
-                for j in np.flatnonzero(~accept[:i]):
-                    key = names_i[j] if not ok[j] else NON_FINITE
-                    so_far[key] = so_far.get(key, 0) + 1
+                _count_rejections(so_far, names, ok, accept, i)
                 raise _too_few_accepted(s, ref.params, chunk, len(samples) + int(before[i]), want, tried + i,
                                         so_far)
             tried += end
             done = len(hit) > 0
-        names = pk.raw.error_names()
-        for i in np.flatnonzero(~accept[:end]):
-            key = names[i] if not ok[i] else NON_FINITE
-            skipped[key] = skipped.get(key, 0) + 1
+        _count_rejections(skipped, names, ok, accept, end)
         take = np.flatnonzero(accept[:end])
         samples.extend((idx[take] if idx is not None else start + len(samples) + np.arange(len(take))).tolist())
         for key in rows:
@@ -805,6 +809,15 @@ def _range_arg(name: str, v, limit: float, unit: str) -> tuple | None:
     return (lo, hi)
 
 
+def check_models_once(models, given: str) -> None:
+    """DatasetError naming a model listed twice in ``--models`` (``given``: as the user wrote
+    it): its columns would be written twice, which Arrow refuses mid-run."""
+    models = list(models)
+    twice = sorted({m for m in models if models.count(m) > 1})
+    if twice:
+        raise DatasetError(f"--models {given!r}: a model is listed twice ({', '.join(twice)}); list each model once")
+
+
 def _box_arg(v) -> tuple:
     """The six ``--box`` values (default :data:`DEFAULT_BOX`); DatasetError naming the value
     and the valid range if one is not finite, lies outside [-BOX_LIMIT, BOX_LIMIT] or a
@@ -911,10 +924,7 @@ def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     models = tuple(m.strip() for m in (args.models or "").split(",") if m.strip())
     for m in models:
         _check_model(m)  # unknown or missing model: clear error before any work
-    if len(set(models)) != len(models):
-        twice = sorted({m for m in models if models.count(m) > 1})
-        raise DatasetError(f"--models {args.models!r}: a model is listed twice ({', '.join(twice)}); "
-                           "list each model once")
+    check_models_once(models, args.models)
     params = load_params(args.params) if args.params is not None else default_params()
     for z in planes or ():
         if z - params.a > params.l_max:  # every A_i is above z - a: no leg of length <= l_max reaches it
@@ -1176,15 +1186,10 @@ def _is_our_work_dir(wd: Path) -> bool:
     return False
 
 
-def _open_work_dir(out: Path) -> Path:
-    """The work directory of ``out``: created with our marker, or an existing one that carries
-    it. A symbolic link, a file, or a directory without the marker is refused (never emptied)."""
-    return _make_work_dir(out)[0]
-
-
 def _make_work_dir(out: Path) -> tuple[Path, bool]:
-    """:func:`_open_work_dir`, and whether this call created the directory (only then may a
-    failed run remove it again)."""
+    """The work directory of ``out``: created with our marker, or an existing one that carries
+    it. A symbolic link, a file, or a directory without the marker is refused (never emptied).
+    Returns (directory, whether this call created it: only then may a failed run remove it)."""
     wd = work_dir(out)
     try:
         wd.mkdir()
@@ -1603,10 +1608,7 @@ def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: 
     ``after_chunk`` (tests): called with the number of chunks written in this run after each one.
     """
     schema = _schema(cfg.trajectory, cfg.models, cfg.mech() if cfg.generic else None)
-    if len(set(schema.names)) != len(schema.names):  # a DatasetConfig built without config_from_args
-        twice = sorted({m for m in cfg.models if list(cfg.models).count(m) > 1})
-        raise DatasetError(f"--models {','.join(cfg.models)}: a model is listed twice ({', '.join(twice)}); "
-                           "list each model once")
+    check_models_once(cfg.models, ",".join(cfg.models))  # a DatasetConfig built without config_from_args
     client = _connect(scheduler) if scheduler is not None else None
     try:
         return _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout)

@@ -175,10 +175,9 @@ def validate(args, mech) -> dict[str, Any]:
         if m not in mech.variants:
             raise PkmXvalError(f"--models: unknown variant {m!r} of {mech.name}; "
                                f"choose from {', '.join(mech.variants)}")
-    if len(set(models)) != len(models):  # the same column names twice: refused here, not by Arrow mid-run
-        twice = sorted({m for m in models if models.count(m) > 1})
-        raise PkmXvalError(f"--models {args.models!r}: a model is listed twice ({', '.join(twice)}); "
-                           "list each variant once")
+    from compare.dataset import check_models_once
+
+    check_models_once(models, args.models)
     if not math.isfinite(float(args.seed)) or args.seed < 0:
         raise PkmXvalError(f"--seed {args.seed}: must be >= 0")
     return {"models": models}

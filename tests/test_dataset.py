@@ -371,7 +371,7 @@ def test_trajectory_resume_with_another_seed_box_and_step_is_accepted(tmp_path):
 def test_refused_second_run_keeps_the_live_runs_temp_files(tmp_path, capsys):
     out = tmp_path / "x.parquet"
     argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "3", "--out", str(out), "--quiet"]
-    wd = ds._open_work_dir(out)  # as a run creates it (with its marker)
+    wd = ds._make_work_dir(out)[0]  # as a run creates it (with its marker)
     live = _sleeper()
     try:
         (wd / "lock").write_text(json.dumps({"pid": live.pid, "host": socket.gethostname()}))
@@ -395,7 +395,7 @@ def test_refused_second_run_keeps_the_live_runs_temp_files(tmp_path, capsys):
 
 def test_temp_files_of_live_processes_survive_a_takeover(tmp_path):
     out = tmp_path / "x.parquet"
-    wd = ds._open_work_dir(out)  # as a run creates it (with its marker)
+    wd = ds._make_work_dir(out)[0]  # as a run creates it (with its marker)
     (wd / "lock").write_text(json.dumps({"pid": _dead_pid(), "host": socket.gethostname()}))
     live = _sleeper()
     try:
@@ -443,7 +443,7 @@ def test_lock_is_created_atomically(tmp_path):
 
 def test_lock_of_another_host_is_not_taken_over(tmp_path, capsys):
     out = tmp_path / "x.parquet"
-    wd = ds._open_work_dir(out)  # as a run creates it (with its marker)
+    wd = ds._make_work_dir(out)[0]  # as a run creates it (with its marker)
     (wd / "lock").write_text(json.dumps({"pid": 1, "host": socket.gethostname() + "-elsewhere"}))
     code = ds.dataset_main(["--trajectory", "circle", "--samples", "4", "--out", str(out), "--quiet"])
     _one_line_error(capsys, code, "on host", "delete")

@@ -67,7 +67,7 @@ def test_a_work_directory_not_created_by_us_is_refused(tmp_path, capsys):
 
 def test_user_files_inside_our_work_directory_survive_a_finished_run(tmp_path):
     out = tmp_path / "x.parquet"
-    wd = ds._open_work_dir(out)
+    wd = ds._make_work_dir(out)[0]
     victims = _victims(wd)
     victims[wd / f"notes.tmp-{_dead_pid()}"] = b"named like a temp file, but not one of ours"
     for f, data in victims.items():

@@ -163,9 +163,24 @@ def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool, ba
     return out
 
 
+@contextlib.contextmanager
+def _metres_hint(pose, hint):
+    """Re-raise a PoseError of the block with ``hint()`` (computed only then: e.g. "inputs are
+    in metres (SI): did you mean ...?") when it is not empty."""
+    from urdf.errors import PoseError
+
+    try:
+        yield
+    except PoseError as exc:
+        h = hint()
+        if not h:
+            raise
+        raise PoseError(f"--pose {' '.join(f'{x:g}' for x in pose)}: {exc}{h}") from exc
+
+
 def _cmd_inverse(args) -> int:
     from compare.inputs import metres_hint, nonfinite_keys, overflow_error
-    from urdf.errors import InputShapeError, PoseError
+    from urdf.errors import InputShapeError
 
     mech = _mechanism(args)
     for name in ("pose", "velocity", "acceleration"):
@@ -174,16 +189,11 @@ def _cmd_inverse(args) -> int:
             raise InputShapeError(f"--{name} {' '.join(f'{x:g}' for x in vec)}: components must be finite")
     params = mech.load_params(args.params)
     if mech.name != "3ups_up":
-        try:
+        from compare.inputs import mechanism_metres_hint
+
+        with _metres_hint(args.pose, lambda: mechanism_metres_hint(mech, params, args.pose)):
             raw = inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
                                   args.acceleration or None, args.friction, backend=_backend(args))
-        except PoseError as exc:
-            from compare.inputs import mechanism_metres_hint
-
-            hint = mechanism_metres_hint(mech, params, args.pose)
-            if hint:
-                raise PoseError(f"--pose {' '.join(f'{x:g}' for x in args.pose)}: {exc}{hint}") from exc
-            raise
         out = _jsonable(raw)
         if args.json:
             print(json.dumps(out))
@@ -207,13 +217,8 @@ def _cmd_inverse(args) -> int:
             raise InputShapeError(f"--{name}: {mech.name} takes {n} numbers ({coords}), got {len(v)}")
     vel, acc = args.velocity or [0.0] * n, args.acceleration or [0.0] * n
     backend = _backend(args) if args.model == "reference" else args.backend
-    try:
+    with _metres_hint(args.pose, lambda: metres_hint(params, args.pose)):
         raw = inverse_one(args.model, params, args.pose, vel, acc, args.friction, backend=backend)
-    except PoseError as exc:
-        hint = metres_hint(params, args.pose)
-        if hint:
-            raise PoseError(f"--pose {' '.join(f'{x:g}' for x in args.pose)}: {exc}{hint}") from exc
-        raise
     bad = nonfinite_keys(_lists(raw))
     if bad:  # an overflow is bad input, not a result: name the input that causes it
         raise overflow_error(lambda v, a: _lists(inverse_one(args.model, params, args.pose, v, a, args.friction,

@@ -67,6 +67,7 @@ from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
 from compare.models import add_backend_option
 from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError
+from urdf.files import missing_or_irregular
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
 FORMAT = "pkm-xval-dataset/1"
@@ -1832,8 +1833,7 @@ def run_dataset(args: argparse.Namespace) -> int:
     try:
         if getattr(args, "verify", None):
             if not Path(args.verify).is_file():
-                raise DatasetError(f"--verify {args.verify!r}: "
-                                   + ("not a regular file" if Path(args.verify).exists() else "no such file"))
+                raise DatasetError(f"--verify {args.verify!r}: {missing_or_irregular(args.verify)}")
             ok, stored, computed = verify_file(args.verify)
             if ok:
                 say(f"{args.verify}: checksum OK ({CHECKSUM_ALGORITHM} {computed})")

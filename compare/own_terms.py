@@ -50,6 +50,7 @@ from compare.registry import DEFAULT_RTOL, Term, TermResult, compare_term
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
 from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError
+from urdf.files import missing_or_irregular
 
 STATES_FORMAT = "pkm-xval-states/1"
 TERMS_FORMAT = "pkm-xval-terms/1"
@@ -723,8 +724,7 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
     if args.terms is None:
         raise OwnTermsError("--states and --name apply to --terms FILE only (the check of your own values)")
     if args.states is not None and not Path(args.states).is_file():
-        raise OwnTermsError(f"--states {args.states!r}: " + ("not a regular file" if Path(args.states).exists()
-                                                             else "no such file"))
+        raise OwnTermsError(f"--states {args.states!r}: {missing_or_irregular(args.states)}")
     params = _load_params(args.params) if args.params is not None else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from urdf.errors import PkmXvalError
+from urdf.files import missing_or_irregular
 
 FORMATS = (".csv", ".parquet", ".mat")
 METADATA_KEY = "pkm-xval"
@@ -347,7 +348,7 @@ def read_table(path: str | Path) -> Table:
     path = Path(path)
     fmt = table_format(path)
     if not path.is_file():  # a FIFO or a device is not read (it could block or never end)
-        raise TableError(f"{str(path)!r}: " + ("not a regular file" if path.exists() else "no such file"))
+        raise TableError(f"{str(path)!r}: {missing_or_irregular(path)}")
     units: dict[str, str] = {}
     try:
         if fmt == ".csv":

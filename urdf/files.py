@@ -145,6 +145,12 @@ def is_ours(path: str | Path) -> bool:
         return False
 
 
+def missing_or_irregular(path: str | Path) -> str:
+    """Why an input path that is not a regular file cannot be read: "no such file", or "not a
+    regular file" (a directory, a FIFO or a device, which are never opened)."""
+    return "not a regular file" if Path(path).exists() else "no such file"
+
+
 def require_directory(path: str | Path, option: str = "--out") -> None:
     """:class:`OutputExistsError` if ``path`` exists and is not a directory (an output
     directory is created when missing; a file of that name is not ours to replace)."""

@@ -160,6 +160,25 @@ def _visiting_order(X: np.ndarray, near: float = NEAR, block: int = VISIT_BLOCK)
     return order
 
 
+def output_block(n: int, shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
+    """(n, *shape) float64 arrays, one per name, as views of a single allocation.
+
+    Why one allocation: a batch's outputs are fresh memory that the kernel faults in on
+    first write. numpy advises huge pages (2 MB) for allocations from 4 MB, so one block
+    is faulted in a few hundred times where a dozen arrays of 2-8 MB each (1e5 states)
+    are faulted in by 4 KB pages, tens of thousands of times; on the project's machine
+    that was 0.5-1 us per state (docs/benchmarks.md). The compiled core lays out its own
+    outputs the same way. A view keeps the whole block alive.
+    """
+    sizes = {k: int(np.prod(sh, dtype=np.int64)) for k, sh in shapes.items()}
+    flat = np.empty(n * sum(sizes.values()))
+    out, at = {}, 0
+    for k, sh in shapes.items():
+        out[k] = flat[at:at + n * sizes[k]].reshape((n, *sh))
+        at += n * sizes[k]
+    return out
+
+
 @dataclass(frozen=True)
 class CompiledBatch:
     """Outputs of the compiled core at N states (SI, world frame).

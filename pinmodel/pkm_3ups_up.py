@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pinmodel.compiled import output_block
 from pinmodel.dynamics import Dynamics, FrictionOptions, InverseDynamicsResult, ReducedTerms
 from pinmodel.kinematics import ClosedLoopState, solve_state
 from pinmodel.model import ClosedLoopModel
@@ -205,19 +206,33 @@ class ReferenceModel:
         n = b.n
         av = m.act_v
         jrow = {name: k - 1 for k, name in enumerate(m.joint_names)}
+        # the mapped outputs in one allocation (output_block: page faults), computed in place
+        blk = output_block(n, {"e": (3, 3), "F_a": (3, 3), "F_b": (3, 3), "F_n": (3, 3), "tau_leg": (3, 3),
+                               "L": (3,), "Ldot": (3,), "Lddot": (3,), "Jdot_v": (3,), "s": (3,)})
         # leg axis e_i = z axis of the rod frame (contiguous: the products below run on it)
-        e = np.ascontiguousarray(V["rotation"][:, :, :, 2])
+        e = blk["e"]
+        np.copyto(e, V["rotation"][:, :, :, 2])
         F = V["F"]
-        F_a = -V["lam"].reshape(n, 3, 3)
-        # np.take: a list index on a middle axis costs ten times more at 1e5 states
-        F_b = np.take(V["joint_force"], [jrow[f"{name}_u1"] for name in LEGS], axis=1)
-        f_p = np.take(V["joint_force"], [jrow[f"{name}_prismatic"] for name in LEGS], axis=1)
+        F_a = np.negative(V["lam"].reshape(n, 3, 3), out=blk["F_a"])
+
+        # np.take: a list index on a middle axis costs ten times more at 1e5 states; with
+        # mode="clip" (the indices are valid) it writes into ``out`` without a buffer
+        def take(a, idx, key):
+            return np.take(a, idx, axis=1, out=blk[key], mode="clip")
+
+        jf = V["joint_force"]
+        F_b = take(jf, [jrow[f"{name}_u1"] for name in LEGS], "F_b")
+        F_n = take(jf, [jrow[f"{name}_prismatic"] for name in LEGS], "F_n")  # f_p: its normal part below
+        s = np.einsum("nij,nij->ni", F_n, e, out=blk["s"])
+        tau_leg = np.multiply(s[..., None], e, out=blk["tau_leg"])  # scratch here: (e . f_p) e
+        np.subtract(F_n, tau_leg, out=F_n)
+        np.multiply(F[..., None], e, out=tau_leg)
+        tau_leg -= F_a
         out = {
             "q": V["q"], "qdot": V["qdot"], "qddot": V["qddot"], "G": V["G"], "gamma": V["gamma"],
-            "L": np.take(V["q"], av, axis=1), "Ldot": np.take(V["qdot"], av, axis=1),
-            "Lddot": np.take(V["qddot"], av, axis=1),
-            "J": V["J"], "Jdot_v": V["gamma"][:, av], "e": e, "F": F, "F_a": F_a, "F_b": F_b,
-            "F_n": f_p - np.einsum("nij,nij->ni", f_p, e)[..., None] * e, "tau_leg": F[..., None] * e - F_a,
+            "L": take(V["q"], av, "L"), "Ldot": take(V["qdot"], av, "Ldot"), "Lddot": take(V["qddot"], av, "Lddot"),
+            "J": V["J"], "Jdot_v": take(V["gamma"], av, "Jdot_v"), "e": e, "F": F, "F_a": F_a, "F_b": F_b,
+            "F_n": F_n, "tau_leg": tau_leg,
             "M_red": V["M_red"], "h": V["h"], "g": V["g"], "M_CI": V["M_CI"], "lam": V["lam_ci"],
             "MCI": V["MCI"], "A": V["A"],
         }

@@ -1820,7 +1820,7 @@ namespace pkm
       frame_jacobian(data, ref_frame, w.Jf1);
       w.Jref = w.Jf1;
     }
-    for (size_t e = 0; e < fric.size(); ++e)
+    for (size_t e = 0; o.friction && e < fric.size(); ++e) // read by friction_terms only
     {
       const Friction & el = fric[e];
       if (el.type == SPHERICAL)
@@ -2168,13 +2168,50 @@ namespace pkm
   }
 
   // ------------------------------------------------------------------ Python entry
-  template<class T>
-  py::array_t<T> alloc(std::vector<py::ssize_t> shape, void *& ptr)
+  // The outputs of one evaluate call, laid out in one numpy allocation: each output is a
+  // view of it (base = the arena). One large block is faulted in by 2 MB pages (numpy
+  // advises huge pages from 4 MB), where ~35 separate arrays of 0.1-8 MB each are mostly
+  // faulted in by 4 KB pages: on the project's machine the kernel's page faults of a
+  // separate-array batch cost 0.7-1.4 us per state, a fifth of the core's own time.
+  struct Arena
   {
-    py::array_t<T> a(shape);
-    ptr = a.mutable_data();
-    return a;
-  }
+    struct Item
+    {
+      std::string key;
+      std::vector<py::ssize_t> shape;
+      bool i32;
+      void ** dst;
+      size_t offset;
+    };
+    std::vector<Item> items;
+    size_t bytes = 0;
+
+    template<class T>
+    void add(const char * key, std::vector<py::ssize_t> shape, T *& dst)
+    {
+      static_assert(std::is_same<T, double>::value || std::is_same<T, int32_t>::value, "double or int32");
+      size_t n = sizeof(T);
+      for (auto s : shape)
+        n *= (size_t)s;
+      items.push_back({key, std::move(shape), std::is_same<T, int32_t>::value, (void **)&dst, bytes});
+      bytes += (n + 63) / 64 * 64; // each output on a cache line of its own
+    }
+
+    void make(py::dict & res)
+    {
+      py::array_t<double> arena((py::ssize_t)std::max<size_t>(bytes / sizeof(double), 1));
+      char * base = (char *)arena.mutable_data();
+      for (auto & it : items)
+      {
+        void * p = base + it.offset;
+        *it.dst = p;
+        if (it.i32)
+          res[it.key.c_str()] = py::array_t<int32_t>(it.shape, (int32_t *)p, arena);
+        else
+          res[it.key.c_str()] = py::array_t<double>(it.shape, (double *)p, arena);
+      }
+    }
+  };
 
   py::dict Core::evaluate(py::array_t<double, py::array::c_style | py::array::forcecast> X,
                           py::array_t<double, py::array::c_style | py::array::forcecast> XD,
@@ -2257,20 +2294,15 @@ namespace pkm
 
     py::dict res;
     Out out;
-    void * p;
+    Arena arena;
     const py::ssize_t v = nv, t = nt, a_ = na, c_ = nc, j_ = nj, nf = (py::ssize_t)fric.size();
-    res["status"] = alloc<int32_t>({N}, p);
-    out.status = (int32_t *)p;
-    res["detail"] = alloc<int32_t>({N}, p);
-    out.detail = (int32_t *)p;
-    res["value"] = alloc<double>({N}, p);
-    out.value = (double *)p;
-    res["newton_iterations"] = alloc<int32_t>({N}, p);
-    out.newton = (int32_t *)p;
+    arena.add("status", {N}, out.status);
+    arena.add("detail", {N}, out.detail);
+    arena.add("value", {N}, out.value);
+    arena.add("newton_iterations", {N}, out.newton);
     auto d = [&](const char * key, std::vector<py::ssize_t> shape, double *& dst) {
       shape.insert(shape.begin(), N);
-      res[key] = alloc<double>(shape, p);
-      dst = (double *)p;
+      arena.add(key, std::move(shape), dst);
     };
     d("q", {v}, out.q);
     d("qdot", {v}, out.qdot);
@@ -2287,8 +2319,7 @@ namespace pkm
     d("joint_moment", {j_, 3}, out.jmoment);
     d("friction_change", {}, out.fric_change);
     d("element_power", {nf}, out.power);
-    res["friction_iterations"] = alloc<int32_t>({N}, p);
-    out.fric_it = (int32_t *)p;
+    arena.add("friction_iterations", {N}, out.fric_it);
     if (o.reduced)
     {
       d("M_red", {t, t}, out.M_red);
@@ -2314,6 +2345,7 @@ namespace pkm
       d("sol_G", {v}, out.sol_G);
       d("sol_nofriction", {v}, out.sol_nof);
     }
+    arena.make(res);
     const double * Xp = X.data();
     const double * XDp = XD.data();
     const double * XDDp = XDD.data();

@@ -419,3 +419,56 @@ def test_both_backends_apply_the_one_workspace_rule_on_a_stroke_limit(ref, field
         reference_batch(inside, x, backend=backend, decompose=False)
     _same_error(lambda: reference_batch(beyond, x, backend="python", decompose=False),
                 lambda: reference_batch(beyond, x, backend="compiled", decompose=False))
+
+
+# ----------------------------------------------------------------------------- output memory
+def _separate(arrays: dict, contiguous: bool = True) -> list:
+    """Pairs of named arrays that share memory, and (``contiguous``) arrays that are not
+    plain writable C-contiguous arrays."""
+    bad = [k for k, x in arrays.items() if contiguous and not (x.flags.c_contiguous and x.flags.writeable)]
+    names = sorted(arrays)
+    bad += [(a, b) for i, a in enumerate(names) for b in names[i + 1:]
+            if np.shares_memory(arrays[a], arrays[b])]
+    return bad
+
+
+def test_core_outputs_are_separate_arrays_of_one_allocation(ref, random_ws):
+    m = ref.model
+    b = ref.compiled().evaluate(*random_ws, decompose=True, friction=True,
+                                angular_frames=[m.body_frames["platform"].frame_id],
+                                point_frames=[m.com_points["UP_leg"].frame_id],
+                                rotation_frames=[m.body_frames["UP_leg"].frame_id])
+    arrays = {**b.values, "status": b.status, "detail": b.detail, "value": b.value}
+    assert len(arrays) > 30 and not _separate(arrays)
+    # one allocation (the arena): the fault count is what it is for
+    assert len({id(x.base) for x in arrays.values()}) == 1 and all(x.base is not None for x in arrays.values())
+    for k, x in arrays.items():
+        assert x.shape[0] == len(random_ws[0]), k
+    # an output kept alone keeps its values when the batch and the other outputs are gone
+    mci, want = b.values["MCI"], b.values["MCI"].copy()
+    del b, arrays
+    import gc
+
+    gc.collect()
+    ref.compiled().evaluate(*random_ws)  # reuses freed memory, if any was freed
+    np.testing.assert_array_equal(mci, want)
+
+
+def test_mapped_outputs_are_separate_arrays(ref, random_ws):
+    # the frames' outputs are slices of the core's arrays (J_w, J_wi, ...): no overlap
+    pk = ref.batch(*random_ws)
+    assert not _separate(pk.values, contiguous=False)
+    C = reference_batch(ref, *random_ws, decompose=False)
+    assert not _separate(C.values, contiguous=False)
+
+
+def test_output_block():
+    from pinmodel.compiled import output_block
+
+    blk = output_block(5, {"a": (3, 3), "b": (), "c": (2,)})
+    assert {k: x.shape for k, x in blk.items()} == {"a": (5, 3, 3), "b": (5,), "c": (5, 2)}
+    assert all(x.dtype == np.float64 for x in blk.values()) and not _separate(blk)
+    for i, x in enumerate(blk.values()):
+        x[...] = i
+    assert [float(x.mean()) for x in blk.values()] == [0.0, 1.0, 2.0]
+    assert output_block(0, {"a": (3,)})["a"].shape == (0, 3)

@@ -166,10 +166,20 @@ def _compiled_values(ref, V: dict, a: np.ndarray, *, friction: bool, decompose: 
     vals = {key: V[key] for key in ("L", "Ldot", "Lddot", "J", "Jdot_v", "J_w", "Jdot_w_v", "J_wi", "Jdot_wi_v",
                                     "J_Cr4", "Jdot_Cr4_v", "F_a", "F_b", "F_n", "F", "A", "M_CI", "lam", "MCI")}
     vals.update(J_Cri=V["J_Cr"], Jdot_Cri_v=V["Jdot_Cr_v"], J_Cui=V["J_Cu"], Jdot_Cui_v=V["Jdot_Cu_v"])
-    vals["tau_i"] = per_leg(V["F"] - Ms * V["Lddot"], V["F_a"])
+    from pinmodel.compiled import output_block
+
+    # in place in one allocation (pinmodel.compiled.output_block: page faults at 1e5 states)
+    blk = output_block(n, {"tau_i": (3, 3), "F_a_normal": (3, 3), "b": (3,), "s": (3,)})
+    s = np.subtract(V["F"], np.multiply(Ms, V["Lddot"], out=blk["s"]), out=blk["s"])
+    tau_i = np.multiply(s[..., None], e, out=blk["tau_i"])  # tau_i = (F - M_s Lddot) e - F_a
+    tau_i -= V["F_a"]
     # (I - e e^T) F_a as F_a - e (e . F_a): no (N, 3, 3, 3) projector
-    vals["F_a_normal"] = V["F_a"] - np.einsum("nij,nij->ni", V["F_a"], e)[..., None] * e
-    vals["b"] = V["F"] - np.einsum("nij,nj->ni", V["A"], a)
+    s = np.einsum("nij,nij->ni", V["F_a"], e, out=blk["s"])
+    F_a_normal = np.multiply(s[..., None], e, out=blk["F_a_normal"])
+    np.subtract(V["F_a"], F_a_normal, out=F_a_normal)
+    b = np.einsum("nij,nj->ni", V["A"], a, out=blk["b"])
+    np.subtract(V["F"], b, out=b)
+    vals.update(tau_i=tau_i, F_a_normal=F_a_normal, b=b)
     if decompose:
         # row j of F_M: unit task acceleration e_j; the nut convention removes M_s J e_j
         FM = V["F_M"] - Ms * np.swapaxes(V["J"], 1, 2)

@@ -276,6 +276,24 @@ def _outputs(mech, dyn, traj, pts, dpi=None, darm=None):
     return np.array(y, float), (np.array(dy, float) if dpi is not None else None)
 
 
+def _outputs_compiled(dyn, traj, pts) -> np.ndarray:
+    """y of :func:`_outputs` by the compiled core (no derivatives): the trajectory warm
+    along its path from home, each workspace state from home, no limit checks, as the
+    Python route solves them; the two agree to rounding (tests)."""
+    from pinmodel.compiled import CompiledModel
+
+    cm = CompiledModel(dyn.m, dyn)
+    bt = cm.evaluate(traj.x, traj.xdot, traj.xddot, check=False, warm="path")
+    zero = np.zeros_like(pts)
+    bp = cm.evaluate(pts, zero, zero, check=False, warm="cold")
+    Fs, na = bt["F"], bt["F"].shape[1]
+    kmax = np.argmax(np.abs(Fs), axis=0)
+    y = [abs(Fs[kmax[i], i]) for i in range(na)] + list(np.mean(bp["MCI"], axis=0)) + list(Fs[0])
+    M0 = bt["M_CI"][0]  # the trajectory's first state, solved from home like the Python route's st0
+    y += [M0[r, c] for r in range(na) for c in range(na) if r <= c]
+    return np.array(y, float)
+
+
 def output_names(na: int) -> list[tuple[str, str]]:
     pairs = [(r, c) for r in range(na) for c in range(na) if r <= c]
     return ([(f"peak_abs_F{i + 1}", "max over the trajectory of |F_i|") for i in range(na)]
@@ -305,7 +323,7 @@ def _norm(dy: float, p: float, y: float) -> float:
 
 def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, workspace_states: int = 20,
                       seed: int = 0, rel_steps=(1e-3, 1e-4), step_tol: float = 1e-3, check: bool = False,
-                      progress=None) -> dict[str, Any]:
+                      progress=None, backend: str = "compiled") -> dict[str, Any]:
     """Normalised sensitivities of every output to every parameter of ``mech``.
 
     Parameters
@@ -318,6 +336,9 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
     step_tol : rows whose ``step_diff`` or ``check_diff`` exceed it are flagged.
     check : also difference the inertial parameters (step h2) and report ``check_diff``.
     progress : called with each parameter name when its rows are done.
+    backend : the reference's backend for the outputs y at every parameter value,
+        ``"compiled"`` (the C++ core) or ``"python"``; the regressor route's derivatives
+        are Python on either.
 
     Returns
     -------
@@ -325,6 +346,9 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
         ``rows`` {output, parameter, kind, p, y, dy_dp, S, route, S_h1, step_diff, check_S,
         check_diff, flag} for every output x parameter, plus run information.
     """
+    from pinmodel.compiled import check_backend
+
+    backend = check_backend(backend)
     h1, h2 = check_rel_steps(rel_steps)
     if not (math.isfinite(step_tol) and step_tol > 0):
         raise GenericSensitivityError(f"--step-tol {step_tol}: must be > 0")
@@ -349,6 +373,12 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
         y0, dy = _outputs(mech, dyn0, traj, pts, dpi, darm)
     else:
         y0, dy = _outputs(mech, dyn0, traj, pts)
+
+    def outputs(dyn) -> np.ndarray:
+        return _outputs_compiled(dyn, traj, pts) if backend == "compiled" else _outputs(mech, dyn, traj, pts)[0]
+
+    if backend == "compiled":  # every difference's centre from the same backend as its ends
+        y0 = outputs(dyn0)
     outs = output_names(dyn0.na)
     nan = np.full(len(outs), np.nan)
     rows = []
@@ -357,7 +387,7 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
         scale = abs(p0) if p0 != 0 else 1.0  # a nominal 0 gets absolute steps
 
         def y_at(v: float, name: str = name) -> np.ndarray:
-            return _outputs(mech, mech.dynamics(with_param(params, name, v)), traj, pts)[0]
+            return outputs(mech.dynamics(with_param(params, name, v)))
 
         d1 = chk = None
         if name in inertial:
@@ -387,7 +417,7 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
             "outputs": [{"name": o, "description": dsc} for o, dsc in outs],
             "setup": {"trajectory_samples": circle_samples, "workspace_states": workspace_states, "seed": seed,
                       "friction": False},
-            "rel_steps": [h1, h2], "step_tol": step_tol, "s_floor": S_FLOOR,
+            "rel_steps": [h1, h2], "step_tol": step_tol, "s_floor": S_FLOOR, "backend": backend,
             "parameters": mech.params_dict(params), "seconds": time.perf_counter() - t0}
 
 

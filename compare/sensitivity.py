@@ -639,16 +639,15 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--top", type=int, default=10, help="parameters per tornado panel (default 10)")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")
     add_backend_option(parser)
-    parser.set_defaults(backend=None)  # not given: compiled for 3ups_up
     return parser
 
 
 # options of the 3ups_up run that a generic mechanism's run has no counterpart for
-# (its outputs are on its own trajectory and random states, friction off, Python reference)
+# (its outputs are on its own trajectory and random states, friction off)
 _DEFAULT_ONLY = {"pose": "--pose", "vel": "--vel", "acc": "--acc", "plane_z": "--plane-z",
                  "grid_step": "--grid-step", "grid_extent": "--grid-extent"}
 _GENERIC_OPTIONS = ("--params", "--only", "--circle-samples", "--rel-steps", "--step-tol", "--check",
-                    "--format", "--out", "--plot", "--top", "--quiet", "--backend python")
+                    "--format", "--out", "--plot", "--top", "--quiet", "--backend")
 
 
 def _refuse_default_only(args: argparse.Namespace, mech) -> None:
@@ -656,8 +655,6 @@ def _refuse_default_only(args: argparse.Namespace, mech) -> None:
     given = [opt for nm, opt in _DEFAULT_ONLY.items() if getattr(args, nm, None) is not None]
     if getattr(args, "friction", None):
         given.append("--friction")
-    if getattr(args, "backend", None) not in (None, "python"):
-        given.append(f"--backend {args.backend}")
     if given:
         raise SensitivityError(f"sensitivity --mechanism {mech.name} does not support {given[0]} "
                                f"(only 3ups_up does); it supports {', '.join(_GENERIC_OPTIONS)}")
@@ -700,13 +697,15 @@ def _format(args: argparse.Namespace) -> str:
 def _run_generic(args: argparse.Namespace, mech) -> int:
     """``sensitivity --mechanism NAME`` for a mechanism other than the paper's."""
     from compare import generic_sensitivity as gs
+    from pinmodel.compiled import check_backend
 
     _refuse_default_only(args, mech)
+    backend = check_backend(args.backend)
     params = mech.load_params(args.params)
     names = _names(args.only)
     result = gs.sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples,
                                   rel_steps=tuple(args.rel_steps), step_tol=args.step_tol, check=args.check,
-                                  progress=_progress(args))
+                                  progress=_progress(args), backend=backend)
     fmt = _format(args)
     _emit(args, result, gs.format_table(result, fmt), fmt, f" of {mech.name}")
     return 0
@@ -794,7 +793,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         fmt = _format(args)
         from pinmodel.compiled import check_backend
 
-        backend = check_backend(getattr(args, "backend", None) or "compiled")
+        backend = check_backend(args.backend)
         params = load_params(args.params) if args.params is not None else default_params()
         _check_pose(params, args)
         setup = Setup(circle_samples=args.circle_samples, plane_z=args.plane_z, grid_step=args.grid_step,

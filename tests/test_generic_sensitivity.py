@@ -139,3 +139,29 @@ def test_step_and_route_checks_are_reported(setup):
             assert r["step_diff"] < 1e-3 or not np.isfinite(r["S"]), r
     for fmt in ("md", "csv", "json"):
         assert "nan" not in gs.format_table(res, fmt).lower()
+
+
+def test_compiled_outputs_match_the_python_route(setup):
+    mech, p, dyn, traj, pts = setup
+    y_python, _ = gs._outputs(mech, dyn, traj, pts)
+    y_compiled = gs._outputs_compiled(dyn, traj, pts)
+    np.testing.assert_allclose(y_compiled, y_python, rtol=1e-12, atol=1e-12 * np.abs(y_python).max())
+
+
+def test_backends_give_the_same_table(setup):
+    mech, p, *_ = setup
+    kw = dict(circle_samples=8, workspace_states=3, check=True)
+    c = gs.sensitivity_table(mech, p, backend="compiled", **kw)
+    py = gs.sensitivity_table(mech, p, backend="python", **kw)
+    assert [(r["parameter"], r["output"], r["route"]) for r in c["rows"]] == \
+        [(r["parameter"], r["output"], r["route"]) for r in py["rows"]]
+    for rc, rp in zip(c["rows"], py["rows"], strict=True):
+        for key in ("S", "check_S", "S_h1"):  # rounding of y (1e-12) through a step of 1e-4: 1e-8
+            if np.isfinite(rp[key]):
+                assert abs(rc[key] - rp[key]) <= 1e-6 * max(abs(rp[key]), gs.S_FLOOR), (key, rc, rp)
+
+
+def test_an_unknown_backend_is_refused(setup):
+    mech, p, *_ = setup
+    with pytest.raises(Exception, match="backend"):
+        gs.sensitivity_table(mech, p, backend="fortran")

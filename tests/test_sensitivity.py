@@ -240,7 +240,7 @@ def _one_line_error(argv, capsys, *fragments):
 @pytest.mark.parametrize("extra, option", [
     (["--pose", "5", "5", "5"], "--pose"), (["--vel", "0", "0", "0"], "--vel"), (["--acc", "0", "0", "0"], "--acc"),
     (["--grid-step", "0"], "--grid-step"), (["--grid-extent", "1"], "--grid-extent"), (["--plane-z", "1"], "--plane-z"),
-    (["--friction"], "--friction"), (["--backend", "compiled"], "--backend compiled"),
+    (["--friction"], "--friction"),
 ])
 def test_stewart_refuses_options_only_3ups_up_implements(extra, option, capsys):
     err = _one_line_error(STEWART + ["--only", "m_rod"] + extra, capsys,
@@ -326,3 +326,26 @@ def test_stewart_geometric_parameter_at_its_bound(tmp_path, capsys):
     assert {r["route"] for r in rows} == {"forward-difference"}
     assert all(r["S"] is not None and math.isfinite(r["S"]) for r in rows if r["y"] != 0)
     assert all(r["step_diff"] < 1e-2 for r in rows if r["step_diff"] is not None)
+
+
+def test_stewart_backends_give_the_same_table(tmp_path, capsys):
+    """--backend compiled (the default) and python: the same routes, outputs to rounding and
+    sensitivities to what rounding becomes through a difference of step h (y agree to
+    ~1e-12 relative, so S to ~1e-12 / h = 1e-8; checked at 1e-6)."""
+    tables = {}
+    for backend in ("compiled", "python"):
+        out = tmp_path / f"{backend}.json"
+        argv = STEWART + ["--only", "m_rod,screw_lead,base_radius", "--check", "--backend", backend, "--out", str(out)]
+        assert sens.sensitivity_main(argv) == 0, capsys.readouterr().err
+        tables[backend] = json.loads(out.read_text())
+    c, p = tables["compiled"], tables["python"]
+    assert c["backend"] == "compiled" and p["backend"] == "python"
+    assert [(r["output"], r["parameter"], r["route"]) for r in c["rows"]] == \
+        [(r["output"], r["parameter"], r["route"]) for r in p["rows"]]
+    assert {r["route"] for r in c["rows"]} >= {"regressor", "central-difference"}
+    for rc, rp in zip(c["rows"], p["rows"], strict=True):
+        assert abs(rc["y"] - rp["y"]) <= 1e-12 * max(abs(rp["y"]), 1.0), (rc, rp)
+        for key in ("S", "check_S", "S_h1"):  # JSON: null where there is no value
+            assert (rc[key] is None) == (rp[key] is None), (key, rc, rp)
+            if rp[key] is not None:
+                assert abs(rc[key] - rp[key]) <= 1e-6 * max(abs(rp[key]), 1e-3), (key, rc, rp)

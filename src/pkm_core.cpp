@@ -791,6 +791,8 @@ namespace pkm
            *MCI = nullptr, *A_task = nullptr;
     double *ang_J = nullptr, *ang_a = nullptr, *pt_J = nullptr, *pt_a = nullptr, *rot = nullptr;
     double *sol_M = nullptr, *sol_C = nullptr, *sol_G = nullptr, *sol_nof = nullptr;
+    // every output array as (first byte, bytes per state): the rows run() prefetches
+    std::vector<std::pair<char *, size_t>> rows;
   };
 
   // Per-thread scratch (one pinocchio::Data each).
@@ -2135,6 +2137,19 @@ namespace pkm
     for (size_t pos = n0; pos < n1; ++pos)
     {
       const size_t k = o.order.empty() ? pos : (size_t)o.order[pos];
+      if (!o.order.empty() && pos + 1 < n1)
+      {
+        // out of order, the next state's output rows are far from this one's: ask for their
+        // cache lines now (for writing), a state's time (~8 us) before they are written,
+        // instead of waiting for each line at its first write. A hint: no result changes.
+        const size_t kn = (size_t)o.order[pos + 1];
+        for (const auto & r : out.rows)
+        {
+          const uintptr_t first = (uintptr_t)(r.first + kn * r.second), last = first + r.second - 1;
+          for (uintptr_t line = first & ~(uintptr_t)63; line <= last; line += 64)
+            __builtin_prefetch((const void *)line, 1, 3);
+        }
+      }
       if (stopped)
       {
         out.status[k] = NOT_EVALUATED;
@@ -2197,7 +2212,7 @@ namespace pkm
       bytes += (n + 63) / 64 * 64; // each output on a cache line of its own
     }
 
-    void make(py::dict & res)
+    void make(py::dict & res, py::ssize_t N, Out & out)
     {
       py::array_t<double> arena((py::ssize_t)std::max<size_t>(bytes / sizeof(double), 1));
       char * base = (char *)arena.mutable_data();
@@ -2205,6 +2220,11 @@ namespace pkm
       {
         void * p = base + it.offset;
         *it.dst = p;
+        size_t row = it.i32 ? sizeof(int32_t) : sizeof(double);
+        for (size_t d = 1; d < it.shape.size(); ++d)
+          row *= (size_t)it.shape[d];
+        if (N > 0 && row > 0)
+          out.rows.emplace_back((char *)p, row);
         if (it.i32)
           res[it.key.c_str()] = py::array_t<int32_t>(it.shape, (int32_t *)p, arena);
         else
@@ -2345,7 +2365,7 @@ namespace pkm
       d("sol_G", {v}, out.sol_G);
       d("sol_nofriction", {v}, out.sol_nof);
     }
-    arena.make(res);
+    arena.make(res, N, out);
     const double * Xp = X.data();
     const double * XDp = XD.data();
     const double * XDDp = XDD.data();

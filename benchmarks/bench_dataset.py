@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_dataset.py [--rows N] [--workers 1,2] [--mode random|trajectory]
-                                       [--chunk-size 2000] [--no-docs]
+                                       [--chunk-size 2000] [--repeat K] [--no-docs]
 
 Every configuration runs in a fresh Python process (``python -c``) so that its peak
 resident set size (``resource.getrusage(...).ru_maxrss``, of the driver process and,
@@ -90,8 +90,16 @@ def table(results: list[dict], args, cpu: str) -> str:
     best = max(big, key=lambda r: r["rows_per_s"])
     one = next((r for r in big if r["workers"] == 1), best)
     small = [r for r in results if r["rows"] < best["rows"] and r["workers"] == one["workers"]]
-    per = ", ".join(f"{1e6 / r['rows_per_s']:.0f} s with {r['workers']} "
-                    f"worker{'s' if r['workers'] > 1 else ''}" for r in big)
+    fastest = {}
+    for r in big:  # the best run of each worker count
+        if r["workers"] not in fastest or r["seconds"] < fastest[r["workers"]]["seconds"]:
+            fastest[r["workers"]] = r
+    per = ", ".join(f"{1e6 / r['rows_per_s']:.0f} s with {w} worker{'s' if w > 1 else ''}"
+                    for w, r in fastest.items())
+    if len(big) > len(fastest) and 1 in fastest:
+        base = fastest[1]["seconds"]
+        per += f"; best of {len(big) // len(fastest)}: " + ", ".join(
+            f"{base / r['seconds']:.2f}x with {w} workers" for w, r in fastest.items() if w > 1)
     lines += ["", "Extrapolation to 1e6 rows (not measured; time is linear in N since every chunk costs the "
               f"same): {per}; file size about {best['bytes'] / best['rows']:.0f} MB "
               f"({best['bytes'] / best['rows']:.0f} bytes per row, zstd; random doubles barely compress)."]
@@ -123,14 +131,19 @@ def main() -> int:
     ap.add_argument("--chunk-size", type=int, default=2000)
     ap.add_argument("--no-docs", action="store_true", help="print only, do not update docs/datasets.md")
     ap.add_argument("--backend", choices=("compiled", "python"), default="compiled", help="reference backend")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run the worker counts this many times, alternated (the table lists every run "
+                         "and the ratio of the best times: on a shared machine one pair can land in "
+                         "different periods)")
     args = ap.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for w in workers:
-            r = run_one(args.rows, w, args.mode, args.chunk_size, Path(tmp), args.backend)
-            print(json.dumps(r), flush=True)
-            results.append(r)
+        for _ in range(max(args.repeat, 1)):
+            for w in workers:
+                r = run_one(args.rows, w, args.mode, args.chunk_size, Path(tmp), args.backend)
+                print(json.dumps(r), flush=True)
+                results.append(r)
         r = run_one(max(args.rows // 4, 1), workers[0], args.mode, args.chunk_size, Path(tmp), args.backend)
         print(json.dumps(r), flush=True)
         results.append(r)

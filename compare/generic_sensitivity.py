@@ -421,6 +421,47 @@ def sensitivity_table(mech, params, *, names=None, circle_samples: int = 50, wor
             "parameters": mech.params_dict(params), "seconds": time.perf_counter() - t0}
 
 
+def disagreements(a: dict[str, Any], b: dict[str, Any], y_rtol: float = 1e-12, margin: float = 10.0) -> list[dict]:
+    """Rows where two tables of one setup (e.g. the two reference backends) differ by more
+    than the rounding of their outputs can explain.
+
+    Outputs that agree to ``y_rtol`` relative to their group's scale Y (the largest |y| of
+    the outputs of one kind: peak forces, mean MCI, forces, M_CI entries) move a difference
+    of step h = h_rel |p| by up to y_rtol Y / h, hence S = (dy/dp) p / y by up to
+    y_rtol Y / (h_rel |y|): 1e-8 Y / |y| at h_rel = 1e-4 (an output whose own
+    sensitivity is ~0 shows that much). A row disagrees when its output, parameter or
+    route differs, when y differs by more than ``margin`` y_rtol Y, or when S, check_S
+    (step h2) or S_h1 (step h1) differ by more than ``margin`` times their bound; a value
+    present in one table only disagrees too. Returns the rows of ``a`` that disagree,
+    each with ``why``.
+    """
+    h1, h2 = a["rel_steps"]
+    scale: dict[str, float] = {}
+    for r in a["rows"]:
+        g = r["output"].rstrip("0123456789")
+        scale[g] = max(scale.get(g, 0.0), abs(r["y"]) if math.isfinite(r["y"]) else 0.0)
+    bad = []
+    if len(a["rows"]) != len(b["rows"]):
+        return [{"why": f"{len(a['rows'])} rows against {len(b['rows'])}"}]
+    for ra, rb in zip(a["rows"], b["rows"], strict=True):
+        Y = scale[ra["output"].rstrip("0123456789")]
+        why = None
+        if (ra["output"], ra["parameter"], ra["route"]) != (rb["output"], rb["parameter"], rb["route"]):
+            why = "output, parameter or route"
+        elif not abs(ra["y"] - rb["y"]) <= margin * y_rtol * max(Y, 1e-300):
+            why = "y"
+        else:
+            for key, h in (("S", h2), ("check_S", h2), ("S_h1", h1)):
+                x, z = ra[key], rb[key]
+                if math.isfinite(x) != math.isfinite(z):
+                    why = key
+                elif math.isfinite(x) and not abs(x - z) <= margin * y_rtol * Y / (h * abs(ra["y"])):
+                    why = key
+        if why:
+            bad.append({**ra, "why": why, "other": rb})
+    return bad
+
+
 _COLS = ("output", "parameter", "kind", "p", "y", "dy_dp", "S", "route", "S_h1", "step_diff", "check_S",
          "check_diff", "flag")
 

@@ -153,12 +153,21 @@ def test_backends_give_the_same_table(setup):
     kw = dict(circle_samples=8, workspace_states=3, check=True)
     c = gs.sensitivity_table(mech, p, backend="compiled", **kw)
     py = gs.sensitivity_table(mech, p, backend="python", **kw)
-    assert [(r["parameter"], r["output"], r["route"]) for r in c["rows"]] == \
-        [(r["parameter"], r["output"], r["route"]) for r in py["rows"]]
-    for rc, rp in zip(c["rows"], py["rows"], strict=True):
-        for key in ("S", "check_S", "S_h1"):  # rounding of y (1e-12) through a step of 1e-4: 1e-8
-            if np.isfinite(rp[key]):
-                assert abs(rc[key] - rp[key]) <= 1e-6 * max(abs(rp[key]), gs.S_FLOOR), (key, rc, rp)
+    assert not gs.disagreements(c, py)
+
+
+def test_disagreements_finds_what_rounding_cannot_explain(setup):
+    mech, p, *_ = setup
+    a = gs.sensitivity_table(mech, p, names=["a", "m_a"], circle_samples=8, workspace_states=3)
+    assert not gs.disagreements(a, a)
+    row = next(i for i, r in enumerate(a["rows"]) if r["route"] == "central-difference" and abs(r["S"]) > 0.01)
+    for key, factor in (("S", 1 + 1e-6), ("y", 1 + 1e-9)):
+        b = {**a, "rows": [dict(r) for r in a["rows"]]}
+        b["rows"][row][key] *= factor
+        assert [r["why"] for r in gs.disagreements(b, a)] == [key]
+    b = {**a, "rows": [dict(r) for r in a["rows"]]}
+    b["rows"][row]["route"] = "forward-difference"
+    assert [r["why"] for r in gs.disagreements(b, a)] == ["output, parameter or route"]
 
 
 def test_an_unknown_backend_is_refused(setup):

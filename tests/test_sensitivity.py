@@ -328,24 +328,27 @@ def test_stewart_geometric_parameter_at_its_bound(tmp_path, capsys):
     assert all(r["step_diff"] < 1e-2 for r in rows if r["step_diff"] is not None)
 
 
-def test_stewart_backends_give_the_same_table(tmp_path, capsys):
-    """--backend compiled (the default) and python: the same routes, outputs to rounding and
-    sensitivities to what rounding becomes through a difference of step h (y agree to
-    ~1e-12 relative, so S to ~1e-12 / h = 1e-8; checked at 1e-6)."""
+@pytest.mark.parametrize("rotor_inertia", [None, 0.0])
+def test_stewart_backends_give_the_same_table(tmp_path, capsys, rotor_inertia):
+    """--backend compiled (the default) and python: the same routes, and outputs and
+    sensitivities within what the outputs' rounding explains
+    (compare.generic_sensitivity.disagreements); at a rotor inertia of 0 too."""
+    from compare import generic_sensitivity as gs
+
+    extra = [] if rotor_inertia is None else [
+        "--params", _stewart_params_file(tmp_path, rotor_inertia_kg_m2=rotor_inertia)]
     tables = {}
     for backend in ("compiled", "python"):
         out = tmp_path / f"{backend}.json"
-        argv = STEWART + ["--only", "m_rod,screw_lead,base_radius", "--check", "--backend", backend, "--out", str(out)]
+        argv = STEWART + extra + ["--only", "m_rod,screw_lead,base_radius,home_height", "--check",
+                                  "--backend", backend, "--out", str(out)]
         assert sens.sensitivity_main(argv) == 0, capsys.readouterr().err
-        tables[backend] = json.loads(out.read_text())
+        tables[backend] = json.loads(out.read_text(), parse_constant=float)
     c, p = tables["compiled"], tables["python"]
     assert c["backend"] == "compiled" and p["backend"] == "python"
-    assert [(r["output"], r["parameter"], r["route"]) for r in c["rows"]] == \
-        [(r["output"], r["parameter"], r["route"]) for r in p["rows"]]
     assert {r["route"] for r in c["rows"]} >= {"regressor", "central-difference"}
-    for rc, rp in zip(c["rows"], p["rows"], strict=True):
-        assert abs(rc["y"] - rp["y"]) <= 1e-12 * max(abs(rp["y"]), 1.0), (rc, rp)
-        for key in ("S", "check_S", "S_h1"):  # JSON: null where there is no value
-            assert (rc[key] is None) == (rp[key] is None), (key, rc, rp)
-            if rp[key] is not None:
-                assert abs(rc[key] - rp[key]) <= 1e-6 * max(abs(rp[key]), 1e-3), (key, rc, rp)
+    for t in (c, p):  # JSON null: no value
+        for r in t["rows"]:
+            for key in ("S", "check_S", "S_h1", "y"):
+                r[key] = float("nan") if r[key] is None else r[key]
+    assert not gs.disagreements(c, p)

@@ -56,6 +56,7 @@ import argparse
 import contextlib
 import io
 import math
+import re
 import sys
 import time
 import warnings
@@ -528,11 +529,30 @@ def print_table(result: dict[str, Any], file=None) -> None:
     of = f"the {result['mechanism']} reference" if "mechanism" in result else "the reference model"
     table = Table(title=f"Normalised sensitivities S = (dy/dp)(p/y) of {of}")
     cols = [c for c in _TERMINAL_COLS if not result["rows"] or c in result["rows"][0]]  # generic: no unit
-    for c in cols:
-        table.add_column(c, justify="right" if c in ("y", "S", "step_diff") else "left", overflow="fold")
-    for r in result["rows"]:
-        table.add_row(*(_fmt(r[c], 4) for c in cols))
-    Console(file=file).print(table)
+    # a number folded over two lines reads as another number: numbers and routes keep their
+    # line (3 significant digits, the route's first word) and the names fold instead
+    cells = [[_fmt(r[c], 3) if c != "route" else re.split("[-+]", str(r[c]))[0] for c in cols]
+             for r in result["rows"]]
+    for i, c in enumerate(cols):
+        whole = c not in ("output", "parameter")
+        width = max([len(c)] + [len(row[i]) for row in cells]) if whole else None
+        table.add_column(c, justify="right" if c in ("y", "S", "step_diff") else "left",
+                         overflow="fold", no_wrap=whole, min_width=width)
+    console = Console(file=file)
+    names = [i for i, c in enumerate(cols) if c in ("output", "parameter", "unit")]
+    need = sum(col.min_width or 0 for col in table.columns) + 6 * (len(names) - ("unit" in cols)) + 3 * len(cols) + 1
+    if console.width < need:  # too narrow for the grid: one line per row, folded at spaces
+        from compare.terminal import fit
+
+        for row in cells:
+            print(fit(" / ".join(row[i] for i in names) + ": "
+                      + ", ".join(f"{c} {v}" for c, v in zip(cols, row, strict=True)
+                                  if v and c not in ("output", "parameter", "unit")), console.width),
+                  file=file or sys.stdout)
+        return
+    for row in cells:
+        table.add_row(*row)
+    console.print(table)
 
 
 _ROUTE_WORDS = {"central-difference": "central differences", "forward-difference": "one-sided differences",

@@ -352,3 +352,23 @@ def test_stewart_backends_give_the_same_table(tmp_path, capsys, rotor_inertia):
             for key in ("S", "check_S", "S_h1", "y"):
                 r[key] = float("nan") if r[key] is None else r[key]
     assert not gs.disagreements(c, p)
+
+
+@pytest.mark.parametrize("columns", [80, 50])
+def test_terminal_table_keeps_every_number_on_one_line(columns, monkeypatch):
+    """A number folded over two lines reads as another number (-5.929e-1 / 3 for -5.929e-13):
+    at 80 columns the grid folds names only; narrower, one line per row."""
+    import io
+
+    monkeypatch.setenv("COLUMNS", str(columns))
+    rows = [{"output": "peak_abs_F1", "parameter": "home_height", "y": 183.12, "S": -5.929e-13,
+             "step_diff": 2.3e-3, "route": "central-difference", "flag": True},
+            {"output": "Mci_12", "parameter": "m_rod", "y": -0.103, "S": 0.1805, "step_diff": float("nan"),
+             "route": "regressor", "flag": False}]
+    buf = io.StringIO()
+    sens.print_table({"mechanism": "stewart", "rows": rows}, file=buf)
+    text = buf.getvalue()
+    assert max(len(ln) for ln in text.splitlines()) <= columns
+    for number in ("183", "-5.93e-13", "0.0023", "-0.103", "0.18"):
+        assert number in text, (number, text)
+    assert "FLAG" in text and "central" in text and "regressor" in text

@@ -582,6 +582,7 @@ def tornado_plot(result: dict[str, Any], path: str | Path, top: int = 10) -> str
     import matplotlib.pyplot as plt
 
     outs = [o["name"] for o in result["outputs"]]
+    top = max(1, min(top, len({r["parameter"] for r in result["rows"]})))  # a panel has no more bars
     ncol = 4 if len(outs) <= 16 else 6  # a 6-actuator mechanism has 39 outputs
     nrow = math.ceil(len(outs) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 0.32 * top * nrow + 1.2 * nrow), squeeze=False)
@@ -734,14 +735,19 @@ def _run_generic(args: argparse.Namespace, mech) -> int:
 def _emit(args: argparse.Namespace, result: dict[str, Any], text: str, fmt: str, of: str = "") -> None:
     """The table to ``--out`` (or stdout: at a terminal, without --format, a table that fits its
     width; elsewhere ``text``), the ``--plot``, and the closing line on stderr."""
-    if args.out:
-        write_new(args.out, text)
-    elif fmt == "md" and args.format is None and sys.stdout.isatty():
-        print_table(result)
-    else:
-        sys.stdout.write(text)
+    written = write_new(args.out, text) if args.out else None
+    if written is None:
+        if fmt == "md" and args.format is None and sys.stdout.isatty():
+            print_table(result)
+        else:
+            sys.stdout.write(text)
     if args.plot:
-        tornado_plot(result, args.plot, top=args.top)
+        try:
+            tornado_plot(result, args.plot, top=args.top)
+        except BaseException:  # interrupted or failed: no half of the run's output is left
+            if written is not None:
+                written.unlink(missing_ok=True)  # the file this run created a moment ago
+            raise
     if not args.quiet:
         nflag = sum(r["flag"] for r in result["rows"])
         say(f"{len(result['rows'])} sensitivities{of} in {result['seconds']:.1f} s; {nflag} flagged"
@@ -770,13 +776,25 @@ def _check_pose(params: MechanismParams, args: argparse.Namespace) -> None:
 
 
 def _check_targets(args: argparse.Namespace) -> None:
-    """--out and --plot: an existing directory, no existing file (never overwritten)."""
-    for target, option in ((args.out, "--out"), (getattr(args, "plot", None), "--plot")):
+    """--out and --plot: an existing directory, no existing file (never overwritten), two
+    different files, a plot format the figure can be written in."""
+    plot = getattr(args, "plot", None)
+    for target, option in ((args.out, "--out"), (plot, "--plot")):
         if target is not None:
             parent = Path(target).resolve().parent
             if not parent.is_dir():
                 raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
             refuse_existing([target], option)
+    if plot is not None:
+        if args.out is not None and Path(args.out).resolve() == Path(plot).resolve():
+            raise SensitivityError(f"--out and --plot name the same file {plot!r}")
+        from matplotlib.backend_bases import FigureCanvasBase  # what savefig writes
+
+        suffix = Path(plot).suffix.lstrip(".").lower() or "png"
+        formats = sorted(FigureCanvasBase.get_supported_filetypes())
+        if suffix not in formats:
+            raise SensitivityError(f"--plot {plot!r}: format {suffix!r} not supported; "
+                                   f"use a name ending in one of {', '.join('.' + f for f in formats)}")
 
 
 def run_sensitivity(args: argparse.Namespace) -> int:

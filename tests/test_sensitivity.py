@@ -372,3 +372,33 @@ def test_terminal_table_keeps_every_number_on_one_line(columns, monkeypatch):
     for number in ("183", "-5.93e-13", "0.0023", "-0.103", "0.18"):
         assert number in text, (number, text)
     assert "FLAG" in text and "central" in text and "regressor" in text
+
+
+@pytest.mark.parametrize("plot, fragment", [("t.xyz", "format 'xyz' not supported"),
+                                            ("o.md", "--out and --plot name the same file")])
+def test_plot_target_refused_before_the_run(tmp_path, capsys, monkeypatch, plot, fragment):
+    monkeypatch.setattr(sens, "sensitivity_table", lambda *a, **k: pytest.fail("ran before refusing"))
+    monkeypatch.chdir(tmp_path)
+    _one_line_error(STEWART + ["--only", "m_rod", "--out", "o.md", "--plot", plot], capsys, fragment)
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("exc, code", [(KeyboardInterrupt, 130), (ValueError, 2)])
+def test_a_failed_or_interrupted_plot_leaves_no_table(tmp_path, capsys, monkeypatch, exc, code):
+    def boom(*a, **k):
+        raise exc("in the plot")
+
+    monkeypatch.setattr(sens, "tornado_plot", boom)
+    out, png = tmp_path / "t.md", tmp_path / "t.png"
+    assert sens.sensitivity_main(STEWART + ["--only", "m_rod", "--out", str(out), "--plot", str(png)]) == code
+    assert not out.exists() and not png.exists()
+    (tmp_path / "mine.md").write_text("not ours")  # an existing file is still never touched
+    assert sens.sensitivity_main(STEWART + ["--only", "m_rod", "--out", str(tmp_path / "mine.md")]) == 2
+    assert (tmp_path / "mine.md").read_text() == "not ours"
+
+
+def test_top_beyond_the_parameters_is_the_parameters(tmp_path, capsys):
+    png = tmp_path / "t.png"
+    assert sens.sensitivity_main(STEWART + ["--only", "m_rod,screw_lead", "--top", "100000", "--plot", str(png),
+                                            "--format", "csv"]) == 0
+    assert png.stat().st_size > 1000

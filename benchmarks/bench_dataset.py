@@ -66,8 +66,9 @@ def run_one(rows: int, workers: int, mode: str, chunk: int, tmp: Path, backend: 
 
 def table(results: list[dict], args, cpu: str) -> str:
     lines = [
-        f"Measured by `python benchmarks/bench_dataset.py --rows {args.rows} --mode {args.mode} "
-        f"--chunk-size {args.chunk_size}` on {cpu} ({os.cpu_count()} logical CPUs), Python "
+        f"Measured by `python benchmarks/bench_dataset.py --rows {args.rows} --workers {args.workers} "
+        f"--mode {args.mode} --chunk-size {args.chunk_size} --repeat {args.repeat}` on {cpu} "
+        f"({os.cpu_count()} logical CPUs), Python "
         f"{platform.python_version()}, reference backend `{args.backend}`. Friction off, no explicit models. "
         + ("Random sampling: each accepted row also pays for the rejected candidates (about 60 % of "
            "the draws in the default box fall outside Eq. 34). " if args.mode == "random" else "")
@@ -136,10 +137,15 @@ def main() -> int:
                          "and the ratio of the best times: on a shared machine one pair can land in "
                          "different periods)")
     args = ap.parse_args()
-    workers = [int(w) for w in args.workers.split(",")]
+    if args.repeat < 1:
+        ap.error(f"--repeat {args.repeat}: must be >= 1")
+    try:
+        workers = [int(w) for w in args.workers.split(",")]
+    except ValueError:
+        ap.error(f"--workers {args.workers!r}: expected a comma list of worker counts, e.g. 1,2")
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(max(args.repeat, 1)):
+        for _ in range(args.repeat):
             for w in workers:
                 r = run_one(args.rows, w, args.mode, args.chunk_size, Path(tmp), args.backend)
                 print(json.dumps(r), flush=True)

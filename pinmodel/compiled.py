@@ -102,6 +102,7 @@ def compiled_of(owner, m: ClosedLoopModel, dyn: Dynamics | None = None) -> Compi
     return core
 
 
+MAX_THREADS = 256  # worker threads of one evaluate call (each holds its own scratch)
 NEAR = 0.05  # task-space distance (max norm) under which a state starts from the previous one's path
 
 
@@ -298,6 +299,8 @@ def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.n
 def _states(name: str, v, n: int, nt: int) -> np.ndarray:
     if v is None:
         return np.zeros((n, nt))
+    if np.iscomplexobj(v):  # float() would drop the imaginary part with only a warning
+        raise InputShapeError(f"{name}: must be an (N, {nt}) array of real numbers, got complex values")
     try:
         arr = np.asarray(v, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -428,7 +431,11 @@ class CompiledModel:
             raise InputShapeError(f"on_error = {on_error!r}: must be 'raise' or 'skip'")
         if warm not in _WARM:
             raise InputShapeError(f"warm = {warm!r}: must be one of {sorted(_WARM)}")
+        if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or not 1 <= threads <= MAX_THREADS:
+            raise InputShapeError(f"threads = {threads!r}: must be an integer in 1..{MAX_THREADS}")
         nt = self.m.nt
+        if np.iscomplexobj(x):
+            raise InputShapeError(f"x: must be an (N, {nt}) array of real numbers, got complex values")
         try:
             xa = np.asarray(x, dtype=float)
         except (TypeError, ValueError) as exc:

@@ -332,7 +332,9 @@ def test_friction_diverged(ref):
                                 dict(x=[[0.0, 0.0, 1.3]], xdot=[[0.0, 0.0]]),
                                 dict(x=[[0.0, 0.0, 1.3]], xddot=[[0.0, np.inf, 0.0]]),
                                 dict(x=[[0.0, 0.0, 1.3]], wrench=[0.0] * 5),
-                                dict(x=[[0.0, 0.0, 1.3]], warm="hot"), dict(x=[[0.0, 0.0, 1.3]], on_error="ignore")])
+                                dict(x=[[0.0, 0.0, 1.3]], warm="hot"), dict(x=[[0.0, 0.0, 1.3]], on_error="ignore"),
+                                dict(x=[[0.0, 0.0, 1.3 + 0.1j]]), dict(x=[[0.0, 0.0, 1.3]], xdot=[[0.0, 0.0, 1j]]),
+                                *(dict(x=[[0.0, 0.0, 1.3]], threads=t) for t in (0, -1, 1.5, "2", None, True, 2**40))])
 def test_bad_arrays(ref, kw):
     kw = dict(kw)
     x = kw.pop("x")

@@ -643,7 +643,9 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--grid-extent", type=float, default=None,
                         help=f"grid covers |X|, |Y| <= E, m (default {d.grid_extent}; 3ups_up only)")
     parser.add_argument("--only", metavar="LIST",
-                        help="comma list of parameters (default: all): " + ", ".join(ALL_PARAMS))
+                        help="comma list of parameters (default: all); 3ups_up: " + ", ".join(ALL_PARAMS)
+                             + "; another mechanism's: the numeric fields of its parameter file "
+                             "(an unknown name is refused with the list)")
     parser.add_argument("--rel-steps", type=float, nargs=2, metavar=("H1", "H2"), default=[1e-3, 1e-4],
                         help="relative central-difference steps, H1 > H2 (default 1e-3 1e-4)")
     parser.add_argument("--step-tol", type=float, default=1e-3,
@@ -780,6 +782,8 @@ def _check_targets(args: argparse.Namespace) -> None:
     different files, a plot format the figure can be written in."""
     plot = getattr(args, "plot", None)
     for target, option in ((args.out, "--out"), (plot, "--plot")):
+        if target is not None and not str(target).strip():
+            raise SensitivityError(f"{option} {target!r}: empty file name")
         if target is not None:
             parent = Path(target).resolve().parent
             if not parent.is_dir():

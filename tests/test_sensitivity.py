@@ -402,3 +402,8 @@ def test_top_beyond_the_parameters_is_the_parameters(tmp_path, capsys):
     assert sens.sensitivity_main(STEWART + ["--only", "m_rod,screw_lead", "--top", "100000", "--plot", str(png),
                                             "--format", "csv"]) == 0
     assert png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("option", ["--out", "--plot"])
+def test_an_empty_target_name_is_refused(option, capsys):
+    _one_line_error(STEWART + ["--only", "m_rod", option, ""], capsys, f"{option} '': empty file name")

@@ -657,7 +657,7 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
                         "3ups_up only)")
     parser.add_argument("--format", choices=("md", "csv", "json"), default=None,
                         help="table format (default: from --out suffix, else md)")
-    parser.add_argument("--out", metavar="FILE", help="write the table here (default: stdout)")
+    parser.add_argument("--out", metavar="FILE", help="write the table here (default, or -: stdout)")
     parser.add_argument("--plot", metavar="PNG", help="write a tornado plot (PNG)")
     parser.add_argument("--top", type=int, default=10, help="parameters per tornado panel (default 10)")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")
@@ -807,6 +807,8 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         from compare.mechanisms import DEFAULT, get
 
         mech = get(getattr(args, "mechanism", None))
+        if args.out == "-":  # the usual name of standard output
+            args.out = None
         _check_targets(args)  # before the minutes of computing
         # the options both runs implement, checked alike
         if args.circle_samples < 1:

@@ -407,3 +407,10 @@ def test_top_beyond_the_parameters_is_the_parameters(tmp_path, capsys):
 @pytest.mark.parametrize("option", ["--out", "--plot"])
 def test_an_empty_target_name_is_refused(option, capsys):
     _one_line_error(STEWART + ["--only", "m_rod", option, ""], capsys, f"{option} '': empty file name")
+
+
+def test_out_dash_is_standard_output(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert sens.sensitivity_main(STEWART + ["--only", "m_rod", "--out", "-", "--format", "csv"]) == 0
+    assert capsys.readouterr().out.startswith("output,parameter,")
+    assert not list(tmp_path.iterdir())

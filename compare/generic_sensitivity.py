@@ -254,7 +254,6 @@ def _outputs(mech, dyn, traj, pts, dpi=None, darm=None):
     Fs = np.array(Fs)
     kmax = np.argmax(np.abs(Fs), axis=0)
     na = Fs.shape[1]
-    y = [abs(Fs[kmax[i], i]) for i in range(na)]
     dy = [np.sign(Fs[kmax[i], i]) * dFs[kmax[i]][i] for i in range(na)] if dpi is not None else []
     mcis, dmcis, prev = [], [], None
     for x in pts:
@@ -262,18 +261,14 @@ def _outputs(mech, dyn, traj, pts, dpi=None, darm=None):
         _, mci, _, dmci = _mci(dyn, prev, dpi, darm)
         mcis.append(mci)
         dmcis.append(dmci)
-    y += list(np.mean(mcis, axis=0))
     if dpi is not None:
         dy += list(np.mean(dmcis, axis=0))
     st0 = solve_state(dyn.m, traj.x[0], traj.xdot[0], traj.xddot[0], check=False)
     F0, dF0 = _forces(dyn, st0, dpi, darm)
     M0, _, dM0, _ = _mci(dyn, st0, dpi, darm)
-    y += list(F0)
-    pairs = [(r, c) for r in range(na) for c in range(na) if r <= c]
-    y += [M0[r, c] for r, c in pairs]
     if dpi is not None:
-        dy += list(dF0) + [dM0[r, c] for r, c in pairs]
-    return np.array(y, float), (np.array(dy, float) if dpi is not None else None)
+        dy += list(dF0) + [dM0[r, c] for r, c in _pairs(na)]
+    return _values(Fs, mcis, F0, M0), (np.array(dy, float) if dpi is not None else None)
 
 
 def _outputs_compiled(dyn, traj, pts) -> np.ndarray:
@@ -286,16 +281,28 @@ def _outputs_compiled(dyn, traj, pts) -> np.ndarray:
     bt = cm.evaluate(traj.x, traj.xdot, traj.xddot, check=False, warm="path")
     zero = np.zeros_like(pts)
     bp = cm.evaluate(pts, zero, zero, check=False, warm="cold")
-    Fs, na = bt["F"], bt["F"].shape[1]
+    # the trajectory's first state is solved from home, like the Python route's st0
+    return _values(bt["F"], bp["MCI"], bt["F"][0], bt["M_CI"][0])
+
+
+def _pairs(na: int) -> list[tuple[int, int]]:
+    """The (r, c), r <= c, entries of an na x na symmetric M_CI that are outputs."""
+    return [(r, c) for r in range(na) for c in range(na) if r <= c]
+
+
+def _values(Fs, mcis, F0, M0) -> np.ndarray:
+    """y in the order of :func:`output_names` from the forces along the trajectory ``Fs``
+    (n, na), the MCI at the workspace states ``mcis`` (m, na), and F and M_CI at the
+    trajectory's first state."""
+    Fs = np.asarray(Fs)
     kmax = np.argmax(np.abs(Fs), axis=0)
-    y = [abs(Fs[kmax[i], i]) for i in range(na)] + list(np.mean(bp["MCI"], axis=0)) + list(Fs[0])
-    M0 = bt["M_CI"][0]  # the trajectory's first state, solved from home like the Python route's st0
-    y += [M0[r, c] for r in range(na) for c in range(na) if r <= c]
-    return np.array(y, float)
+    na = Fs.shape[1]
+    y = [abs(Fs[kmax[i], i]) for i in range(na)] + list(np.mean(mcis, axis=0)) + list(F0)
+    return np.array(y + [M0[r, c] for r, c in _pairs(na)], float)
 
 
 def output_names(na: int) -> list[tuple[str, str]]:
-    pairs = [(r, c) for r in range(na) for c in range(na) if r <= c]
+    pairs = _pairs(na)
     return ([(f"peak_abs_F{i + 1}", "max over the trajectory of |F_i|") for i in range(na)]
             + [(f"mean_MCI{i + 1}", "mean MCI_i over the workspace states") for i in range(na)]
             + [(f"F{i + 1}", "F_i at the trajectory's first state") for i in range(na)]

@@ -296,15 +296,20 @@ def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.n
     return PkmXvalError(f"state at x = {xs} was not evaluated (an earlier state of the batch failed)")
 
 
-def _states(name: str, v, n: int, nt: int) -> np.ndarray:
-    if v is None:
-        return np.zeros((n, nt))
+def _real_array(name: str, v, nt: int) -> np.ndarray:
+    """``v`` as a float array, or InputShapeError naming ``name`` (non-numbers, complex values)."""
     if np.iscomplexobj(v):  # float() would drop the imaginary part with only a warning
         raise InputShapeError(f"{name}: must be an (N, {nt}) array of real numbers, got complex values")
     try:
-        arr = np.asarray(v, dtype=float)
+        return np.asarray(v, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InputShapeError(f"{name}: must be an (N, {nt}) array of numbers") from exc
+
+
+def _states(name: str, v, n: int, nt: int) -> np.ndarray:
+    if v is None:
+        return np.zeros((n, nt))
+    arr = _real_array(name, v, nt)
     if arr.ndim == 1 and nt == arr.shape[0] and n == 1:
         arr = arr[None]
     if arr.shape != (n, nt):
@@ -434,12 +439,7 @@ class CompiledModel:
         if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or not 1 <= threads <= MAX_THREADS:
             raise InputShapeError(f"threads = {threads!r}: must be an integer in 1..{MAX_THREADS}")
         nt = self.m.nt
-        if np.iscomplexobj(x):
-            raise InputShapeError(f"x: must be an (N, {nt}) array of real numbers, got complex values")
-        try:
-            xa = np.asarray(x, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InputShapeError(f"x: must be an (N, {nt}) array of numbers") from exc
+        xa = _real_array("x", x, nt)
         n = xa.shape[0] if xa.ndim == 2 else (1 if xa.ndim == 1 else -1)
         if n < 0:
             raise InputShapeError(f"x: expected shape (N, {nt}), got {xa.shape}")

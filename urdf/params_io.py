@@ -113,6 +113,16 @@ def check_bound(name: str, value: float, lo: float, hi: float, unit: str) -> Non
                              "pkm-xval, SI)")
 
 
+def check_leg_ratio(what: str, mass: float, legs: float, legs_what: str, limit: float, note: str = "") -> None:
+    """ParameterError unless the mass ``mass`` (kg; ``what`` says what it is, ``note`` follows
+    its value) is at most ``limit`` times the leg mass ``legs`` (kg, ``legs_what``): beyond it
+    the reference's leg terms drown in the rounding of the whole-mechanism solve."""
+    if mass / legs > limit:
+        raise ParameterError(
+            f"{what} = {mass:.6g} kg{note} is {mass / legs:.3g} times the leg mass {legs_what} = {legs:.6g} kg: "
+            f"must be at most {limit:g} times (beyond it the check cannot resolve the leg terms)")
+
+
 def check_components(name: str, values, limit: float, unit: str, what: str = "component") -> None:
     """ParameterError unless every entry of ``values`` (a vector or a matrix) lies in
     [-limit, limit]."""

@@ -33,6 +33,7 @@ from urdf.params_io import (
     check_bound,
     check_components,
     check_inertia,
+    check_leg_ratio,
     flat_keys,
     kind,
     read_toml,
@@ -184,16 +185,9 @@ class MechanismParams(ParamsMixin):
         legs = self.m_l + self.m_u
         plat = self.m + self.m_c + float(np.linalg.eigvalsh(self.inertia("I_m") + self.inertia("I_c"))[-1]
                                          / self.l_max**2)
-        if plat / legs > MAX_PLATFORM_TO_LEG_MASS:
-            raise ParameterError(
-                f"m + m_c + I_m + I_c / l_max^2 = {plat:.6g} kg is {plat / legs:.3g} times the leg mass m_l + m_u "
-                f"= {legs:.6g} kg: must be at most {MAX_PLATFORM_TO_LEG_MASS:g} times (beyond it the check cannot "
-                "resolve the leg terms)")
-        if self.M_s / legs > MAX_SCREW_TO_LEG_MASS:
-            raise ParameterError(
-                f"reflected screw inertia M_s = (2 pi / p)^2 I_mi = {self.M_s:.6g} kg (p = {self.p!r} m, I_mi = "
-                f"{self.I_mi!r} kg*m^2) is {self.M_s / legs:.3g} times the leg mass m_l + m_u = {legs:.6g} kg: "
-                f"must be at most {MAX_SCREW_TO_LEG_MASS:g} times (beyond it the check cannot resolve the leg terms)")
+        check_leg_ratio("m + m_c + I_m + I_c / l_max^2", plat, legs, "m_l + m_u", MAX_PLATFORM_TO_LEG_MASS)
+        check_leg_ratio("reflected screw inertia M_s = (2 pi / p)^2 I_mi", self.M_s, legs, "m_l + m_u",
+                        MAX_SCREW_TO_LEG_MASS, note=f" (p = {self.p!r} m, I_mi = {self.I_mi!r} kg*m^2)")
         if self.u_axis not in U_AXIS_CONVENTIONS:
             raise ParameterError(f"u_axis = {self.u_axis!r}: must be one of {U_AXIS_CONVENTIONS}")
         if self.spherical_friction_frame not in SPHERICAL_FRICTION_FRAMES:

@@ -36,6 +36,7 @@ from urdf.params_io import (
     check_bound,
     check_components,
     check_inertia,
+    check_leg_ratio,
     flat_keys,
     read_toml,
 )
@@ -245,17 +246,11 @@ class StewartParams(ParamsMixin):
                                      f"least {MIN_LEG_MASS:g} kg (below it the check cannot resolve the leg terms)")
         legs = self.m_cylinder + self.m_rod
         plat = self.platform_equivalent_mass
-        if plat / legs > MAX_PLATFORM_TO_LEG_MASS:
-            raise ParameterError(
-                f"m_platform + (inertia about P) / l_max^2 = {plat:.6g} kg is {plat / legs:.3g} times the leg mass "
-                f"m_cylinder + m_rod = {legs:.6g} kg: must be at most {MAX_PLATFORM_TO_LEG_MASS:g} times (beyond "
-                "it the check cannot resolve the leg terms)")
-        if self.M_s / legs > MAX_SCREW_TO_LEG_MASS:
-            raise ParameterError(
-                f"reflected rotor inertia M_s = (2 pi / screw_lead)^2 rotor_inertia = {self.M_s:.6g} kg "
-                f"(screw_lead = {self.screw_lead!r} m, rotor_inertia = {self.rotor_inertia!r} kg*m^2) is "
-                f"{self.M_s / legs:.3g} times the leg mass m_cylinder + m_rod = {legs:.6g} kg: must be at most "
-                f"{MAX_SCREW_TO_LEG_MASS:g} times (beyond it the check cannot resolve the leg terms)")
+        check_leg_ratio("m_platform + (inertia about P) / l_max^2", plat, legs, "m_cylinder + m_rod",
+                        MAX_PLATFORM_TO_LEG_MASS)
+        check_leg_ratio("reflected rotor inertia M_s = (2 pi / screw_lead)^2 rotor_inertia", self.M_s, legs,
+                        "m_cylinder + m_rod", MAX_SCREW_TO_LEG_MASS,
+                        note=f" (screw_lead = {self.screw_lead!r} m, rotor_inertia = {self.rotor_inertia!r} kg*m^2)")
 
     # ------------------------------------------------------------- derived
     @property

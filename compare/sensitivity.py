@@ -533,14 +533,15 @@ def print_table(result: dict[str, Any], file=None) -> None:
     # line (3 significant digits, the route's first word) and the names fold instead
     cells = [[_fmt(r[c], 3) if c != "route" else re.split("[-+]", str(r[c]))[0] for c in cols]
              for r in result["rows"]]
+    fold = ("output", "parameter")
     for i, c in enumerate(cols):
-        whole = c not in ("output", "parameter")
-        width = max([len(c)] + [len(row[i]) for row in cells]) if whole else None
+        width = None if c in fold else max([len(c)] + [len(row[i]) for row in cells])
         table.add_column(c, justify="right" if c in ("y", "S", "step_diff") else "left",
-                         overflow="fold", no_wrap=whole, min_width=width)
+                         overflow="fold", no_wrap=c not in fold, min_width=width)
     console = Console(file=file)
     names = [i for i, c in enumerate(cols) if c in ("output", "parameter", "unit")]
-    need = sum(col.min_width or 0 for col in table.columns) + 6 * (len(names) - ("unit" in cols)) + 3 * len(cols) + 1
+    # the whole columns, 6 characters for each folding one, and the rules between columns
+    need = sum(col.min_width or 0 for col in table.columns) + 6 * len(fold) + 3 * len(cols) + 1
     if console.width < need:  # too narrow for the grid: one line per row, folded at spaces
         from compare.terminal import fit
 
@@ -717,13 +718,11 @@ def _format(args: argparse.Namespace) -> str:
     return {"csv": "csv", "json": "json"}.get(suffix, "md")
 
 
-def _run_generic(args: argparse.Namespace, mech) -> int:
+def _run_generic(args: argparse.Namespace, mech, backend: str) -> int:
     """``sensitivity --mechanism NAME`` for a mechanism other than the paper's."""
     from compare import generic_sensitivity as gs
-    from pinmodel.compiled import check_backend
 
     _refuse_default_only(args, mech)
-    backend = check_backend(args.backend)
     params = mech.load_params(args.params)
     names = _names(args.only)
     result = gs.sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples,
@@ -782,13 +781,14 @@ def _check_targets(args: argparse.Namespace) -> None:
     different files, a plot format the figure can be written in."""
     plot = getattr(args, "plot", None)
     for target, option in ((args.out, "--out"), (plot, "--plot")):
-        if target is not None and not str(target).strip():
+        if target is None:
+            continue
+        if not str(target).strip():
             raise SensitivityError(f"{option} {target!r}: empty file name")
-        if target is not None:
-            parent = Path(target).resolve().parent
-            if not parent.is_dir():
-                raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
-            refuse_existing([target], option)
+        parent = Path(target).resolve().parent
+        if not parent.is_dir():
+            raise SensitivityError(f"{target!r}: directory {str(parent)!r} does not exist")
+        refuse_existing([target], option)
     if plot is not None:
         if args.out is not None and Path(args.out).resolve() == Path(plot).resolve():
             raise SensitivityError(f"--out and --plot name the same file {plot!r}")
@@ -820,8 +820,11 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         from compare.generic_sensitivity import check_rel_steps
 
         check_rel_steps(args.rel_steps)
+        from pinmodel.compiled import check_backend
+
+        backend = check_backend(args.backend)
         if mech.name != DEFAULT:
-            return _run_generic(args, mech)
+            return _run_generic(args, mech, backend)
         d = Setup()
         for nm in _DEFAULT_ONLY:  # the paper's defaults for what was not given
             if getattr(args, nm, None) is None:
@@ -835,9 +838,6 @@ def run_sensitivity(args: argparse.Namespace) -> int:
                 raise SensitivityError(f"--{nm}: components must be finite")
         names = _names(args.only, ALL_PARAMS) or ALL_PARAMS
         fmt = _format(args)
-        from pinmodel.compiled import check_backend
-
-        backend = check_backend(args.backend)
         params = load_params(args.params) if args.params is not None else default_params()
         _check_pose(params, args)
         setup = Setup(circle_samples=args.circle_samples, plane_z=args.plane_z, grid_step=args.grid_step,

@@ -32,7 +32,7 @@ find_package(pinocchio REQUIRED)
 
 # Default flags only (no -march=native): the object layout must match the wheel's
 # library, which was built for generic x86-64 with its own Eigen alignment.
-pybind11_add_module(_core MODULE NO_EXTRAS src/pkm_core.cpp)
+pybind11_add_module(_core MODULE NO_EXTRAS src/core_build.cpp src/core_kernels.cpp src/core_module.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default pinocchio::pinocchio_parsers)
 target_compile_options(_core PRIVATE -fvisibility=hidden -Wno-deprecated-declarations)
 # installed as site-packages/pinmodel/_core*.so: the wheel's libraries are in

@@ -1,6 +1,6 @@
 """The compiled reference core: the closed-loop pipeline of :mod:`pinmodel` in C++.
 
-``pinmodel._core`` (``src/pkm_core.cpp``, built by ``pip install``) runs, for a batch
+``pinmodel._core`` (``src/core.hpp`` and ``src/core_*.cpp``, built by ``pip install``) runs, for a batch
 of N task states and in one C++ loop on the Pinocchio library of the pin wheel, what
 :func:`pinmodel.kinematics.solve_state`, :meth:`pinmodel.Dynamics.inverse` and
 :meth:`pinmodel.Dynamics.reduced` compute state by state in Python: the Newton closure
@@ -43,7 +43,7 @@ from urdf.workspace import LIMIT_TOL, NUMERIC_COND, SINGULAR_COND
 BACKENDS = ("compiled", "python")
 DEFAULT_BACKEND = "compiled"
 
-# status codes of pinmodel._core (src/pkm_core.cpp, enum Status)
+# status codes of pinmodel._core (src/core.hpp, enum Status)
 NOT_EVALUATED, OK, ASSEMBLY, CONE_LIMIT, JOINT_LIMIT, URDF_LIMIT = -1, 0, 1, 2, 3, 4
 SINGULAR_K, SINGULAR_J, SINGULAR_A, FRICTION_DIVERGED = 5, 6, 7, 8
 #: the statuses of pinmodel.kinematics.solve_state's errors (the others come from the dynamics)

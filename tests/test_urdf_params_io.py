@@ -149,3 +149,86 @@ def test_to_dict_round_trips_through_the_constructor_on_both_mechanisms():
         for p, cls in ((default_params(), MechanismParams), (default_stewart_params(), StewartParams)):
             d = json.loads(json.dumps(p.to_dict()))  # plain JSON
             assert cls(**d) == p
+
+
+# ------------------------------------------------------------------ what a user mistypes
+def _write(tmp_path, default_file, old: str, new: str):
+    text = default_file.read_text(encoding="utf-8")
+    assert old in text, old
+    path = tmp_path / "params.toml"
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("old, new, meant", [
+    ("a_mm = 150.00", "a_mm = 0.15", "a_m = 0.15"),          # metres typed into a mm key
+    ("b_mm = 400.00", "b_m = 400", "b_mm = 400"),            # millimetres typed into a metre key
+    ("alpha_A_max_deg = 45", "alpha_A_max_rad = 45", "alpha_A_max_deg = 45"),
+])
+def test_a_value_implausible_for_its_unit_names_the_key_meant_and_the_file(tmp_path, old, new, meant):
+    from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE, load_params
+
+    path = _write(tmp_path, DEFAULT_PARAMS_FILE, old, new)
+    with pytest.raises(ParameterError) as info:
+        load_params(path)
+    text = str(info.value)
+    assert "\n" not in text and str(path) in text and f"did you mean {meant}?" in text, text
+
+
+def test_a_small_length_by_nature_is_no_unit_slip(tmp_path):
+    """A friction radius of 0.5 mm is not a main dimension: it loads, as 5e-4 m."""
+    from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE, load_params
+
+    params = load_params(_write(tmp_path, DEFAULT_PARAMS_FILE, "R_ax_mm = 10.00", "R_ax_mm = 0.5"))
+    assert params.R_ax == pytest.approx(5e-4, rel=1e-15)
+
+
+def test_stewart_dimension_in_millimetres_under_a_metre_key(tmp_path):
+    from urdf.stewart.params import DEFAULT_STEWART_FILE, load_stewart_params
+
+    text = DEFAULT_STEWART_FILE.read_text(encoding="utf-8")
+    line = next(ln for ln in text.splitlines() if ln.startswith("base_radius_m"))
+    value = float(line.split("=")[1].split("#")[0])
+    path = _write(tmp_path, DEFAULT_STEWART_FILE, line, f"base_radius_m = {value * 1000:g}")
+    with pytest.raises(ParameterError, match=r"did you mean base_radius_mm = "):
+        load_stewart_params(path)
+
+
+@pytest.mark.parametrize("mechanism", ["3ups_up", "stewart"])
+def test_misspelled_key_gets_the_closest_name_the_file_and_the_shipped_spelling(tmp_path, mechanism):
+    if mechanism == "3ups_up":
+        from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE as default
+        from urdf.pkm_3ups_up.params import load_params as load
+        old, typo, meant = "m_kg = 32.66", "m_kgs = 32.66", "m_kg"
+    else:
+        from urdf.stewart.params import DEFAULT_STEWART_FILE as default
+        from urdf.stewart.params import load_stewart_params as load
+        line = next(ln for ln in default.read_text(encoding="utf-8").splitlines() if ln.startswith("m_platform_kg"))
+        old, typo, meant = line, line.replace("m_platform_kg", "m_platfrom_kg"), "m_platform_kg"
+    path = _write(tmp_path, default, old, typo)
+    with pytest.raises(ParameterError) as info:
+        load(path)
+    text = str(info.value)
+    assert str(path) in text and f"did you mean {meant!r}?" in text, text
+    listed = text.split("the keys (as in the shipped file): ", 1)[1].split(", ")
+    shipped = [ln.split("=")[0].strip() for ln in default.read_text(encoding="utf-8").splitlines()
+               if "=" in ln and not ln.lstrip().startswith(("#", "["))]
+    assert listed == shipped  # e.g. gravity_magnitude_m_s2 as the file spells it, not the field `gravity`
+
+
+def test_a_key_far_from_every_name_gets_no_guess(tmp_path):
+    from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE, load_params
+
+    path = _write(tmp_path, DEFAULT_PARAMS_FILE, "m_kg = 32.66", "m_kg = 32.66\nwheelbase_in = 3")
+    with pytest.raises(ParameterError) as info:
+        load_params(path)
+    assert "unknown parameter key 'wheelbase_in'" in str(info.value) and "did you mean" not in str(info.value)
+
+
+def test_a_range_message_puts_the_unit_beside_the_value_and_the_range():
+    from urdf.errors import WorkspaceError
+
+    text = str(WorkspaceError("L1", "stroke l_i [m]", 2.01556, (0.95, 1.77)))
+    assert text == "L1: stroke l_i = 2.01556 m outside the valid range [0.95, 1.77] m"
+    text = str(WorkspaceError("cone S1", "angle", 1.0, (0.0, 0.7), unit="rad"))
+    assert text == "cone S1: angle = 1 rad outside the valid range [0, 0.7] rad"

@@ -7,6 +7,8 @@ Every message names the offending value and the valid range or rule.
 
 from __future__ import annotations
 
+import re
+
 
 class PkmXvalError(Exception):
     """Base class of all errors raised on purpose by pkm-xval."""
@@ -39,14 +41,21 @@ class WorkspaceError(PoseError):
         The admissible closed interval, SI units.
     """
 
-    def __init__(self, element: str, limit: str, value: float, valid: tuple[float, float]):
+    def __init__(self, element: str, limit: str, value: float, valid: tuple[float, float], unit: str = ""):
         self.element = element
         self.limit = limit
         self.value = float(value)
         self.valid = (float(valid[0]), float(valid[1]))
+        # the unit, given or as the limit's label ends ("stroke l_i [m]", "angle (rad)"), goes
+        # beside the value and the range, where a reader looks for it
+        match = re.fullmatch(r"(.*?)\s*[\[(]([^\[\]()]+)[\])]", limit)
+        if not unit and match:
+            limit, unit = match.group(1), match.group(2)
+        self.unit = unit
+        u = f" {unit}" if unit else ""
         super().__init__(
-            f"{element}: {limit} = {self.value:.6g} outside the valid range "
-            f"[{self.valid[0]:.6g}, {self.valid[1]:.6g}]"
+            f"{element}: {limit} = {self.value:.6g}{u} outside the valid range "
+            f"[{self.valid[0]:.6g}, {self.valid[1]:.6g}]{u}"
         )
 
 

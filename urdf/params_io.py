@@ -14,6 +14,7 @@ memory or waited on), TOML errors, sections, keys given twice, numbers that are 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import sys
 from collections.abc import Callable
@@ -31,7 +32,8 @@ else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
 __all__ = ["MAX_FILE_BYTES", "UNIT_SUFFIXES", "ParamsMixin", "as_inertia", "as_number", "as_numbers",
-           "check_bound", "check_components", "check_inertia", "flat_keys", "read_toml", "show"]
+           "check_bound", "check_components", "check_inertia", "check_unit_plausible", "file_keys", "flat_keys",
+           "in_file", "read_toml", "show", "unknown_key"]
 
 MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
 
@@ -47,6 +49,67 @@ UNIT_SUFFIXES: tuple[tuple[str, float], ...] = (
     ("_mm", 1e-3),
     ("_m", 1.0),
 )
+
+
+#: Values implausible in the unit of their key and plausible in another: a main dimension
+#: of these machines (a link length, a joint circle radius: centimetres to metres, never
+#: below 1 mm) written below 1 mm in a ``_mm`` key is a length in metres (``a_mm = 0.15``:
+#: 0.15 mm, forces 3 orders off), one over 50 m in a ``_m`` key is one in millimetres; any
+#: angle over 2 pi in a ``_rad`` key is one in degrees. Small lengths by nature (a screw
+#: lead, a friction radius, an offset) are not main dimensions and keep their stated bounds
+#: only. (suffix, main dimensions only, test on |value| in that unit, likely suffix, why)
+_IMPLAUSIBLE: tuple[tuple[str, bool, Callable[[float], bool], str, str], ...] = (
+    ("_mm", True, lambda v: 0 < v < 1.0, "_m", "below 1 mm"),
+    ("_m", True, lambda v: v > 50.0, "_mm", "over 50 m"),
+    ("_rad", False, lambda v: v > 2 * math.pi, "_deg", "over 2 pi rad"),
+)
+
+
+def check_unit_plausible(key: str, name: str, suffix: str, value: Any, dimension: bool) -> None:
+    """ParameterError if ``value`` (as written in the file, in the unit of ``suffix``) is
+    implausible for that unit and plausible in another (see ``_IMPLAUSIBLE``; ``dimension``:
+    the field is a main dimension of the mechanism): one line naming the key, the value, why,
+    and the key the user likely meant (``name`` + the other suffix). Lists are tested entry
+    by entry; non-numbers are left to the number checks."""
+    values = value if isinstance(value, list) else [value]
+    for rule_suffix, dimensions_only, implausible, likely, why in _IMPLAUSIBLE:
+        if suffix != rule_suffix or (dimensions_only and not dimension):
+            continue
+        for v in values:
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                continue
+            try:
+                x = abs(float(v))
+            except OverflowError:  # a 400-digit integer: as_number says so
+                continue
+            if math.isfinite(x) and implausible(x):
+                raise ParameterError(
+                    f"{key} = {show(value)}: {x:g} {suffix[1:]} is {why}, implausible for this "
+                    f"parameter; did you mean {name}{likely} = {show(value)}?")
+
+
+def unknown_key(key: str, candidates: list[str], shown: list[str]) -> ParameterError:
+    """The error for a parameter key that no field takes: the closest of ``candidates`` (every
+    key a loader takes, e.g. each field with each unit suffix) when one is close, and the keys
+    ``shown`` as the shipped file spells them."""
+    close = difflib.get_close_matches(key, candidates, n=1, cutoff=0.75)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    return ParameterError(f"unknown parameter key {key!r}: {hint}the keys (as in the shipped file): "
+                          f"{', '.join(shown)}")
+
+
+def file_keys(path: str | Path) -> list[str]:
+    """The keys of a shipped parameter file, in file order (sections flattened)."""
+    keys: list[str] = []
+    for section, body in read_toml(path).items():
+        keys.extend(body if isinstance(body, dict) else [section])
+    return keys
+
+
+def in_file(path: str | Path, exc: ParameterError) -> ParameterError:
+    """``exc`` with the parameter file's name in front (unless it names it already)."""
+    text = str(exc)
+    return exc if str(path) in text else ParameterError(f"parameter file {str(path)!r}: {text}")
 
 
 def show(value: Any) -> str:

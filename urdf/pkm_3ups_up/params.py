@@ -34,10 +34,14 @@ from urdf.params_io import (
     check_components,
     check_inertia,
     check_leg_ratio,
+    check_unit_plausible,
+    file_keys,
     flat_keys,
+    in_file,
     kind,
     read_toml,
     show,
+    unknown_key,
 )
 
 DEFAULT_PARAMS_FILE = Path(__file__).with_name("data") / "default.toml"
@@ -46,6 +50,9 @@ _UNIT_SUFFIXES = UNIT_SUFFIXES
 _show, _kind, _as_inertia = show, kind, as_inertia
 
 _LENGTHS = ("a", "b", "l_r1", "l_r", "l_u2", "l_c1", "l_m", "p")
+#: the main dimensions (never below 1 mm; urdf.params_io.check_unit_plausible): not the
+#: lead p, the offset l_m or the friction radii, which are small by nature
+_DIMENSIONS = ("a", "b", "l_r1", "l_r", "l_u2", "l_c1", "l_min", "l_max")
 _MASSES = ("m_l", "m_u", "m", "m_c")
 _INERTIAS = ("I_l", "I_c", "I_m", "I_u")
 _RADII = ("R_ax", "R_ay", "R_aw", "R_bx", "R_by")
@@ -304,17 +311,22 @@ def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
     for suffix, factor in _UNIT_SUFFIXES:
         if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES:
             name = key[: -len(suffix)]
+            if name in ("u_axis", "spherical_friction_frame", "nonphysical_inertia_ok"):
+                break
+            check_unit_plausible(key, name, suffix, value, name in _DIMENSIONS)
             if name in _INERTIAS or name == "gravity":
                 if not isinstance(value, list):
                     raise ParameterError(f"{key} = {_show(value)}: must be a list of numbers, got {_kind(value)}")
                 return name, (as_numbers(key, value) * factor).tolist()
-            if name in ("u_axis", "spherical_friction_frame", "nonphysical_inertia_ok"):
-                break
             return name, as_number(key, value) * factor
-    raise ParameterError(
-        f"unknown parameter key {key!r}: use a field name with a unit suffix "
-        f"({', '.join(s for s, _ in _UNIT_SUFFIXES)}); fields: {sorted(_FIELD_NAMES)}"
-    )
+    raise unknown_key(key, _KEY_CANDIDATES, file_keys(DEFAULT_PARAMS_FILE))
+
+
+#: every key the loader takes (each field with each unit suffix, and the keys without one):
+#: the candidates of the closest-name suggestion
+_KEY_CANDIDATES = sorted({f + s for f in _FIELD_NAMES for s, _ in _UNIT_SUFFIXES}
+                         | set(_MU_COULOMB) | {"u_axis", "spherical_friction_frame", "nonphysical_inertia_ok",
+                                              "gravity_magnitude_m_s2", "base_tilt_deg"})
 
 
 def params_from_mapping(data: dict[str, Any]) -> MechanismParams:
@@ -361,7 +373,12 @@ def load_params(path: str | Path | None = None) -> MechanismParams:
         If the file is missing, not a regular file, too large, not TOML, has unknown keys,
         or a value breaks a rule.
     """
-    return params_from_mapping(read_toml(DEFAULT_PARAMS_FILE if path is None else path))
+    path = DEFAULT_PARAMS_FILE if path is None else path
+    data = read_toml(path)
+    try:
+        return params_from_mapping(data)
+    except ParameterError as exc:
+        raise in_file(path, exc) from exc
 
 
 def default_params() -> MechanismParams:

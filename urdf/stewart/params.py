@@ -37,8 +37,12 @@ from urdf.params_io import (
     check_components,
     check_inertia,
     check_leg_ratio,
+    check_unit_plausible,
+    file_keys,
     flat_keys,
+    in_file,
     read_toml,
+    unknown_key,
 )
 
 DEFAULT_STEWART_FILE = Path(__file__).with_name("data") / "default.toml"
@@ -48,6 +52,8 @@ LEG_NAMES = tuple(f"L{j + 1}" for j in range(N_LEGS))
 _LENGTHS = ("base_radius", "platform_radius", "home_height", "l_min", "l_max", "cylinder_length",
             "rod_length", "cylinder_com", "rod_com", "screw_lead")
 _MASSES = ("m_cylinder", "m_rod", "m_platform")
+#: the main dimensions (never below 1 mm; urdf.params_io.check_unit_plausible)
+_DIMENSIONS = ("base_radius", "platform_radius", "home_height", "l_min", "l_max", "cylinder_length", "rod_length")
 _INERTIAS = ("I_cylinder", "I_rod", "I_platform")
 _ANGLES = ("base_half_angle", "platform_half_angle", "u_joint_max", "s_joint_max")
 _VECTORS = ("platform_com", "gravity")
@@ -352,13 +358,12 @@ _FIELD_NAMES = {f.name for f in dataclasses.fields(StewartParams)}
 def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
     for suffix, factor in UNIT_SUFFIXES:
         if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES:
+            check_unit_plausible(key, key[: -len(suffix)], suffix, value, key[: -len(suffix)] in _DIMENSIONS)
             # numbers only: `true` or "0.5" is an error, not 1 or 0.5
             arr = as_numbers(key, value) if isinstance(value, list) else as_number(key, value)
             return key[: -len(suffix)], (np.asarray(arr) * factor).tolist()
-    raise ParameterError(
-        f"unknown parameter key {key!r}: use a field name with a unit suffix "
-        f"({', '.join(s for s, _ in UNIT_SUFFIXES)}); fields: {sorted(_FIELD_NAMES)}"
-    )
+    raise unknown_key(key, sorted(f + s for f in _FIELD_NAMES for s, _ in UNIT_SUFFIXES),
+                      file_keys(DEFAULT_STEWART_FILE))
 
 
 def stewart_params_from_mapping(data: dict[str, Any]) -> StewartParams:
@@ -381,7 +386,12 @@ def load_stewart_params(path: str | Path | None = None) -> StewartParams:
     ParameterError
         If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
     """
-    return stewart_params_from_mapping(read_toml(DEFAULT_STEWART_FILE if path is None else path))
+    path = DEFAULT_STEWART_FILE if path is None else path
+    data = read_toml(path)
+    try:
+        return stewart_params_from_mapping(data)
+    except ParameterError as exc:
+        raise in_file(path, exc) from exc
 
 
 def default_stewart_params() -> StewartParams:

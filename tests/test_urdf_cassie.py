@@ -86,3 +86,40 @@ def test_cli_report(capsys):
                        "cassie_simple.sdf": "representable: no (4 parts)", "cassie_v2.sdf": "representable: yes",
                        "cassie_wo_gearbox_spring.sdf": "representable: no (4 parts)"}
     assert blocks["cassie_v2.sdf"][0].startswith("cassie_v2.sdf: SDFormat 1.6, 23 links, 22 tree joints")
+
+
+@pytest.mark.parametrize("cols", [80, 60])
+def test_report_in_a_terminal_fits_its_width_and_folds_no_name(cols):
+    """``python -m urdf.cassie --report`` at a terminal of ``cols`` columns: every line fits
+    (lines of up to 554 columns before), and folding splits no joint name: the folded text,
+    joined again, holds every loop joint's name whole."""
+    import fcntl
+    import os
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, cols, 0, 0))
+    env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
+    proc = subprocess.Popen([sys.executable, "-m", "urdf.cassie", "--report"], stdout=slave, stderr=slave,
+                            stdin=slave, env=env, close_fds=True)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # EIO: the child closed its end
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    assert proc.wait(timeout=120) == 0
+    os.close(master)
+    text = b"".join(chunks).decode().replace("\r\n", "\n")
+    lines = text.splitlines()
+    assert len(lines) > 20 and all(len(line) <= cols for line in lines), max(lines, key=len)
+    joined = " ".join(line.strip() for line in lines)
+    for name in ("left-pitch-rod-joint", "right-tarsus-spring-joint", "left-plantar-foot-joint"):
+        assert name in joined

@@ -26,7 +26,9 @@ Choices (reasons in docs/cassie.md):
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
+import textwrap
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from importlib import metadata
@@ -171,8 +173,22 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def report_lines() -> list[str]:
-    """One block per shipped Cassie SDF: counts, loop joints, what is not represented."""
+def _fold(lines: list[str], width: int) -> list[str]:
+    """Each line folded at word boundaries to ``width`` columns, continuation lines indented
+    4 more than the line's own indent; joint names (``left-pitch-rod-joint``) and numbers are
+    never split."""
+    out = []
+    for line in lines:
+        indent = " " * (len(line) - len(line.lstrip(" ")))
+        out += textwrap.wrap(line, width=width, subsequent_indent=indent + "    ", break_long_words=False,
+                             break_on_hyphens=False) or [line]
+    return out
+
+
+def report_lines(width: int | None = None) -> list[str]:
+    """One block per shipped Cassie SDF: counts, loop joints, what is not represented; folded
+    to ``width`` columns (default: the terminal's, or $COLUMNS, or 80)."""
+    width = width or shutil.get_terminal_size((80, 24)).columns
     out = []
     for path in cassie_files():
         model = load_sdf(path)
@@ -187,7 +203,7 @@ def report_lines() -> list[str]:
         out.append("  representable: " + ("yes" if not refused else f"no ({len(refused)} parts)"))
         out += [f"  - {e}: {r}" for e, r in refused]
         out += [f"  note: {e}: {r}" for e, r in desc.notes if "damping" not in e and "spring_stiffness" not in e]
-    return out
+    return _fold(out, max(width, 40))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

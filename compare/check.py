@@ -9,7 +9,6 @@ every term (the published variant's disagreements are findings, not failures);
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
 import inspect
 import math
 import sys
@@ -21,59 +20,18 @@ from pathlib import Path
 import numpy as np
 
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch, reference_batch
+from compare.mechanisms.pkm_3ups_up.states import MECHANISM, random_states
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
-from compare.models import add_backend_option
+from compare.models import add_backend_option, backend_of
+from compare.provenance import PACKAGES, versions  # noqa: F401 - PACKAGES: its old home
 from compare.registry import DEFAULT_RTOL, TERM_BY_NAME, TERMS, compare_batches
 from compare.terminal import say
 
-MECHANISM = "3UPS/UP parallel manipulator (Guo, Cheng, Pang, MMT 167 (2022) 104509)"
 MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
 #: states of each kind a check evaluates at most (its tables, figures and studies hold every
 #: state in memory: about 10 KB per state; datasets are the route to millions)
 MAX_STATES = 100_000
 CHECK_DEFAULTS = {"samples": 500, "random": 100, "seed": 0, "grid_step": 0.05}
-PACKAGES = ("pkm-xval", "pin", "numpy", "yourdfpy", "example-robot-data", "matplotlib", "pyarrow", "rich")
-
-
-def versions() -> dict[str, str]:
-    """Installed versions of the packages a result depends on."""
-    out = {"python": sys.version.split()[0]}
-    for name in PACKAGES:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
-
-
-def random_states(params, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Random poses inside the workspace (Eq. 34) with velocities up to 0.5 m/s and
-    accelerations up to 2 m/s^2 per component: states with vertical motion, which the
-    planar circle never exercises."""
-    from explicit.pkm_3ups_up.geometry import pose
-    from urdf.errors import PoseError, WorkspaceError
-
-    rng = np.random.default_rng(seed)
-    if n == 0:
-        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
-    keep = []
-    for _ in range(50):  # bounded: a mechanism whose workspace misses the box must not hang
-        cand = rng.uniform([-0.35, -0.35, 1.1], [0.35, 0.35, 1.55], size=(4 * n, 3))
-        for c in cand:
-            try:
-                pose(params, c[None])
-            except PoseError:
-                continue
-            keep.append(c)
-            if len(keep) == n:
-                break
-        if len(keep) == n:
-            break
-    else:
-        raise WorkspaceError("random states", "workspace points found in the box X, Y in [-0.35, 0.35] m, "
-                             "Z in [1.1, 1.55] m", len(keep), (n, n))
-    r = np.array(keep)
-    return r, rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-2.0, 2.0, (n, 3))
 
 
 @contextmanager
@@ -338,18 +296,17 @@ def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         "3ups_up only)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_backend_option(p)
-    from compare.own_terms import add_terms_options
+    from compare.commands.own_terms import add_terms_options
 
     return add_terms_options(p)
 
 
 def run_check(args) -> int:
-    from compare.cli import _backend, _load_params
     from urdf.errors import ParameterError
 
     given = [f"--{k.replace('_', '-')}" for k in CHECK_DEFAULTS if getattr(args, k, None) is not None]
     if any(getattr(args, k, None) is not None for k in ("terms", "states", "name")):  # the user's own values
-        from compare.own_terms import run_terms_check
+        from compare.commands.own_terms import run_terms_check
 
         if given:
             raise ParameterError(f"{given[0]} does not apply to check --terms: the states are those of the "
@@ -378,8 +335,8 @@ def run_check(args) -> int:
     check_report_targets(Path(args.out), Path(args.json) if args.json else None, mech.figure_files())
     if mech.name != DEFAULT:
         return _run_check_mechanism(mech, args)
-    backend = _backend(args)
-    params = _load_params(args.params)
+    backend = backend_of(args)
+    params = mech.load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         doc = run(params, samples=args.samples, random_n=args.random, seed=args.seed, friction=args.friction,
@@ -446,9 +403,7 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
 
 
 def _run_check_mechanism(mech, args) -> int:
-    from compare.cli import _backend
-
-    backend = _backend(args)
+    backend = backend_of(args)
     params = mech.load_params(args.params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -19,7 +19,7 @@ import numpy as np
 from compare.check import build_check_parser, run_check
 from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
 from compare.inputs import quiet_numerics
-from compare.models import BACKENDS, add_backend_option
+from compare.models import BACKENDS, add_backend_option, backend_of
 from compare.sensitivity import build_sensitivity_parser, run_sensitivity
 from compare.terminal import say
 from urdf.errors import PkmXvalError
@@ -110,11 +110,7 @@ def _cmd_mechanisms(args) -> int:
     return EXIT_OK
 
 
-def _backend(args) -> str:
-    """The --backend of a command, checked before any work (one-line error if unusable)."""
-    from pinmodel.compiled import check_backend
-
-    return check_backend(getattr(args, "backend", "compiled"))
+_backend = backend_of  # its old name (the check of every command's --backend)
 
 
 # ------------------------------------------------------------------ urdf
@@ -288,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sensitivity", help="normalised parameter sensitivities")
     build_sensitivity_parser(p)
     p.set_defaults(func=run_sensitivity)
-    from compare.own_terms import build_states_parser, run_states
+    from compare.commands.own_terms import build_states_parser, run_states
 
     p = sub.add_parser("states", help="write states to evaluate your own model on (docs/own-terms.md)")
     build_states_parser(p)

@@ -61,6 +61,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.dataset_errors import DatasetError, EmptyDatasetError, check_models_once
 from compare.inputs import metres_hint, plane_hint
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
@@ -96,14 +97,6 @@ __all__ = [
     "canonical_json", "circle", "column_names", "compute_chunk", "config_from_args", "content_checksum",
     "dataset_main", "generate", "read_metadata", "run_dataset", "verify_file",
 ]
-
-
-class DatasetError(PkmXvalError, ValueError):
-    """Bad dataset arguments, an unusable output path, or a refused resume."""
-
-
-class EmptyDatasetError(DatasetError):
-    """Every sample was skipped: a dataset of 0 rows is not written."""
 
 
 # =============================================================== columns
@@ -808,15 +801,6 @@ def _range_arg(name: str, v, limit: float, unit: str) -> tuple | None:
     if lo > hi:
         raise DatasetError(f"{name} {lo:g} {hi:g}: need LO <= HI (each in [{-limit:g}, {limit:g}] {unit})")
     return (lo, hi)
-
-
-def check_models_once(models, given: str) -> None:
-    """DatasetError naming a model listed twice in ``--models`` (``given``: as the user wrote
-    it): its columns would be written twice, which Arrow refuses mid-run."""
-    models = list(models)
-    twice = sorted({m for m in models if models.count(m) > 1})
-    if twice:
-        raise DatasetError(f"--models {given!r}: a model is listed twice ({', '.join(twice)}); list each model once")
 
 
 def _box_arg(v) -> tuple:

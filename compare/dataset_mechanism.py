@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from compare.dataset_errors import check_models_once
 from urdf.errors import PkmXvalError, PoseError
 
 
@@ -175,8 +176,6 @@ def validate(args, mech) -> dict[str, Any]:
         if m not in mech.variants:
             raise PkmXvalError(f"--models: unknown variant {m!r} of {mech.name}; "
                                f"choose from {', '.join(mech.variants)}")
-    from compare.dataset import check_models_once
-
     check_models_once(models, args.models)
     if not math.isfinite(float(args.seed)) or args.seed < 0:
         raise PkmXvalError(f"--seed {args.seed}: must be >= 0")

@@ -9,13 +9,12 @@ diagnostics. The mechanisms build them (:meth:`compare.mechanisms.Mechanism.eval
 
 The paper's batch functions (``reference_batch``, ``exact_batch``, ``published_batch``,
 ``evaluate_batch``, ``inverse_outputs``, ``as_states``, ``KEYS``, ``MODELS``) live in
-:mod:`compare.mechanisms.pkm_3ups_up.models`; they are re-exported here for the code
-and the scripts written before the mechanism interface.
+:mod:`compare.mechanisms.pkm_3ups_up.models` (no longer re-exported here: the lazy
+re-export made this engine module and the paper's a hidden import circle).
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,12 +59,9 @@ def add_backend_option(parser) -> None:
                              "(the per-state Python reference, the oracle); same results")
 
 
-_PAPER = ("MODELS", "KEYS", "as_states", "reference_batch", "reference_batch_skipping", "exact_batch",
-          "published_batch", "evaluate_batch", "inverse_outputs")
+def backend_of(args) -> str:
+    """The ``--backend`` of a command's parsed arguments, checked before any work (one-line
+    :class:`pinmodel.compiled.BackendUnavailableError` if unusable)."""
+    from pinmodel.compiled import check_backend
 
-
-def __getattr__(name: str):
-    # lazily: the paper's module imports this one (Batch)
-    if name in _PAPER:
-        return getattr(importlib.import_module("compare.mechanisms.pkm_3ups_up.models"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return check_backend(getattr(args, "backend", BACKENDS[0]))

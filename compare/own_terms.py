@@ -8,6 +8,9 @@ at exactly those states and compares term by term (:func:`check_terms`, the engi
 :mod:`compare.registry`), then says which differing terms are the lowest ones in the
 declared dependency graph (:func:`lowest_differing`).
 
+The commands (``check --terms``, ``states``: arguments, reports, terminal) are
+:mod:`compare.commands.own_terms`; their old names here are lazy aliases.
+
 This module is mechanism-generic: it works on a :class:`TermsSpec` (coordinates, the
 declared terms with their per-state shape, unit and dependencies, a reference
 evaluator, a state sampler). The 3UPS/UP declarations are in
@@ -32,13 +35,8 @@ carries it, must be the SI unit of each column.
 
 from __future__ import annotations
 
-import argparse
-import contextlib
 import difflib
 import math
-import sys
-import time
-import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -46,11 +44,9 @@ from pathlib import Path
 import numpy as np
 
 from compare.models import Batch
-from compare.registry import DEFAULT_RTOL, Term, TermResult, compare_term
+from compare.registry import Term, TermResult, compare_term
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
-from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError
-from urdf.files import missing_or_irregular
 
 STATES_FORMAT = "pkm-xval-states/1"
 TERMS_FORMAT = "pkm-xval-terms/1"
@@ -63,9 +59,8 @@ STATE_MATCH_ATOL = 1e-12
 
 __all__ = [
     "Coordinate", "OwnTerms", "OwnTermsError", "RootCause", "StatesFile", "TermInfo", "TermsSpec",
-    "build_states_parser", "add_terms_options", "batch_columns", "check_terms", "column_names",
-    "describe_columns", "lowest_differing", "read_states", "read_terms", "run_own_check", "run_states",
-    "run_terms_check", "write_states", "write_terms",
+    "batch_columns", "check_terms", "column_names", "describe_columns", "lowest_differing", "mechanism_spec",
+    "read_states", "read_terms", "resolve_params", "write_states", "write_terms",
 ]
 
 
@@ -589,161 +584,6 @@ def resolve_params(spec: TermsSpec, given, sources: Sequence[tuple[object, Mappi
     return params if params is not None else spec.default_params()
 
 
-@contextlib.contextmanager
-def _progress_bar(enabled: bool, description: str, total: int):
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
-    with Progress(description, BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                  console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda k=1: bar.advance(task, k)
-
-
-def _version(name: str) -> str:
-    import importlib.metadata
-
-    try:
-        return importlib.metadata.version(name)
-    except importlib.metadata.PackageNotFoundError:
-        return "not installed"
-
-
-def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | None = None, params=None,
-                  friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
-                  progress: bool = False) -> dict:
-    """Read a terms file, evaluate the reference at its states, compare; the JSON document.
-
-    The document has the keys of the built-in check's (``terms``, ``summary``, ...; the
-    studies, claims and attributions empty) plus ``root_causes`` and ``source``.
-    """
-    from compare.check import versions
-
-    t0 = time.perf_counter()
-    states = read_states(states_path, spec) if states_path is not None else None
-    own = read_terms(terms_path, spec, states=states, name=name)
-    sources = ([(states.path, states.metadata)] if states is not None else []) + [(own.path, own.metadata)]
-    params = resolve_params(spec, params, sources)
-    keys = tuple(spec.term(n).term.key for n in own.supplied)
-    st = own.states
-    with _progress_bar(progress, "reference (Pinocchio)", st.n) as step:
-        ref = spec.reference(params, st.q, st.qd, st.qdd, friction=friction, keys=keys, progress=step)
-    results = check_terms(own, ref, spec)
-    roots = lowest_differing(results, {t.name: t.depends for t in spec.terms})
-    by_term = {c.term: c for c in roots}
-    rows = []
-    for r in results:  # the root cause also in the note, so that every report format shows it
-        d = r.to_dict()
-        c = by_term.get(r.term)
-        if c is not None:
-            tag = "lowest differing term" if c.lowest else f"after {', '.join(c.explained_by)} (differs too)"
-            d["note"] = f"{d['note']}; {tag}" if d["note"] else tag
-        rows.append(d)
-    ids = st.state_id
-    where = f"{own.path}" + (f" (states of {states.path})" if states is not None else "")
-    doc: dict = {
-        "mechanism": spec.mechanism, "friction": friction, "rtol": DEFAULT_RTOL,
-        "states": {"n": int(st.n), "description": f"{st.n} states of {where}, {STATE_ID} "
-                   f"{int(ids.min())}..{int(ids.max())}; peak_state is the {STATE_ID}"},
-        "variant": own.name,
-        "source": {"terms": str(own.path), "states": None if states is None else str(states.path),
-                   "supplied": list(own.supplied)},
-        "terms": rows,
-        "root_causes": [c.to_dict() for c in roots],
-        "diagnostics": [], "attribution": [], "attribution_F": [], "ablations": [], "claims": [],
-        "parameters": params.to_dict(), "versions": {**versions(), "scipy": _version("scipy")},
-    }
-    counts = {"agrees": 0, "differs": 0, "undefined": 0}
-    for r in results:
-        counts[r.verdict] += 1
-    doc["summary"] = {own.name: counts}
-    doc["elapsed_s"] = round(time.perf_counter() - t0, 2)
-    if out_dir is not None or json_path is not None:
-        from compare.report import write_reports
-
-        write_reports(doc, out_dir if out_dir is not None else json_path.parent, [], json_path)
-    return doc
-
-
-def print_own_summary(doc: dict, file=None) -> None:
-    """Terminal summary of a terms check: verdict per supplied term, then the root causes."""
-    from rich.console import Console
-    from rich.table import Table as RichTable
-
-    console = Console(file=file if file is not None else sys.stdout, highlight=False)
-    name = doc["variant"]
-    roots = {c["term"]: c for c in doc["root_causes"]}
-    table = RichTable(title=f"{name} vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
-    for col in ("term", "verdict", "max rel err", "at state", "root cause"):
-        table.add_column(col)
-    for t in doc["terms"]:
-        rel = t["max_rel_err"]
-        size = "-" if t["max_abs_err"] is None else (f"{rel:.2e}" if rel is not None else f"abs {t['max_abs_err']:.2e}")
-        verdict = {"agrees": "[green]agrees[/]", "differs": "[red]differs[/]",
-                   "undefined": "[yellow]undefined[/]"}[t["verdict"]]
-        c = roots.get(t["term"])
-        cause = "" if c is None else ("[bold]lowest[/]" if c["lowest"] else "after " + ", ".join(c["explained_by"]))
-        table.add_row(t["term"], verdict, size, "-" if t["peak_state"] is None else str(t["peak_state"]), cause)
-    console.print(table)
-    lowest = [c["term"] for c in doc["root_causes"] if c["lowest"]]
-    if lowest:
-        console.print(f"lowest differing: {', '.join(lowest)} (no compared term they are computed from differs: "
-                      "the error enters there; see docs/own-terms.md)", soft_wrap=True)
-    undefined = [t["term"] for t in doc["terms"] if t["verdict"] == "undefined"]
-    if undefined:
-        console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}", soft_wrap=True)
-    s = doc["summary"][name]
-    console.print(f"{name}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
-
-
-# =============================================================== CLI
-def add_terms_options(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """``check --terms FILE [--states FILE] [--name NAME]`` (the values of one's own model)."""
-    g = p.add_argument_group("your own model's values (docs/own-terms.md)")
-    g.add_argument("--terms", metavar="FILE", help="check the term values in FILE (.csv, .parquet, .mat) instead "
-                   "of the built-in variants")
-    g.add_argument("--states", metavar="FILE", help="the states file the values were computed on "
-                   "(from pkm-xval states); rows are matched by state_id")
-    g.add_argument("--name", metavar="NAME", help="variant name in the report (default: the terms file's stem)")
-    return p
-
-
-def _spec_and_loader(args, spec):
-    from compare.mechanisms import get
-
-    mech = get(getattr(args, "mechanism", None))
-    return spec or mech.terms_spec(), mech.load_params
-
-
-def run_terms_check(args, spec: TermsSpec | None = None) -> int:
-    """``pkm-xval check --terms``: 0 every supplied term agrees, 1 some term differs, 2 bad input."""
-    spec, _load_params = _spec_and_loader(args, spec)
-    if args.terms is None:
-        raise OwnTermsError("--states and --name apply to --terms FILE only (the check of your own values)")
-    if args.states is not None and not Path(args.states).is_file():
-        raise OwnTermsError(f"--states {args.states!r}: {missing_or_irregular(args.states)}")
-    params = _load_params(args.params) if args.params is not None else None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        doc = run_own_check(spec, args.terms, states_path=args.states, name=args.name, params=params,
-                            friction=args.friction, out_dir=Path(args.out),
-                            json_path=Path(args.json) if args.json else None,
-                            progress=not args.no_progress and sys.stderr.isatty())
-    print_own_summary(doc)
-    say(f"report: {Path(args.out) / 'report.md'}, {Path(args.out) / 'report.html'}"
-        + (f", {args.json}" if args.json else ""))
-    return 1 if doc["summary"][doc["variant"]]["differs"] else 0
-
-
-def _default_spec() -> TermsSpec:
-    from compare.mechanisms.pkm_3ups_up.terms import SPEC
-
-    return SPEC
-
-
 def mechanism_spec(mech) -> TermsSpec:
     """The :class:`TermsSpec` of any :class:`compare.mechanisms.Mechanism`.
 
@@ -800,57 +640,15 @@ def mechanism_spec(mech) -> TermsSpec:
                      sample=sample, params_from_dict=params_from_dict, default_params=mech.default_params)
 
 
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from exc
+# the command side (run_own_check, the parsers and runners of `check --terms` and `states`)
+# moved to compare.commands.own_terms; the old names stay importable from here
+_COMMAND_NAMES = ("add_terms_options", "build_states_parser", "print_own_summary", "run_own_check", "run_states",
+                  "run_terms_check")
 
 
-def build_states_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Options of ``pkm-xval states``."""
-    p.description = ("Write the states at which to evaluate your own model (state_id, task coordinates, rates "
-                     "and accelerations, SI; mechanism parameters in the metadata); see docs/own-terms.md.")
-    p.add_argument("--mechanism", default=None, metavar="NAME",
-                   help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
-    g = p.add_argument_group("sampling (choose one)")
-    g.add_argument("--trajectory", metavar="NAME", help="trajectory: circle (3UPS/UP, Eq. 31, one 5 s period); "
-                   "other mechanisms: default")
-    g.add_argument("--grid", action="store_true", help="workspace grid on Z planes (Eq. 34), at rest")
-    g.add_argument("--random", type=_int, metavar="N", help="N random workspace states with velocities and "
-                   "accelerations")
-    g.add_argument("--samples", type=_int, default=100, metavar="N", help="trajectory instants (default 100)")
-    g.add_argument("--planes", type=float, nargs="+", metavar="Z", help="grid: Z planes, m (default 1.3)")
-    g.add_argument("--step", type=float, default=0.05, metavar="DX", help="grid spacing in X and Y, m "
-                   "(default 0.05)")
-    g.add_argument("--seed", type=_int, default=0, help="random seed (default 0)")
-    o = p.add_argument_group("output")
-    o.add_argument("--params", metavar="TOML", help="mechanism parameter file (default: the paper's values)")
-    o.add_argument("--out", metavar="FILE", required=True, help=f"output file ({', '.join(FORMATS)})")
-    return p
+def __getattr__(name: str):
+    if name in _COMMAND_NAMES:  # lazily: the command module imports this one
+        import importlib
 
-
-def run_states(args, spec: TermsSpec | None = None) -> int:
-    """``pkm-xval states``: write the states file; 0 on success, 2 on bad input."""
-    spec, _load_params = _spec_and_loader(args, spec)
-    modes = [m for m, on in (("trajectory", args.trajectory is not None), ("grid", args.grid),
-                             ("random", args.random is not None)) if on]
-    if len(modes) != 1:
-        raise OwnTermsError("choose exactly one sampling: --trajectory circle, --grid or --random N"
-                            + (f" (got {' and '.join('--' + m for m in modes)})" if modes else ""))
-    mode = modes[0]
-    table_format(args.out)
-    params = _load_params(args.params)
-    options = {"trajectory": {"trajectory": args.trajectory, "samples": args.samples},
-               "grid": {"planes": tuple(args.planes) if args.planes else None, "step": args.step},
-               "random": {"n": args.random, "seed": args.seed}}[mode]
-    q, qd, qdd, description = spec.sample(params, mode, **options)
-    sampling = {"mode": mode, **{k: (list(v) if isinstance(v, tuple) else v) for k, v in options.items()}}
-    path = write_states(args.out, spec, params, q, qd, qdd, description=description, sampling=sampling)
-    cols = [STATE_ID] + [n for n, _, _ in spec.state_columns]
-    units = sorted({u for _, u, _ in spec.state_columns}, key=lambda u: (len(u), u))
-    say(f"wrote {path}: {len(q)} states, {description}")
-    say(f"columns: {', '.join(cols)} (SI: {', '.join(units)}); metadata: parameters, units, term columns")
-    say("next: evaluate your terms at these states, then run")
-    print(f"  pkm-xval check --terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
-    return 0
+        return getattr(importlib.import_module("compare.commands.own_terms"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -57,7 +57,9 @@ class BackendUnavailableError(PkmXvalError, RuntimeError):
 
 def _load():
     try:
-        from pinmodel import _core
+        # import_module, not `from pinmodel import _core`: the latter names the package, whose
+        # __init__ imports this module (an import circle for the layer contracts)
+        _core = importlib.import_module("pinmodel._core")
     except ImportError as exc:
         return None, f"the compiled core pinmodel._core cannot be imported ({exc})"
     try:

@@ -90,7 +90,7 @@ class Pkm3UpsUp(Mechanism):
         return in_workspace(params, np.asarray(x, float))
 
     def random_states(self, params, n: int, seed: int, ref=None) -> States:
-        from compare.check import random_states
+        from compare.mechanisms.pkm_3ups_up.states import random_states
 
         r, v, a = random_states(params, n, seed)
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")

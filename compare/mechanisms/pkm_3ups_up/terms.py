@@ -43,8 +43,8 @@ import warnings
 
 import numpy as np
 
-from compare.check import MECHANISM
 from compare.mechanisms.pkm_3ups_up.models import reference_batch
+from compare.mechanisms.pkm_3ups_up.states import MECHANISM
 from compare.models import Batch
 from compare.own_terms import MAX_STATES, Coordinate, OwnTermsError, TermInfo, TermsSpec
 from compare.registry import TERM_BY_NAME
@@ -100,7 +100,7 @@ def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, ke
 
 def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     """States to hand out: ``trajectory`` (circle, Eq. 31), ``grid`` (Z planes, at rest), ``random``."""
-    from compare.check import random_states
+    from compare.mechanisms.pkm_3ups_up.states import random_states
     from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states, plane_grid
 
     if mode == "trajectory":

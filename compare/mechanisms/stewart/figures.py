@@ -1,5 +1,8 @@
 """Figures of the Stewart-platform check (PNG, Agg), from a :class:`StewartStudy`.
 
+(The study is passed in, its class not imported: ``studies`` imports this module for its
+``--figures``, and a type hint here would close an import circle.)
+
 - ``stewart_F_trajectory``: driving forces F_1..F_6 over one period of the trajectory;
 - ``stewart_MCI_trajectory``: coupling indices MCI_1..MCI_6 over the same period;
 - ``stewart_F_slice``: at rest over the home-height slice, the reference's largest
@@ -18,8 +21,6 @@ import io
 from pathlib import Path
 
 import numpy as np
-
-from compare.mechanisms.stewart.studies import StewartStudy
 
 __all__ = ["STEWART_FIGURES", "make_stewart_figures"]
 
@@ -50,7 +51,7 @@ def _save(fig, out_dir: Path, name: str, paths: list) -> None:
     paths.append(replace_own(out_dir / f"{name}.png", buf.getvalue()))
 
 
-def _trajectory(study: StewartStudy, key: str, ylabel: str, title: str):
+def _trajectory(study, key: str, ylabel: str, title: str):
     plt = _plt()
     n = study.n_trajectory
     fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True)
@@ -70,7 +71,7 @@ def _trajectory(study: StewartStudy, key: str, ylabel: str, title: str):
     return fig
 
 
-def _maps(study: StewartStudy, key: str, label: str, title: str):
+def _maps(study, key: str, label: str, title: str):
     plt = _plt()
     sl = study.slice
     ref = np.abs(study.slice_ref[key]).max(axis=1)
@@ -90,7 +91,7 @@ def _maps(study: StewartStudy, key: str, label: str, title: str):
     return fig
 
 
-def make_stewart_figures(study: StewartStudy, out_dir) -> list[Path]:
+def make_stewart_figures(study, out_dir) -> list[Path]:
     """Write :data:`STEWART_FIGURES` into ``out_dir`` (created if missing); return the paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -5,8 +5,9 @@ compared with the reference (:func:`compare.registry.compare_batches`, one error
 definition for all terms). With the terms' declared dependencies (``Term.depends``):
 
 - the *lowest differing* terms of a variant are those that differ while every term
-  they depend on agrees (:mod:`compare.rootcause`): that is where an error enters the
-  derivation; everything downstream of them inherits it;
+  they depend on agrees (:mod:`compare.rootcause`, the one rule of ``check`` and
+  ``check --terms``): that is where an error enters the derivation; everything
+  downstream of them inherits it;
 - for every differing term with a declared ``formula`` (its value as a function of the
   terms it depends on), the formula is re-evaluated with one differing input at a time
   replaced by the reference's value: the share of the output error that input explains,
@@ -24,12 +25,28 @@ from compare.models import Batch
 from compare.registry import Term, TermResult, compare_batches
 
 
+def _verdicts_and_graph(results: list[TermResult], terms: tuple[Term, ...]):
+    verdicts: dict[str, str | None] = {r.term: r.verdict for r in results}
+    for t in terms:
+        verdicts.setdefault(t.name, None)  # declared, not compared
+    declared = set(verdicts)
+    depends = {t.name: tuple(d for d in t.depends if d in declared) for t in terms}
+    return verdicts, depends
+
+
 def lowest_differing(results: list[TermResult], terms: tuple[Term, ...]) -> list[str]:
-    """Names of the differing terms none of whose declared inputs differ or are undefined
-    (one variant; :func:`compare.rootcause.lowest_differing` on the declared graph)."""
-    verdicts = {r.term: r.verdict for r in results}
-    depends = {t.name: tuple(d for d in t.depends if d in verdicts) for t in terms if t.name in verdicts}
-    return rootcause.lowest_differing(verdicts, depends)
+    """Names of the lowest differing terms of one variant (:mod:`compare.rootcause`, the
+    declared graph; a dependency on an undeclared name is ignored)."""
+    return rootcause.lowest_differing(*_verdicts_and_graph(results, terms))
+
+
+def root_causes(results: list[TermResult], terms: tuple[Term, ...]) -> dict:
+    """One variant's root causes, JSON-ready: ``lowest_differing``, ``lowest_undefined``
+    (names) and ``terms`` (compared term -> :class:`compare.rootcause.RootCause` dict)."""
+    verdicts, depends = _verdicts_and_graph(results, terms)
+    return {"lowest_differing": rootcause.lowest_differing(verdicts, depends),
+            "lowest_undefined": rootcause.lowest_undefined(verdicts, depends),
+            "terms": {k: rc.to_dict() for k, rc in rootcause.analyse(verdicts, depends).items()}}
 
 
 @dataclass(frozen=True)
@@ -90,10 +107,14 @@ def attribute_inputs(variant: Batch, ref: Batch, results: list[TermResult], term
 
 
 def compare_variant(variant: Batch, ref: Batch, terms: tuple[Term, ...], params=None) -> dict:
-    """Verdicts, lowest differing terms and input attribution of one variant (JSON-ready)."""
+    """Verdicts, root causes (lowest differing and undefined terms, per term) and input
+    attribution of one variant (JSON-ready)."""
     results = compare_batches(variant, ref, terms)
+    causes = root_causes(results, terms)
     return {
         "terms": [r.to_dict() for r in results],
-        "lowest_differing": lowest_differing(results, terms),
+        "lowest_differing": causes["lowest_differing"],
+        "lowest_undefined": causes["lowest_undefined"],
+        "root_causes": causes["terms"],
         "input_attribution": [a.to_dict() for a in attribute_inputs(variant, ref, results, terms, params)],
     }

@@ -38,13 +38,15 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from compare import rootcause
 from compare.models import Batch
 from compare.registry import Term, TermResult, compare_term
+from compare.rootcause import RootCause
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
 from urdf.errors import PkmXvalError, PoseError
 
@@ -484,66 +486,17 @@ def check_terms(own: OwnTerms, ref: Batch, spec: TermsSpec) -> list[TermResult]:
     return [compare_term(spec.term(n).term, own.batch, ref, states=own.states.state_id) for n in own.supplied]
 
 
-@dataclass(frozen=True)
-class RootCause:
-    """Where an error enters, judged from verdicts alone.
-
-    ``lowest`` is True when no term that ``term`` is (transitively) computed from
-    differs among the compared ones; ``explained_by`` lists the lowest differing terms
-    below it otherwise; ``unchecked`` the terms below it that were not compared
-    (not supplied, or undefined), where the error may enter as well.
-    """
-
-    term: str
-    lowest: bool
-    explained_by: tuple[str, ...]
-    unchecked: tuple[str, ...]
-    note: str
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-def _closure(depends: Mapping[str, Sequence[str]], name: str) -> list[str]:
-    seen: list[str] = []
-    stack = list(depends.get(name, ()))
-    while stack:
-        d = stack.pop()
-        if d not in seen and d != name:
-            seen.append(d)
-            stack.extend(depends.get(d, ()))
-    return seen
-
-
 def lowest_differing(results: Sequence[TermResult], depends: Mapping[str, Sequence[str]]) -> list[RootCause]:
-    """One :class:`RootCause` per differing term of ``results`` (one variant), result order.
-
-    ``depends[name]`` names the terms ``name`` is computed from; the graph must be
-    acyclic. A differing term is *lowest* when none of its transitive dependencies
-    differs; a differing dependency explains it, and only the lowest such ones are
-    listed (a dependency explained by another listed one is dropped).
-    """
-    verdict = {r.term: r.verdict for r in results}
-    out = []
-    for r in results:
-        if r.verdict != "differs":
-            continue
-        below = _closure(depends, r.term)
-        diff = [d for d in below if verdict.get(d) == "differs"]
-        lowest_below = [d for d in diff if not any(verdict.get(e) == "differs" for e in _closure(depends, d))]
-        unchecked = tuple(sorted(d for d in below if verdict.get(d) not in ("agrees", "differs")))
-        if lowest_below:
-            note = (f"{', '.join(lowest_below)} differ{'s' if len(lowest_below) == 1 else ''} too and "
-                    "come(s) before it: the error may enter there (and may enter here as well)")
-        elif unchecked:
-            note = ("lowest differing term among those compared: the error enters here or in a term it is "
-                    f"computed from that was not compared ({', '.join(unchecked)})")
-        elif below:
-            note = "lowest differing term: every term it is computed from agrees, so the error enters here"
-        else:
-            note = "lowest differing term (computed from no other declared term): the error enters here"
-        out.append(RootCause(r.term, not lowest_below, tuple(lowest_below), unchecked, note))
-    return out
+    """One :class:`compare.rootcause.RootCause` per differing term of ``results`` (one
+    variant), result order: the rule of :mod:`compare.rootcause` (the one of ``check`` too),
+    the declared terms missing from ``results`` (not supplied) being the unchecked ones it
+    walks through. ``explained_by`` lists the lowest differing terms below a term."""
+    verdicts: dict[str, str | None] = {r.term: r.verdict for r in results}
+    for name, deps in depends.items():
+        for d in (name, *deps):
+            verdicts.setdefault(d, None)
+    causes = rootcause.analyse(verdicts, depends)
+    return [causes[r.term] for r in results if r.verdict == "differs"]
 
 
 # =============================================================== the check

@@ -206,8 +206,8 @@ def _overview(D: _Doc) -> list:
 def _cannot_compute(D: _Doc) -> list:
     doc = D.doc
     st = doc.get("published_structure")
-    rc = doc.get("root_cause", {}).get("published")
-    if not st or not rc:
+    first = doc.get("lowest_undefined", {}).get("published")
+    if not st or first is None:
         return []
     ps = "/published_structure"
     undefined = [t["term"] for t in doc["terms"] if t["variant"] == "published" and t["verdict"] == "undefined"]
@@ -228,7 +228,6 @@ def _cannot_compute(D: _Doc) -> list:
     else:
         out += ["S of Eq. 27 has full rank at these states. "]
     if undefined:
-        first = rc["lowest_undefined"]
         rest = [t for t in undefined if t not in first]
         out += ["Undefined, although every term they are computed from is defined: ",
                 ", ".join(_label(D, t) for t in first) or "-", "; undefined because they are computed from "
@@ -246,11 +245,11 @@ def _label(D: _Doc, name: str) -> str:
 
 def _lowest(D: _Doc) -> list:
     doc = D.doc
-    rc = doc.get("root_cause", {}).get("published")
-    if not rc:
+    lowest = doc.get("lowest_differing", {}).get("published")
+    if lowest is None:
         return []
     rows = []
-    for name in rc["lowest_differing"]:
+    for name in lowest:
         ptr = D.term(name, "published")
         t = D.get(ptr)
         rows.append([[name, f" ({t['eq']})"],
@@ -267,7 +266,7 @@ def _lowest(D: _Doc) -> list:
     own = []
     for t in doc["terms"]:
         if t["variant"] == "published" and t["verdict"] == "differs" and t.get("declared_cause") \
-                and t["term"] not in rc["lowest_differing"]:
+                and t["term"] not in lowest:
             own.append([t["term"], " (", D.num(f"{D.term(t['term'], 'published')}/max_rel_err", "#.2g"), ")"])
     if own:
         out.append(("p", ["Every other differing term is computed from at least one of these and inherits its "
@@ -446,9 +445,9 @@ def _conventions(D: _Doc) -> list:
 # ------------------------------------------------------------------ terms
 def _peak(D: _Doc, ptr: str) -> list:
     t = D.get(ptr)
-    if t.get("peak_r_A") is None:
+    if t.get("peak_x") is None:
         return ["-"]
-    out = ["r_A = "] + _vec(D, f"{ptr}/peak_r_A")
+    out = ["r_A = "] + _vec(D, f"{ptr}/peak_x")
     if t.get("peak_t") is not None:
         out += [", t = ", D.num(f"{ptr}/peak_t", ".2f"), " s (circle)"]
     else:
@@ -459,7 +458,7 @@ def _peak(D: _Doc, ptr: str) -> list:
 def _cause(D: _Doc, t: dict, diags: list[str]) -> list:
     if t["verdict"] == "agrees":
         return ["trivial: the reference is identically zero"] if t.get("reference_zero") else [""]
-    rc = D.doc.get("root_cause", {}).get(t["variant"], {}).get("terms", {}).get(t["term"], {})
+    rc = D.doc.get("root_causes", {}).get(t["variant"], {}).get(t["term"], {})
     parts = []
     if t.get("declared_cause"):
         parts.append(t["declared_cause"])
@@ -749,8 +748,9 @@ def _generic_summary(D: _Doc) -> list:
         parts.append(" (the lowest differing terms: every term they are computed from agrees); every other "
                      "differing term is computed from them.")
         items.append(parts)
-    for c in doc.get("root_causes", []):  # the check of one's own values (compare.own_terms)
-        if c.get("lowest"):
+    own = doc["root_causes"].get(doc["variant"], {}) if "source" in doc else {}
+    for c in own.values():  # the check of one's own values (compare.own_terms)
+        if c.get("lowest") and c["verdict"] == "differs":
             ptr = D.term(c["term"], doc["variant"])
             items.append([f"`{doc['variant']}`: the error enters at `{c['term']}` (relative error ",
                           D.num(f"{ptr}/max_rel_err", ".2g"), "): ", c.get("note", "")])
@@ -814,7 +814,8 @@ def _build_generic(D: _Doc, figures: list[Path]) -> list:
 def build(doc: dict, figures: list[Path]) -> list:
     """The report as a list of blocks (see the comment above ``_join``)."""
     D = _Doc(doc)
-    if doc.get("mechanism_name", "3ups_up") != "3ups_up" or "source" in doc:  # another mechanism, own values
+    # the paper's report reads the sections of its study (compare.mechanisms.pkm_3ups_up.study)
+    if "published_structure" not in doc or "source" in doc:  # any other check, own values
         return _build_generic(D, figures)
     head = [("h", 1, f"pkm-xval check: {doc['mechanism']}", "top"),
             ("p", [f"States: {doc['states']['description']}; friction {'on' if doc['friction'] else 'off'}; "

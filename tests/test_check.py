@@ -62,9 +62,9 @@ def test_exit_code_1_when_the_exact_variant_disagrees(tmp_path, monkeypatch, cap
     """The exit code is the exact variant's verdict: with its driving forces off by one
     part in 1e6 (a fault the registry flags at rtol 1e-9), check still writes the report
     but exits 1 and names the term."""
-    import compare.check as check
+    import compare.mechanisms.pkm_3ups_up.models as models
 
-    real = check.evaluate_batch
+    real = models.evaluate_batch
 
     def broken(name, *args, **kwargs):
         b = real(name, *args, **kwargs)
@@ -72,7 +72,7 @@ def test_exit_code_1_when_the_exact_variant_disagrees(tmp_path, monkeypatch, cap
             b.values = dict(b.values, F=b.values["F"] * (1 + 1e-6))
         return b
 
-    monkeypatch.setattr(check, "evaluate_batch", broken)
+    monkeypatch.setattr(models, "evaluate_batch", broken)
     out = tmp_path / "report"
     code = main(["check", "--out", str(out), "--json", str(out / "c.json"), "--samples", "10", "--random", "2",
                  "--grid-step", "0.2", "--no-progress"])

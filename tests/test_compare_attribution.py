@@ -53,7 +53,7 @@ def _rel_to(target):
 def random_batch(params, ref):
     """States with vertical motion, where the printed J differs from the exact one (on the
     planar circle it does not: the J row of the attribution is then the printed one)."""
-    from compare.check import random_states
+    from compare.mechanisms.pkm_3ups_up.states import random_states
 
     r, v, a = random_states(params, 8, seed=3)
     return r, v, a, reference_batch(ref, r, v, a)

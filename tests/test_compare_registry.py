@@ -6,8 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from compare.check import random_states
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch, reference_batch
+from compare.mechanisms.pkm_3ups_up.states import random_states
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from compare.models import Batch
 from compare.registry import TERM_BY_NAME, TERMS, compare_batches, compare_term

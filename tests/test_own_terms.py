@@ -375,7 +375,7 @@ def test_check_terms_end_to_end(tmp_path, capsys, params):
     assert main(["check", "--terms", str(bad), "--states", str(states), "--out", str(out), "--name", "mine",
                  "--json", str(js)]) == 1
     doc = json.loads(js.read_text())
-    assert doc["variant"] == "mine" and [c["term"] for c in doc["root_causes"]] == ["M_i"]
+    assert doc["variant"] == "mine" and list(doc["root_causes"]["mine"]) == ["M_i"]
     text = capsys.readouterr().out
     assert "lowest differing: M_i" in text
     assert "lowest differing term" in (out / "report.md").read_text()
@@ -421,7 +421,7 @@ def test_octave_leg_kinematics_example(tmp_path, params):
     doc = run_own_check(SPEC, out, states_path=states)
     assert [(t["term"], t["verdict"]) for t in doc["terms"]] == [("L", "agrees"), ("J", "differs"),
                                                                    ("J_w", "differs")]
-    causes = {c["term"]: c for c in doc["root_causes"]}
+    causes = doc["root_causes"][doc["variant"]]
     assert causes["J_w"]["lowest"] and list(causes["J"]["explained_by"]) == ["J_w"]
 
 
@@ -449,7 +449,7 @@ def test_check_terms_end_to_end_on_the_stewart_platform(tmp_path, capsys):
     assert main(["check", "--mechanism", "stewart", "--terms", str(bad), "--states", str(states),
                  "--out", str(tmp_path / "rep"), "--json", str(js)]) == 1
     doc = json.loads(js.read_text())
-    assert [c["term"] for c in doc["root_causes"]] == ["tau"]
+    assert list(doc["root_causes"][doc["variant"]]) == ["tau"]
 
 
 @pytest.mark.parametrize("argv, fragment", [

@@ -17,8 +17,8 @@ import re
 import numpy as np
 import pytest
 
-from compare.check import random_states as check_random_states
 from compare.mechanisms.pkm_3ups_up.models import KEYS, reference_batch, reference_batch_skipping
+from compare.mechanisms.pkm_3ups_up.states import random_states as check_random_states
 from compare.mechanisms.pkm_3ups_up.studies import circle_states
 from pinmodel import ClosedLoopModel, Dynamics, FrictionOptions, ReferenceModel, solve_state
 from pinmodel.compiled import BackendUnavailableError, CompiledModel, check_backend

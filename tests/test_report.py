@@ -106,7 +106,7 @@ def test_summary_comes_first_and_every_number_in_it_is_this_runs(run):
 def test_summary_states_the_findings(run):
     out, doc = run
     text = " ".join(_parse(out / "report.html").text)
-    rc = doc["root_cause"]["published"]
+    rc = {k: doc[k]["published"] for k in ("lowest_differing", "lowest_undefined")}
     # the printed model's structural failure, the lowest differing terms and the claims
     assert doc["published_structure"]["S_rank"] == [2, 2]
     assert "lost one equation, the force balance along the passive UP slide" in text
@@ -127,14 +127,14 @@ def test_terms_carry_units_causes_and_peak_coordinates(run):
     for t in doc["terms"]:
         assert t["unit"]
         if t["verdict"] == "differs":
-            assert len(t["peak_r_A"]) == 3 and all(math.isfinite(x) for x in t["peak_r_A"])
+            assert len(t["peak_x"]) == 3 and all(math.isfinite(x) for x in t["peak_x"])
             if t["peak_state"] < n_circle:
                 assert 0.0 <= t["peak_t"] < 5.0
-                assert math.hypot(*t["peak_r_A"][:2]) == pytest.approx(0.3)  # on the Eq. 31 circle
+                assert math.hypot(*t["peak_x"][:2]) == pytest.approx(0.3)  # on the Eq. 31 circle
             else:
                 assert t["peak_t"] is None
         if t["verdict"] != "agrees" and t["variant"] == "published":
-            rc = doc["root_cause"]["published"]["terms"][t["term"]]
+            rc = doc["root_causes"]["published"][t["term"]]
             assert t["declared_cause"] or rc["bad_inputs"], t["term"]  # every disagreement has a cause
     tau_f = next(t for t in doc["terms"] if t["term"] == "tau_fi" and t["variant"] == "published")
     assert tau_f["verdict"] == "agrees" and tau_f["reference_zero"]  # friction off: 0 = 0

@@ -191,8 +191,8 @@ MUTATIONS: tuple[M, ...] = (
       "[off-by-one] dataset chunks drop the last sample"),
     M("compare/sensitivity.py", "cd_cache[key] = (yp - ym) / (2 * h * p0)", "cd_cache[key] = (yp - ym) / (h * p0)",
       "[constant] central difference without the 1/2"),
-    M("compare/check.py", 'return 0 if exact.get("differs", 0) == 0 else 1', "return 0",
-      "[dropped] check exits 0 even when the exact variant disagrees"),
+    M("compare/check.py", 'return 0 if checked.get("differs", 0) == 0 else 1', "return 0",
+      "[dropped] check exits 0 even when the check variant (the paper's exact one) disagrees"),
     # ---------------------------------------------------------- this session: other mechanisms on the core
     M("pinmodel/stewart.py", "return F[..., None] * e + lam.reshape(lam.shape[:-1] + (nl, 3))",
       "return F[..., None] * e - lam.reshape(lam.shape[:-1] + (nl, 3))",

@@ -53,7 +53,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     """Read a terms file, evaluate the reference at its states, compare; the JSON document.
 
     The document has the keys of the built-in check's (``terms``, ``summary``, ...; the
-    studies, claims and attributions empty) plus ``root_causes`` and ``source``.
+    studies, claims and attributions empty), ``lowest_differing`` and ``root_causes`` (per
+    variant, as ``check``'s: one rule, :mod:`compare.rootcause`) and ``source``.
     """
     t0 = time.perf_counter()
     states = read_states(states_path, spec) if states_path is not None else None
@@ -78,6 +79,7 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     ids = st.state_id
     where = f"{own.path}" + (f" (states of {states.path})" if states is not None else "")
     doc: dict = {
+        "schema_version": 2,
         "mechanism": spec.mechanism, "friction": friction, "rtol": DEFAULT_RTOL,
         "states": {"n": int(st.n), "description": f"{st.n} states of {where}, {STATE_ID} "
                    f"{int(ids.min())}..{int(ids.max())}; peak_state is the {STATE_ID}"},
@@ -85,7 +87,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
         "source": {"terms": str(own.path), "states": None if states is None else str(states.path),
                    "supplied": list(own.supplied)},
         "terms": rows,
-        "root_causes": [c.to_dict() for c in roots],
+        "lowest_differing": {own.name: [c.term for c in roots if c.lowest]},
+        "root_causes": {own.name: {c.term: c.to_dict() for c in roots}},
         "diagnostics": [], "attribution": [], "attribution_F": [], "ablations": [], "claims": [],
         "parameters": params.to_dict(), "versions": {**versions(), "scipy": _version("scipy")},
     }
@@ -108,7 +111,7 @@ def print_own_summary(doc: dict, file=None) -> None:
 
     console = Console(file=file if file is not None else sys.stdout, highlight=False)
     name = doc["variant"]
-    roots = {c["term"]: c for c in doc["root_causes"]}
+    roots = doc["root_causes"][name]
     table = RichTable(title=f"{name} vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
     for col in ("term", "verdict", "max rel err", "at state", "root cause"):
         table.add_column(col)
@@ -121,7 +124,7 @@ def print_own_summary(doc: dict, file=None) -> None:
         cause = "" if c is None else ("[bold]lowest[/]" if c["lowest"] else "after " + ", ".join(c["explained_by"]))
         table.add_row(t["term"], verdict, size, "-" if t["peak_state"] is None else str(t["peak_state"]), cause)
     console.print(table)
-    lowest = [c["term"] for c in doc["root_causes"] if c["lowest"]]
+    lowest = doc["lowest_differing"][name]
     if lowest:
         console.print(f"lowest differing: {', '.join(lowest)} (no compared term they are computed from differs: "
                       "the error enters there; see docs/own-terms.md)", soft_wrap=True)

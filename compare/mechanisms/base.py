@@ -90,6 +90,8 @@ class Mechanism(abc.ABC):
         the tool itself (``check`` exits 1); the others' disagreements are findings.
     figure_terms : names of terms ``check`` plots along the trajectory (one figure each).
     dataset_terms : names of terms ``dataset`` writes per model (default: driving forces, M_CI, MCI).
+    studies : what ``check`` runs beyond the generic comparison for this mechanism alone
+        (:class:`compare.mechanisms.study.Study`: JSON sections, options, terminal lines, figures).
     """
 
     name: ClassVar[str]
@@ -101,6 +103,7 @@ class Mechanism(abc.ABC):
     check_variant: ClassVar[str | None] = None
     figure_terms: ClassVar[tuple[str, ...]] = ()
     dataset_terms: ClassVar[tuple[str, ...]] = ("tau", "M_CI", "MCI")
+    studies: ClassVar[tuple] = ()
 
     # ------------------------------------------------------------ to implement
     @abc.abstractmethod
@@ -285,6 +288,14 @@ class Mechanism(abc.ABC):
         so that ``check`` refuses a foreign file of the same name before writing anything.
         Override together with :meth:`figures`."""
         return tuple(f"{self.name}_{n}_trajectory.png" for n in self.figure_terms)
+
+    def check_files(self) -> tuple[str, ...]:
+        """Every figure file ``check`` may write: :meth:`figure_files` and the studies'."""
+        return tuple(dict.fromkeys(self.figure_files() + tuple(f for s in self.studies for f in s.figure_files)))
+
+    def check_options(self) -> dict:
+        """The ``check`` options the studies declare: name -> :class:`compare.mechanisms.study.StudyOption`."""
+        return {o.name: o for s in self.studies for o in s.options}
 
     def figure_captions(self, paths: list[Path]) -> dict[str, str]:
         """A caption per figure (file stem -> text) saying what to see."""

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.mechanisms.pkm_3ups_up.study import STUDY
 from compare.models import Batch
 from compare.registry import TERMS
 
@@ -34,6 +35,7 @@ class Pkm3UpsUp(Mechanism):
     variants = ("exact", "published")
     terms = TERMS
     check_variant = "exact"
+    studies = (STUDY,)
 
     def default_params(self):
         from urdf.pkm_3ups_up.params import default_params

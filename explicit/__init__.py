@@ -1,5 +1,8 @@
-"""Explicit (closed-form, numpy-only) dynamic models of the 3UPS/UP manipulator.
+"""Explicit (closed-form, numpy-only, batched) dynamic models of the mechanisms pkm-xval
+checks, one package per mechanism, independent of each other and of Pinocchio.
 
-``explicit.pkm_3ups_up.geometry``: exact position maps shared by all variants.
-``explicit.pkm_3ups_up.published``: the Newton-Euler model of [Guo2022] as printed (docs/mechanism.md section 5).
+``explicit.pkm_3ups_up``: the 3UPS/UP manipulator of [Guo2022]: ``geometry`` (exact
+position maps shared by its variants), ``published`` (the Newton-Euler model as printed,
+docs/mechanism.md section 5), ``exact`` (the same structure, corrected).
+``explicit.stewart``: the 6-UPS Gough-Stewart platform: ``exact``, ``massless_legs``.
 """

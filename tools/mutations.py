@@ -186,7 +186,7 @@ MUTATIONS: tuple[M, ...] = (
     M("compare/mechanisms/pkm_3ups_up/studies.py", "v = np.column_stack([-R * w * s, R * w * c, zero])",
       "v = np.column_stack([R * w * s, R * w * c, zero])",
       "[sign] circle velocity X component"),
-    M("compare/dataset.py", "return [(c, s, min(s + self.chunk_size, n)) for c, s in",
+    M("compare/dataset/__init__.py", "return [(c, s, min(s + self.chunk_size, n)) for c, s in",
       "return [(c, s, min(s + self.chunk_size, n - 1)) for c, s in",
       "[off-by-one] dataset chunks drop the last sample"),
     M("compare/sensitivity.py", "cd_cache[key] = (yp - ym) / (2 * h * p0)", "cd_cache[key] = (yp - ym) / (h * p0)",
@@ -203,7 +203,7 @@ MUTATIONS: tuple[M, ...] = (
     M("pinmodel/compiled.py", "if np.count_nonzero(steps >= near) <= 0.5 * (n - 1):",
       "if np.count_nonzero(steps >= near) <= 1.0 * (n - 1):",
       "[dropped] random batches never visited in Z order"),
-    M("compare/dataset.py", '"ARROW:schema": base64.b64encode(full.serialize().to_pybytes()).decode()})',
+    M("compare/dataset/__init__.py", '"ARROW:schema": base64.b64encode(full.serialize().to_pybytes()).decode()})',
       '"pkm_xval:arrow": base64.b64encode(full.serialize().to_pybytes()).decode()})',
       "[dropped] the final file's stored Arrow schema keeps the metadata of its first row"),
     # ---------------------------------------------------------- session: files, workers, generic batches

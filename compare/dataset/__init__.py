@@ -41,19 +41,16 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
-import hashlib
 import importlib
 import json
 import math
 import os
 import re
-import socket
 import stat
 import sys
 import threading
-import time
 import warnings
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -61,6 +58,56 @@ from typing import Any
 
 import numpy as np
 
+from compare.dataset.checksum import (  # noqa: F401 - the names of the package (compare.dataset.X)
+    _CANONICAL_NAN,
+    CHECKSUM_ALGORITHM,
+    CHECKSUM_DEFINITION,
+    CHECKSUM_METADATA_KEYS,
+    FORMAT,
+    _Checksum,
+    _hash_values,
+    _pkm_metadata,
+    _read_schema,
+    _units,
+    canonical_json,
+    content_checksum,
+    read_metadata,
+    verify_file,
+)
+from compare.dataset.columns import (  # noqa: F401
+    _XYZ,
+    COLUMN_DOCS,
+    KNOWN_MODELS,
+    LEG_IDX,
+    _input_columns,
+    _output_columns,
+    _schema,
+    column_docs,
+    column_names,
+)
+from compare.dataset.storage import (  # noqa: F401
+    _OUR_TMP,
+    _OURS,
+    WORK_FORMAT,
+    WORK_MARKER,
+    _atomic_write_bytes,
+    _check_manifest,
+    _clear_work_dir,
+    _fsync_dir,
+    _has_finished_part,
+    _is_our_work_dir,
+    _lock,
+    _make_work_dir,
+    _part_ok,
+    _part_path,
+    _pid_alive,
+    _read_lock,
+    _remove_dead_temps,
+    _remove_stale_lock,
+    _table,
+    _write_part,
+    work_dir,
+)
 from compare.dataset_errors import DatasetError, EmptyDatasetError, check_models_once
 from compare.inputs import metres_hint, plane_hint
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
@@ -71,11 +118,7 @@ from urdf.errors import PkmXvalError, PoseError
 from urdf.files import missing_or_irregular
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
-FORMAT = "pkm-xval-dataset/1"
-CHECKSUM_ALGORITHM = "sha256-columns-v2"
-CHECKSUM_METADATA_KEYS = ("parameters", "run", "conventions")  # metadata covered by the checksum
 DEFAULT_CHUNK = 2000
-KNOWN_MODELS = ("exact", "published")
 MAX_SAMPLE_INDICES = 50_000_000  # grid points / random rows of one file
 MAX_TRAJECTORY_SAMPLES = 1_000_000  # circle instants (each process holds all of them: 80 bytes each)
 DEFAULT_BOX = (-1.0, 1.0, -1.0, 1.0, 0.9, 1.8)  # m: encloses the whole workspace of the default
@@ -90,83 +133,12 @@ BOX_LIMIT = 1e4  # m, every box coordinate
 V_LIMIT = 1e3  # m/s, every velocity component
 A_LIMIT = 1e6  # m/s^2, every acceleration component
 MAX_REJECT_FACTOR = 200  # random: give up after this many candidates per requested row (+1000)
-_CANONICAL_NAN = np.frombuffer(np.array([0x7FF8000000000000], dtype="<u8").tobytes(), dtype="<f8")[0]
 
 __all__ = [
     "CHECKSUM_ALGORITHM", "COLUMN_DOCS", "DatasetError", "FORMAT", "Sampling", "build_dataset_parser",
     "canonical_json", "circle", "column_names", "compute_chunk", "config_from_args", "content_checksum",
     "dataset_main", "generate", "read_metadata", "run_dataset", "verify_file",
 ]
-
-
-# =============================================================== columns
-LEG_IDX = (1, 2, 3)
-_XYZ = ("x", "y", "z")
-
-
-def _output_columns(prefix: str) -> list[tuple[str, str, str]]:
-    """(name, unit, description) of the model outputs, one model prefix."""
-    who = {"ref": "reference (Pinocchio loop-closure model)", "exact": "explicit exact model",
-           "published": "explicit published model (as printed)"}[prefix]
-    cols = [(f"{prefix}_F{i}", "N", f"driving force F_{i} along e_{i}, {who}") for i in LEG_IDX]
-    mci_unit = "kg*m" if prefix == "published" else "kg"
-    cols += [(f"{prefix}_Mci_{r}{c}", mci_unit, f"M_CI({r},{c}) = (J^-T M J^-1)({r},{c}), {who}")
-             for r in LEG_IDX for c in LEG_IDX]
-    cols += [(f"{prefix}_MCI{i}", "1", f"coupling index MCI_{i} = ln(1 + lambda_{i}) (Eq. 33), {who}")
-             for i in LEG_IDX]
-    for key, what in (("Fa", "force of leg {i} on the moving platform at A_{i} (spherical joint)"),
-                      ("Fb", "force of the base on leg {i} through its universal joint at B_{i}"),
-                      ("Fn", "force of the cylinder on the rod of leg {i}, part normal to e_{i}")):
-        cols += [(f"{prefix}_{key}{i}_{ax}", "N", what.format(i=i) + f", {ax} component in {{B}}, {who}")
-                 for i in LEG_IDX for ax in _XYZ]
-    return cols
-
-
-def _input_columns(trajectory: bool) -> list[tuple[str, str, str]]:
-    cols = [("sample", "1", "sample index (trajectory instant, grid point or random draw); unique")]
-    if trajectory:
-        cols.append(("t", "s", "time on the Eq. (31) circle"))
-    cols += [(ax, "m", f"platform point A, {ax} in {{B}}") for ax in _XYZ]
-    cols += [(f"v{ax}", "m/s", f"velocity of A, {ax} in {{B}}") for ax in _XYZ]
-    cols += [(f"a{ax}", "m/s^2", f"acceleration of A, {ax} in {{B}}") for ax in _XYZ]
-    cols += [(f"l{i}", "m", f"length l_{i} of UPS leg {i} (B_{i} to A_{i})") for i in LEG_IDX]
-    cols += [(f"l{i}_dot", "m/s", f"leg rate dl_{i}/dt") for i in LEG_IDX]
-    cols += [(f"l{i}_ddot", "m/s^2", f"leg acceleration d2l_{i}/dt2") for i in LEG_IDX]
-    return cols
-
-
-def column_docs(trajectory: bool, models: Iterable[str] = ()) -> list[tuple[str, str, str]]:
-    """(name, unit, description) of every column, file order."""
-    cols = _input_columns(trajectory) + _output_columns("ref")
-    for m in models:
-        cols += _output_columns(m)
-    return cols
-
-
-def column_names(trajectory: bool, models: Iterable[str] = ()) -> list[str]:
-    """Column names in file order."""
-    return [c[0] for c in column_docs(trajectory, models)]
-
-
-#: documentation of all columns a file can have (trajectory, both explicit models)
-COLUMN_DOCS = column_docs(True, KNOWN_MODELS)
-
-
-def _schema(trajectory: bool, models: Iterable[str], mech=None):
-    import pyarrow as pa
-
-    if mech is not None:
-        from compare.dataset_mechanism import column_docs as generic_docs
-
-        docs = generic_docs(mech, trajectory, tuple(models))
-    else:
-        docs = column_docs(trajectory, models)
-    fields = []
-    for name, unit, desc in docs:
-        typ = pa.int64() if name == "sample" else pa.float64()
-        fields.append(pa.field(name, typ, nullable=name != "sample",
-                               metadata={"unit": unit, "description": desc}))
-    return pa.schema(fields)
 
 
 # =============================================================== sampling
@@ -585,143 +557,6 @@ def _compiled_rows(ref, s: Sampling, friction: bool, chunk: int, start: int, sto
     return tried
 
 
-# =============================================================== checksum
-def _hash_values(h, col) -> None:
-    """Feed one Arrow column chunk (in row order) into hash object h."""
-    import pyarrow as pa
-
-    if pa.types.is_integer(col.type):
-        h.update(np.asarray(col.to_numpy(zero_copy_only=False), dtype="<i8").tobytes())
-        return
-    a = np.array(col.to_numpy(zero_copy_only=False), dtype="<f8")  # nulls -> NaN
-    a[np.isnan(a)] = _CANONICAL_NAN
-    h.update(a.tobytes())
-
-
-def canonical_json(value: Any) -> bytes:
-    """The canonical JSON of a metadata value, as hashed by the checksum."""
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=True).encode("ascii")
-
-
-CHECKSUM_DEFINITION = (
-    "rows in file order (sample ascending); per column, d_c = sha256 of its values as little-endian "
-    "int64 (sample) or float64 (all others; null and every NaN encoded as 0x7FF8000000000000); per "
-    "metadata key k in (parameters, run, conventions), m_k = sha256 of canonical_json(value of "
-    "pkm_xval:k) = json.dumps(value, sort_keys=True, separators=(',', ':'), ensure_ascii=True) as ASCII "
-    "(a missing key hashes as null); checksum = hex sha256 over, for each column in file order, "
-    "utf8(name) + 0x00 + utf8(unit field metadata, empty if missing) + 0x00 + d_c (32 bytes), then for "
-    "each k in that order, utf8('pkm_xval:' + k) + 0x00 + m_k (32 bytes)")
-
-
-class _Checksum:
-    """Streaming :data:`CHECKSUM_DEFINITION` (:data:`CHECKSUM_ALGORITHM`).
-
-    ``units``: unit of each column (same order as ``names``); ``metadata``: the pkm-xval
-    metadata values (keys without prefix); only :data:`CHECKSUM_METADATA_KEYS` are used.
-    """
-
-    def __init__(self, names: list[str], units: list[str], metadata: dict[str, Any]):
-        self.names = list(names)
-        self.units = list(units)
-        self.meta = {k: metadata.get(k) for k in CHECKSUM_METADATA_KEYS}
-        self.h = {n: hashlib.sha256() for n in self.names}
-
-    def update(self, table) -> None:
-        for n in self.names:
-            col = table.column(n)
-            for chunk in col.chunks:
-                _hash_values(self.h[n], chunk)
-
-    def hexdigest(self) -> str:
-        total = hashlib.sha256()
-        for n, u in zip(self.names, self.units, strict=True):
-            total.update(n.encode("utf-8") + b"\0" + u.encode("utf-8") + b"\0" + self.h[n].digest())
-        for k in CHECKSUM_METADATA_KEYS:
-            total.update(f"pkm_xval:{k}".encode() + b"\0" + hashlib.sha256(canonical_json(self.meta[k])).digest())
-        return total.hexdigest()
-
-
-def _units(schema) -> list[str]:
-    return [((f.metadata or {}).get(b"unit") or b"").decode("utf-8", "replace") for f in schema]
-
-
-def content_checksum(tables: Iterable, schema, metadata: dict[str, Any]) -> str:
-    """Checksum (:data:`CHECKSUM_ALGORITHM`) of the rows of ``tables`` (in order) with the
-    column names and units of ``schema`` and the pkm-xval ``metadata`` (keys without prefix)."""
-    c = _Checksum(schema.names, _units(schema), metadata)
-    for t in tables:
-        c.update(t)
-    return c.hexdigest()
-
-
-def _pkm_metadata(md: dict | None, path: str) -> dict[str, Any]:
-    out = {}
-    for k, v in (md or {}).items():
-        try:
-            k = k.decode("utf-8")
-        except UnicodeDecodeError:
-            continue  # not one of ours
-        if k.startswith("pkm_xval:"):
-            try:
-                out[k[len("pkm_xval:"):]] = json.loads(v.decode("utf-8"))
-            except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError
-                raise DatasetError(f"{path!r}: metadata {k} is not valid JSON ({exc}); the file was damaged "
-                                   "or edited") from exc
-    return out
-
-
-def _read_schema(path: str | Path):
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    try:
-        return pq.read_schema(path)
-    except (OSError, ValueError, pa.ArrowException) as exc:
-        raise DatasetError(f"cannot read Parquet file {str(path)!r}: {exc}") from exc
-
-
-def read_metadata(path: str | Path) -> dict[str, Any]:
-    """The pkm-xval metadata of a dataset file (keys without the ``pkm_xval:`` prefix)."""
-    return _pkm_metadata(_read_schema(path).metadata, str(path))
-
-
-def verify_file(path: str | Path) -> tuple[bool, str, str]:
-    """Recompute the checksum of ``path`` (streaming, by row group) and compare it with the
-    stored one; also checks that ``sample`` strictly increases. Returns (ok, stored, computed).
-    DatasetError if the file is not a readable pkm-xval dataset or uses another algorithm."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    p = str(path)
-    schema = _read_schema(path)
-    md = _pkm_metadata(schema.metadata, p)
-    if "sample" not in schema.names:
-        raise DatasetError(f"--verify {p!r}: no 'sample' column; not a pkm-xval dataset file")
-    ck = md.get("checksum")
-    stored = ck.get("value", "") if isinstance(ck, dict) else ""
-    stored = stored if isinstance(stored, str) else ""
-    algorithm = ck.get("algorithm") if isinstance(ck, dict) else None
-    if ck is not None and algorithm != CHECKSUM_ALGORITHM:
-        raise DatasetError(f"--verify {p!r}: checksum algorithm {algorithm!r} is not {CHECKSUM_ALGORITHM!r}, "
-                           "the only one this version verifies")
-    c = _Checksum(schema.names, _units(schema), md)
-    last = -1
-    monotone = True
-    try:
-        pf = pq.ParquetFile(path)
-        for rg in range(pf.num_row_groups):
-            t = pf.read_row_group(rg)
-            s = t.column("sample").to_numpy(zero_copy_only=False)
-            if len(s):
-                monotone &= bool(s[0] > last and np.all(np.diff(s) > 0))
-                last = s[-1]
-            c.update(t)
-    except (OSError, ValueError, pa.ArrowException) as exc:
-        raise DatasetError(f"--verify {p!r}: cannot read the rows ({type(exc).__name__}: {exc})") from exc
-    computed = c.hexdigest()
-    return (computed == stored and monotone), stored, computed
-
-
 # =============================================================== configuration
 @dataclasses.dataclass(frozen=True)
 class DatasetConfig:
@@ -983,272 +818,6 @@ def _check_out(out: Path) -> None:
         raise DatasetError(f"--out {str(out)!r}: directory {str(parent)!r} is not writable")
     if out.exists() and not os.access(out, os.W_OK):
         raise DatasetError(f"--out {str(out)!r}: file exists and is not writable")
-
-
-# =============================================================== files
-def work_dir(out: Path) -> Path:
-    """Work directory of a run writing ``out``: ``<out>.work`` next to it."""
-    return out.with_name(out.name + ".work")
-
-
-def _part_path(wd: Path, chunk: int) -> Path:
-    return wd / f"part-{chunk:06d}.parquet"
-
-
-def _fsync_dir(d: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(d, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def _table(cols: dict[str, np.ndarray], schema):
-    import pyarrow as pa
-
-    arrays = []
-    for f in schema:
-        a = cols[f.name]
-        if f.name == "sample":
-            arrays.append(pa.array(a, type=pa.int64()))
-        else:
-            a = np.asarray(a, dtype=float)
-            arrays.append(pa.array(a, type=pa.float64(), mask=~np.isfinite(a)))
-    return pa.Table.from_arrays(arrays, schema=schema)
-
-
-def _write_part(wd: Path, result: dict[str, Any], schema, chunk_info: tuple[int, int, int]) -> None:
-    import pyarrow.parquet as pq
-
-    chunk, start, stop = chunk_info
-    meta = {"chunk": chunk, "start": start, "stop": stop, "rows": result["rows"],
-            "skipped": result["skipped"], "candidates": result["candidates"]}
-    table = _table(result["columns"], schema).replace_schema_metadata(
-        {"pkm_xval:chunk": json.dumps(meta, sort_keys=True)})
-    path = _part_path(wd, chunk)
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        # temporary: no compression; no dictionary, which doubles never repeat enough for
-        # and whose fallback made writing 3x slower
-        pq.write_table(table, f, compression="none", use_dictionary=False)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(wd)
-
-
-def _part_ok(path: Path, schema, chunk_info) -> dict[str, Any] | None:
-    """Chunk metadata of a finished part file, or None if it is unusable (then redone)."""
-    import pyarrow.parquet as pq
-
-    try:
-        sch = pq.read_schema(path)
-        meta = json.loads(sch.metadata[b"pkm_xval:chunk"].decode())
-        nrows = pq.read_metadata(path).num_rows
-    except Exception:  # noqa: BLE001 - any unreadable part is recomputed
-        return None
-    if (sch.remove_metadata() != schema.remove_metadata() or meta.get("rows") != nrows
-            or [meta.get("chunk"), meta.get("start"), meta.get("stop")] != list(chunk_info)):
-        return None
-    return meta
-
-
-def _pid_alive(pid: int) -> bool:
-    """True if a process with this id exists on this host (os.kill(pid, 0))."""
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # exists, owned by someone else
-    except OverflowError:
-        return False
-    return True
-
-
-def _read_lock(lock: Path) -> tuple[bytes, dict | None]:
-    """(raw bytes, parsed {"pid", "host"} or None if empty/garbled); FileNotFoundError if gone.
-    A lock is created empty and written right away: garbled content is re-read for up to 1 s."""
-    raw = b""
-    for _ in range(20):
-        raw = lock.read_bytes()
-        try:
-            info = json.loads(raw.decode("utf-8"))
-        except ValueError:
-            time.sleep(0.05)
-            continue
-        if isinstance(info, dict) and isinstance(info.get("pid"), int) and isinstance(info.get("host"), str):
-            return raw, info
-        break
-    return raw, None
-
-
-def _remove_stale_lock(lock: Path, me: dict[str, Any]) -> None:
-    """Remove ``lock`` if its process is gone; DatasetError if it belongs to a live run (or to
-    another host, whose processes cannot be checked). Returns also when the lock vanished."""
-    try:
-        raw, other = _read_lock(lock)
-    except FileNotFoundError:
-        return
-    if other is not None:
-        if other["host"] != me["host"]:
-            raise DatasetError(f"work directory {str(lock.parent)!r} is locked by process {other['pid']} on host "
-                               f"{other['host']!r}; wait for it, or delete {str(lock)!r} if no such run is active")
-        if _pid_alive(other["pid"]):
-            raise DatasetError(f"work directory {str(lock.parent)!r} is in use by process {other['pid']}; wait "
-                               f"for it, or delete {str(lock)!r} if no such run is active")
-    # stale (dead process, or garbled for 1 s): move it aside atomically, and make sure what was
-    # moved is the stale lock and not the fresh one of a process that took it over meanwhile
-    aside = lock.with_name(f"{lock.name}.stale-{os.getpid()}")
-    try:
-        os.rename(lock, aside)
-    except FileNotFoundError:
-        return
-    try:
-        if aside.read_bytes() != raw:
-            with contextlib.suppress(OSError):
-                os.link(aside, lock)  # give it back (fails if yet another run holds a lock now)
-            raise DatasetError(f"work directory {str(lock.parent)!r} was just locked by another run; "
-                               "wait for it and try again")
-    finally:
-        with contextlib.suppress(OSError):
-            aside.unlink()
-
-
-@contextlib.contextmanager
-def _lock(wd: Path):
-    """Exclusive use of a work directory: ``lock`` created atomically (O_CREAT | O_EXCL) with
-    {"pid", "host"}; a lock of a dead process of this host is taken over."""
-    lock = wd / "lock"
-    me = {"pid": os.getpid(), "host": socket.gethostname()}
-    for _ in range(10):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            _remove_stale_lock(lock, me)
-            continue
-        try:
-            os.write(fd, json.dumps(me).encode())
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        break
-    else:
-        raise DatasetError(f"cannot take the lock {str(lock)!r}: other runs keep taking it")
-    try:
-        yield
-    finally:
-        with contextlib.suppress(OSError, ValueError):
-            if json.loads(lock.read_text()) == me:
-                lock.unlink()
-
-
-WORK_MARKER = "pkm-xval-work.json"  # written into a work directory right after creating it
-WORK_FORMAT = "pkm-xval-dataset-work/1"
-
-
-def _is_our_work_dir(wd: Path) -> bool:
-    """A work directory is ours if it holds our marker (or, from older versions, our manifest)."""
-    for name, key in ((WORK_MARKER, WORK_FORMAT), ("manifest.json", FORMAT)):
-        try:
-            if json.loads((wd / name).read_text(encoding="utf-8")).get("format") == key:
-                return True
-        except (OSError, ValueError, AttributeError):
-            continue
-    return False
-
-
-def _make_work_dir(out: Path) -> tuple[Path, bool]:
-    """The work directory of ``out``: created with our marker, or an existing one that carries
-    it. A symbolic link, a file, or a directory without the marker is refused (never emptied).
-    Returns (directory, whether this call created it: only then may a failed run remove it)."""
-    wd = work_dir(out)
-    try:
-        wd.mkdir()
-    except FileExistsError:
-        if wd.is_symlink():
-            raise DatasetError(f"work directory {str(wd)!r} is a symbolic link; refusing to use it (remove the "
-                               "link)") from None
-        if not wd.is_dir():
-            raise DatasetError(f"{str(wd)!r} exists and is not a directory; remove it") from None
-        if not _is_our_work_dir(wd):
-            raise DatasetError(f"{str(wd)!r} exists and is not a pkm-xval work directory (no {WORK_MARKER}); "
-                               "refusing to use it: remove or rename it") from None
-        return wd, False
-    except OSError as exc:
-        raise DatasetError(f"cannot create work directory {str(wd)!r}: {exc.strerror}") from exc
-    _atomic_write_bytes(wd / WORK_MARKER, json.dumps({"format": WORK_FORMAT, "out": out.name}).encode())
-    return wd, True
-
-
-def _has_finished_part(wd: Path) -> bool:
-    """True if ``wd`` holds a finished part file (temporary ``*.tmp-PID`` names do not count)."""
-    return any(_OURS.match(q.name) and q.name.startswith("part-") for q in wd.iterdir())
-
-
-def _check_manifest(cfg: DatasetConfig, wd: Path) -> None:
-    """Refuse a resume with different arguments; write the manifest of a new run (lock held)."""
-    ident = json.loads(json.dumps(cfg.identity()))
-    manifest = wd / "manifest.json"
-    try:
-        old = json.loads(manifest.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        old = None
-    except (OSError, ValueError) as exc:
-        raise DatasetError(f"unreadable resume manifest {str(manifest)!r} ({exc}); remove {str(wd)!r} "
-                           "to start afresh") from exc
-    if old is None:
-        _atomic_write_bytes(manifest, json.dumps(ident, indent=1, sort_keys=True).encode())
-        return
-    if not isinstance(old, dict):
-        old = {"manifest": old}
-    if old != ident:
-        diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
-        raise DatasetError(
-            f"cannot resume: {str(wd)!r} holds an interrupted run with different arguments "
-            f"(differs in: {', '.join(diff)}); rerun with the same arguments, or remove {str(wd)!r}")
-
-
-#: the names this tool writes into its work directory (anything else there is left alone)
-_OURS = re.compile(r"^(part-\d{6}\.parquet|manifest\.json|" + re.escape(WORK_MARKER) + r")$")
-_OUR_TMP = re.compile(r"^(part-\d{6}\.parquet|manifest\.json|final|" + re.escape(WORK_MARKER)
-                      + r")\.tmp-(\d+)$")
-
-
-def _remove_dead_temps(cfg: DatasetConfig, wd: Path) -> None:
-    """Delete half-written parts / final files of killed runs (lock held): only our own
-    temporary names in our work directory, of processes that are not alive (or this one,
-    which has written nothing yet). Nothing outside the work directory is touched."""
-    for path in wd.iterdir():
-        m = _OUR_TMP.match(path.name)
-        if m is None or path.is_symlink() or not path.is_file():
-            continue
-        pid = int(m.group(2))
-        if pid == os.getpid() or not _pid_alive(pid):
-            with contextlib.suppress(OSError):
-                path.unlink()
-
-
-def _clear_work_dir(wd: Path) -> None:
-    """Remove the files of a finished run, the marker last (lock held): only names this tool
-    writes; anything else (a user's file) stays, and then so does the directory."""
-    for path in sorted(wd.iterdir(), key=lambda q: q.name == WORK_MARKER):
-        if (_OURS.match(path.name) or _OUR_TMP.match(path.name)) and not path.is_symlink() and path.is_file():
-            with contextlib.suppress(OSError):
-                path.unlink()
 
 
 def _conventions() -> dict[str, Any]:
@@ -1863,7 +1432,3 @@ def dataset_main(argv: list[str] | None = None) -> int:
 
     with quiet_numerics():
         return run_dataset(args)
-
-
-if __name__ == "__main__":
-    sys.exit(dataset_main())

@@ -9,12 +9,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import sys
 import warnings
 from collections.abc import Sequence
-
-import numpy as np
 
 from compare.check import build_check_parser, run_check
 from compare.dataset import _ArgumentError, _Parser, build_dataset_parser, run_dataset
@@ -42,29 +39,7 @@ def _load_params(path: str | None):
         return load_params(path)
 
 
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (float, np.floating)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
-
-def _lists(x):
-    """``x`` with arrays as lists and NaN/inf kept (unlike :func:`_jsonable`)."""
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, dict):
-        return {k: _lists(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_lists(v) for v in x]
-    return x
+from compare.commands.inverse import _jsonable, _lists  # noqa: E402,F401 - their old home
 
 
 def _mechanism(args):
@@ -126,111 +101,10 @@ def _cmd_urdf(args) -> int:
 
 
 # ------------------------------------------------------------------ inverse
-def inverse_one(model: str, params, pose, velocity, acceleration, friction: bool,
-                backend: str = "compiled") -> dict:
-    """One state through one model; the same JSON keys for every model (SI units).
-
-    Keys: ``model``, ``F`` [N] (null if undefined), ``Mci`` 3x3 [kg], ``MCI`` [3],
-    ``L`` [m], ``Ldot`` [m/s], ``Lddot`` [m/s^2], ``F_a`` 3x3 [N] (force of leg i on
-    the platform, {B}), ``diagnostics`` (list of strings).
-    """
-    from compare.mechanisms.pkm_3ups_up.models import inverse_outputs
-
-    r, v, a = (np.asarray(x, float)[None] for x in (pose, velocity, acceleration))
-    res = inverse_outputs(model, params, r, v, a, friction=friction, backend=backend)
-    return {k: (v if k in ("model", "diagnostics") else v[0]) for k, v in res.items()}
-
-
-def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool, backend: str = "compiled") -> dict:
-    """One state of any mechanism through one model: its declared terms, SI (None where undefined)."""
-    x, xd, xdd = mech.as_states(x, xdot, xddot)
-    if model == "reference":
-        b = mech.reference_batch(params, x, xd, xdd, friction=friction, backend=backend)
-    elif model in mech.variants:
-        b = mech.evaluate(model, params, x, xd, xdd, friction=friction)
-    else:
-        from urdf.errors import InputShapeError
-
-        raise InputShapeError(f"--model {model!r}: {mech.name} has 'reference' and the variants {list(mech.variants)}")
-    out = {"model": model, "mechanism": mech.name, "diagnostics": list(b.diagnostics)}
-    for t in mech.terms:
-        if t.key in b.values:
-            out[t.name] = b[t.key][0] if b.mask(t.key)[0] else None
-    return out
-
-
-@contextlib.contextmanager
-def _metres_hint(pose, hint):
-    """Re-raise a PoseError of the block with ``hint()`` (computed only then: e.g. "inputs are
-    in metres (SI): did you mean ...?") when it is not empty."""
-    from urdf.errors import PoseError
-
-    try:
-        yield
-    except PoseError as exc:
-        h = hint()
-        if not h:
-            raise
-        raise PoseError(f"--pose {' '.join(f'{x:g}' for x in pose)}: {exc}{h}") from exc
-
-
 def _cmd_inverse(args) -> int:
-    from compare.inputs import metres_hint, nonfinite_keys, overflow_error
-    from urdf.errors import InputShapeError
+    from compare.commands.inverse import run_inverse
 
-    mech = _mechanism(args)
-    for name in ("pose", "velocity", "acceleration"):
-        vec = getattr(args, name)
-        if vec is not None and not all(math.isfinite(x) for x in vec):
-            raise InputShapeError(f"--{name} {' '.join(f'{x:g}' for x in vec)}: components must be finite")
-    params = mech.load_params(args.params)
-    if mech.name != "3ups_up":
-        from compare.inputs import mechanism_metres_hint
-
-        with _metres_hint(args.pose, lambda: mechanism_metres_hint(mech, params, args.pose)):
-            raw = inverse_generic(mech, args.model, params, args.pose, args.velocity or None,
-                                  args.acceleration or None, args.friction, backend=_backend(args))
-        out = _jsonable(raw)
-        if args.json:
-            print(json.dumps(out))
-        else:
-            units = {t.name: t.unit for t in mech.terms}
-            print(f"model: {out['model']} ({mech.name})")
-            for k in ("L", "tau", "MCI"):  # the headline quantities; --json has every declared term
-                if k in out:
-                    v = out[k]
-                    text = "undefined" if v is None else "  ".join(f"{x:.6g}" for x in np.ravel(v))
-                    print(f"{k} [{units.get(k) or '1'}]: {text}")
-            for d in out["diagnostics"]:
-                print(f"note: {d}")
-            print("every declared term: --json")
-        return EXIT_OK
-    n = len(mech.coordinates)
-    for name in ("pose", "velocity", "acceleration"):
-        v = getattr(args, name)
-        if v is not None and len(v) != n:
-            coords = " ".join(c.name.upper() for c in mech.coordinates)
-            raise InputShapeError(f"--{name}: {mech.name} takes {n} numbers ({coords}), got {len(v)}")
-    vel, acc = args.velocity or [0.0] * n, args.acceleration or [0.0] * n
-    backend = _backend(args) if args.model == "reference" else args.backend
-    with _metres_hint(args.pose, lambda: metres_hint(params, args.pose)):
-        raw = inverse_one(args.model, params, args.pose, vel, acc, args.friction, backend=backend)
-    bad = nonfinite_keys(_lists(raw))
-    if bad:  # an overflow is bad input, not a result: name the input that causes it
-        raise overflow_error(lambda v, a: _lists(inverse_one(args.model, params, args.pose, v, a, args.friction,
-                                                             backend=backend)), vel, acc, bad)
-    out = _jsonable(raw)
-    if args.json:
-        print(json.dumps(out))
-    else:
-        F = out["F"]
-        print(f"model: {out['model']}")
-        print("L [m]:  " + "  ".join(f"{x:.6f}" for x in out["L"]))
-        print("F [N]:  " + ("undefined" if F is None else "  ".join(f"{x:.3f}" for x in F)))
-        print("MCI:    " + "  ".join("undefined" if x is None else f"{x:.4f}" for x in out["MCI"]))
-        for d in out["diagnostics"]:
-            print(f"note: {d}")
-    return EXIT_OK
+    return run_inverse(args, _mechanism(args))
 
 
 # ------------------------------------------------------------------ parser

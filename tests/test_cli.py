@@ -23,9 +23,13 @@ def test_inverse_json_has_the_same_keys_for_every_model(model, capsys):
                  "--acceleration", "-0.474", "0", "0", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("F", "Mci", "MCI", "L", "diagnostics", "model"):
+    for key in ("F", "M_CI", "MCI", "M_red", "units", "coordinates", "actuators", "q", "v", "a", "extras",
+                "diagnostics", "model"):
         assert key in out
-    assert np.asarray(out["Mci"], float).shape == (3, 3) and len(out["MCI"]) == 3 and len(out["L"]) == 3
+    assert np.asarray(out["M_CI"], float).shape == (3, 3) and len(out["MCI"]) == 3 and len(out["extras"]["L"]) == 3
+    assert out["units"]["F"] == "N" and [c["name"] for c in out["coordinates"]] == ["x", "y", "z"]
+    # the open tree: the actuated joints' coordinates are the leg lengths L
+    assert [out["q"][j] for j in out["actuators"]] == pytest.approx(out["extras"]["L"], rel=1e-12)
     if model == "published":
         assert out["F"] is None and any("rank" in d for d in out["diagnostics"])
     else:

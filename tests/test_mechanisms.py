@@ -159,7 +159,7 @@ def test_fivebar_inverse_and_urdf(fivebar_installed, tmp_path, capsys):
     assert main(["inverse", "--mechanism", "fivebar", "--model", "exact", "--pose", "0.02", "0.33",
                  "--velocity", "0.1", "0", "--json"]) == 0
     ex = json.loads(capsys.readouterr().out)
-    np.testing.assert_allclose(ex["tau"], ref["tau"], rtol=1e-10)
+    np.testing.assert_allclose(ex["F"], ref["F"], rtol=1e-10)
     assert main(["inverse", "--mechanism", "fivebar", "--pose", "0", "0.3", "0.1"]) == 2
     assert "2 task coordinates" in capsys.readouterr().err
     assert main(["urdf", "--mechanism", "fivebar", "--out", str(tmp_path)]) == 0
@@ -225,7 +225,7 @@ def test_stewart_inverse_takes_six_numbers(capsys):
     ref = json.loads(capsys.readouterr().out)
     assert main(["inverse", "--mechanism", "stewart", "--model", "exact", "--pose", *pose, "--json"]) == 0
     ex = json.loads(capsys.readouterr().out)
-    np.testing.assert_allclose(ex["tau"], ref["tau"], rtol=1e-9)
+    np.testing.assert_allclose(ex["F"], ref["F"], rtol=1e-9)
     assert main(["inverse", "--mechanism", "stewart", "--pose", "0", "0", "0.8"]) == 2
     assert "6 task coordinates" in capsys.readouterr().err
 

@@ -104,6 +104,8 @@ class Mechanism(abc.ABC):
     figure_terms: ClassVar[tuple[str, ...]] = ()
     dataset_terms: ClassVar[tuple[str, ...]] = ("tau", "M_CI", "MCI")
     studies: ClassVar[tuple] = ()
+    #: the declared terms ``inverse`` reports as F (driving forces or torques), M_red, M_CI, MCI
+    inverse_terms: ClassVar[dict[str, str]] = {"F": "tau", "M_red": "M_red", "M_CI": "M_CI", "MCI": "MCI"}
 
     # ------------------------------------------------------------ to implement
     @abc.abstractmethod
@@ -273,6 +275,43 @@ class Mechanism(abc.ABC):
             if progress is not None:
                 progress(1)
         return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
+
+    # ------------------------------------------------------------ inverse
+    def actuators(self, params) -> tuple[str, ...]:
+        """Names of the actuators in the order of the driving forces: the closure file's
+        actuated joints."""
+        return tuple(self.description(params)[1].actuated_joints)
+
+    def inverse(self, model: str, params, x, xdot=None, xddot=None, *, friction: bool = False,
+                backend: str = "compiled") -> Batch:
+        """One model (``reference`` or a variant) at N states, every declared term
+        (``pkm-xval inverse``); override where a model has outputs of its own to add."""
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        if model == "reference":
+            return self.reference_batch(params, x, xd, xdd, friction=friction, backend=backend)
+        if model in self.variants:
+            return self.evaluate(model, params, x, xd, xdd, friction=friction)
+        raise InputShapeError(f"--model {model!r}: {self.name} has 'reference' and the variants {list(self.variants)}")
+
+    def open_tree_state(self, params, x, xdot=None, xddot=None) -> dict:
+        """The assembled open tree at one state (reference kinematics,
+        :func:`pinmodel.solve_state`): ``{"q", "v", "a"}``, each joint name -> value (a
+        list for a joint of several coordinates), SI."""
+        from pinmodel import ClosedLoopModel, solve_state
+
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        m = ClosedLoopModel(*self.description(params))
+        st = solve_state(m, x[0], xd[0], xdd[0])
+        model = m.model
+        out: dict = {"q": {}, "v": {}, "a": {}}
+        for j in range(1, model.njoints):
+            name = model.names[j]
+            for key, vec, idx, n in (("q", st.q, model.idx_qs[j], model.nqs[j]),
+                                     ("v", st.qdot, model.idx_vs[j], model.nvs[j]),
+                                     ("a", st.qddot, model.idx_vs[j], model.nvs[j])):
+                vals = [float(v) for v in np.asarray(vec)[idx:idx + n]]
+                out[key][name] = vals[0] if n == 1 else vals
+        return out
 
     def figures(self, params, states: States, batches: dict, out_dir, backend: str = "compiled") -> list[Path]:
         """The figures of ``check`` (PNG paths): by default each of :attr:`figure_terms` along

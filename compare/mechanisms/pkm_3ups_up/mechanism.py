@@ -80,6 +80,14 @@ class Pkm3UpsUp(Mechanism):
         return reference_batch(ref if ref is not None else self.reference(params), x, xdot, xddot,
                                friction=friction, decompose=decompose, progress=progress, backend=backend)
 
+    def inverse(self, model, params, x, xdot=None, xddot=None, *, friction=False, backend="compiled") -> Batch:
+        """Every model's outputs for ``inverse``, the leg rates included (the batch functions
+        of the original command, friction and workspace rules of each model)."""
+        from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
+
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        return evaluate_batch(model, params, x, xd, xdd, friction=friction, decompose=False, backend=backend)
+
     def trajectory(self, n: int, params=None) -> States:
         from compare.mechanisms.pkm_3ups_up.studies import circle_states
 

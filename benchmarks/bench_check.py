@@ -43,7 +43,6 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="report directory (default: a temporary one)")
     ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args(argv)
-    import compare.check
     import compare.cli
     import compare.mechanisms.pkm_3ups_up.claims
     import compare.mechanisms.pkm_3ups_up.figures
@@ -52,7 +51,9 @@ def main(argv=None) -> int:
     import compare.report
 
     acc: dict = {}
-    for mod in (compare.mechanisms.pkm_3ups_up.models, compare.check, compare.mechanisms.pkm_3ups_up.studies):
+    # the check's own reference batch goes through the mechanism (models), the study's ablations
+    # import it from models at call time, the grid studies hold their own name
+    for mod in (compare.mechanisms.pkm_3ups_up.models, compare.mechanisms.pkm_3ups_up.studies):
         _wrap(mod, "reference_batch", "reference (every call)", acc)
     _wrap(compare.mechanisms.pkm_3ups_up.claims, "evaluate_claims", "claims", acc)
     _wrap(compare.mechanisms.pkm_3ups_up.figures, "make_figures", "figures", acc)

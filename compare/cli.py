@@ -10,7 +10,6 @@ import argparse
 import contextlib
 import json
 import sys
-import warnings
 from collections.abc import Sequence
 
 from compare.check import build_check_parser, run_check
@@ -29,16 +28,6 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def _load_params(path: str | None):
-    from urdf.pkm_3ups_up.params import default_params, load_params
-
-    if path is None:
-        return default_params()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_params(path)
-
-
 from compare.commands.inverse import _jsonable, _lists  # noqa: E402,F401 - their old home
 
 
@@ -50,7 +39,7 @@ def _mechanism(args):
 
 def _add_mechanism(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mechanism", default=None, metavar="NAME",
-                   help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
+                   help="mechanism (default: the paper's; `pkm-xval mechanisms` lists them)")
 
 
 # ------------------------------------------------------------------ mechanisms

@@ -12,7 +12,8 @@ objects. Each study
 - declares the ``check`` options it takes beyond the generic ones
   (:attr:`Study.options`, e.g. the paper's ``--grid-step``); another mechanism's
   check refuses them;
-- adds lines (or rich renderables) to the terminal summary (:meth:`Study.summary`)
+- adds lines (or rich renderables) to the terminal summary (:meth:`Study.summary`) and
+  may write the report (:meth:`Study.report`, blocks of :mod:`compare.document`)
   and names the figure files it may write (:attr:`Study.figure_files`), so that
   ``check`` refuses a foreign file of that name before any work.
 
@@ -96,3 +97,8 @@ class Study(abc.ABC):
         """Lines (str, rich markup) or rich renderables for the terminal summary, after the
         generic ones; default none."""
         return []
+
+    def report(self, doc: dict, figures: list[Path]) -> list | None:
+        """The report's blocks (:mod:`compare.document`) when the study writes the whole
+        report of its mechanism (the paper's does); None (default): the generic report."""
+        return None

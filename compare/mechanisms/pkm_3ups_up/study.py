@@ -130,6 +130,12 @@ class PaperStudy(Study):
                 figures = figs.make_figures(studies, ctx.out_dir, forces=fig7)
         return StudyResult(out, figures)
 
+    def report(self, doc: dict, figures) -> list:
+        """The paper's report, findings first (:mod:`compare.mechanisms.pkm_3ups_up.report`)."""
+        from compare.mechanisms.pkm_3ups_up.report import build
+
+        return build(doc, figures)
+
     def summary(self, doc: dict) -> list:
         """The printed model's structural failure, its force attribution, the mean-MCI claim
         and the claims table (rich)."""

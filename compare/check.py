@@ -29,6 +29,7 @@ import numpy as np
 from compare.models import add_backend_option, backend_of
 from compare.provenance import PACKAGES, versions  # noqa: F401 - PACKAGES: its old home
 from compare.registry import DEFAULT_RTOL
+from compare.terminal import round_err
 
 SCHEMA_VERSION = 2  # 1: the paper's document and the generic one before issue 21 (docs/json.md)
 MIN_SAMPLES = 5  # the claims' trends need a few circle samples; 5 keeps a smoke run fast
@@ -160,9 +161,7 @@ def _finish(doc: dict, t_start: float, figures: list[Path], out_dir: Path | None
     return doc
 
 
-def _round(x: float) -> str:
-    """Two significant digits, in exponent form below 0.01 (the one number format of the summaries)."""
-    return f"{x:.2g}" if x == 0 or abs(x) >= 0.01 else f"{x:.1e}"
+_round = round_err  # its old name here
 
 
 def print_mechanism_summary(mech, doc: dict, file=None, report: Path | None = None, also=(), width: int = 80) -> None:

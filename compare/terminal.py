@@ -16,7 +16,7 @@ import sys
 import textwrap
 from typing import TextIO
 
-__all__ = ["fit", "say", "terminal_columns"]
+__all__ = ["fit", "round_err", "say", "terminal_columns"]
 
 #: a leading label whose value column the continuation lines align with: "  terms:   L, J"
 _LABEL = re.compile(r"(\s*[A-Za-z][\w /-]{0,20}:\s+)\S")
@@ -60,3 +60,9 @@ def say(text: str, stream: TextIO | None = None) -> None:
     """Print ``text`` to ``stream`` (default stdout), folded to its terminal's width."""
     stream = sys.stdout if stream is None else stream
     print(fit(text, terminal_columns(stream)), file=stream)
+
+
+def round_err(x: float) -> str:
+    """The one number format of the terminal summaries (``check``, ``check --terms``): two
+    significant digits, in exponent form below 0.01."""
+    return f"{x:.2g}" if x == 0 or abs(x) >= 0.01 else f"{x:.1e}"

@@ -29,7 +29,7 @@ from compare.provenance import version as _version
 from compare.provenance import versions
 from compare.registry import DEFAULT_RTOL
 from compare.tables import FORMATS, table_format
-from compare.terminal import say
+from compare.terminal import round_err, say
 from urdf.files import missing_or_irregular
 
 
@@ -105,32 +105,40 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
 
 
 def print_own_summary(doc: dict, file=None) -> None:
-    """Terminal summary of a terms check: verdict per supplied term, then the root causes."""
+    """Terminal summary of a terms check in the form of ``check``'s (one table style, the
+    tolerance stated, :func:`compare.terminal.round_err` numbers, 80 columns): verdict and
+    relative error per supplied term, the worst state, the root causes."""
+    from rich import box
     from rich.console import Console
     from rich.table import Table as RichTable
 
-    console = Console(file=file if file is not None else sys.stdout, highlight=False)
+    console = Console(file=file if file is not None else sys.stdout, width=80, highlight=False)
     name = doc["variant"]
     roots = doc["root_causes"][name]
-    table = RichTable(title=f"{name} vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
-    for col in ("term", "verdict", "max rel err", "at state", "root cause"):
+    console.print(f"[bold]pkm-xval check --terms[/] {name}: {doc['states']['n']} states, friction "
+                  f"{'on' if doc['friction'] else 'off'}, rtol {doc['rtol']:g}")
+    table = RichTable(box=box.SIMPLE_HEAD, pad_edge=False, title="terms vs the reference (relative error)",
+                      title_justify="left")
+    for col in ("term", name, "at state_id", "root cause"):
         table.add_column(col)
     for t in doc["terms"]:
         rel = t["max_rel_err"]
-        size = "-" if t["max_abs_err"] is None else (f"{rel:.2e}" if rel is not None else f"abs {t['max_abs_err']:.2e}")
-        verdict = {"agrees": "[green]agrees[/]", "differs": "[red]differs[/]",
-                   "undefined": "[yellow]undefined[/]"}[t["verdict"]]
+        if t["verdict"] == "undefined":
+            cell = "[yellow]undefined[/]"
+        else:
+            size = round_err(rel) if rel is not None else f"abs {round_err(t['max_abs_err'])}"
+            cell = ("[green]agrees[/] " if t["verdict"] == "agrees" else "[red]differs[/] ") + size
         c = roots.get(t["term"])
         cause = "" if c is None else ("[bold]lowest[/]" if c["lowest"] else "after " + ", ".join(c["explained_by"]))
-        table.add_row(t["term"], verdict, size, "-" if t["peak_state"] is None else str(t["peak_state"]), cause)
+        table.add_row(t["term"], cell, "-" if t["peak_state"] is None else str(t["peak_state"]), cause)
     console.print(table)
     lowest = doc["lowest_differing"][name]
     if lowest:
         console.print(f"lowest differing: {', '.join(lowest)} (no compared term they are computed from differs: "
-                      "the error enters there; see docs/own-terms.md)", soft_wrap=True)
+                      "the error enters there; see docs/own-terms.md)")
     undefined = [t["term"] for t in doc["terms"] if t["verdict"] == "undefined"]
     if undefined:
-        console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}", soft_wrap=True)
+        console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}")
     s = doc["summary"][name]
     console.print(f"{name}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
 

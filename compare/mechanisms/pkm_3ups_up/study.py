@@ -61,11 +61,6 @@ def fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
             "summary": summary}
 
 
-def _round(x: float) -> str:
-    """Two significant digits, in exponent form below 0.01."""
-    return f"{x:.2g}" if x == 0 or abs(x) >= 0.01 else f"{x:.1e}"
-
-
 def _claim_alternatives(c: dict) -> str:
     """The conventions under which a claim's verdict flips, shortly."""
     alts = [a for a in (c.get("data") or {}).get("conventions", []) if a["holds"] != c["holds"]]

@@ -666,22 +666,33 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     return parser
 
 
-# options of the 3ups_up run that a generic mechanism's run has no counterpart for
-# (its outputs are on its own trajectory and random states, friction off)
+# options of the regressor-route run (declared by a mechanism's sensitivity_options) that the
+# generic run has no counterpart for (its outputs are on its own trajectory and random states,
+# friction off)
 _DEFAULT_ONLY = {"pose": "--pose", "vel": "--vel", "acc": "--acc", "plane_z": "--plane-z",
                  "grid_step": "--grid-step", "grid_extent": "--grid-extent"}
 _GENERIC_OPTIONS = ("--params", "--only", "--circle-samples", "--rel-steps", "--step-tol", "--check",
                     "--format", "--out", "--plot", "--top", "--quiet", "--backend")
 
 
+def _regressor_routes(mech) -> bool:
+    """Whether ``mech`` declares the options of the regressor-route run (:class:`Setup`)."""
+    return set(mech.sensitivity_options) >= set(_DEFAULT_ONLY) | {"friction"}
+
+
 def _refuse_default_only(args: argparse.Namespace, mech) -> None:
-    """A generic mechanism's run refuses, naming it, an option only 3ups_up implements."""
+    """A generic mechanism's run refuses, naming it, an option only the regressor-route run
+    implements (and the mechanisms that declare it)."""
+    from compare.mechanisms import available
+
     given = [opt for nm, opt in _DEFAULT_ONLY.items() if getattr(args, nm, None) is not None]
     if getattr(args, "friction", None):
         given.append("--friction")
     if given:
+        who = [m.name for m in available().values() if _regressor_routes(m)]
         raise SensitivityError(f"sensitivity --mechanism {mech.name} does not support {given[0]} "
-                               f"(only 3ups_up does); it supports {', '.join(_GENERIC_OPTIONS)}")
+                               f"(only {', '.join(who) or 'no installed mechanism'} "
+                               f"do{'es' if len(who) == 1 else ''}); it supports {', '.join(_GENERIC_OPTIONS)}")
 
 
 def _names(only: str | None, allowed: tuple[str, ...] | None = None) -> tuple[str, ...] | None:
@@ -804,7 +815,7 @@ def _check_targets(args: argparse.Namespace) -> None:
 def run_sensitivity(args: argparse.Namespace) -> int:
     """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
     try:
-        from compare.mechanisms import DEFAULT, get
+        from compare.mechanisms import get
 
         mech = get(getattr(args, "mechanism", None))
         if args.out == "-":  # the usual name of standard output
@@ -823,7 +834,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         from pinmodel.compiled import check_backend
 
         backend = check_backend(args.backend)
-        if mech.name != DEFAULT:
+        if not _regressor_routes(mech):
             return _run_generic(args, mech, backend)
         d = Setup()
         for nm in _DEFAULT_ONLY:  # the paper's defaults for what was not given

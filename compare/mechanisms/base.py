@@ -104,6 +104,10 @@ class Mechanism(abc.ABC):
     figure_terms: ClassVar[tuple[str, ...]] = ()
     dataset_terms: ClassVar[tuple[str, ...]] = ("tau", "M_CI", "MCI")
     studies: ClassVar[tuple] = ()
+    #: options of ``pkm-xval sensitivity`` this mechanism's sensitivity takes beyond the generic ones
+    #: (argument names; the paper's state, grid plane and friction select the regressor routes of
+    #: compare.sensitivity); none: the generic finite-difference sensitivity
+    sensitivity_options: ClassVar[tuple[str, ...]] = ()
     #: the declared terms ``inverse`` reports as F (driving forces or torques), M_red, M_CI, MCI
     inverse_terms: ClassVar[dict[str, str]] = {"F": "tau", "M_red": "M_red", "M_CI": "M_CI", "MCI": "MCI"}
 

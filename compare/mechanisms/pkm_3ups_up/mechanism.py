@@ -36,6 +36,7 @@ class Pkm3UpsUp(Mechanism):
     terms = TERMS
     check_variant = "exact"
     studies = (STUDY,)
+    sensitivity_options = ("pose", "vel", "acc", "plane_z", "grid_step", "grid_extent", "friction")
 
     def default_params(self):
         from urdf.pkm_3ups_up.params import default_params

@@ -390,8 +390,10 @@ def test_inverse_command_backends_agree(capsys):
         assert main(["inverse", "--pose", "0.1", "0.05", "1.3", "--velocity", "0.2", "0", "0.1", "--friction",
                      "--json", "--backend", b]) == 0
         outs.append(json.loads(capsys.readouterr().out))
-    for key in ("F", "Mci", "MCI", "L", "F_a", "F_b", "F_n"):
+    for key in ("F", "M_CI", "MCI"):
         assert rel(outs[1][key], outs[0][key]) <= RTOL, key
+    for key in ("L", "F_a", "F_b", "F_n"):  # the paper's own outputs: under extras
+        assert rel(outs[1]["extras"][key], outs[0]["extras"][key]) <= RTOL, key
 
 
 def test_keys_are_complete(ref, circle):

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.mechanisms.pkm_3ups_up.study import STUDY
 from compare.models import Batch
 from compare.registry import TERMS
 
@@ -34,6 +35,8 @@ class Pkm3UpsUp(Mechanism):
     variants = ("exact", "published")
     terms = TERMS
     check_variant = "exact"
+    studies = (STUDY,)
+    sensitivity_options = ("pose", "vel", "acc", "plane_z", "grid_step", "grid_extent", "friction")
 
     def default_params(self):
         from urdf.pkm_3ups_up.params import default_params
@@ -78,6 +81,14 @@ class Pkm3UpsUp(Mechanism):
         return reference_batch(ref if ref is not None else self.reference(params), x, xdot, xddot,
                                friction=friction, decompose=decompose, progress=progress, backend=backend)
 
+    def inverse(self, model, params, x, xdot=None, xddot=None, *, friction=False, backend="compiled") -> Batch:
+        """Every model's outputs for ``inverse``, the leg rates included (the batch functions
+        of the original command, friction and workspace rules of each model)."""
+        from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
+
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        return evaluate_batch(model, params, x, xd, xdd, friction=friction, decompose=False, backend=backend)
+
     def trajectory(self, n: int, params=None) -> States:
         from compare.mechanisms.pkm_3ups_up.studies import circle_states
 
@@ -90,7 +101,7 @@ class Pkm3UpsUp(Mechanism):
         return in_workspace(params, np.asarray(x, float))
 
     def random_states(self, params, n: int, seed: int, ref=None) -> States:
-        from compare.check import random_states
+        from compare.mechanisms.pkm_3ups_up.states import random_states
 
         r, v, a = random_states(params, n, seed)
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")

@@ -97,6 +97,17 @@ def _cmd_inverse(args) -> int:
 
 
 # ------------------------------------------------------------------ parser
+def _version() -> str:
+    """The installed distribution's version (``pyproject.toml``), or "unknown" when the
+    packages run from a source tree that was never installed."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("pkm-xval")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``pkm-xval`` argument parser (testable without running anything)."""
     # _Parser raises instead of printing the usage text: main() prints one line
@@ -105,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Cross-validate explicit dynamic models of the 3UPS/UP parallel manipulator "
         "against an exact Pinocchio loop-closure reference.",
     )
+    parser.add_argument("--version", action="version", version=f"pkm-xval {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("mechanisms", help="list the installed mechanisms (coordinates, variants, terms)")

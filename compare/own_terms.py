@@ -563,9 +563,12 @@ def mechanism_spec(mech) -> TermsSpec:
                 raise
             k = int(bad[0])
             names = ", ".join(c.name for c in mech.coordinates)
+            from compare.inputs import mechanism_metres_hint
+
+            hint = mechanism_metres_hint(mech, params, q[k])
             raise OwnTermsError(f"state in row {k + 1} ({names} = {np.asarray(q[k], float).tolist()}) is outside "
                                 f"the workspace of {mech.name} ({exc}); the reference cannot be evaluated "
-                                "there") from exc
+                                f"there{hint}") from exc
 
     def sample(params, mode, **opt):
         # the same ranges as the paper's mechanism (compare.mechanisms.pkm_3ups_up.terms.sample)

@@ -66,3 +66,9 @@ def round_err(x: float) -> str:
     """The one number format of the terminal summaries (``check``, ``check --terms``): two
     significant digits, in exponent form below 0.01."""
     return f"{x:.2g}" if x == 0 or abs(x) >= 0.01 else f"{x:.1e}"
+
+
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``n`` and ``word``, in the plural unless n is 1: "1 chunk", "3 chunks", "1 term agrees"
+    is the caller's (``many`` for an irregular plural)."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"

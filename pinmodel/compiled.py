@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin  # loads the wheel's libpinocchio (unversioned SONAME) before _core
 
 from pinmodel.dynamics import Dynamics, FrictionDivergedError, FrictionOptions, _vec
-from pinmodel.kinematics import MAX_NEWTON, POSITION_TOL
+from pinmodel.kinematics import MAX_NEWTON, POSITION_TOL, coordinate_unit
 from pinmodel.model import ClosedLoopModel
 from urdf.errors import (
     AssemblyError,
@@ -269,12 +269,14 @@ def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.n
     if code == CONE_LIMIT:
         return WorkspaceError(m.cone_limits[detail].name, "angle (rad)", value, (0.0, m.cone_max[detail]))
     if code == JOINT_LIMIT:
-        lim, _ = m.joint_limits[detail]
-        return WorkspaceError(lim.name, "joint coordinate", value, (lim.min, lim.max))
+        lim, iv = m.joint_limits[detail]
+        return WorkspaceError(lim.name, "joint coordinate", value, (lim.min, lim.max),
+                              unit=coordinate_unit(m.model, iv))
     if code == URDF_LIMIT:
         model = m.model
         jname = next(n for j, n in zip(model.joints, model.names, strict=True) if j.idx_q == detail)
-        return WorkspaceError(f"joint {jname}", "URDF joint limit", value, (m.q_lower[detail], m.q_upper[detail]))
+        return WorkspaceError(f"joint {jname}", "URDF joint limit", value, (m.q_lower[detail], m.q_upper[detail]),
+                              unit=coordinate_unit(model, detail, velocity=False))
     if code == SINGULAR_K:
         return SingularPoseError(
             f"closed-loop Jacobian [J_c; J_t] has condition number {value:.3g} at x = {xs} "

@@ -181,6 +181,18 @@ def _newton(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None):
     )
 
 
+def coordinate_unit(model: pin.Model, index: int, velocity: bool = True) -> str:
+    """The SI unit of coordinate ``index`` of ``model`` (a velocity index, or a configuration
+    index with ``velocity=False``): "m" for a prismatic joint's, "rad" for a revolute one's,
+    "" for other joints (whose coordinates mix units or are quaternion entries)."""
+    for j in model.joints[1:]:
+        first, n = (j.idx_v, j.nv) if velocity else (j.idx_q, j.nq)
+        if first <= index < first + n:
+            short = j.shortname()
+            return "m" if short.startswith("JointModelP") else "rad" if short.startswith("JointModelR") else ""
+    return ""
+
+
 def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = False) -> None:
     """Raise :class:`WorkspaceError` for the first violated limit of the closure file
     (joint intervals, cone angles) or URDF joint limit; inclusive, with the tolerance
@@ -203,13 +215,15 @@ def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = F
             raise WorkspaceError(m.cone_limits[k].name, "angle (rad)", ang, (0.0, m.cone_max[k]))
     for lim, iv in m.joint_limits:
         if not within(q[iv], lim.min, lim.max):
-            raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max))
+            raise WorkspaceError(lim.name, "joint coordinate", q[iv], (lim.min, lim.max),
+                                 unit=coordinate_unit(m.model, iv))
     lo, hi = m.q_lower, m.q_upper
     bad = np.flatnonzero(outside(q, lo, hi))
     if len(bad):
         k = int(bad[0])
         jname = next(n for j, n in zip(model.joints, model.names, strict=True) if j.idx_q == k)
-        raise WorkspaceError(f"joint {jname}", "URDF joint limit", q[k], (lo[k], hi[k]))
+        raise WorkspaceError(f"joint {jname}", "URDF joint limit", q[k], (lo[k], hi[k]),
+                             unit=coordinate_unit(model, k, velocity=False))
 
 
 def solve_state(

@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -868,3 +869,23 @@ def test_verify_names_a_path_that_is_not_a_regular_file(tmp_path, capsys):
     for p in (fifo, tmp_path / "d.parquet"):
         _one_line_error(capsys, ds.dataset_main(["--verify", str(p)]), "not a regular file")
     _one_line_error(capsys, ds.dataset_main(["--verify", str(tmp_path / "none.parquet")]), "no such file")
+
+
+def test_a_resumed_run_says_how_many_chunks_were_already_done(tmp_path, capsys):
+    """The CLI of a run that resumes says so on stderr, with the count of finished chunks that
+    the killed run left (3 of the 8 chunks of 30 rows by 4), and only then; the final line
+    counts rows and chunks in words that agree with their numbers."""
+    out = tmp_path / "resumed.parquet"
+    argv = ["--random", "30", "--seed", "5", "--chunk-size", "4", "--out", str(out)]
+    with pytest.raises(_Killed):
+        ds.generate(_cfg(*argv), after_chunk=_kill_after(3))
+    capsys.readouterr()
+    assert ds.dataset_main(argv) == 0
+    captured = capsys.readouterr()
+    assert "resumed: 3 of 8 chunks were already done" in captured.err
+    assert re.search(r"wrote .*: 30 rows \(8 chunks;", captured.out), captured.out
+    fresh = tmp_path / "fresh.parquet"
+    assert ds.dataset_main(["--random", "3", "--seed", "5", "--chunk-size", "4", "--out", str(fresh)]) == 0
+    captured = capsys.readouterr()
+    assert "resumed" not in captured.err
+    assert re.search(r"wrote .*: 3 rows \(1 chunk;", captured.out), captured.out

@@ -7,6 +7,7 @@ Every message names the offending value and the valid range or rule.
 
 from __future__ import annotations
 
+import difflib
 import re
 
 
@@ -73,3 +74,10 @@ class InputShapeError(PkmXvalError, ValueError):
 
 class NonFiniteResultError(PoseError):
     """A result overflowed (inf or NaN) at inputs too large for double precision."""
+
+
+def did_you_mean(value: str, choices) -> str:
+    """``"; did you mean 'X'?"`` for the choice closest to a mistyped ``value`` (difflib, the
+    same cutoff for every option of every command), or ``""`` when none is close."""
+    close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

@@ -32,7 +32,7 @@ import numpy as np
 
 from compare.inputs import mechanism_metres_hint, nonfinite_keys, overflow_error
 from compare.models import backend_of
-from urdf.errors import InputShapeError, PkmXvalError, PoseError
+from urdf.errors import InputShapeError, PkmXvalError, PoseError, did_you_mean
 
 SCHEMA_VERSION = 2
 HEADLINE = ("F", "MCI")  # the terminal's lines; --json has every value
@@ -67,7 +67,8 @@ def values(mech, model: str, params, x, xdot, xddot, friction: bool, backend: st
     """The model's values at one state: ``F``, ``M_red``, ``M_CI``, ``MCI`` and ``extras``
     (arrays, None where undefined), ``diagnostics``."""
     if model != "reference" and model not in mech.variants:
-        raise InputShapeError(f"--model {model!r}: {mech.name} has 'reference' and the variants {list(mech.variants)}")
+        raise InputShapeError(f"--model {model!r}: {mech.name} has 'reference' and the variants "
+                                 f"{list(mech.variants)}{did_you_mean(model, ('reference', *mech.variants))}")
     b = mech.inverse(model, params, x, xdot, xddot, friction=friction, backend=backend)
     by_name = {t.name: t for t in mech.terms}
     out: dict = {}

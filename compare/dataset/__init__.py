@@ -113,8 +113,8 @@ from compare.inputs import metres_hint, plane_hint
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
 from compare.models import add_backend_option
-from compare.terminal import say
-from urdf.errors import PkmXvalError, PoseError
+from compare.terminal import plural, say
+from urdf.errors import PkmXvalError, PoseError, did_you_mean
 from urdf.files import missing_or_irregular
 from urdf.pkm_3ups_up.params import MechanismParams, default_params, load_params
 
@@ -1154,30 +1154,35 @@ def _dask(jobs: list[dict], client, worker_timeout: float = 60.0) -> Iterator[di
 
 # =============================================================== driver
 def generate(cfg: DatasetConfig, *, workers: int = 1, scheduler=None, progress: bool = False,
-             after_chunk: Callable[[int], None] | None = None, worker_timeout: float = 60.0) -> dict[str, Any]:
+             after_chunk: Callable[[int], None] | None = None, worker_timeout: float = 60.0,
+             note: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Compute (or resume) the dataset of ``cfg`` and write ``cfg.out``; return its metadata.
 
     ``scheduler``: a Dask scheduler address or a ``distributed.Client`` (trusted: the results
     of its workers are unpickled); ``worker_timeout``: seconds to wait for a worker of it.
     ``after_chunk`` (tests): called with the number of chunks written in this run after each one.
+    ``note``: called with one line for the user when the run resumes an interrupted one ("resumed:
+    K of N chunks were already done"); not in the file's metadata, which a resumed run writes
+    byte for byte as an uninterrupted one.
     """
     schema = _schema(cfg.trajectory, cfg.models, cfg.mech() if cfg.generic else None)
     check_models_once(cfg.models, ",".join(cfg.models))  # a DatasetConfig built without config_from_args
     client = _connect(scheduler) if scheduler is not None else None
     try:
-        return _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout)
+        return _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout, note)
     finally:
         if client is not None and client is not scheduler:
             client.close()
 
 
-def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout=60.0) -> dict[str, Any]:
+def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeout=60.0, note=None) -> dict[str, Any]:
     wd, created = _make_work_dir(cfg.out)
     discard = False
     try:
         with _lock(wd):  # first: a refused run touches nothing of a live one
             try:
-                meta = _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, worker_timeout)
+                meta = _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, worker_timeout,
+                                        note)
             except Exception:
                 # A directory this run created that holds no finished chunk has nothing to resume,
                 # but its manifest would refuse the corrected command ("cannot resume"). Ctrl-C
@@ -1199,7 +1204,8 @@ def _generate(cfg, schema, workers, client, progress, after_chunk, worker_timeou
     return meta
 
 
-def _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, worker_timeout) -> dict[str, Any]:
+def _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, worker_timeout,
+                     note=None) -> dict[str, Any]:
     """The body of :func:`_generate` with the lock of ``wd`` held: the metadata of the written
     file, or the EmptyDatasetError to raise once the work directory is cleared."""
     _check_manifest(cfg, wd)
@@ -1216,6 +1222,8 @@ def _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, wo
             todo.append(info)
         else:
             metas[info[0]] = m
+    if metas and note is not None:
+        note(f"resumed: {len(metas)} of {plural(len(chunks), 'chunk')} were already done")
     params_json = json.dumps(cfg.params_dict(), sort_keys=True)
     jobs = [{"params_json": params_json, "sampling": cfg.sampling.to_dict(), "friction": cfg.friction,
              "models": list(cfg.models), "chunk": c, "start": s, "stop": e, "backend": cfg.backend}
@@ -1297,7 +1305,15 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):  # one-line message instead of usage + exit
+        # argparse names the choices but not the one meant: add the closest (every choice
+        # option of every command, the subcommand itself included)
+        m = _INVALID_CHOICE.fullmatch(message)
+        if m:
+            message += did_you_mean(m["value"], [c.strip().strip("'") for c in m["choices"].split(",")])
         raise _ArgumentError(message)
+
+
+_INVALID_CHOICE = re.compile(r"argument [^:]+: invalid choice: '(?P<value>[^']*)' \(choose from (?P<choices>.*)\)")
 
 
 def _int(text: str) -> int:
@@ -1396,11 +1412,13 @@ def run_dataset(args: argparse.Namespace) -> int:
         cfg = config_from_args(args)
         show = not args.quiet and sys.stderr.isatty()
         meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show,
-                        worker_timeout=args.worker_timeout)
+                        worker_timeout=args.worker_timeout,
+                        note=None if args.quiet else (lambda line: say(line, sys.stderr)))
         if not args.quiet:
             st = meta["stats"]
             skipped = ", ".join(f"{k} {v}" for k, v in st["skipped"].items()) or "none"
-            say(f"wrote {cfg.out}: {st['rows']} rows ({st['chunks']} chunks; skipped/rejected: {skipped}); "
+            say(f"wrote {cfg.out}: {plural(st['rows'], 'row')} ({plural(st['chunks'], 'chunk')}; "
+                f"skipped/rejected: {skipped}); "
                 f"checksum {meta['checksum']['value'][:16]}...")
         return 0
     except PkmXvalError as exc:

@@ -34,7 +34,7 @@ import numpy as np
 
 from compare.models import Batch
 from compare.registry import Term
-from urdf.errors import InputShapeError, PkmXvalError, PoseError, WorkspaceError
+from urdf.errors import InputShapeError, PkmXvalError, PoseError, WorkspaceError, did_you_mean
 
 
 @dataclass(frozen=True)
@@ -295,7 +295,8 @@ class Mechanism(abc.ABC):
             return self.reference_batch(params, x, xd, xdd, friction=friction, backend=backend)
         if model in self.variants:
             return self.evaluate(model, params, x, xd, xdd, friction=friction)
-        raise InputShapeError(f"--model {model!r}: {self.name} has 'reference' and the variants {list(self.variants)}")
+        raise InputShapeError(f"--model {model!r}: {self.name} has 'reference' and the variants "
+                                 f"{list(self.variants)}{did_you_mean(model, ('reference', *self.variants))}")
 
     def open_tree_state(self, params, x, xdot=None, xddot=None) -> dict:
         """The assembled open tree at one state (reference kinematics,

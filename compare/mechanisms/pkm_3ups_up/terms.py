@@ -91,8 +91,10 @@ def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, ke
     bad = np.flatnonzero(~in_workspace(params, q))
     if bad.size:
         k = bad[0]
+        from compare.inputs import metres_hint
+
         raise OwnTermsError(f"state in row {k + 1} (x, y, z = {q[k].tolist()} m) is outside the workspace (Eq. 34); "
-                            "the reference cannot be evaluated there")
+                            f"the reference cannot be evaluated there{metres_hint(params, q[k])}")
     decompose = keys is None or bool(_DECOMPOSED & set(keys))
     return reference_batch(ReferenceModel.from_params(params), q, qd, qdd, friction=friction, decompose=decompose,
                            progress=progress)
@@ -120,7 +122,10 @@ def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.nd
             raise OwnTermsError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
         r = np.vstack([plane_grid(z, step, params).r for z in planes])
         if len(r) == 0:
-            raise OwnTermsError(f"--grid: no workspace point (Eq. 34) on the planes Z = {list(planes)} m")
+            from compare.inputs import plane_hint
+
+            hint = next((h for h in (plane_hint(params, z) for z in planes) if h), "")
+            raise OwnTermsError(f"--grid: no workspace point (Eq. 34) on the planes Z = {list(planes)} m{hint}")
         zero = np.zeros_like(r)
         return r, zero, zero.copy(), (f"grid step {step} m on Z = {', '.join(f'{z:g}' for z in planes)} m, "
                                       "Eq. 34 poses only, at rest (v = a = 0)")

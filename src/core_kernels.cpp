@@ -5,6 +5,12 @@
 
 namespace pkm
 {
+  // Pinocchio's algorithms are called with Eigen::Ref arguments, the types of the wheel's
+  // explicit instantiations (extern templates under PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION):
+  // called with VectorXd they deduce other template arguments and were instantiated here
+  // again, crba's world convention and rnea alone 1.4 GB of compiler memory and most of the
+  // compile time of this TU.
+  using CRef = Eigen::Ref<const Vec>;
 
 
   // data.oMi and data.J (world, at the origin) at w.q: what computeJointJacobians leaves
@@ -17,7 +23,7 @@ namespace pkm
     Data & data = w.data;
     if (kin.empty() || w.pinocchio_kinematics)
     {
-      pin::computeJointJacobians(model, data, w.q);
+      pin::computeJointJacobians(model, data, CRef(w.q));
       return;
     }
     for (size_t i = 1; i < kin.size(); ++i)
@@ -270,7 +276,7 @@ namespace pkm
   void Core::pinocchio_passes(Work & w) const
   {
     Data & data = w.data;
-    pin::rnea(model0, data, w.q, w.qdot, w.zero);
+    pin::rnea(model0, data, CRef(w.q), CRef(w.qdot), CRef(w.zero));
     w.nle = data.tau; // C qdot
     for (int i = 1; i < model.njoints; ++i)
     {
@@ -279,7 +285,7 @@ namespace pkm
       w.oa[(size_t)i] = oMi.act(data.a_gf[(size_t)i]);
       w.of[(size_t)i] = oMi.act(data.f[(size_t)i]);
     }
-    pin::crba(model, data, w.q, pin::Convention::WORLD);
+    pin::crba(model, data, CRef(w.q), pin::Convention::WORLD);
     for (int i = 1; i < model.njoints; ++i)
       w.oY[(size_t)i] = WorldInertia::of(SE3::Identity(), data.oYcrb[(size_t)i]);
     w.M = data.M;

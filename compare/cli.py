@@ -56,7 +56,7 @@ def _cmd_mechanisms(args) -> int:
         if args.json:
             print(json.dumps(d["terms"]))
             return EXIT_OK
-        print(describe_columns(m.terms_spec()))
+        say(describe_columns(m.terms_spec()))
         return EXIT_OK
     if args.json:
         print(json.dumps({"mechanisms": [m.describe() for m in mechs.values()], "broken": broken()}))

@@ -90,7 +90,26 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
                           "--out", str(tmp / "stewart")],
         "inverse-stewart": ["inverse", "--mechanism", "stewart", "--pose", "0.02", "-0.01", "0.8", "0.05", "-4e-2",
                             "0.1"],
+        "check-terms": ["check", "--terms", str(_own_terms(tmp)), "--states", str(tmp / "own-states.csv"),
+                        "--out", str(tmp / "own")],
+        "mechanisms-terms": ["mechanisms", "--terms", "3ups_up"],
+        "mechanisms-terms-stewart": ["mechanisms", "--terms", "stewart"],
+        "version": ["--version"],
     }
+
+
+def _own_terms(tmp: Path) -> Path:
+    """A user's terms file (MCI of the paper's mechanism at 4 states, values made up) and the
+    states file it was evaluated at, written by ``states`` in-process."""
+    from compare.cli import main
+
+    states = tmp / "own-states.csv"
+    if not states.exists():
+        assert main(["states", "--random", "4", "--seed", "2", "--out", str(states)]) == 0
+    terms = tmp / "own-terms.csv"
+    terms.write_text("state_id,MCI_1,MCI_2,MCI_3\n" + "".join(f"{k},0.2,0.2,0.2\n" for k in range(4)),
+                     encoding="utf-8")
+    return terms
 
 
 #: what shows that long work is progressing, on stderr
@@ -113,10 +132,12 @@ def runs(tmp_path_factory):
 
 @pytest.mark.parametrize("cols", WIDTHS)
 @pytest.mark.parametrize("name", ["check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states",
-                                  "check-stewart", "inverse-stewart"])
+                                  "check-stewart", "inverse-stewart", "check-terms", "mechanisms-terms",
+                                  "mechanisms-terms-stewart", "version"])
 def test_command_in_a_terminal(runs, name, cols):
     code, out, err = runs[(name, cols)]
-    assert code == 0, f"exit {code}\nstdout:\n{out}\nstderr:\n{err}"
+    # check --terms exits 1 when the user's terms differ from the reference (the made-up MCI do)
+    assert code == (1 if name == "check-terms" else 0), f"exit {code}\nstdout:\n{out}\nstderr:\n{err}"
     assert "Traceback" not in err and "Warning" not in err and "error" not in err.lower(), err
     for word in PROGRESS.get(name, ()):
         assert word in err, f"no progress ({word!r}) on stderr:\n{err}"

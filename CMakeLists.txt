@@ -32,6 +32,10 @@ find_package(pinocchio REQUIRED)
 
 # Default flags only (no -march=native): the object layout must match the wheel's
 # library, which was built for generic x86-64 with its own Eigen alignment.
+# Ninja runs one job per core plus two: each compiler of the core takes 1.4-1.9 GB, so at
+# most two compile at once (3.5 GB at most together; -Cbuild.tool-args=-j1 for 1.9 GB).
+set_property(GLOBAL PROPERTY JOB_POOLS core_compile=2)
+set(CMAKE_JOB_POOL_COMPILE core_compile)
 pybind11_add_module(_core MODULE NO_EXTRAS src/core_build.cpp src/core_kernels.cpp src/core_module.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default pinocchio::pinocchio_parsers)
 target_compile_options(_core PRIVATE -fvisibility=hidden -Wno-deprecated-declarations)

@@ -71,6 +71,14 @@ def _annotate_terms(mech, terms: list[dict], states) -> None:
         d["peak_t"] = None if k is None or not np.isfinite(states.t[k]) else float(states.t[k])
 
 
+def all_studies(mech) -> tuple:
+    """The studies ``check`` runs for ``mech``: the generic one (every mechanism,
+    :mod:`compare.mechanisms.generic_study`), then the mechanism's own (:attr:`Mechanism.studies`)."""
+    from compare.mechanisms.generic_study import STUDY
+
+    return (STUDY, *mech.studies)
+
+
 def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed: int = 0,
                   friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
                   progress: bool = False, backend: str = "compiled", studies: bool = True,
@@ -118,7 +126,7 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
             extra = {"backend": backend} if "backend" in inspect.signature(mech.figures).parameters else {}
             figures = mech.figures(params, states, {"reference": R, **batches}, out_dir, **extra)
         doc["studies"] = []
-        for study in mech.studies:
+        for study in all_studies(mech):
             ctx = CheckContext(mech=mech, params=params, states=states, reference=R, batches=batches, ref=ref,
                                friction=friction, backend=backend, samples=samples, random_n=random_n, seed=seed,
                                out_dir=out_dir, options=opts, task=task)
@@ -202,7 +210,7 @@ def print_mechanism_summary(mech, doc: dict, file=None, report: Path | None = No
         if names:
             errs = ", ".join(f"{n} {_round(by[(n, v)]['max_rel_err'] or 0.0)}" for n in names)
             console.print(f"{v}: errors start in {errs} (lowest differing terms)")
-    for study in mech.studies:
+    for study in all_studies(mech):
         for line in study.summary(doc):
             console.print(line)
     if also:

@@ -112,7 +112,9 @@ def _build_generic(D: _Doc, figures: list[Path]) -> list:
         figs = [("h", 2, "Figures", "figures")]
         captions = doc.get("figure_captions", {})
         figs += [("fig", f.name, [captions.get(f.stem, f.stem)]) for f in figures]
-    return head + _generic_summary(D) + _generic_terms(D) + figs + _tail(D)
+    from compare.mechanisms.generic_study import STUDY
+
+    return head + _generic_summary(D) + _generic_terms(D) + figs + STUDY.report_blocks(D) + _tail(D)
 
 
 def _study_report(doc: dict, figures: list[Path]) -> list | None:

@@ -105,3 +105,23 @@ def test_the_mapping_is_not_vacuous():
     assert new_place(("root_cause", "published", "terms", "M", "roots")) == ("root_causes", "published", "M", "roots")
     assert new_place(("terms", 3, "peak_r_A", 2)) == ("terms", 3, "peak_x", 2)
     assert new_place(("claims", 0, "holds")) == ("claims", 0, "holds")
+
+
+def test_the_generic_ablations_reproduce_the_paper_s(docs):
+    # two routes: the paper's parameters changed (gravity = 0, I_mi -> 1e-12 I_mi) and the reference
+    # rebuilt from them, against the generic study's closure file changed (gravity, armature -> 0)
+    gold, now = docs
+    old = {a["name"]: a for a in gold["ablations"]}
+    rows = {r["switch"]: r for r in now["reference_ablations"]["rows"]}
+    pairs = {"gravity": "gravity off", "armature": "rotor inertia off (I_mi -> 0, Eq. 26)",
+             "friction": "friction on (Eqs. 28-30) vs off"}
+    assert set(rows) == set(pairs)
+    for switch, name in pairs.items():
+        # I_mi -> 1e-12 I_mi leaves 1e-12 of the armature: equal to 1e-9, not exactly
+        assert rows[switch]["max_rel_change_F"] == pytest.approx(old[name]["max_rel_change_F"], rel=1e-9)
+        assert rows[switch]["max_rel_change_M_CI"] == pytest.approx(old[name]["max_rel_change_M_CI"], rel=1e-9,
+                                                                    abs=1e-300)
+    assert now["inertia_physicality"]["nonphysical"] == ["L1_cylinder", "L2_cylinder", "L3_cylinder"]
+    principal = next(d for d in now["inertia_physicality"]["links"] if d["link"] == "L1_cylinder")["principal"]
+    # the URDF link's inertia is the parameter I_u: the same principal moments as parameter_findings
+    assert principal == pytest.approx(gold["parameter_findings"][0]["principal"], rel=1e-9)

@@ -12,14 +12,14 @@ import difflib
 import functools
 from importlib.metadata import entry_points
 
-from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.mechanisms.base import Convention, Coordinate, Mechanism, States
 from compare.mechanisms.pkm_3ups_up import Pkm3UpsUp
 from urdf.errors import PkmXvalError
 
 GROUP = "pkm_xval.mechanisms"
 DEFAULT = "3ups_up"
 
-__all__ = ["DEFAULT", "GROUP", "Coordinate", "Mechanism", "MechanismError", "Pkm3UpsUp", "States",
+__all__ = ["DEFAULT", "GROUP", "Convention", "Coordinate", "Mechanism", "MechanismError", "Pkm3UpsUp", "States",
            "available", "get"]
 
 

@@ -74,6 +74,14 @@ class States:
                       f"{self.description} + {other.description}")
 
 
+@dataclass(frozen=True)
+class Convention:
+    """One convention a mechanism declares: ``topic`` (a few words) and ``text`` (the choice, its frame)."""
+
+    topic: str
+    text: str
+
+
 class Mechanism(abc.ABC):
     """A closed-loop mechanism as every pkm-xval command sees it (see the module docstring).
 
@@ -92,6 +100,9 @@ class Mechanism(abc.ABC):
     dataset_terms : names of terms ``dataset`` writes per model (default: driving forces, M_CI, MCI).
     studies : what ``check`` runs beyond the generic comparison for this mechanism alone
         (:class:`compare.mechanisms.study.Study`: JSON sections, options, terminal lines, figures).
+    conventions : the conventions of the mechanism's models (:class:`Convention`: frames, signs,
+        choices the source leaves open); none by default. ``check`` lists them (the generic study,
+        :mod:`compare.mechanisms.generic_study`) beside what the closure file fixes.
     """
 
     name: ClassVar[str]
@@ -104,6 +115,7 @@ class Mechanism(abc.ABC):
     figure_terms: ClassVar[tuple[str, ...]] = ()
     dataset_terms: ClassVar[tuple[str, ...]] = ("tau", "M_CI", "MCI")
     studies: ClassVar[tuple] = ()
+    conventions: ClassVar[tuple[Convention, ...]] = ()
     #: options of ``pkm-xval sensitivity`` this mechanism's sensitivity takes beyond the generic ones
     #: (argument names; the paper's state, grid plane and friction select the regressor routes of
     #: compare.sensitivity); none: the generic finite-difference sensitivity
@@ -165,6 +177,14 @@ class Mechanism(abc.ABC):
         """The object :meth:`reference_batch` evaluates (default: :meth:`dynamics`); a mechanism
         with its own reference glue returns that."""
         return self.dynamics(params)
+
+    def reference_from(self, params, urdf_text: str, spec):
+        """The reference object (as :meth:`reference`) of a modified description, e.g. the closure
+        file with gravity or armature switched off (the generic study's ablations). Default: the
+        generic :class:`pinmodel.Dynamics`; a mechanism with its own reference glue overrides."""
+        from pinmodel import ClosedLoopModel, Dynamics
+
+        return Dynamics(ClosedLoopModel(urdf_text, spec))
 
     # ------------------------------------------------------------ states
     @property

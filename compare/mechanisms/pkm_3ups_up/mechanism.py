@@ -69,6 +69,11 @@ class Pkm3UpsUp(Mechanism):
 
         return ReferenceModel.from_params(params)
 
+    def reference_from(self, params, urdf_text, spec):
+        from pinmodel import ClosedLoopModel, ReferenceModel
+
+        return ReferenceModel(ClosedLoopModel(urdf_text, spec), params)
+
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False) -> Batch:
         from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 

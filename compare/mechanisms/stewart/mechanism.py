@@ -93,6 +93,12 @@ class Stewart(Mechanism):
         params.check_reference_range()  # a clear refusal, not a check that reports false differences
         return StewartReference.from_params(params)
 
+    def reference_from(self, params, urdf_text, spec):
+        from pinmodel import ClosedLoopModel
+        from pinmodel.stewart import StewartReference
+
+        return StewartReference(ClosedLoopModel(urdf_text, spec), params)
+
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None, progress=None,
                         decompose: bool = True, backend: str = "compiled") -> Batch:
         from pinmodel.compiled import check_backend

@@ -129,7 +129,8 @@ def run_mechanism(mech, params, *, samples: int = 500, random_n: int = 100, seed
         for study in all_studies(mech):
             ctx = CheckContext(mech=mech, params=params, states=states, reference=R, batches=batches, ref=ref,
                                friction=friction, backend=backend, samples=samples, random_n=random_n, seed=seed,
-                               out_dir=out_dir, options=opts, task=task)
+                               out_dir=out_dir, options=opts, task=task,
+                               sections={k: doc[k] for s in doc["studies"] for k in s["sections"]})
             result = study.run(ctx)
             doc.update(result.sections)
             doc["studies"].append({"name": study.name, "sections": list(result.sections)})

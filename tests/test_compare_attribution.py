@@ -27,10 +27,12 @@ def test_recomposed_printed_mci_is_the_published_models_own(params, circle):
 
 def test_rotor_inertia_ablation_shifts_mci_by_exactly_m_s(params, circle):
     r, v, a, R = circle
-    rows = {x.name: x for x in ablations(params, r, v, a, R)}
+    from compare.mechanisms import get
+
+    rows = {x.name: x for x in ablations(params, r, v, a, R, mech=get("3ups_up"))}  # mech: the signature only
     rotor = next(x for name, x in rows.items() if name.startswith("rotor"))
     # J^-T (M_s J^T J) J^-1 = M_s E3: the reflected inertia adds M_s to each diagonal entry
-    expected = params.M_s * (1 - 1e-12) / np.abs(R["M_CI"]).max()
+    expected = params.M_s / np.abs(R["M_CI"]).max()
     assert rotor.max_rel_change_M_CI == pytest.approx(expected, rel=1e-9)
     gravity = next(x for name, x in rows.items() if name.startswith("gravity"))
     assert gravity.max_rel_change_M_CI == 0.0 and gravity.max_rel_change_F > 0.1

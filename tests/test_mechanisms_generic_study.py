@@ -64,6 +64,9 @@ def test_stewart_gravity_off_changes_F_by_the_explicit_gravity_part():
     assert np.asarray(params.gravity)[2] < 0 and not np.any(np.asarray(params.gravity)[:2])
     assert rows["gravity"]["max_rel_change_F"] == pytest.approx(np.abs(F0 - F).max() / np.abs(F).max(), rel=1e-9)
     assert rows["gravity"]["max_rel_change_M_CI"] < 1e-12  # gravity does not enter the inertia
+    # the armature M_s of each prismatic drive adds M_s to each diagonal entry of M_CI = J^-T M J^-1
+    assert rows["armature"]["max_rel_change_M_CI"] == pytest.approx(
+        params.M_s / np.abs(base["M_CI"]).max(), rel=1e-9)
 
 
 def test_fivebar_has_only_gravity_and_its_change_is_J_inverse_transpose_g(fivebar_installed):

@@ -70,6 +70,9 @@ class CheckContext:
     seed: int
     out_dir: Path | None
     options: dict[str, float] = field(default_factory=dict)
+    #: the sections of the studies run before this one (the generic study's first:
+    #: :func:`compare.check.all_studies`), so that a study reuses them instead of recomputing
+    sections: dict[str, Any] = field(default_factory=dict)
     task: Callable[[str, int], Callable[..., None]] = lambda *a, **k: (lambda *a, **k: None)
 
 

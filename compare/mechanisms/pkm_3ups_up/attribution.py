@@ -133,10 +133,18 @@ class Ablation:
         return asdict(self)
 
 
-def ablations(params: MechanismParams, r, v, a, base: Batch, *, friction_batch: Batch | None = None,
-              backend: str = "compiled") -> list[Ablation]:
-    """Reference driving forces and M_CI with rotor inertia, spin inertias, friction,
-    gravity switched off, relative to ``base`` (same states, friction off)."""
+#: the paper's names of the generic study's ablations (compare.mechanisms.generic_study), in its order
+PAPER_ABLATIONS = (("armature", "rotor inertia off (I_mi -> 0, Eq. 26)", ""), ("spin", "", ""),
+                   ("gravity", "gravity off", ""), ("friction", "friction on (Eqs. 28-30) vs off",
+                                                    "friction does not enter M_CI"))
+
+
+def spin_ablation(params: MechanismParams, r, v, a, base: Batch, *, backend: str = "compiled") -> Ablation:
+    """Reference F and M_CI with the axial (spin) moments of the rods, cylinders, platform and UP
+    leg about their body z axes (leg axes e_i, e4) switched off, relative to ``base`` (friction off):
+    the paper's own ablation (it needs the paper's parameters)."""
+    import warnings
+
     from compare.mechanisms.pkm_3ups_up.models import reference_batch
     from pinmodel import ReferenceModel
 
@@ -145,25 +153,40 @@ def ablations(params: MechanismParams, r, v, a, base: Batch, *, friction_batch: 
         I[2, 2] = 1e-9 * I[0, 0]  # spin axis is the body z axis (leg axis e_i / e4)
         return I
 
-    variants = {
-        "rotor inertia off (I_mi -> 0, Eq. 26)": params.replace(I_mi=1e-12 * params.I_mi),
-        "spin inertias off (axial moments of rods, cylinders, platform, UP leg)": params.replace(
-            I_l=spin_off("I_l"), I_u=spin_off("I_u"), I_m=spin_off("I_m"), I_c=spin_off("I_c"),
-            nonphysical_inertia_ok=("I_l", "I_u", "I_m", "I_c")),
-        "gravity off": params.replace(gravity=(0.0, 0.0, 0.0)),
-    }
-    out = []
-    sF, sM = np.abs(base["F"]).max(), np.abs(base["M_CI"]).max()
-    import warnings
+    with warnings.catch_warnings():  # the spin-less tensors are non-physical by design (accepted)
+        warnings.simplefilter("ignore")
+        p = params.replace(I_l=spin_off("I_l"), I_u=spin_off("I_u"), I_m=spin_off("I_m"), I_c=spin_off("I_c"),
+                           nonphysical_inertia_ok=("I_l", "I_u", "I_m", "I_c"))
+        b = reference_batch(ReferenceModel.from_params(p), r, v, a, decompose=False, backend=backend)
+    return Ablation("spin inertias off (axial moments of rods, cylinders, platform, UP leg)",
+                    float(np.abs(b["F"] - base["F"]).max() / np.abs(base["F"]).max()),
+                    float(np.abs(b["M_CI"] - base["M_CI"]).max() / np.abs(base["M_CI"]).max()), "")
 
-    for name, p in variants.items():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            b = reference_batch(ReferenceModel.from_params(p), r, v, a, decompose=False, backend=backend)
-        out.append(Ablation(name, float(np.abs(b["F"] - base["F"]).max() / sF),
-                            float(np.abs(b["M_CI"] - base["M_CI"]).max() / sM), ""))
-    if friction_batch is not None:
-        out.append(Ablation("friction on (Eqs. 28-30) vs off",
-                            float(np.abs(friction_batch["F"] - base["F"]).max() / sF), 0.0,
-                            "friction does not enter M_CI"))
+
+def ablations(params: MechanismParams, r, v, a, base: Batch, *, mech, generic: dict | None = None,
+              backend: str = "compiled") -> list[Ablation]:
+    """Reference driving forces and M_CI with rotor inertia, spin inertias, gravity switched off
+    and friction on, relative to ``base`` (the reference at the same states, friction off).
+
+    Rotor inertia (the reflected screw inertia M_s = (2 pi / p)^2 I_mi, the armature of the
+    prismatic joints, Eq. 26), gravity and friction are the generic study's ablations
+    (:func:`compare.mechanisms.generic_study.reference_ablations` of ``mech``, the paper's
+    mechanism): ``generic``, its section when it was computed at these states against a
+    frictionless base, or computed here; the spin inertias are the paper's own
+    (:func:`spin_ablation`)."""
+    from compare.mechanisms.base import States
+    from compare.mechanisms.generic_study import reference_ablations
+
+    if generic is None:
+        st = States(np.asarray(r, float), np.asarray(v, float), np.asarray(a, float),
+                    np.full(len(r), np.nan), f"{len(r)} states")
+        generic = reference_ablations(mech, params, st, base, friction=False, backend=backend)
+    rows = {x["switch"]: x for x in generic["rows"]}
+    out = []
+    for switch, name, note in PAPER_ABLATIONS:
+        if switch == "spin":
+            out.append(spin_ablation(params, r, v, a, base, backend=backend))
+        elif switch in rows:
+            x = rows[switch]
+            out.append(Ablation(name, x["max_rel_change_F"], x["max_rel_change_M_CI"], note))
     return out

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.mechanisms.base import Convention, Coordinate, Mechanism, States
 from compare.mechanisms.pkm_3ups_up.study import STUDY
 from compare.models import Batch
 from compare.registry import TERMS
@@ -36,6 +36,19 @@ class Pkm3UpsUp(Mechanism):
     terms = TERMS
     check_variant = "exact"
     studies = (STUDY,)
+    conventions = (
+        Convention("frames", "every vector in the base frame {B}: origin at the static platform centre B, Z "
+                             "towards the moving platform, X along the base-fixed axis of the UP universal joint "
+                             "(docs/mechanism.md section 2)"),
+        Convention("sign of F", "F_i > 0 pushes the rod out along e_i (from B_i towards A_i)"),
+        Convention("per-leg terms", "the screw-nut force of Eq. 24: F_i minus the reflected screw inertia "
+                                    "M_s lddot_i"),
+        Convention("gravity", "the static platform tilted 30 deg about Y with the moving platform below; the sign "
+                              "of the tilt is this project's choice (a parameter)"),
+        Convention("friction", "spherical-joint friction on the rod's angular velocity relative to the platform "
+                               "(parameter spherical_friction_frame); F_fi of Eq. 24, never defined, is zero"),
+        Convention("l_m", "the UP leg's front end to A (the text's reading; Table 1's wording says centroid to A)"),
+    )
     sensitivity_options = ("pose", "vel", "acc", "plane_z", "grid_step", "grid_extent", "friction")
 
     def default_params(self):

@@ -104,7 +104,10 @@ class PaperStudy(Study):
         else:
             base, Rf = R.take(slice(0, n_c)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False,
                                                               backend=backend)
-        out["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf,
+        # the generic study's ablations are those of the circle against a frictionless base when the
+        # check runs without friction; with friction, the same function against the frictionless base
+        generic = ctx.sections.get("reference_ablations") if not ctx.friction else None
+        out["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, mech=ctx.mech, generic=generic,
                                                            backend=backend)]
         out["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
         fig7 = fig7_curves(params, tc, rc, vc, ac, Rf, base)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.mechanisms.base import Convention, Coordinate, Mechanism, States
 from compare.models import Batch
 from compare.registry import Term
 
@@ -66,6 +66,14 @@ class Stewart(Mechanism):
     terms = TERMS
     check_variant = "exact"
     figure_terms = ("tau", "MCI")
+    conventions = (
+        Convention("frames", "the platform centre P and every vector in the base frame {B}, Z up; orientation "
+                             "R = Rz(yaw) Ry(pitch) Rx(roll) (ZYX angles, docs/stewart.md)"),
+        Convention("rates", "xdot, xddot are the time derivatives of the six numbers (Euler-angle rates, not "
+                            "the angular velocity)"),
+        Convention("sign of F", "F_j > 0 pushes A_j away from B_j (extends the leg); it includes the reflected "
+                                "drive inertia M_s lddot_j (nut force F_j - M_s lddot_j)"),
+    )
 
     def default_params(self):
         from urdf.stewart import default_stewart_params

@@ -92,6 +92,11 @@ def test_the_generic_study_runs_for_every_mechanism_in_check(fivebar_installed, 
         assert doc["conventions"]["gravity"] == list(mech.description(mech.default_params())[1].gravity)
         assert "rows" in doc["reference_ablations"] and doc["inertia_physicality"]["nonphysical"] == []
         assert set(doc["trajectory_figure_facts"]) == set(mech.figure_terms)
+        # trajectory only (random_n=0): a figure's largest difference is the term's error of the comparison
+        for term, facts in doc["trajectory_figure_facts"].items():
+            for variant, diff in facts["max_abs_diff"].items():
+                t = next(t for t in doc["terms"] if t["term"] == term and t["variant"] == variant)
+                assert diff == pytest.approx(t["max_abs_err"], rel=1e-12, abs=1e-300), (name, term, variant)
         import io
 
         buf = io.StringIO()

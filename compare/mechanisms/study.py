@@ -19,6 +19,10 @@ objects. Each study
 
 The paper's 3UPS/UP declares one study (its claims, grid maps, printed model's
 structure, attributions, ablations, Figs. 6-11: ``compare.mechanisms.pkm_3ups_up.study``).
+Before the declared ones, ``check`` runs the generic study of every mechanism
+(:mod:`compare.mechanisms.generic_study`: inertia physicality, the reference's
+ablations, conventions, trajectory figure facts); a study sees the sections of those
+run before it (:attr:`CheckContext.sections`).
 """
 
 from __future__ import annotations

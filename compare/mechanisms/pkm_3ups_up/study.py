@@ -9,7 +9,8 @@ Declared as :attr:`Pkm3UpsUp.studies` (the extension point of
   (:func:`~compare.mechanisms.pkm_3ups_up.structure.inertia_findings`, on the circle);
 - ``attribution``: the printed M_CI error with one printed ingredient at a time repaired;
 - ``ablations``: reference F and M_CI with rotor inertia, spin inertias, gravity off and
-  friction on/off, on the Eq. 31 circle;
+  friction on/off, on the Eq. 31 circle (rotor inertia, gravity, friction: the generic
+  study's ``reference_ablations`` under the paper's names; spin inertias: its own);
 - ``attribution_F``: the printed driving forces (projection of Eq. 25 repaired) with one
   correction at a time;
 - ``claims``: the paper's claims on the circle, lines and planes of the grid studies, with

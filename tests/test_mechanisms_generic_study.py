@@ -59,6 +59,7 @@ def test_stewart_gravity_off_changes_F_by_the_explicit_gravity_part():
     out = reference_ablations(mech, params, st, base, friction=False, backend="compiled")
     rows = {r["switch"]: r for r in out["rows"]}
     assert set(rows) == {"gravity", "armature"}  # no friction elements: no friction ablation
+    assert out["not_applicable"] == [{"switch": "friction", "why": "the closure file declares no friction elements"}]
     F = mech.evaluate("exact", params, st.x, st.xdot, st.xddot)["F"]
     F0 = mech.evaluate("exact", dataclasses.replace(params, gravity=(0.0, 0.0, 0.0)), st.x, st.xdot, st.xddot)["F"]
     assert np.asarray(params.gravity)[2] < 0 and not np.any(np.asarray(params.gravity)[:2])
@@ -75,7 +76,9 @@ def test_fivebar_has_only_gravity_and_its_change_is_J_inverse_transpose_g(fiveba
     spec = mech.description(params)[1]
     assert [s[0] for s in ablation_switches(spec, False)] == ["gravity"]  # no armature, no friction
     base = mech.reference_batch(params, st.x, st.xdot, st.xddot)
-    row, = reference_ablations(mech, params, st, base, friction=False, backend="compiled")["rows"]
+    out = reference_ablations(mech, params, st, base, friction=False, backend="compiled")
+    row, = out["rows"]
+    assert [r["switch"] for r in out["not_applicable"]] == ["armature", "friction"]
     ex = mech.evaluate("exact", params, st.x, st.xdot, st.xddot)
     dF = np.linalg.solve(np.swapaxes(ex["J"], 1, 2), ex["g"][..., None])[..., 0]  # J^T F = ... + g (Eq. 7)
     assert row["max_rel_change_F"] == pytest.approx(np.abs(dF).max() / np.abs(ex["F"]).max(), rel=1e-9)
@@ -103,5 +106,6 @@ def test_the_generic_study_runs_for_every_mechanism_in_check(fivebar_installed, 
         print_mechanism_summary(mech, doc, file=buf)
         text = buf.getvalue()
         assert "gravity off: F " in text and "inertias: all" in text
+        assert "no friction ablation: the closure file declares no friction elements" in text
         assert max(len(line) for line in text.splitlines()) <= 80
         assert "Inertias, ablations, conventions" in (tmp_path / name / "report.md").read_text()

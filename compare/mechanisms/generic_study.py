@@ -115,8 +115,12 @@ def reference_ablations(mech, params, states, base, *, friction: bool, backend: 
                             + ("removed" if friction else "added")}[switch]
         rows.append({"switch": switch, "name": name, "max_rel_change_F": _change(b, base, kF),
                      "max_rel_change_M_CI": _change(b, base, kM), "note": note})
+    why = {"gravity": "the closure file's gravity is zero", "armature": "the closure file declares no armature",
+           "friction": "the closure file declares no friction elements"}
+    done = {r["switch"] for r in rows}
     return {"states": states.description, "n": int(states.n), "friction": bool(friction),
-            "normalisation": NORMALISATION, "rows": rows}
+            "normalisation": NORMALISATION, "rows": rows,
+            "not_applicable": [{"switch": k, "why": w} for k, w in why.items() if k not in done]}
 
 
 def conventions(mech, params) -> dict:
@@ -186,6 +190,8 @@ class GenericStudy(Study):
                 def num(v):
                     return "-" if v is None else round_err(v)
                 lines.append(f"  {r['name']}: F {num(r['max_rel_change_F'])}, M_CI {num(r['max_rel_change_M_CI'])}")
+            for r in ab.get("not_applicable", []):
+                lines.append(f"  no {r['switch']} ablation: {r['why']}")
         return lines
 
     def report_blocks(self, D) -> list:
@@ -218,6 +224,9 @@ class GenericStudy(Study):
             out += [("p", [f"Ablations of the reference on the {ab['states']}, one ingredient of the closure "
                            f"file at a time; change = {ab['normalisation']}."]),
                     ("table", ["ablation", "change of F", "change of M_CI", "note"], rows, [""] * len(rows))]
+            if ab.get("not_applicable"):
+                out.append(("p", ["Not applicable: " + "; ".join(f"{r['switch']} ({r['why']})"
+                                                                 for r in ab["not_applicable"]) + "."]))
         cv = doc.get("conventions")
         if cv is not None:
             items = [[f"{c['topic']}: {c['text']}"] for c in cv["declared"]]

@@ -9,7 +9,8 @@ Declared as :attr:`Pkm3UpsUp.studies` (the extension point of
   (:func:`~compare.mechanisms.pkm_3ups_up.structure.inertia_findings`, on the circle);
 - ``attribution``: the printed M_CI error with one printed ingredient at a time repaired;
 - ``ablations``: reference F and M_CI with rotor inertia, spin inertias, gravity off and
-  friction on/off, on the Eq. 31 circle;
+  friction on/off, on the Eq. 31 circle (rotor inertia, gravity, friction: the generic
+  study's ``reference_ablations`` under the paper's names; spin inertias: its own);
 - ``attribution_F``: the printed driving forces (projection of Eq. 25 repaired) with one
   correction at a time;
 - ``claims``: the paper's claims on the circle, lines and planes of the grid studies, with
@@ -104,7 +105,10 @@ class PaperStudy(Study):
         else:
             base, Rf = R.take(slice(0, n_c)), reference_batch(ref, rc, vc, ac, friction=True, decompose=False,
                                                               backend=backend)
-        out["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, friction_batch=Rf,
+        # the generic study's ablations are those of the circle against a frictionless base when the
+        # check runs without friction; with friction, the same function against the frictionless base
+        generic = ctx.sections.get("reference_ablations") if not ctx.friction else None
+        out["ablations"] = [x.to_dict() for x in ablations(params, rc, vc, ac, base, mech=ctx.mech, generic=generic,
                                                            backend=backend)]
         out["attribution_F"] = [x.to_dict() for x in attribute_forces(params, base)]
         fig7 = fig7_curves(params, tc, rc, vc, ac, Rf, base)

@@ -73,7 +73,11 @@ class ClosedLoopModel:
             f1 = self._add_point(f"closure_{c.name}_1", c.link1, c.xyz1, f"closure {c.name!r}.link1")
             f2 = self._add_point(f"closure_{c.name}_2", c.link2, c.xyz2, f"closure {c.name!r}.link2")
             self.closure_frames.append((c, f1, f2, np.asarray(c.axes, dtype=int)))
-        self.ref = self._add_point("reference_point", spec.reference_link, spec.reference_xyz, "reference_point")
+        # no reference point (joint coordinates): the wrench point is the root link's origin
+        ref_link = spec.reference_link or next(
+            f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == 0
+            and f.name in self.link_names)
+        self.ref = self._add_point("reference_point", ref_link, spec.reference_xyz, "reference_point")
         self.ref_axes = np.asarray(spec.reference_axes, dtype=int)
         self.act_v = np.array([self.v_index(j, "actuated_joints") for j in spec.actuated_joints])
         self.coord_v = np.array([self.v_index(j, "coordinate_joints") for j in spec.coordinate_joints], dtype=int)

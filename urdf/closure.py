@@ -9,7 +9,8 @@ file (``format = "pkm-xval-closures"``, ``version = 1``), which lists
 - ``reference_point``: the task-space point (link + offset, m) whose world position
   (components ``axes``) are the generalised coordinates, and where an external wrench
   is applied; ``coordinate_joints`` instead makes joint coordinates the generalised
-  coordinates (e.g. the crank of a four-bar);
+  coordinates (e.g. the crank of a four-bar), and then ``reference_point`` is optional
+  (without it the wrench point is the root link's origin);
 - ``armature``: reflected rotor inertia added to joints (kg or kg*m^2);
 - ``gravity``: in the world frame, m/s^2;
 - ``home``: a configuration used as initial guess for the closure solver;
@@ -107,7 +108,7 @@ class ClosureSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-serialisable dictionary, the file's schema."""
-        return {
+        out = {
             "format": FORMAT,
             "version": VERSION,
             "name": self.name,
@@ -123,6 +124,9 @@ class ClosureSpec:
             "limits": [_clean(lim.__dict__) for lim in self.limits],
             "friction": [_clean(f.__dict__) for f in self.friction],
         }
+        if not self.reference_link:
+            del out["reference_point"]
+        return out
 
     def dumps(self) -> str:
         """Deterministic JSON text (sorted keys, 2-space indent, trailing newline)."""
@@ -214,7 +218,11 @@ def parse_closure_spec(data: Any) -> ClosureSpec:
     act = tuple(_str(j, "actuated_joints[]") for j in act)
     if len(set(act)) != len(act):
         raise DescriptionError(f"closure file: actuated_joints = {list(act)} has duplicates")
-    ref = _req(data, "reference_point", "top level")
+    coords = tuple(_str(j, "coordinate_joints[]") for j in data.get("coordinate_joints", []))
+    # joint coordinates need no task point: the reference point (where the external wrench
+    # acts) is then the root link's origin, said by an empty reference_link
+    ref = data.get("reference_point") if coords else _req(data, "reference_point", "top level")
+    ref = {"link": "", "xyz": [0, 0, 0]} if ref is None else ref
     armature = {
         _str(j, "armature key"): _num(v, f"armature[{j!r}]", 0.0)
         for j, v in (data.get("armature") or {}).items()
@@ -273,10 +281,11 @@ def parse_closure_spec(data: Any) -> ClosureSpec:
         urdf=str(data.get("urdf", "")),
         closures=tuple(closures),
         actuated_joints=act,
-        reference_link=_str(_req(ref, "link", "reference_point"), "reference_point.link"),
+        reference_link=(ref.get("link", "") if isinstance(ref, dict) and ref.get("link") == "" and coords
+                        else _str(_req(ref, "link", "reference_point"), "reference_point.link")),
         reference_xyz=_vec3(ref.get("xyz", [0, 0, 0]), "reference_point.xyz"),
         reference_axes=_axes(ref.get("axes", [0, 1, 2]), 3, "reference_point.axes"),
-        coordinate_joints=tuple(_str(j, "coordinate_joints[]") for j in data.get("coordinate_joints", [])),
+        coordinate_joints=coords,
         armature=armature,
         gravity=_vec3(_req(data, "gravity", "top level"), "gravity"),
         home=home,

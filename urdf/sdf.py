@@ -1,6 +1,6 @@
 """SDF (SDFormat 1.4-1.7) -> URDF of a spanning tree + loop-closure entries.
 
-No Pinocchio here: the standard library's XML parser reads the file, numpy does the
+No Pinocchio here: defusedxml reads the file, numpy does the
 frame algebra. Only kinematics and inertia are read (``<visual>``, ``<collision>``,
 ``<plugin>``, ``<sensor>`` are ignored).
 
@@ -48,6 +48,7 @@ import numpy as np
 
 from urdf.errors import DescriptionError
 from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
+from urdf.readers.xmlsafe import parse_xml
 
 SUPPORTED_TREE_TYPES = ("revolute", "prismatic", "fixed", "continuous")
 SUPPORTED_LOOP_TYPES = ("ball", "fixed")
@@ -330,10 +331,7 @@ def parse_sdf(text: str, source: str = "<string>", model: str | None = None) -> 
         Malformed XML, a missing or non-numeric value, an unknown joint type, a
         dangling parent/child, duplicate names; the message names the element and value.
     """
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise DescriptionError(f"{source}: not well-formed XML: {exc}") from exc
+    root = parse_xml(text, source)  # defusedxml: files from strangers, no entity expansion
     if root.tag != "sdf":
         raise _err(source, "root element", f"<{root.tag}> must be <sdf>")
     version = root.get("version", "")

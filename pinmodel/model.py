@@ -48,7 +48,10 @@ class ClosedLoopModel:
         Number of constraint rows and of task (generalised) coordinates.
     """
 
-    def __init__(self, urdf_text: str, spec: ClosureSpec):
+    def __init__(self, urdf_text: str, spec: ClosureSpec, *, check_dof: bool = True):
+        # check_dof=False: the closure rows may be redundant and the coordinates fewer than
+        # the mobility (pinmodel.redundancy builds such a model only to assemble and
+        # choose independent rows; kinematics and dynamics need check_dof=True)
         info = summarize_urdf(urdf_text)
         try:
             model = pin.buildModelFromXML(urdf_text)
@@ -83,12 +86,12 @@ class ClosedLoopModel:
         self.coord_v = np.array([self.v_index(j, "coordinate_joints") for j in spec.coordinate_joints], dtype=int)
         self.nc = sum(len(ax) for *_, ax in self.closure_frames)
         self.nt = len(self.coord_v) if len(self.coord_v) else len(self.ref_axes)
-        if self.nc + self.nt != model.nv:
+        if check_dof and self.nc + self.nt != model.nv:
             raise DescriptionError(
                 f"closure rows ({self.nc}) + task coordinates ({self.nt}) = {self.nc + self.nt} "
                 f"must equal the tree DOF nv = {model.nv}"
             )
-        if len(self.act_v) != self.nt:
+        if check_dof and len(self.act_v) != self.nt:
             raise DescriptionError(
                 f"{len(self.act_v)} actuated joints for {self.nt} task coordinates: must be equal"
             )

@@ -142,11 +142,11 @@ class _Reader:
         else:
             f = floats(ine.get("fullinertia"), 6, self.src, f"{where}/<inertial> fullinertia (or diaginertia)")
             I = np.array([[f[0], f[3], f[4]], [f[3], f[1], f[5]], [f[4], f[5], f[2]]])
-        I = T[:3, :3] @ I @ T[:3, :3].T  # in the body axes, about the centroid
+        I = (T[:3, :3] @ I @ T[:3, :3].T).tolist()  # in the body axes, about the centroid
         xyz = " ".join(repr(float(x)) for x in T[:3, 3])
         return (f'\n    <inertial>\n      <origin xyz="{xyz}" rpy="0 0 0"/>\n      <mass value="{mass!r}"/>\n'
-                f'      <inertia ixx="{I[0, 0]!r}" ixy="{I[0, 1]!r}" ixz="{I[0, 2]!r}" iyy="{I[1, 1]!r}" '
-                f'iyz="{I[1, 2]!r}" izz="{I[2, 2]!r}"/>\n    </inertial>\n  ')
+                f'      <inertia ixx="{I[0][0]!r}" ixy="{I[0][1]!r}" ixz="{I[0][2]!r}" iyy="{I[1][1]!r}" '
+                f'iyz="{I[1][2]!r}" izz="{I[2][2]!r}"/>\n    </inertial>\n  ')
 
     # ------------------------------------------------------------- body tree
     def body(self, el: ET.Element, parent: str, X_WP: np.ndarray, k: int) -> None:

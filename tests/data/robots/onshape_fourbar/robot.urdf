@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- Onshape-to-robot style export of a planar four-bar (x-z plane). The loop is cut at the
      coupler-rocker revolute mate 'closing_pin': frames closing_pin_1/_2 at the pin and
-     closing_pin_1_z/_2_z 0.1 m along its axis (y). Meshes are not shipped. -->
+     closing_pin_1_z/_2_z 0.1 m along its axis (y). Meshes are not shipped.
+     Zero = the Onshape assembly pose (closed): the crank at 1.05 rad. -->
 <robot name="fourbar">
   <link name="ground">
     <visual>
@@ -23,7 +24,7 @@
   <joint name="crank_joint" type="continuous">
     <parent link="ground"/>
     <child link="crank"/>
-    <origin xyz="0.0 0 0" rpy="0 0 0"/>
+    <origin xyz="0.0 0 0" rpy="0 1.05 0"/>
     <axis xyz="0 1 0"/>
     <limit effort="1000.0" velocity="100.0"/>
   </joint>
@@ -52,7 +53,7 @@
   <joint name="coupler_joint" type="revolute">
     <parent link="crank"/>
     <child link="coupler"/>
-    <origin xyz="0.1 0 0" rpy="0 0 0"/>
+    <origin xyz="0.1 0 0" rpy="0 -0.5910640020058107 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-20.0" upper="20.0" effort="1000.0" velocity="100.0"/>
   </joint>
@@ -81,7 +82,7 @@
   <joint name="rocker_joint" type="revolute">
     <parent link="ground"/>
     <child link="rocker"/>
-    <origin xyz="0.3 0 0" rpy="0 0 0"/>
+    <origin xyz="0.3 0 0" rpy="0 1.3138146460388207 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-20.0" upper="20.0" effort="1000.0" velocity="100.0"/>
   </joint>

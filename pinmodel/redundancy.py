@@ -1,0 +1,277 @@
+"""Redundant closure rows: assemble with every joint free, pick independent rows, solve on them.
+
+Robot files close planar loops with 6D constraints (6 rows of rank 3), hinges with two
+points (6 rows of rank 5), Delta-like robots with 18 rows of rank 9. The reference
+(:mod:`pinmodel.kinematics`, :mod:`pinmodel.dynamics`) needs independent rows:
+
+1. **Assembly** from the description's home (the closure file's ``home``, else zero):
+   Gauss-Newton on the closure residual c(q) alone, every joint free, minimum-norm steps
+   ``dq = -pinv(J_c) c`` (damped to 0.5 rad or m), until every translation row is below
+   ``ASSEMBLY_TOL * L`` and every rotation row below ``ASSEMBLY_TOL`` rad, then one
+   more step (the last step halves the rounding of the stopping test). ``L`` is the
+   mechanism's size: the largest distance of a joint or closure frame from the world
+   origin at home (so that a centimetre mechanism converges to its own rounding).
+2. **Rank** of J_c at the assembled configuration, rows scaled to one unit (translation
+   rows divided by L): the singular values above ``RANK_TOL * sigma_max`` count
+   (``RANK_TOL`` = 1e-9). The independent rows are the first ``rank`` pivots of a
+   column-pivoted QR of the scaled J_c^T (Businger-Golub), i.e. rows of J_c picked
+   greedily by the size of what they add.
+3. The model is rebuilt on those rows (a closure file whose ``axes`` keep them, world
+   axes), its ``home`` = the assembled configuration, so that Newton on the task
+   coordinates starts on the assembled branch. On the constant-rank neighbourhood the
+   selected rows' zero set is the full one (constant-rank theorem).
+
+Closure forces in redundant rows are not unique: :func:`least_norm_reactions` returns
+the least-norm ones over *all* rows (``pinv(J_c^T) J_sel^T lambda_sel``, the same
+generalised force), flagged ``unique = False``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from pinmodel.model import LWA, ClosedLoopModel
+from urdf.closure import ClosureSpec
+from urdf.errors import AssemblyError, DescriptionError
+
+RANK_TOL = 1e-9  # singular values of the scaled J_c below RANK_TOL * sigma_max count as zero
+ASSEMBLY_TOL = 1e-12  # relative to the mechanism's size L (translation rows), rad (rotation rows)
+ASSEMBLY_MAX = 200  # Gauss-Newton iterations
+MAX_STEP = 0.5  # rad or m per iteration
+STALL_CHECK = 20  # iterations between progress checks of the assembly
+NUDGE = 0.05  # rad or m: the nudge off a stalled (straight) configuration
+
+
+@dataclass(frozen=True)
+class Rows:
+    """Closure rows of a description at its assembled home.
+
+    Attributes
+    ----------
+    names : (closure, axis label) per row of the description, e.g. ("pin", "y") or ("weld", "ry").
+    independent, redundant : indices into ``names``.
+    rank : rank of J_c.   tol : RANK_TOL (relative to the largest singular value).
+    singular_values : of the scaled J_c, descending.
+    length : the mechanism's size L, m.
+    q_home : the assembled configuration (nv,).   gap : largest residual after assembly (m or rad).
+    iterations : Gauss-Newton iterations used.
+    nv : tree DOF.   mobility : nv - rank.
+    """
+
+    names: tuple[tuple[str, str], ...]
+    independent: tuple[int, ...]
+    redundant: tuple[int, ...]
+    rank: int
+    tol: float
+    singular_values: tuple[float, ...]
+    length: float
+    q_home: np.ndarray
+    gap: float
+    iterations: int
+    nv: int
+    mobility: int
+
+
+def _rows(m: ClosedLoopModel, q: np.ndarray):
+    """Residual, Jacobian (world axes, selected axes) and a per-row 'is translation' mask."""
+    model, data = m.model, m.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    r, J, lin = [], [], []
+    for c, f1, f2, axes in m.closure_frames:
+        p1, p2 = data.oMf[f1.frame_id], data.oMf[f2.frame_id]
+        J1 = pin.getFrameJacobian(model, data, f1.frame_id, LWA)
+        J2 = pin.getFrameJacobian(model, data, f2.frame_id, LWA)
+        if c.type == "point":
+            rr, JJ = p1.translation - p2.translation, J1[:3] - J2[:3]
+        else:
+            rr = np.concatenate([p1.translation - p2.translation, p2.rotation @ pin.log3(p2.rotation.T @ p1.rotation)])
+            JJ = J1 - J2
+        r.append(rr[axes])
+        J.append(JJ[axes])
+        lin.append(np.asarray(axes) < 3)
+    return np.concatenate(r), np.vstack(J), np.concatenate(lin)
+
+
+def mechanism_size(m: ClosedLoopModel, q: np.ndarray) -> float:
+    """L: the largest distance of a joint or closure frame from the world origin, m
+    (1 m if everything sits at the origin)."""
+    pin.forwardKinematics(m.model, m.data, q)
+    pin.updateFramePlacements(m.model, m.data)
+    pts = [m.data.oMi[j].translation for j in range(1, m.model.njoints)]
+    pts += [m.data.oMf[f.frame_id].translation for _, f1, f2, _ in m.closure_frames for f in (f1, f2)]
+    L = max((float(np.linalg.norm(p)) for p in pts), default=0.0)
+    return L if L > 0 else 1.0
+
+
+def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndarray, float, int]:
+    """Close every loop from ``q0`` with all joints free (module docstring, step 1).
+
+    Raises
+    ------
+    AssemblyError
+        With the largest closure gap and the closure (loop) it belongs to.
+    """
+    q = q0.copy()
+    converged_once = False
+    best = np.inf
+    for it in range(1, ASSEMBLY_MAX + 1):
+        r, J, lin = _rows(m, q)
+        scale = np.where(lin, 1.0 / length, 1.0)
+        rs = r * scale
+        err = np.abs(rs).max()
+        if err < ASSEMBLY_TOL:
+            if converged_once:
+                return q, float(np.abs(r).max()), it
+            converged_once = True
+        if it % STALL_CHECK == 0:
+            # Gauss-Newton stalls at configurations where the loop is stretched straight
+            # (J_c loses rank there, e.g. a four-bar's links collinear at zero): a small
+            # deterministic nudge off that set lets it continue
+            if err > 0.5 * best:
+                q = pin.integrate(m.model, q, NUDGE * np.cos(np.arange(m.model.nv) * 2.4 + it))
+            best = min(best, err)
+        dq = np.linalg.lstsq(J * scale[:, None], rs, rcond=None)[0]
+        step = np.abs(dq).max()
+        q = pin.integrate(m.model, q, -dq * (MAX_STEP / step if step > MAX_STEP else 1.0))
+    r, _, lin = _rows(m, q)
+    k = int(np.argmax(np.abs(r) * np.where(lin, 1.0 / length, 1.0)))
+    names = _row_names(m)
+    unit = "m" if lin[k] else "rad"
+    c = next(c for c, *_ in m.closure_frames if c.name == names[k][0])
+    raise AssemblyError(f"the loops cannot be closed from home: largest closure gap {abs(r[k]):.3g} {unit} "
+                        f"(row {names[k][1]}) in closure {c.name!r} ({c.link1} - {c.link2}) after {ASSEMBLY_MAX} "
+                        "Gauss-Newton iterations with every joint free; give a home closer to an assembly")
+
+
+_LABELS = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def _row_names(m: ClosedLoopModel) -> list[tuple[str, str]]:
+    return [(c.name, _LABELS[a]) for c, _, _, axes in m.closure_frames for a in axes]
+
+
+def closure_rows(urdf_text: str, spec: ClosureSpec, rank_tol: float = RANK_TOL) -> tuple[Rows, ClosedLoopModel]:
+    """Assemble the description and find its independent closure rows (steps 1-2).
+
+    Returns the :class:`Rows` and the lenient model (all rows) they refer to.
+    """
+    full = ClosedLoopModel(urdf_text, spec, check_dof=False)
+    length = mechanism_size(full, full.q_home)
+    q, gap, its = assemble(full, full.q_home, length)
+    _, J, lin = _rows(full, q)
+    Js = J * np.where(lin, 1.0 / length, 1.0)[:, None]
+    sv = np.linalg.svd(Js, compute_uv=False)
+    rank = int(np.sum(sv > rank_tol * sv[0])) if sv.size and sv[0] > 0 else 0
+    _, _, piv = scipy.linalg.qr(Js.T, mode="economic", pivoting=True)
+    indep = tuple(sorted(int(i) for i in piv[:rank]))
+    red = tuple(i for i in range(len(J)) if i not in indep)
+    nv = full.model.nv
+    return Rows(names=tuple(_row_names(full)), independent=indep, redundant=red, rank=rank, tol=rank_tol,
+                singular_values=tuple(float(s) for s in sv), length=length, q_home=q, gap=gap, iterations=its,
+                nv=nv, mobility=nv - rank), full
+
+
+def independent_spec(spec: ClosureSpec, full: ClosedLoopModel, rows: Rows) -> ClosureSpec:
+    """The closure spec keeping the independent rows only, home = the assembled configuration."""
+    keep = set(rows.independent)
+    closures, k = [], 0
+    for c, _, _, axes in full.closure_frames:
+        sel = tuple(int(a) for i, a in enumerate(axes) if k + i in keep)
+        k += len(axes)
+        if sel:
+            closures.append(dataclasses.replace(c, axes=sel))
+    home = {name: float(rows.q_home[full.model.idx_vs[full.model.getJointId(name)]])
+            for name in full.model.names[1:]}
+    return dataclasses.replace(spec, closures=tuple(closures), home=home)
+
+
+def actuation_rank(m: ClosedLoopModel, q: np.ndarray) -> tuple[int, int]:
+    """(rank of [S^T J_c^T], nv) at q, on the model's (independent) rows."""
+    _, J, _ = _rows(m, q)
+    A = np.zeros((m.model.nv, len(m.act_v) + len(J)))
+    A[m.act_v, np.arange(len(m.act_v))] = 1.0
+    A[:, len(m.act_v):] = J.T
+    sv = np.linalg.svd(A, compute_uv=False)
+    return int(np.sum(sv > RANK_TOL * sv[0])), m.model.nv
+
+
+def idle_motions(full: ClosedLoopModel, rows: Rows) -> list[dict[str, float]]:
+    """Motions that keep the loops closed and move no actuated joint (the idle DOFs), each
+    as joint -> rate component (unit vector; components below 1e-6 left out)."""
+    _, J, _ = _rows(full, rows.q_home)
+    J = J[list(rows.independent)]
+    S = np.zeros((len(full.act_v), full.model.nv))
+    S[np.arange(len(full.act_v)), full.act_v] = 1.0
+    A = np.vstack([J, S])
+    _, sv, Vt = np.linalg.svd(A)
+    null = Vt[int(np.sum(sv > RANK_TOL * sv[0])):]
+    names = list(full.model.names[1:])
+    out = []
+    for v in null:
+        v = v / v[np.argmax(np.abs(v))]
+        out.append({names[i]: float(v[i]) for i in np.flatnonzero(np.abs(v) > 1e-6)})
+    return out
+
+
+@dataclass(frozen=True)
+class ClosureReactions:
+    """Closure forces over all rows of the description (world axes; force on link1).
+
+    ``unique`` is False when rows are redundant: ``lam`` is then the least-norm choice
+    among the forces that give the same generalised force J_c^T lam."""
+
+    names: tuple[tuple[str, str], ...]
+    lam: np.ndarray
+    unique: bool
+
+
+class RedundantModel:
+    """A description whose closure rows may be redundant, made solvable.
+
+    Attributes
+    ----------
+    rows : the :class:`Rows` at the assembled home.
+    model : the :class:`ClosedLoopModel` on the independent rows (kinematics, dynamics,
+        the compiled backend use it as any model).
+    full : the model with all rows (for :meth:`reactions`).
+    """
+
+    def __init__(self, urdf_text: str, spec: ClosureSpec, rank_tol: float = RANK_TOL):
+        self.rows, self.full = closure_rows(urdf_text, spec, rank_tol)
+        r = self.rows
+        nt = len(spec.coordinate_joints) or len(spec.reference_axes)
+        if r.mobility != nt:
+            what = (f"{r.mobility - nt} idle DOF(s) beyond the {nt} coordinates (not supported yet)"
+                    if r.mobility > nt else f"more coordinates ({nt}) than the mobility")
+            raise DescriptionError(
+                f"mobility {r.mobility} (tree DOF {r.nv} - {r.rank} independent closure rows, rank tolerance "
+                f"{r.tol:g}) != {nt} coordinates: {what}")
+        if len(spec.actuated_joints) != nt:
+            raise DescriptionError(f"{len(spec.actuated_joints)} actuated joints for mobility {r.mobility}: the "
+                                   "actuator forces are not unique" if len(spec.actuated_joints) > nt else
+                                   f"{len(spec.actuated_joints)} actuated joints cannot drive mobility {r.mobility}")
+        self.spec = independent_spec(spec, self.full, r)
+        self.model = ClosedLoopModel(urdf_text, self.spec)
+        k, nv = actuation_rank(self.model, r.q_home)
+        if k < nv:
+            raise DescriptionError(
+                f"actuation: [S^T J_c^T] has rank {k} < {nv} (tree DOF) at the assembled home (rank tolerance "
+                f"{r.tol:g}): the actuated joints {list(spec.actuated_joints)} cannot produce every motion")
+
+    @property
+    def redundant(self) -> bool:
+        return bool(self.rows.redundant)
+
+    def reactions(self, q: np.ndarray, lam_selected: np.ndarray) -> ClosureReactions:
+        """Least-norm closure forces over all rows giving the generalised force of
+        ``lam_selected`` (the reduced model's ``InverseDynamicsResult.lam``) at ``q``."""
+        _, J, _ = _rows(self.full, q)
+        tau = J[list(self.rows.independent)].T @ lam_selected
+        lam = np.linalg.lstsq(J.T, tau, rcond=None)[0]
+        return ClosureReactions(names=self.rows.names, lam=lam, unique=not self.redundant)

@@ -76,7 +76,7 @@ def read_gepetto(urdf_path: str | Path, yaml_path: str | Path,
     for k, j in enumerate(act):
         tree.moving_joint(j, f"{src}: name_mot[{k}]")
     if task is not None:
-        tree.frame_link(task[0], "--task")
+        tree.frame_link(task[0], f"{src}: --task")
     spec = make_spec(source=src, name=tree.root.get("name", urdf_path.stem), urdf_name=urdf_path.name,
                      closures=closures, actuated=act, task=task)
     dropped = tuple((f"{src}: {key}", "not part of the convention this reader knows; ignored")

@@ -35,7 +35,7 @@ def closing_frames(tree: UrdfTree) -> dict[str, dict[str, str]]:
         m = CLOSING.match(name)
         if m:
             key = m["side"] + (m["z"] or "")
-            out.setdefault(m["name"], {}).setdefault(key, tree.frame_link(name, "closing frame"))
+            out.setdefault(m["name"], {}).setdefault(key, tree.frame_link(name, f"{tree.source}: closing frame"))
     return out
 
 
@@ -73,9 +73,9 @@ def read_onshape(urdf_path: str | Path, actuated: Sequence[str], fastened: Seque
             notes.append((f"closing_{name}", "no _z frames: a ball mate, one point closure (--fastened makes it 6D)"))
     act = check_actuated(actuated, src, "--actuated")
     for j in act:
-        tree.moving_joint(j, "--actuated")
+        tree.moving_joint(j, f"{src}: --actuated")
     if task is not None:
-        tree.frame_link(task[0], "--task")
+        tree.frame_link(task[0], f"{src}: --task")
     spec = make_spec(source=src, name=tree.root.get("name", urdf_path.stem), urdf_name=src, closures=closures,
                      actuated=act, task=task)
     notes.append(("gravity", "the URDF has none: (0, 0, -9.81) m/s^2"))

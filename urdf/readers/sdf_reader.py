@@ -31,7 +31,7 @@ def read_sdf(path: str | Path, actuated: Sequence[str], *, home: dict | None = N
     tree = parse_urdf_tree(desc.urdf, path.name + " (translated)")
     act = check_actuated(actuated, path.name, "--actuated")
     for j in act:
-        tree.moving_joint(j, "--actuated")
+        tree.moving_joint(j, f"{path.name}: --actuated")
     spec = make_spec(source=path.name, name=model.name, urdf_name=path.with_suffix(".urdf").name,
                      closures=desc.closures, actuated=act, gravity=SDF_GRAVITY, home=home, task=task)
     dampers = {j.name: j.damping for j in model.joints if j.damping and j.name in desc.tree.tree_joints}

@@ -62,25 +62,26 @@ class UrdfTree:
 
     # ---------------------------------------------------------------- names
     def frame_link(self, name: str, where: str) -> str:
-        """The link standing for frame ``name`` (a link, or a joint's child link)."""
+        """The link standing for frame ``name`` (a link, or a joint's child link); ``where``
+        (file and key, e.g. "robot.yaml: closed_loop[0][1]") starts the error message."""
         if name in self.links:
             return name
         if name in self.joints:
             return self.child_of[name]
         if name in self.replaced:
             return self.child_of[self.replaced[name][1][-1]]
-        raise DescriptionError(f"{self.source}: {where}: {name!r} is neither a link nor a joint of the URDF")
+        raise DescriptionError(f"{where}: {name!r} is neither a link nor a joint of {self.source}")
 
     def moving_joint(self, name: str, where: str) -> str:
         """``name`` if it is a 1-DOF joint of the (rewritten) tree."""
         el = self.joints.get(name)
         if name in self.replaced and self.replaced[name][0] != "FIXED":
-            raise DescriptionError(f"{self.source}: {where}: joint {name!r} was replaced by "
+            raise DescriptionError(f"{where}: joint {name!r} was replaced by "
                                    f"{self.replaced[name][0]} ({', '.join(self.replaced[name][1])}); "
                                    "name one of those 1-DOF joints")
         if el is None or el.get("type") not in ("revolute", "prismatic"):
             moving = [n for n, j in self.joints.items() if j.get("type") in ("revolute", "prismatic")]
-            raise DescriptionError(f"{self.source}: {where}: {name!r} is not a moving joint of the URDF "
+            raise DescriptionError(f"{where}: {name!r} is not a moving joint of {self.source} "
                                    f"(moving joints: {moving})")
         return name
 
@@ -97,12 +98,12 @@ class UrdfTree:
         """Replace joint ``name`` by ``kind`` (one of :data:`REPLACEMENTS`)."""
         kind = str(kind).upper()
         if kind not in REPLACEMENTS:
-            raise DescriptionError(f"{self.source}: {where}: joint type {kind!r} must be one of {list(REPLACEMENTS)}")
+            raise DescriptionError(f"{where}: joint type {kind!r} must be one of {list(REPLACEMENTS)}")
         el = self.joints.get(name)
         if el is None:
-            raise DescriptionError(f"{self.source}: {where}: {name!r} is not a joint of the URDF")
+            raise DescriptionError(f"{where}: {name!r} is not a joint of {self.source}")
         if name in self.replaced:
-            raise DescriptionError(f"{self.source}: {where}: joint {name!r} is replaced twice")
+            raise DescriptionError(f"{where}: joint {name!r} is replaced twice")
         for tag in ("axis", "limit", "dynamics", "mimic"):
             for sub in el.findall(tag):
                 el.remove(sub)
@@ -120,7 +121,7 @@ class UrdfTree:
         for a, jn in zip(axes[1:], names[1:], strict=True):
             mid = f"{jn}_link"
             if mid in self.links or jn in self.joints:
-                raise DescriptionError(f"{self.source}: {where}: the names {jn!r}/{mid!r} of the replacement "
+                raise DescriptionError(f"{where}: the names {jn!r}/{mid!r} of the replacement "
                                        "are taken")
             self.joints[prev].find("child").set("link", mid)
             self.child_of[prev] = mid

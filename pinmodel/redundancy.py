@@ -219,6 +219,15 @@ def idle_motions(full: ClosedLoopModel, rows: Rows) -> list[dict[str, float]]:
     return out
 
 
+def _idle_joints(full: ClosedLoopModel, motions: list[dict[str, float]]) -> tuple[str, ...]:
+    """One joint per idle motion whose coordinate, added to the coordinates, determines
+    the idle motions: the first pivots of a column-pivoted QR of the idle basis."""
+    names = list(full.model.names[1:])
+    N = np.array([[m.get(n, 0.0) for n in names] for m in motions])
+    _, _, piv = scipy.linalg.qr(N, mode="economic", pivoting=True)
+    return tuple(names[i] for i in sorted(piv[: len(motions)]))
+
+
 @dataclass(frozen=True)
 class ClosureReactions:
     """Closure forces over all rows of the description (world axes; force on link1).
@@ -238,7 +247,12 @@ class RedundantModel:
     ----------
     rows : the :class:`Rows` at the assembled home.
     model : the :class:`ClosedLoopModel` on the independent rows (kinematics, dynamics,
-        the compiled backend use it as any model).
+        the compiled backend use it as any model). With idle DOFs its coordinates and
+        actuated joints are the description's followed by ``idle_joints`` (see
+        :mod:`pinmodel.idle`).
+    idle_joints : one joint per idle DOF (empty when there is none).
+    idle_motions : the idle DOFs as joint -> rate component at the assembled home.
+    na : the description's actuated joints.
     full : the model with all rows (for :meth:`reactions`).
     """
 
@@ -246,23 +260,43 @@ class RedundantModel:
         self.rows, self.full = closure_rows(urdf_text, spec, rank_tol)
         r = self.rows
         nt = len(spec.coordinate_joints) or len(spec.reference_axes)
-        if r.mobility != nt:
-            what = (f"{r.mobility - nt} idle DOF(s) beyond the {nt} coordinates (not supported yet)"
-                    if r.mobility > nt else f"more coordinates ({nt}) than the mobility")
-            raise DescriptionError(
-                f"mobility {r.mobility} (tree DOF {r.nv} - {r.rank} independent closure rows, rank tolerance "
-                f"{r.tol:g}) != {nt} coordinates: {what}")
-        if len(spec.actuated_joints) != nt:
-            raise DescriptionError(f"{len(spec.actuated_joints)} actuated joints for mobility {r.mobility}: the "
-                                   "actuator forces are not unique" if len(spec.actuated_joints) > nt else
-                                   f"{len(spec.actuated_joints)} actuated joints cannot drive mobility {r.mobility}")
+        na = len(spec.actuated_joints)
+        self.idle_joints: tuple[str, ...] = ()
+        self.idle_motions: list[dict[str, float]] = []
+        numbers = (f"mobility {r.mobility} (tree DOF {r.nv} - {r.rank} independent closure rows, rank tolerance "
+                   f"{r.tol:g})")
+        if r.mobility > nt:
+            # idle DOFs: motions that keep the loops closed and move no actuated joint
+            self.idle_motions = idle_motions(self.full, r)
+            ni = len(self.idle_motions)
+            if nt + ni != r.mobility or na != nt:
+                raise DescriptionError(
+                    f"{numbers}, {ni} idle, {nt} coordinates, {na} actuated joints: the coordinates do not "
+                    "determine the non-idle motion (mobility must be coordinates + idle, one actuator each)")
+            if tuple(spec.coordinate_joints) != tuple(spec.actuated_joints):
+                raise DescriptionError(
+                    f"{numbers}, {ni} idle: idle DOFs are supported with the actuated joints as coordinates "
+                    "(the default), not with a task point")
+            self.idle_joints = _idle_joints(self.full, self.idle_motions)
+        elif r.mobility < nt:
+            raise DescriptionError(f"{numbers} < {nt} coordinates: the coordinates are not independent")
+        if na != nt:
+            raise DescriptionError(f"{na} actuated joints for {nt} coordinates ({numbers}): the actuator forces "
+                                   "are not unique" if na > nt else
+                                   f"{na} actuated joints for {nt} coordinates ({numbers}): they cannot drive it")
         self.spec = independent_spec(spec, self.full, r)
+        if self.idle_joints:
+            # the idle joints become coordinates with a generalised force of their own, held
+            # at zero by pinmodel.idle (their accelerations follow from the dynamics)
+            aug = tuple(spec.actuated_joints) + self.idle_joints
+            self.spec = dataclasses.replace(self.spec, actuated_joints=aug, coordinate_joints=aug)
         self.model = ClosedLoopModel(urdf_text, self.spec)
         k, nv = actuation_rank(self.model, r.q_home)
         if k < nv:
             raise DescriptionError(
                 f"actuation: [S^T J_c^T] has rank {k} < {nv} (tree DOF) at the assembled home (rank tolerance "
                 f"{r.tol:g}): the actuated joints {list(spec.actuated_joints)} cannot produce every motion")
+        self.na = na
 
     @property
     def redundant(self) -> bool:

@@ -172,3 +172,60 @@ def test_home_of_the_independent_spec_is_the_assembly():
     q = np.array([rm.spec.home[n] for n in rm.model.model.names[1:]])
     np.testing.assert_array_equal(q, rm.rows.q_home)
     assert dataclasses.replace(rm.spec).closures[0].axes == (0, 2)
+
+
+@pytest.mark.parametrize("name", ["3D point", "6D weld at a revolute tip", "hinge by two points", "hinge by 5 rows"])
+def test_compiled_backend_solves_on_the_independent_rows(name, reference):
+    compiled = pytest.importorskip("pinmodel.compiled")
+    if not compiled.available():
+        pytest.skip(compiled.unavailable_reason())
+    urdf, closures, *_ = VARIANTS[name]
+    rm = RedundantModel(urdf, spec(closures))
+    cm = compiled.CompiledModel(rm.model)
+    X = np.array(CRANKS)[:, None]
+    b = cm.evaluate(X, np.full((3, 1), 0.7), np.full((3, 1), -1.3))
+    for k, (F0, M0, _) in enumerate(reference):
+        assert b["F"][k, 0] == pytest.approx(F0, rel=1e-10)
+        assert b["M_CI"][k, 0, 0] == pytest.approx(M0, rel=1e-10)
+
+
+# ------------------------------------------------------------------ idle DOFs (pinmodel.idle)
+@pytest.fixture(scope="module")
+def delta():
+    from urdf.readers.read import read_robot
+
+    d = read_robot(DATA / "robots" / "gepetto_delta" / "robot.yaml")
+    return RedundantModel(d.urdf, d.spec)
+
+
+X, XD, XDD = np.array([0.1, -0.05, 0.2]), np.array([0.5, -0.3, 0.8]), np.array([1.0, 2.0, -1.0])
+
+
+def test_idle_spins_are_found_and_become_coordinates(delta):
+    assert delta.rows.mobility == 6 and delta.na == 3
+    assert delta.idle_joints == ("spherical1", "spherical2", "spherical3")
+    assert delta.model.spec.coordinate_joints == ("mot1", "mot2", "mot3", *delta.idle_joints)
+
+
+@pytest.mark.parametrize("kw", [{}, {"idle_positions": [0.7, -0.4, 1.1]}, {"idle_rates": [5.0, -3.0, 4.0]}])
+def test_idle_accelerations_follow_the_dynamics(delta, kw):
+    from pinmodel.idle import solve_idle
+
+    sol = solve_idle(delta, X, XD, XDD, **kw)
+    assert sol.state.closure_residual < 1e-12
+    np.testing.assert_allclose(sol.inverse.F[3:], 0.0, atol=1e-12)  # no generalised force along the idle DOFs
+    # constrained forward dynamics under the driving forces alone reproduces the motion,
+    # idle accelerations included
+    qdd = Dynamics(delta.model).forward(sol.state, np.concatenate([sol.F, np.zeros(3)]))
+    np.testing.assert_allclose(qdd, sol.state.qddot, rtol=0, atol=1e-9 * np.abs(sol.state.qddot).max())
+
+
+def test_driving_forces_depend_on_idle_rates_not_angles(delta):
+    from pinmodel.idle import solve_idle
+
+    still = solve_idle(delta, X, np.zeros(3), XDD).F
+    turned = solve_idle(delta, X, np.zeros(3), XDD, idle_positions=[0.7, -0.4, 1.1]).F
+    np.testing.assert_allclose(turned, still, rtol=1e-10)  # the rods are axisymmetric
+    base = solve_idle(delta, X, XD, XDD).F
+    spinning = solve_idle(delta, X, XD, XDD, idle_rates=[5.0, -3.0, 4.0]).F
+    assert np.abs(spinning - base).max() > 1e-7 * np.abs(base).max()  # gyroscopic terms of the spinning rods

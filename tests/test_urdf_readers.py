@@ -120,8 +120,12 @@ def test_gepetto_delta_idle_spins():
     d = read_robot(ROBOTS / "gepetto_delta" / "robot.yaml")
     assert d.replaced["spherical2"] == ("SPHERICAL", ("spherical2", "spherical2__ry", "spherical2__rz"))
     assert [c.type for c in d.spec.closures] == ["point"] * 3
-    with pytest.raises(DescriptionError, match=r"mobility 6 \(tree DOF 15 - 9 independent closure rows"):
-        RedundantModel(d.urdf, d.spec)
+    assert RedundantModel(d.urdf, d.spec).idle_joints == ("spherical1", "spherical2", "spherical3")
+    t = read_robot(ROBOTS / "gepetto_delta" / "robot.yaml", task=("platform", (0.0, 0.0, 0.0)))
+    assert t.spec.reference_link == "platform" and t.spec.coordinate_joints == ()
+    with pytest.raises(DescriptionError, match=r"^mobility 6 \(tree DOF 15 - 9 independent closure rows, rank "
+                       r"tolerance 1e-09\), 3 idle: idle DOFs are supported with the actuated joints"):
+        RedundantModel(t.urdf, t.spec)
     from pinmodel.redundancy import closure_rows
 
     rows, full = closure_rows(d.urdf, d.spec)

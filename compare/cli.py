@@ -25,7 +25,7 @@ from compare.terminal import say
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states")
+_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states", "describe")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -289,6 +289,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("states", help="write states to evaluate your own model on (docs/own-terms.md)")
     build_states_parser(p)
     p.set_defaults(func=run_states)
+    from compare.commands.describe import build_describe_parser, run_describe
+
+    p = sub.add_parser("describe", help="what a robot's own files describe (docs/robots-from-files.md)")
+    build_describe_parser(p)
+    p.set_defaults(func=run_describe)
     return parser
 
 

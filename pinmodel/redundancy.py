@@ -219,13 +219,18 @@ def idle_motions(full: ClosedLoopModel, rows: Rows) -> list[dict[str, float]]:
     return out
 
 
-def _idle_joints(full: ClosedLoopModel, motions: list[dict[str, float]]) -> tuple[str, ...]:
+def _idle_joints(full: ClosedLoopModel, motions: list[dict[str, float]]) -> tuple[tuple[str, ...], list[dict]]:
     """One joint per idle motion whose coordinate, added to the coordinates, determines
-    the idle motions: the first pivots of a column-pivoted QR of the idle basis."""
+    the idle motions (the first pivots of a column-pivoted QR of the idle basis), and the
+    idle motions re-expressed so that motion k turns idle joint k at unit rate and the
+    other idle joints not at all."""
     names = list(full.model.names[1:])
     N = np.array([[m.get(n, 0.0) for n in names] for m in motions])
     _, _, piv = scipy.linalg.qr(N, mode="economic", pivoting=True)
-    return tuple(names[i] for i in sorted(piv[: len(motions)]))
+    cols = sorted(int(i) for i in piv[: len(motions)])
+    N = np.linalg.solve(N[:, cols], N)
+    out = [{names[i]: float(v[i]) for i in np.flatnonzero(np.abs(v) > 1e-9)} for v in N]
+    return tuple(names[i] for i in cols), out
 
 
 @dataclass(frozen=True)
@@ -277,7 +282,7 @@ class RedundantModel:
                 raise DescriptionError(
                     f"{numbers}, {ni} idle: idle DOFs are supported with the actuated joints as coordinates "
                     "(the default), not with a task point")
-            self.idle_joints = _idle_joints(self.full, self.idle_motions)
+            self.idle_joints, self.idle_motions = _idle_joints(self.full, self.idle_motions)
         elif r.mobility < nt:
             raise DescriptionError(f"{numbers} < {nt} coordinates: the coordinates are not independent")
         if na != nt:

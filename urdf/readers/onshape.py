@@ -64,7 +64,8 @@ def read_onshape(urdf_path: str | Path, actuated: Sequence[str], fastened: Seque
                 raise DescriptionError(f"{src}: --fastened {name}: this mate has _z frames, it is revolute")
             closures.append({"name": name, "type": "point", "link1": f["1"], "link2": f["2"]})
             closures.append({"name": f"{name}_z", "type": "point", "link1": f["1_z"], "link2": f["2_z"]})
-            notes.append((f"closing_{name}", "revolute mate: two point closures (6 rows, rank 5)"))
+            notes.append((f"closing_{name}",
+                          "revolute mate: two point closures on its axis (6 rows; rank 5 for a spatial hinge)"))
         elif name in fastened:
             closures.append({"name": name, "type": "6d", "link1": f["1"], "link2": f["2"]})
             notes.append((f"closing_{name}", "fastened mate (--fastened): a 6D closure"))

@@ -1,0 +1,52 @@
+"""The options that name a robot's files, and reading them (``--robot PATH`` and ``describe PATH``)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from urdf.errors import DescriptionError
+from urdf.readers.description import RobotDescription
+
+
+def add_robot_file_options(p: argparse.ArgumentParser) -> None:
+    """``--closures``, ``--actuated``, ``--fastened``, ``--task`` (the PATH itself is the caller's)."""
+    p.add_argument("--closures", metavar="FILE",
+                   help="closure JSON of a URDF (default: <stem>.closures.json beside it)")
+    p.add_argument("--actuated", metavar="J1,J2", default="",
+                   help="actuated joints, actuator order (onshape-to-robot URDF, SDF; MJCF: its <actuator>)")
+    p.add_argument("--fastened", metavar="NAME,...", default="",
+                   help="onshape closing_<NAME> mates that are fastened (6D closure; default: ball)")
+    p.add_argument("--task", metavar="LINK[:x,y,z]",
+                   help="coordinates = world position of a point of LINK (offset in m; default: the actuated "
+                   "joints)")
+
+
+def parse_task(text: str | None) -> tuple[str, tuple[float, float, float]] | None:
+    """``LINK`` or ``LINK:x,y,z`` (m) -> (link, offset)."""
+    if text is None:
+        return None
+    link, _, rest = text.partition(":")
+    if not link:
+        raise DescriptionError(f"--task {text!r}: must be LINK or LINK:x,y,z (offset in m)")
+    if not rest:
+        return link, (0.0, 0.0, 0.0)
+    try:
+        xyz = tuple(float(v) for v in rest.split(","))
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
+        raise DescriptionError(f"--task {text!r}: the offset must be 3 finite numbers x,y,z (m)")
+    return link, xyz  # type: ignore[return-value]
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(n.strip() for n in text.split(",") if n.strip()) if text else ()
+
+
+def read_robot_args(path: str, args: argparse.Namespace) -> RobotDescription:
+    """The description of ``path`` with the options of :func:`add_robot_file_options`."""
+    from urdf.readers.read import read_robot
+
+    return read_robot(path, closures=getattr(args, "closures", None), actuated=_names(getattr(args, "actuated", "")),
+                      fastened=_names(getattr(args, "fastened", "")), task=parse_task(getattr(args, "task", None)))

@@ -1,0 +1,98 @@
+"""``pkm-xval describe``: what was read, in 80 columns or JSON; ``--write`` gives a
+translation that reads back as input (a) with the same dynamics; bad input exits 2 in
+one line naming the file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.commands.describe import describe_lines
+from pinmodel import Dynamics, solve_state
+from pinmodel.describe import describe
+from pinmodel.redundancy import RedundantModel
+from urdf.readers.read import read_robot
+
+ROBOTS = Path(__file__).parent / "data" / "robots"
+CASES = [
+    ([str(ROBOTS / "gepetto_fivebar")], 2, [], ["mot1", "mot2"]),
+    ([str(ROBOTS / "gepetto_delta")], 6, ["spherical1", "spherical2", "spherical3"], ["mot1", "mot2", "mot3"]),
+    ([str(ROBOTS / "onshape_fourbar" / "robot.urdf"), "--actuated", "crank_joint"], 1, [], ["crank_joint"]),
+    ([str(ROBOTS / "mjcf_fourbar" / "fourbar.xml")], 1, [], ["crank_joint"]),
+]
+
+
+@pytest.mark.parametrize("argv,mobility,idle,actuators", CASES)
+def test_json_keys(capsys, argv, mobility, idle, actuators):
+    assert main(["describe", *argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["mobility"] == mobility and d["actuators"] == actuators
+    assert [j for m in d["idle"] for j in m["joints"]] == idle
+    assert d["forces_exist"] and d["forces_unique"]
+
+
+@pytest.mark.parametrize("argv", [c[0] for c in CASES])
+def test_text_fits_80_columns(capsys, argv):
+    assert main(["describe", *argv]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and max(len(line) for line in lines) <= 80
+    assert sum("mesh" in line and "not found" in line for line in lines) <= 1  # said once
+
+
+def test_missing_meshes_said_once():
+    f = describe(read_robot(ROBOTS / "onshape_fourbar" / "robot.urdf", actuated=["crank_joint"]))
+    text = "\n".join(describe_lines(f))
+    assert text.count("mesh files not found") == 1 and "4 mesh files" in text
+
+
+def test_write_gives_input_a_with_the_same_dynamics(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert main(["describe", str(ROBOTS / "gepetto_fivebar"), "--write", str(out)]) == 0
+    assert "written:" in capsys.readouterr().out
+    back = read_robot(out / "five_bar.urdf")
+    assert back.kind == "urdf+closures"
+    orig = read_robot(ROBOTS / "gepetto_fivebar")
+    a, b = RedundantModel(orig.urdf, orig.spec), RedundantModel(back.urdf, back.spec)
+    x = np.array([a.spec.home["mot1"], a.spec.home["mot2"]]) + [0.05, -0.02]
+    Fs = []
+    for rm in (a, b):
+        st = solve_state(rm.model, x, [0.3, 0.1], [-0.4, 0.6])
+        Fs.append(Dynamics(rm.model).inverse(st).F)
+    np.testing.assert_allclose(Fs[1], Fs[0], rtol=1e-12)
+    # never over an existing file
+    before = (out / "five_bar.urdf").read_text()
+    assert main(["describe", str(ROBOTS / "gepetto_fivebar"), "--write", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "five_bar" in err
+    assert (out / "five_bar.urdf").read_text() == before
+
+
+def test_unassemblable_description_exits_2_and_writes_nothing(tmp_path, capsys):
+    d = tmp_path / "r"
+    d.mkdir()
+    urdf = (ROBOTS / "gepetto_fivebar" / "robot.urdf").read_text()
+    # distal links 10 times too short: the two chains cannot meet
+    (d / "robot.urdf").write_text(urdf.replace('<origin xyz="0.2 0 0"', '<origin xyz="0.02 0 0"')
+                                  .replace('"0.15 0 0"', '"0.015 0 0"'))
+    (d / "robot.yaml").write_text((ROBOTS / "gepetto_fivebar" / "robot.yaml").read_text())
+    assert main(["describe", str(d), "--write", str(tmp_path / "w")]) == 2
+    cap = capsys.readouterr()
+    (line,) = cap.err.strip().splitlines()
+    assert "robot.urdf" in line and "largest closure gap" in line and "closedloop1_A__closedloop1_B" in line
+    assert "nothing written" in line and not (tmp_path / "w").exists()
+
+
+@pytest.mark.parametrize("argv,pattern", [
+    (["describe", str(ROBOTS / "onshape_fourbar" / "robot.urdf")], "--actuated J1,J2"),
+    (["describe", str(ROBOTS / "gepetto_delta"), "--task", "platform:0,0"], "--task 'platform:0,0'"),
+    (["describe", str(ROBOTS / "gepetto_delta"), "--task", "plate"], "robot.yaml: --task: 'plate' is neither"),
+    (["describe", str(ROBOTS / "nowhere.urdf")], "nowhere.urdf: no such file"),
+])
+def test_bad_input_one_line_exit_2(capsys, argv, pattern):
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("pkm-xval describe: error: ") and pattern in line

@@ -4,7 +4,7 @@ Independent routes: the onshape-style and MJCF four-bars are the four-bar of
 tests/data/fourbar.urdf + fourbar.closures.json (the established reference) written the
 way those exporters write it, so the driving torque and M_CI must agree at the same
 physical state; Cassie's SDF through the generic reader must give the URDF and closures
-of urdf.cassie; the Gepetto five-bar, open at zero by 0.5 m and pi, must assemble and
+of urdf.cassie; the Gepetto five-bar, open at zero by 0.47 m and 3 pi / 4, must assemble and
 pass inverse against constrained forward dynamics.
 """
 
@@ -100,8 +100,8 @@ def test_gepetto_fivebar_assembles_from_far_open_zero():
     assert (c.type, c.link1, c.link2) == ("6d", "closedloop1_A", "closedloop1_B_link")
     rm = RedundantModel(d.urdf, d.spec)
     r0, _, lin = _rows(rm.full, np.zeros(rm.full.model.nv))
-    assert np.abs(r0[lin]).max() >= 0.5 - 1e-12  # 0.5 m apart at zero
-    assert np.abs(r0[~lin]).max() == pytest.approx(np.pi)  # and turned by pi
+    assert np.linalg.norm(r0[lin]) == pytest.approx(0.4682, abs=1e-4)  # 0.47 m apart at zero
+    assert np.abs(r0[~lin]).max() == pytest.approx(3 * np.pi / 4)  # and turned by 135 degrees
     assert (len(rm.rows.names), rm.rows.rank, rm.rows.mobility) == (6, 3, 2)
     r, _, _ = _rows(rm.full, rm.rows.q_home)
     assert np.abs(r).max() < 1e-12

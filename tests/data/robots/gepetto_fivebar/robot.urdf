@@ -1,7 +1,8 @@
 <?xml version="1.0" ?>
 <!-- five-bar linkage, Gepetto example-parallel-robots style: loop cut at the distal
      joint, closed in 6D between the frame closedloop1_A and the massless link of the revolute
-     joint closedloop1_B. Zero configuration open: the right chain points along -x (gap 0.5 m, pi). -->
+     joint closedloop1_B. Zero configuration open: the right chain points 135 degrees from +x
+     (gap 0.47 m, 3 pi / 4). -->
 <robot name="five_bar">
   <link name="base_link">
     <inertial>
@@ -65,7 +66,7 @@
   <joint name="mot2" type="revolute">
     <parent link="base_link"/>
     <child link="link3"/>
-    <origin xyz="0.1 0 0" rpy="0 0 3.141592653589793"/>
+    <origin xyz="0.1 0 0" rpy="0 0 2.356194490192345"/>
     <axis xyz="0 0 1"/>
     <limit lower="-3.14" upper="3.14" effort="10" velocity="10"/>
   </joint>

@@ -1,0 +1,206 @@
+"""The generic :class:`Mechanism` of a robot read from its own files (``--robot PATH``).
+
+No explicit variants: the robot's hand derivation is the user's (MATLAB, Maple, SymPy),
+checked with ``check --terms`` against the terms generated here for any description.
+
+Coordinates: the description's (:mod:`urdf.readers.description`): the actuated joints
+(rad or m), or a point's world position (m). The reference is :class:`pinmodel.Dynamics`
+on the independent closure rows (:class:`pinmodel.redundancy.RedundantModel`).
+
+Terms (world frame, SI; ``J_X`` maps xdot to the quantity, ``Jdot_X_v`` is its
+acceleration at xddot = 0), each with the terms it is computed from (``depends``, so
+that ``check --terms`` names the lowest differing one):
+
+- ``J`` actuated joint rates = J xdot; ``Jdot_v`` their accelerations at xddot = 0;
+- per link with mass, by link name: ``J_w_<link>`` / ``Jdot_w_v_<link>`` (angular
+  velocity), ``J_C_<link>`` / ``Jdot_C_v_<link>`` (centre of mass);
+- ``M_red`` = G^T M G, ``h`` = G^T (M gamma + c), ``g`` = G^T g(q) (J^T F = M_red xddot
+  + h + g); ``F`` the driving forces; ``M_CI`` = J^-T M_red J^-1 (Eq. 32), ``lambda``
+  and ``MCI`` (Eq. 33);
+- ``lam_<closure>``: the closure forces on the independent rows of each closure (force
+  on link1, world frame; not unique where rows are redundant: see ``describe``).
+
+Trajectory: every coordinate x_i(t) = home_i + a sin(2 pi t / T + phi_i), T = 2 s,
+a = 0.05 rad (0.02 m for prismatic joints, 1 % of the mechanism's size for a point),
+phi_i = 2 pi i / nt. Random states: home +- 2a, rates +- 0.5, accelerations +- 2 (SI).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.registry import Term
+from urdf.errors import PkmXvalError
+from urdf.readers.description import RobotDescription
+
+PERIOD = 2.0  # s
+AMPLITUDE = {"rad": 0.05, "m": 0.02}
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """A robot's parameters are its files: where they were read from."""
+
+    source: str
+    kind: str
+
+    def to_dict(self) -> dict:
+        return {"source": self.source, "kind": self.kind}
+
+
+def _ident(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_]+", "_", name)
+
+
+class RobotMechanism(Mechanism):
+    """A robot from its own description files (see the module docstring)."""
+
+    variants = ()
+    check_variant = None
+    figure_terms = ("F",)
+    dataset_terms = ("F", "M_CI", "MCI")
+
+    def __init__(self, desc: RobotDescription):
+        self.desc = desc
+        spec = desc.spec
+        self.name = _ident(spec.name or "robot").lower()
+        self.title = f"{spec.name} ({desc.kind}, {desc.source})"
+        self.citation = desc.source
+
+    # ------------------------------------------------------------ the model
+    @cached_property
+    def redundant(self):
+        from pinmodel.redundancy import RedundantModel
+
+        rm = RedundantModel(self.desc.urdf, self.desc.spec)
+        if rm.idle_joints:
+            raise PkmXvalError(
+                f"{self.desc.source}: {len(rm.idle_joints)} idle DOFs ({', '.join(rm.idle_joints)}): their "
+                "accelerations come from the dynamics (pinmodel.idle, Python API); the generated terms and "
+                "batch commands do not take idle DOFs yet; `pkm-xval describe` reports them")
+        return rm
+
+    @cached_property
+    def _dyn(self):
+        from pinmodel import Dynamics
+
+        return Dynamics(self.redundant.model)
+
+    @cached_property
+    def coordinates(self) -> tuple[Coordinate, ...]:  # type: ignore[override]
+        spec = self.desc.spec
+        if spec.coordinate_joints:
+            return tuple(Coordinate(j, self._unit(j), f"coordinate of joint {j}") for j in spec.coordinate_joints)
+        return tuple(Coordinate(f"{spec.reference_link}_{'xyz'[a]}", "m",
+                                f"world {'xyz'[a]} of point {list(spec.reference_xyz)} of {spec.reference_link}")
+                     for a in spec.reference_axes)
+
+    def _unit(self, joint: str) -> str:
+        model = self.redundant.full.model
+        j = model.joints[model.getJointId(joint)]
+        return "m" if "P" in j.shortname().replace("JointModel", "")[:1] else "rad"
+
+    @cached_property
+    def terms(self) -> tuple[Term, ...]:  # type: ignore[override]
+        m = self.redundant.model
+        links = sorted(m.com_points)
+        out = [Term("J", "J", "actuated joint rates = J xdot", "pinmodel.terms", unit="1",
+                    ref=lambda s: s.actuator_jacobian()),
+               Term("Jdot_v", "Jdot_v", "actuated joint accelerations at xddot = 0", "pinmodel.terms",
+                    unit="SI/s^2", depends=("J",), ref=lambda s: s.actuator_drift())]
+        for link in links:
+            k = _ident(link)
+            out += [
+                Term(f"J_w_{k}", f"J_w_{k}", f"angular velocity of {link} = J_w xdot, world", "pinmodel.terms",
+                     unit="rad/s per x/s", ref=lambda s, link=link: s.angular_jacobian(link)[0]),
+                Term(f"Jdot_w_v_{k}", f"Jdot_w_v_{k}", f"angular acceleration of {link} at xddot = 0, world",
+                     "pinmodel.terms", unit="rad/s^2", depends=(f"J_w_{k}",),
+                     ref=lambda s, link=link: s.angular_jacobian(link)[1]),
+                Term(f"J_C_{k}", f"J_C_{k}", f"velocity of the centre of mass of {link} = J_C xdot, world",
+                     "pinmodel.terms", unit="m/s per x/s", ref=lambda s, link=link: s.centroid_jacobian(link)[0]),
+                Term(f"Jdot_C_v_{k}", f"Jdot_C_v_{k}", f"acceleration of the centre of mass of {link} at "
+                     "xddot = 0, world", "pinmodel.terms", unit="m/s^2", depends=(f"J_C_{k}",),
+                     ref=lambda s, link=link: s.centroid_jacobian(link)[1]),
+            ]
+        jw = tuple(f"J_w_{_ident(k)}" for k in links) + tuple(f"J_C_{_ident(k)}" for k in links)
+        jd = tuple(f"Jdot_w_v_{_ident(k)}" for k in links) + tuple(f"Jdot_C_v_{_ident(k)}" for k in links)
+        out += [
+            Term("M_red", "M_red", "G^T M G: inertia in the coordinates", "pinmodel.dynamics", unit="SI",
+                 depends=jw, ref=lambda s: s.reduced().M_red),
+            Term("h", "h", "G^T (M gamma + c): velocity-product forces in the coordinates", "pinmodel.dynamics",
+                 unit="SI", depends=("M_red", *jd), ref=lambda s: s.reduced().h),
+            Term("g", "g", "G^T g(q): gravity forces in the coordinates", "pinmodel.dynamics", unit="SI",
+                 depends=tuple(f"J_C_{_ident(k)}" for k in links), ref=lambda s: s.reduced().g),
+            Term("F", "F", "driving forces of the actuated joints (N or N*m)", "pinmodel.dynamics", unit="SI",
+                 depends=("M_red", "h", "g", "J"), ref=lambda s: s.actuator_forces()),
+            Term("M_CI", "M_CI", "J^-T M_red J^-1: joint-space inertia of the actuators", "Eq. 32", unit="SI",
+                 depends=("M_red", "J"), ref=lambda s: s.reduced().M_CI),
+            Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",),
+                 ref=lambda s: s.reduced().lam),
+            Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", unit="1", depends=("lambda",),
+                 ref=lambda s: s.reduced().MCI),
+        ]
+        for c, *_ in m.closure_frames:
+            k = _ident(c.name)
+            out.append(Term(f"lam_{k}", f"lam_{k}", f"closure forces of {c.name} on {c.link1} (independent rows "
+                            f"{[int(a) for a in c.axes]}), world", "pinmodel.dynamics", unit="N or N*m",
+                            depends=("F",), ref=lambda s, name=c.name: s.closure_force(name)))
+        return tuple(out)
+
+    # ------------------------------------------------------------ Mechanism
+    def default_params(self) -> RobotParams:
+        return RobotParams(source=self.desc.source, kind=self.desc.kind)
+
+    def load_params(self, path):
+        if path is None:
+            return self.default_params()
+        raise PkmXvalError(f"--robot {self.desc.source}: the robot's parameters are its files; --params "
+                           f"{str(path)!r} does not apply")
+
+    def description(self, params=None):
+        """(URDF of the open tree, closure spec on the independent rows, home = the assembly)."""
+        return self.desc.urdf, self.redundant.spec
+
+    def dynamics(self, params=None):
+        return self._dyn
+
+    def reference(self, params=None):
+        return self._dyn
+
+    def evaluate(self, variant, params, x, xdot, xddot, *, friction=False):
+        raise PkmXvalError(f"{self.name}: a robot from files has no explicit variants; check your own model's "
+                           "values with `check --terms`")
+
+    def _home_x(self) -> np.ndarray:
+        m = self.redundant.model
+        if len(m.coord_v):
+            return self.redundant.rows.q_home[m.coord_v].copy()
+        import pinocchio as pin
+
+        pin.forwardKinematics(m.model, m.data, self.redundant.rows.q_home)
+        pin.updateFramePlacements(m.model, m.data)
+        return m.data.oMf[m.ref.frame_id].translation[m.ref_axes].copy()
+
+    def _amplitudes(self) -> np.ndarray:
+        if self.desc.spec.coordinate_joints:
+            return np.array([AMPLITUDE[c.unit] for c in self.coordinates])
+        return np.full(self.nt, 0.01 * self.redundant.rows.length)
+
+    def trajectory(self, n: int, params=None) -> States:
+        t = np.linspace(0.0, PERIOD, n)
+        a, w = self._amplitudes(), 2 * math.pi / PERIOD
+        phi = 2 * math.pi * np.arange(self.nt) / max(self.nt, 1)
+        arg = w * t[:, None] + phi
+        x = self._home_x() + a * np.sin(arg)
+        return States(x, a * w * np.cos(arg), -a * w * w * np.sin(arg), t,
+                      f"{n} samples of the generic trajectory (home + a sin(2 pi t / {PERIOD:g} s + phi_i))")
+
+    def random_box(self, params):
+        h, a = self._home_x(), self._amplitudes()
+        return h - 2 * a, h + 2 * a, 0.5, 2.0

@@ -1,0 +1,126 @@
+"""The generic mechanism of a robot from files (compare.mechanisms.from_files): its
+reference terms on both backends, and independent checks of the reference on the test
+robots: power balance along a smooth trajectory, M_red against finite differences of
+the kinetic energy (Pinocchio's computeKineticEnergy), the closure residual on every
+row of the description, and the own-terms round trip with one injected error found as
+the lowest differing term."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from compare.mechanisms.from_files.mechanism import RobotMechanism
+from pinmodel import solve_state
+from pinmodel.redundancy import _rows
+from urdf.readers.read import read_robot
+
+ROBOTS = Path(__file__).parent / "data" / "robots"
+CASES = {
+    "gepetto five-bar": (ROBOTS / "gepetto_fivebar", {}),
+    "onshape four-bar": (ROBOTS / "onshape_fourbar" / "robot.urdf", {"actuated": ["crank_joint"]}),
+    "mjcf four-bar": (ROBOTS / "mjcf_fourbar" / "fourbar.xml", {}),
+    "gepetto delta as a point": None,  # idle DOFs: see test_idle_robot_is_refused_by_the_batch_road
+}
+
+
+@pytest.fixture(scope="module", params=[k for k, v in CASES.items() if v is not None])
+def mech(request):
+    path, kw = CASES[request.param]
+    return RobotMechanism(read_robot(path, **kw))
+
+
+def test_both_backends_agree(mech):
+    compiled = pytest.importorskip("pinmodel.compiled")
+    if not compiled.available():
+        pytest.skip(compiled.unavailable_reason())
+    st = mech.trajectory(7)
+    a = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python")
+    b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="compiled")
+    for t in mech.terms:
+        scale = max(np.abs(a[t.key]).max(), 1e-300)
+        assert np.abs(a[t.key] - b[t.key]).max() <= 1e-10 * scale, t.name
+
+
+def _energy(m, st):
+    T = pin.computeKineticEnergy(m.model, m.data, st.q, st.qdot)
+    return T + pin.computePotentialEnergy(m.model, m.data, st.q)
+
+
+def test_power_balance_along_the_trajectory(mech):
+    """F . Ldot = dE/dt (no friction, no wrench): Ldot = xdot here (coordinates = actuated joints)."""
+    m = mech.redundant.model
+    h0, a = mech._home_x(), mech._amplitudes()
+    w = 2 * math.pi / 2.0
+    phi = 2 * math.pi * np.arange(mech.nt) / mech.nt
+
+    def state(t):
+        arg = w * t + phi
+        return solve_state(m, h0 + a * np.sin(arg), a * w * np.cos(arg), -a * w * w * np.sin(arg))
+
+    dyn = mech.dynamics()
+    for t in (0.1, 0.7, 1.3):
+        st = state(t)
+        power = float(dyn.inverse(st).F @ st.Ldot)
+        dt = 1e-4
+        dE = (-_energy(m, state(t + 2 * dt)) + 8 * _energy(m, state(t + dt)) - 8 * _energy(m, state(t - dt))
+              + _energy(m, state(t - 2 * dt))) / (12 * dt)
+        assert power == pytest.approx(dE, rel=1e-6, abs=1e-9 * max(abs(power), 1e-3))
+
+
+def test_M_red_is_the_hessian_of_the_kinetic_energy(mech):
+    m = mech.redundant.model
+    x = mech.trajectory(5).x[2]
+    M = mech.dynamics().reduced(solve_state(m, x)).M_red
+    n = mech.nt
+    E = np.eye(n)
+
+    def T(v):
+        st = solve_state(m, x, v)
+        return pin.computeKineticEnergy(m.model, m.data, st.q, st.qdot)
+
+    H = np.array([[T(E[i] + E[j]) - T(E[i]) - T(E[j]) for j in range(n)] for i in range(n)])
+    H = 0.5 * (H + H.T)
+    np.fill_diagonal(H, [2 * T(E[i]) for i in range(n)])
+    np.testing.assert_allclose(M, H, rtol=1e-9, atol=1e-12 * np.abs(H).max())
+
+
+def test_every_row_of_the_description_closes(mech):
+    m, full = mech.redundant.model, mech.redundant.full
+    for x in mech.trajectory(6).x:
+        st = solve_state(m, x)
+        r, _, _ = _rows(full, st.q)
+        assert np.abs(r).max() < 1e-11
+
+
+def test_terms_spec_and_lowest_differing_term(tmp_path, mech):
+    from compare.commands.own_terms import run_own_check
+    from compare.own_terms import write_states, write_terms
+
+    spec = mech.terms_spec()
+    params = mech.default_params()
+    st = mech.trajectory(6)
+    states = write_states(tmp_path / "states.csv", spec, params, st.x, st.xdot, st.xddot)
+    ref = mech.reference_batch(params, st.x, st.xdot, st.xddot, backend="python")
+    good = write_terms(tmp_path / "good.csv", ref, spec)
+    doc = run_own_check(spec, good, states_path=states)
+    assert doc["summary"][doc["variant"]]["differs"] == 0
+    link = sorted(mech.redundant.model.com_points)[-1]
+    key = f"J_C_{link}"
+    ref.values[key] = ref.values[key] * (1 + 1e-3)
+    bad = write_terms(tmp_path / "bad.csv", ref, spec, terms=[key])
+    doc = run_own_check(spec, bad, states_path=states)
+    (root,) = [c for c in doc["root_causes"] if c["lowest"]]
+    assert root["term"] == key
+
+
+def test_idle_robot_is_refused_by_the_batch_road():
+    from urdf.errors import PkmXvalError
+
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
+    with pytest.raises(PkmXvalError, match=r"robot.urdf: 3 idle DOFs \(spherical1, spherical2, spherical3\)"):
+        mech.reference_batch(None, np.zeros((1, 3)))

@@ -279,6 +279,9 @@ def print_summary(doc: dict, file=None, report: Path | None = None, also=(), wid
 def build_check_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--mechanism", default=None, metavar="NAME",
                    help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
     p.add_argument("--params", help="parameter TOML file (default: the paper's values)")
     p.add_argument("--out", default="report", help="report directory (report.md, report.html, figures)")
     p.add_argument("--json", help="also write the JSON document here")
@@ -312,9 +315,13 @@ def run_check(args) -> int:
             raise ParameterError(f"{given[0]} does not apply to check --terms: the states are those of the "
                                  "terms file (or of --states)")
         return run_terms_check(args)
-    from compare.mechanisms import DEFAULT, get
+    from compare.mechanisms import DEFAULT
+    from compare.mechanisms.from_files.inputs import mechanism_of
 
-    mech = get(args.mechanism)
+    mech = mechanism_of(args)
+    if not mech.variants:  # e.g. a robot from files: only the user's own values can be checked
+        raise ParameterError(f"check: {mech.name} has no explicit variants to compare; check your own model's "
+                             "values with --terms FILE (states from `pkm-xval states`)")
     if mech.name != DEFAULT and args.grid_step is not None:
         raise ParameterError(f"--grid-step: check --mechanism {mech.name} has no grid studies (the paper's "
                              "3ups_up only); its states are --samples on the trajectory and --random")

@@ -68,14 +68,17 @@ def _lists(x):
 
 
 def _mechanism(args):
-    from compare.mechanisms import get
+    from compare.mechanisms.from_files.inputs import mechanism_of
 
-    return get(getattr(args, "mechanism", None))
+    return mechanism_of(args)
 
 
 def _add_mechanism(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mechanism", default=None, metavar="NAME",
                    help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
 
 
 # ------------------------------------------------------------------ mechanisms
@@ -83,11 +86,14 @@ def _cmd_mechanisms(args) -> int:
     from compare.mechanisms import available, broken
 
     mechs = available()
+    if args.robot is not None and args.terms is None:
+        args.terms = ""  # a robot's listing is its terms
     if args.terms is not None:
-        from compare.mechanisms import get
+        from compare.mechanisms.from_files.inputs import mechanism_of
         from compare.own_terms import describe_columns
 
-        m = get(args.terms)
+        args.mechanism = args.terms or None  # `--terms --robot PATH`: the robot's
+        m = mechanism_of(args)
         d = m.describe()
         if args.json:
             print(json.dumps(d["terms"]))
@@ -156,6 +162,9 @@ def inverse_generic(mech, model: str, params, x, xdot, xddot, friction: bool, ba
     for t in mech.terms:
         if t.key in b.values:
             out[t.name] = b[t.key][0] if b.mask(t.key)[0] else None
+    joints = getattr(mech, "joint_names", None)  # a robot from files: q by joint name (the branch)
+    if joints is not None and "q" in out and out["q"] is not None:
+        out["q"] = dict(zip(joints, np.asarray(out["q"]).tolist(), strict=True))
     return out
 
 
@@ -196,7 +205,7 @@ def _cmd_inverse(args) -> int:
         else:
             units = {t.name: t.unit for t in mech.terms}
             print(f"model: {out['model']} ({mech.name})")
-            for k in ("L", "tau", "MCI"):  # the headline quantities; --json has every declared term
+            for k in ("L", "tau", "F", "MCI"):  # the headline quantities; --json has every declared term
                 if k in out:
                     v = out[k]
                     text = "undefined" if v is None else "  ".join(f"{x:.6g}" for x in np.ravel(v))
@@ -246,7 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("mechanisms", help="list the installed mechanisms (coordinates, variants, terms)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--terms", metavar="NAME", help="list the terms of mechanism NAME (name, units, meaning, Eq.)")
+    p.add_argument("--terms", metavar="NAME", nargs="?", const="",
+                   help="list the terms of mechanism NAME (name, units, meaning, Eq.); with --robot PATH: the robot's")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
     p.set_defaults(func=_cmd_mechanisms)
 
     p = sub.add_parser("urdf", help="write the URDF of the open tree and its loop-closure file")

@@ -144,9 +144,9 @@ def add_terms_options(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def _spec_and_loader(args, spec):
-    from compare.mechanisms import get
+    from compare.mechanisms.from_files.inputs import mechanism_of
 
-    mech = get(getattr(args, "mechanism", None))
+    mech = mechanism_of(args)
     return spec or mech.terms_spec(), mech.load_params
 
 
@@ -183,6 +183,9 @@ def build_states_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                      "and accelerations, SI; mechanism parameters in the metadata); see docs/own-terms.md.")
     p.add_argument("--mechanism", default=None, metavar="NAME",
                    help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
     g = p.add_argument_group("sampling (choose one)")
     g.add_argument("--trajectory", metavar="NAME", help="trajectory: circle (3UPS/UP, Eq. 31, one 5 s period); "
                    "other mechanisms: default")
@@ -222,5 +225,13 @@ def run_states(args, spec: TermsSpec | None = None) -> int:
     say(f"wrote {path}: {len(q)} states, {description}")
     say(f"columns: {', '.join(cols)} (SI: {', '.join(units)}); metadata: parameters, units, term columns")
     say("next: evaluate your terms at these states, then run")
-    print(f"  pkm-xval check --terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
+    robot = getattr(args, "robot", None)
+    src = f"--robot {robot} " if robot is not None else ""  # the robot options must come along
+    for opt in ("closures", "task"):
+        if getattr(args, opt, None) is not None:
+            src += f"--{opt} {getattr(args, opt)} "
+    for opt in ("actuated", "fastened"):
+        if getattr(args, opt, ""):
+            src += f"--{opt} {getattr(args, opt)} "
+    print(f"  pkm-xval check {src}--terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
     return 0

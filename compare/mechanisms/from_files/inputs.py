@@ -50,3 +50,32 @@ def read_robot_args(path: str, args: argparse.Namespace) -> RobotDescription:
 
     return read_robot(path, closures=getattr(args, "closures", None), actuated=_names(getattr(args, "actuated", "")),
                       fastened=_names(getattr(args, "fastened", "")), task=parse_task(getattr(args, "task", None)))
+
+
+def add_robot_option(p: argparse.ArgumentParser) -> None:
+    """``--robot PATH`` beside ``--mechanism``, with the options of :func:`add_robot_file_options`."""
+    g = p.add_argument_group("a robot from its own files (docs/robots-from-files.md)")
+    g.add_argument("--robot", metavar="PATH", help="robot files instead of an installed --mechanism: URDF (+ "
+                   "closure JSON or robot.yaml), onshape-to-robot URDF, MJCF, SDF, or a directory")
+    add_robot_file_options(g)
+
+
+def mechanism_of(args: argparse.Namespace):
+    """The mechanism of a command: ``--robot PATH`` (a :class:`RobotMechanism`) or
+    ``--mechanism NAME`` (installed; default the paper's)."""
+    from compare.mechanisms import get
+
+    robot = getattr(args, "robot", None)
+    if robot is None:
+        for opt in ("closures", "task"):
+            if getattr(args, opt, None) is not None:
+                raise DescriptionError(f"--{opt} applies to --robot PATH only")
+        for opt in ("actuated", "fastened"):
+            if getattr(args, opt, ""):
+                raise DescriptionError(f"--{opt} applies to --robot PATH only")
+        return get(getattr(args, "mechanism", None))
+    if getattr(args, "mechanism", None) is not None:
+        raise DescriptionError("--robot and --mechanism: give one of them")
+    from compare.mechanisms.from_files.mechanism import RobotMechanism
+
+    return RobotMechanism(read_robot_args(robot, args))

@@ -106,14 +106,25 @@ class RobotMechanism(Mechanism):
         j = model.joints[model.getJointId(joint)]
         return "m" if "P" in j.shortname().replace("JointModel", "")[:1] else "rad"
 
+    def _si(self, per_rad: str, per_m: str) -> str:
+        units = {c.unit for c in self.coordinates}
+        return per_rad if units == {"rad"} else per_m if units == {"m"} else f"{per_rad} or {per_m}"
+
+    @property
+    def joint_names(self) -> list[str]:
+        """The tree's moving joints, the order of the term ``q``."""
+        return list(self.redundant.model.model.names[1:])
+
     @cached_property
     def terms(self) -> tuple[Term, ...]:  # type: ignore[override]
         m = self.redundant.model
         links = sorted(m.com_points)
-        out = [Term("J", "J", "actuated joint rates = J xdot", "pinmodel.terms", unit="1",
+        out = [Term("q", "q", f"tree joint coordinates ({', '.join(self.joint_names)}), the assembly branch",
+                    "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q),
+               Term("J", "J", "actuated joint rates = J xdot", "pinmodel.terms", unit="1",
                     ref=lambda s: s.actuator_jacobian()),
                Term("Jdot_v", "Jdot_v", "actuated joint accelerations at xddot = 0", "pinmodel.terms",
-                    unit="SI/s^2", depends=("J",), ref=lambda s: s.actuator_drift())]
+                    unit=self._si("rad/s^2", "m/s^2"), depends=("J",), ref=lambda s: s.actuator_drift())]
         for link in links:
             k = _ident(link)
             out += [
@@ -128,18 +139,19 @@ class RobotMechanism(Mechanism):
                      "xddot = 0, world", "pinmodel.terms", unit="m/s^2", depends=(f"J_C_{k}",),
                      ref=lambda s, link=link: s.centroid_jacobian(link)[1]),
             ]
+        force, inertia = self._si("N*m", "N"), self._si("kg*m^2", "kg")
         jw = tuple(f"J_w_{_ident(k)}" for k in links) + tuple(f"J_C_{_ident(k)}" for k in links)
         jd = tuple(f"Jdot_w_v_{_ident(k)}" for k in links) + tuple(f"Jdot_C_v_{_ident(k)}" for k in links)
         out += [
-            Term("M_red", "M_red", "G^T M G: inertia in the coordinates", "pinmodel.dynamics", unit="SI",
+            Term("M_red", "M_red", "G^T M G: inertia in the coordinates", "pinmodel.dynamics", unit=inertia,
                  depends=jw, ref=lambda s: s.reduced().M_red),
             Term("h", "h", "G^T (M gamma + c): velocity-product forces in the coordinates", "pinmodel.dynamics",
-                 unit="SI", depends=("M_red", *jd), ref=lambda s: s.reduced().h),
-            Term("g", "g", "G^T g(q): gravity forces in the coordinates", "pinmodel.dynamics", unit="SI",
+                 unit=force, depends=("M_red", *jd), ref=lambda s: s.reduced().h),
+            Term("g", "g", "G^T g(q): gravity forces in the coordinates", "pinmodel.dynamics", unit=force,
                  depends=tuple(f"J_C_{_ident(k)}" for k in links), ref=lambda s: s.reduced().g),
-            Term("F", "F", "driving forces of the actuated joints (N or N*m)", "pinmodel.dynamics", unit="SI",
+            Term("F", "F", "driving forces of the actuated joints", "pinmodel.dynamics", unit=force,
                  depends=("M_red", "h", "g", "J"), ref=lambda s: s.actuator_forces()),
-            Term("M_CI", "M_CI", "J^-T M_red J^-1: joint-space inertia of the actuators", "Eq. 32", unit="SI",
+            Term("M_CI", "M_CI", "J^-T M_red J^-1: joint-space inertia of the actuators", "Eq. 32", unit=inertia,
                  depends=("M_red", "J"), ref=lambda s: s.reduced().M_CI),
             Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",),
                  ref=lambda s: s.reduced().lam),

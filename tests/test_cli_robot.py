@@ -1,0 +1,84 @@
+"""``--robot PATH`` beside ``--mechanism`` on inverse, states, check --terms, urdf and
+mechanisms --terms: a robot from files goes through the commands with no Python
+written; bad input is one line, exit 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.mechanisms.from_files.mechanism import RobotMechanism
+from urdf.readers.read import read_robot
+
+ROBOTS = Path(__file__).parent / "data" / "robots"
+FIVEBAR = str(ROBOTS / "gepetto_fivebar")
+ONSHAPE = [str(ROBOTS / "onshape_fourbar" / "robot.urdf"), "--actuated", "crank_joint"]
+
+
+def test_inverse_json_has_q_by_joint_name(capsys):
+    assert main(["inverse", "--robot", FIVEBAR, "--pose", "1.0", "0.3", "--velocity", "0.2", "-0.1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out["q"]) == ["mot1", "passive1", "mot2", "passive2", "closedloop1_B"]
+    assert out["q"]["mot1"] == 1.0 and out["q"]["mot2"] == 0.3
+    mech = RobotMechanism(read_robot(FIVEBAR))
+    b = mech.reference_batch(None, [[1.0, 0.3]], [[0.2, -0.1]], backend="python")
+    np.testing.assert_allclose(out["F"], b["F"][0], rtol=1e-10, atol=1e-15)
+
+
+def test_states_then_check_terms_round_trip(tmp_path, capsys):
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", *ONSHAPE, "--trajectory", "default", "--samples", "6",
+                 "--out", str(states)]) == 0
+    hint = capsys.readouterr().out
+    assert f"pkm-xval check --robot {ONSHAPE[0]} --actuated crank_joint --terms" in hint
+    # the user's model: here the reference itself, written as their terms file
+    from compare.own_terms import read_states, write_terms
+
+    mech = RobotMechanism(read_robot(ONSHAPE[0], actuated=["crank_joint"]))
+    spec = mech.terms_spec()
+    st = read_states(states, spec)
+    ref = mech.reference_batch(None, st.q, st.qd, st.qdd, backend="python")
+    ref.values["M_red"] = ref.values["M_red"] * (1 + 1e-4)  # one error
+    write_terms(tmp_path / "mine.csv", ref, spec, terms=["J", "M_red", "F"])
+    rc = main(["check", "--robot", *ONSHAPE, "--terms", str(tmp_path / "mine.csv"), "--states", str(states),
+               "--out", str(tmp_path / "rep"), "--json", str(tmp_path / "rep.json")])
+    assert rc == 1  # differs
+    doc = json.loads((tmp_path / "rep.json").read_text())
+    verdicts = {t["term"]: t["verdict"] for t in doc["terms"]}
+    assert verdicts == {"J": "agrees", "M_red": "differs", "F": "agrees"}
+    (root,) = [c for c in doc["root_causes"] if c["lowest"]]
+    assert root["term"] == "M_red"
+
+
+def test_urdf_writes_the_independent_description(tmp_path, capsys):
+    assert main(["urdf", "--robot", *ONSHAPE, "--out", str(tmp_path)]) == 0
+    back = read_robot(tmp_path / "fourbar.urdf")
+    assert [len(c.axes) for c in back.spec.closures] == [2]  # the independent rows of the hinge
+    assert main(["urdf", "--robot", *ONSHAPE, "--out", str(tmp_path)]) == 2  # never over its own files
+    assert "exists" in capsys.readouterr().err
+
+
+def test_mechanisms_terms_of_a_robot(capsys):
+    assert main(["mechanisms", "--terms", "--robot", str(ROBOTS / "mjcf_fourbar" / "fourbar.xml")]) == 0
+    out = capsys.readouterr().out
+    assert "crank_joint_ddot  [rad/s^2]" in out and "J_C_coupler  [m/s per x/s]" in out and "lam_pin" in out
+    assert "F  [N*m]" in out
+
+
+@pytest.mark.parametrize("argv,pattern", [
+    (["check", "--robot", FIVEBAR], "has no explicit variants to compare; check your own model's values"),
+    (["inverse", "--robot", FIVEBAR, "--mechanism", "stewart", "--pose", "1", "2"], "--robot and --mechanism"),
+    (["inverse", "--pose", "0", "0", "1", "--actuated", "a"], "--actuated applies to --robot PATH only"),
+    (["inverse", "--robot", str(ROBOTS / "gepetto_delta"), "--pose", "0", "0", "0"], "3 idle DOFs"),
+    (["inverse", "--robot", FIVEBAR, "--pose", "1"], "five_bar has 2 task coordinates (mot1 [rad], mot2 [rad])"),
+    (["states", "--robot", FIVEBAR, "--params", "x.toml", "--random", "3", "--out", "s.csv"],
+     "the robot's parameters are its files"),
+])
+def test_bad_robot_input_one_line(capsys, argv, pattern):
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert pattern in line

@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin  # loads the wheel's libpinocchio (unversioned SONAME) before _core
 
 from pinmodel.dynamics import Dynamics, FrictionDivergedError, FrictionOptions, _vec
-from pinmodel.kinematics import MAX_NEWTON, POSITION_TOL
+from pinmodel.kinematics import MAX_NEWTON
 from pinmodel.model import ClosedLoopModel
 from urdf.errors import (
     AssemblyError,
@@ -264,7 +264,7 @@ def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.n
     if code == ASSEMBLY:
         return AssemblyError(
             f"loop closures cannot be assembled at x = {xs}: Newton left residual "
-            f"{value:.3g} after {MAX_NEWTON} iterations (tolerance {POSITION_TOL:g})"
+            f"{value:.3g} after {MAX_NEWTON} iterations (tolerance {m.position_tol:g})"
         )
     if code == CONE_LIMIT:
         return WorkspaceError(m.cone_limits[detail].name, "angle (rad)", value, (0.0, m.cone_max[detail]))
@@ -378,7 +378,7 @@ class CompiledModel:
             "friction": friction,
             "app_frames": [int(f) for f in dyn._app_frames],
             "incidence": dyn._incidence.tolist(),
-            "position_tol": POSITION_TOL, "singular_cond": SINGULAR_COND, "numeric_cond": NUMERIC_COND,
+            "position_tol": m.position_tol, "singular_cond": SINGULAR_COND, "numeric_cond": NUMERIC_COND,
             "max_newton": MAX_NEWTON,
         }
 

@@ -19,12 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from pinmodel.model import LWA, ClosedLoopModel
+from pinmodel.model import LWA, POSITION_TOL, ClosedLoopModel  # noqa: F401 - POSITION_TOL re-exported
 from urdf.errors import AssemblyError, InputShapeError, SingularPoseError, WorkspaceError
 from urdf.workspace import LIMIT_TOL, NUMERIC_COND, SINGULAR_COND, is_singular, outside, within
 from urdf.workspace import cond1 as _cond1
 
-POSITION_TOL = 1e-13  # m (or rad): Newton stops when every residual row is below this
+# POSITION_TOL (pinmodel.model): Newton stops when every residual row is below the model's
+# position_tol, POSITION_TOL scaled down for mechanisms smaller than a metre
 MAX_NEWTON = 60
 # SINGULAR_COND (the singularity rule on J) and NUMERIC_COND (guard of K) come from
 # urdf.workspace: the explicit models apply the same rule to the same J
@@ -164,7 +165,7 @@ def _newton(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None):
     for _ in range(MAX_NEWTON):
         r, K = _residual_and_jacobian(m, q, x)
         err = np.abs(r).max()
-        if err < POSITION_TOL:
+        if err < m.position_tol:
             return q, r, K
         try:
             dq = np.linalg.solve(K, r)
@@ -177,7 +178,7 @@ def _newton(m: ClosedLoopModel, x: np.ndarray, q_guess: np.ndarray | None):
         q = pin.integrate(m.model, q, -dq * min(1.0, 0.5 / step) if step > 0.5 else -dq)
     raise AssemblyError(
         f"loop closures cannot be assembled at x = {x.tolist()}: Newton left residual "
-        f"{err:.3g} after {MAX_NEWTON} iterations (tolerance {POSITION_TOL:g})"
+        f"{err:.3g} after {MAX_NEWTON} iterations (tolerance {m.position_tol:g})"
     )
 
 

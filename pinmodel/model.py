@@ -19,6 +19,18 @@ from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
 from urdf.validate import summarize_urdf
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+POSITION_TOL = 1e-13  # m (or rad): Newton's stopping residual for a mechanism of 1 m or more
+
+
+def mechanism_size(m: ClosedLoopModel, q: np.ndarray) -> float:
+    """L: the largest distance of a joint or closure frame from the world origin at ``q``, m
+    (1 m if everything sits at the origin)."""
+    pin.forwardKinematics(m.model, m.data, q)
+    pin.updateFramePlacements(m.model, m.data)
+    pts = [m.data.oMi[j].translation for j in range(1, m.model.njoints)]
+    pts += [m.data.oMf[f.frame_id].translation for _, f1, f2, _ in m.closure_frames for f in (f1, f2)]
+    L = max((float(np.linalg.norm(p)) for p in pts), default=0.0)
+    return L if L > 0 else 1.0
 
 
 @dataclass(frozen=True)
@@ -124,6 +136,11 @@ class ClosedLoopModel:
         for jname, value in spec.home.items():
             self.q_home[self.v_index(jname, "home")] = value
         self.data = model.createData()
+        self.size = mechanism_size(self, self.q_home)
+        # Newton's stopping residual: POSITION_TOL for mechanisms of a metre or more, relative
+        # to the size below (a centimetre mechanism stopped at 1e-13 m kept a 4e-11 relative
+        # error in its torques), never below the rounding of positions of that size
+        self.position_tol = max(POSITION_TOL * min(1.0, self.size), 64 * np.finfo(float).eps * self.size)
 
     # ----------------------------------------------------------------- loading
     @classmethod

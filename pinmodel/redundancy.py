@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg
 
-from pinmodel.model import LWA, ClosedLoopModel
+from pinmodel.model import LWA, ClosedLoopModel, mechanism_size
 from urdf.closure import ClosureSpec
 from urdf.errors import AssemblyError, DescriptionError
 
@@ -96,17 +96,6 @@ def _rows(m: ClosedLoopModel, q: np.ndarray):
         J.append(JJ[axes])
         lin.append(np.asarray(axes) < 3)
     return np.concatenate(r), np.vstack(J), np.concatenate(lin)
-
-
-def mechanism_size(m: ClosedLoopModel, q: np.ndarray) -> float:
-    """L: the largest distance of a joint or closure frame from the world origin, m
-    (1 m if everything sits at the origin)."""
-    pin.forwardKinematics(m.model, m.data, q)
-    pin.updateFramePlacements(m.model, m.data)
-    pts = [m.data.oMi[j].translation for j in range(1, m.model.njoints)]
-    pts += [m.data.oMf[f.frame_id].translation for _, f1, f2, _ in m.closure_frames for f in (f1, f2)]
-    L = max((float(np.linalg.norm(p)) for p in pts), default=0.0)
-    return L if L > 0 else 1.0
 
 
 def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndarray, float, int]:

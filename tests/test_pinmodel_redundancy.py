@@ -229,3 +229,34 @@ def test_driving_forces_depend_on_idle_rates_not_angles(delta):
     base = solve_idle(delta, X, XD, XDD).F
     spinning = solve_idle(delta, X, XD, XDD, idle_rates=[5.0, -3.0, 4.0]).F
     assert np.abs(spinning - base).max() > 1e-7 * np.abs(base).max()  # gyroscopic terms of the spinning rods
+
+
+# ------------------------------------------------------------------ closure solver tolerance
+def test_centimetre_mechanism_converges_to_its_own_rounding():
+    """The four-bar scaled by s = 0.01 at equal density (lengths s, masses s^3, inertias
+    s^5) must give F = s^5 F_inertial + s^4 F_gravity of the full-size one: similarity,
+    an independent route. Newton stopped at an absolute 1e-13 m left 4e-11 relative here."""
+    import re
+
+    from pinmodel import ClosedLoopModel
+    from urdf.closure import load_closure_spec
+
+    s = 0.01
+    small = re.sub(r'(<origin xyz=")([^"]*)"', lambda mt: mt.group(1) + " ".join(
+        repr(float(v) * s) for v in mt.group(2).split()) + '"', URDF)
+    small = re.sub(r'<mass value="([^"]*)"', lambda mt: f'<mass value="{float(mt.group(1)) * s**3!r}"', small)
+    small = re.sub(r'(i[xyz]{2})="([^"]*)"', lambda mt: f'{mt.group(1)}="{float(mt.group(2)) * s**5!r}"', small)
+    spec = load_closure_spec(DATA / "fourbar.closures.json")
+    c = spec.closures[0]
+    sspec = dataclasses.replace(spec, closures=(dataclasses.replace(
+        c, xyz1=tuple(v * s for v in c.xyz1), xyz2=tuple(v * s for v in c.xyz2)),))
+    big, sm = ClosedLoopModel(URDF, spec), ClosedLoopModel(small, sspec)
+    assert sm.size == pytest.approx(s * big.size)
+    assert sm.position_tol < 1e-15  # scaled with the size
+    for x in np.linspace(0.8, 1.4, 7):
+        args = ([x], [0.7], [-1.3])
+        sb, ss = solve_state(big, *args), solve_state(sm, *args)
+        db = Dynamics(big)
+        Fi = db.inverse(sb, gravity=False).F[0]
+        Fg = db.inverse(sb).F[0] - Fi
+        assert Dynamics(sm).inverse(ss).F[0] == pytest.approx(s**5 * Fi + s**4 * Fg, rel=1e-12)

@@ -49,7 +49,7 @@ def _progress_bar(enabled: bool, description: str, total: int):
 
 def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | None = None, params=None,
                   friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, own=None) -> dict:
     """Read a terms file, evaluate the reference at its states, compare; the JSON document.
 
     The document has the keys of the built-in check's (``terms``, ``summary``, ...; the
@@ -57,7 +57,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     """
     t0 = time.perf_counter()
     states = read_states(states_path, spec) if states_path is not None else None
-    own = read_terms(terms_path, spec, states=states, name=name)
+    # own: values already in memory (check --terms FILE.py:function, compare.commands.terms_function)
+    own = own if own is not None else read_terms(terms_path, spec, states=states, name=name)
     sources = ([(states.path, states.metadata)] if states is not None else []) + [(own.path, own.metadata)]
     params = resolve_params(spec, params, sources)
     keys = tuple(spec.term(n).term.key for n in own.supplied)
@@ -158,9 +159,15 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
     if args.states is not None and not Path(args.states).is_file():
         raise OwnTermsError(f"--states {args.states!r}: {missing_or_irregular(args.states)}")
     params = _load_params(args.params) if args.params is not None else None
+    own = None
+    from compare.commands.terms_function import is_python_target, own_terms_from_function
+
+    if is_python_target(args.terms):  # FILE.py[:function]: the user's trusted Python code
+        own = own_terms_from_function(args.terms, spec, args.states,
+                                      params if params is not None else spec.default_params())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        doc = run_own_check(spec, args.terms, states_path=args.states, name=args.name, params=params,
+        doc = run_own_check(spec, args.terms, states_path=args.states, name=args.name, params=params, own=own,
                             friction=args.friction, out_dir=Path(args.out),
                             json_path=Path(args.json) if args.json else None,
                             progress=not args.no_progress and sys.stderr.isatty())

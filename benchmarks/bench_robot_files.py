@@ -90,15 +90,23 @@ def main() -> None:
               f"{len(rm.rows.names)} closure rows ({rm.rows.rank} independent), {mech.nt} coordinates; "
               f"read + assembly + rank {build:.2f} s")
         st = mech.trajectory(a.states)
-        for backend, n in (("python", min(200, a.states)), ("compiled", a.states)):
-            best = np.inf
+        from pinmodel.compiled import CompiledModel
+
+        core = CompiledModel(rm.model)
+        runs = [("python", min(200, a.states), lambda n: mech.reference_batch(
+                    None, st.x[:n], st.xdot[:n], st.xddot[:n], backend="python"), "every generated term"),
+                ("compiled", a.states, lambda n: mech.reference_batch(
+                    None, st.x[:n], st.xdot[:n], st.xddot[:n], backend="compiled"), "every generated term"),
+                ("compiled", a.states, lambda n: core.evaluate(st.x[:n], st.xdot[:n], st.xddot[:n]),
+                 "core only (F, reactions, M_red, h, g, M_CI)")]
+        for backend, n, run, what in runs:
+            wall, cpu = np.inf, np.inf
             for _ in range(3):
                 t0, c0 = time.perf_counter(), time.process_time()
-                mech.reference_batch(None, st.x[:n], st.xdot[:n], st.xddot[:n], backend=backend)
-                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-                best = min(best, wall)
-            print(f"{backend}: {1e6 * best / n:.0f} us/state wall (best of 3, {n} states; last run cpu "
-                  f"{1e6 * cpu / n:.0f} us/state); every generated term ({len(mech.terms)} terms)")
+                run(n)
+                wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+            print(f"{backend}, {what} ({len(mech.terms)} terms): {1e6 * wall / n:.0f} us/state wall, "
+                  f"{1e6 * cpu / n:.0f} us/state cpu (best of 3, {n} states)")
         print(f"load average {os.getloadavg()[0]:.1f} ({os.cpu_count()} CPUs)")
 
 

@@ -332,6 +332,7 @@ class CompiledModel:
             check_backend("compiled")
         dyn = dyn or Dynamics(m)
         self.m = m
+        self.passive = dyn.passive  # joint springs and dampers, applied by the core per state
         self.core = _core.Core(m.urdf_text, self._description(m, dyn))
         if (self.core.nv, self.core.nc, self.core.nt) != (m.model.nv, m.nc, m.nt):
             raise RuntimeError("compiled core: dimensions differ from the Python model")
@@ -398,12 +399,18 @@ class CompiledModel:
                  options: FrictionOptions | None = None, check: bool = True, reduced: bool = True,
                  decompose: bool = False, angular_frames=(), point_frames=(), rotation_frames=(),
                  warm: str = "auto", predictor: int = 2, on_error: str = "raise",
-                 threads: int = 1, pinocchio_passes: bool = False, dense_lu: bool = False) -> CompiledBatch:
+                 threads: int = 1, pinocchio_passes: bool = False, dense_lu: bool = False,
+                 tau_extra=None) -> CompiledBatch:
         """Evaluate N states (x, xdot, xddot: (N, nt), SI, world frame).
 
         Parameters
         ----------
-        friction, wrench, gravity, options : as :meth:`pinmodel.Dynamics.inverse`.
+        friction, gravity, options : as :meth:`pinmodel.Dynamics.inverse`.
+        wrench : (6,) one external wrench at the reference point for every state, or (N, 6)
+            one per state (world frame, N and N*m).
+        tau_extra : (N, nv) generalised forces applied to the tree, one row per state
+            (:meth:`pinmodel.Dynamics.inverse`'s ``tau_extra``); the model's joint springs
+            and dampers (``Dynamics.passive``) are applied by the core at each solved state.
         check : the limit checks of :func:`pinmodel.kinematics.check_limits`.
         reduced, decompose : the reduced terms; the linear term split (see CompiledBatch).
         angular_frames, point_frames, rotation_frames : frame ids whose angular
@@ -448,7 +455,29 @@ class CompiledModel:
         X = _states("x", xa, n, nt)
         XD, XDD = _states("xdot", xdot, n, nt), _states("xddot", xddot, n, nt)
         opts = options or FrictionOptions()
-        w = None if wrench is None else _vec("wrench", wrench, 6).tolist()
+        w, wrenches = None, None
+        if wrench is not None and np.ndim(wrench) == 2:
+            wrenches = _real_array("wrench", wrench, 6)
+            if wrenches.shape != (n, 6) or not np.all(np.isfinite(wrenches)):
+                raise InputShapeError(f"wrench: expected shape (6,) or ({n}, 6) of finite numbers, "
+                                      f"got {wrenches.shape}")
+        elif wrench is not None:
+            w = _vec("wrench", wrench, 6).tolist()
+        extra = None
+        if tau_extra is not None:
+            extra = np.asarray(_real_array("tau_extra", tau_extra, self.m.model.nv), dtype=float)
+            if extra.shape != (n, self.m.model.nv) or not np.all(np.isfinite(extra)):
+                raise InputShapeError(f"tau_extra: expected shape ({n}, {self.m.model.nv}) of finite numbers, "
+                                      f"got {extra.shape}")
+        wanted = [f for f, on in (("wrenches", wrenches is not None), ("tau_extra", extra is not None),
+                                  ("passive", self.passive is not None)) if on]
+        missing = [f for f in wanted if f not in getattr(_core, "FEATURES", ())]
+        if missing:  # an older build would ignore them silently
+            raise BackendUnavailableError(f"the compiled core was built without {missing}: rebuild it (pip install "
+                                          "-e .) or use --backend python")
+        passive = {} if self.passive is None else {
+            "spring_k": self.passive.k.tolist(), "spring_ref": self.passive.ref.tolist(),
+            "damping": self.passive.d.tolist()}
         kin = bool(len(angular_frames) or len(point_frames) or len(rotation_frames))
         order = _visiting_order(X, NEAR) if warm == "auto" else None
         vals = self.core.evaluate(X, XD, XDD, {
@@ -456,7 +485,8 @@ class CompiledModel:
             "reduced": bool(reduced), "decompose": bool(decompose),
             # out of order, the first state that fails is known only when all have run
             "stop_on_error": on_error == "raise" and order is None, "order": order,
-            "wrench": w, "warm": _WARM[warm], "predictor": int(predictor), "near": NEAR,
+            "wrench": w, "wrenches": wrenches, "tau_extra": extra, **passive,
+            "warm": _WARM[warm], "predictor": int(predictor), "near": NEAR,
             "smooth": float(opts.smooth), "zero_rate": float(opts.zero_rate), "tol": float(opts.tol),
             "max_iter": int(opts.max_iter), "threads": int(threads), "pinocchio_passes": bool(pinocchio_passes),
             "dense_lu": bool(dense_lu),

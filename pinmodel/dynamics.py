@@ -108,11 +108,44 @@ def _unit(w: np.ndarray, smooth: float, zero_rate: float = 0.0) -> np.ndarray:
     return w / n if n > zero_rate else np.zeros_like(w)
 
 
-class Dynamics:
-    """Inverse, forward and reduced dynamics of a :class:`ClosedLoopModel`."""
+@dataclass(frozen=True)
+class JointPassive:
+    """Joint springs and dampers, forces of the state: tau_p = -k (q - q_ref) - d qdot.
 
-    def __init__(self, m: ClosedLoopModel):
+    ``k`` (N*m/rad or N/m), ``ref`` (rad or m), ``d`` (N*m*s/rad or N*s/m): (nv,) arrays in
+    the tree's velocity order (zeros where a joint has none).
+    """
+
+    k: np.ndarray
+    ref: np.ndarray
+    d: np.ndarray
+
+    @classmethod
+    def from_joints(cls, m: ClosedLoopModel, springs: dict, dampers: dict) -> JointPassive:
+        """From joint -> (stiffness, reference) and joint -> damping (the readers' dicts)."""
+        k, ref, d = (np.zeros(m.model.nv) for _ in range(3))
+        for j, (kj, rj) in springs.items():
+            iv = m.v_index(j, "spring")
+            k[iv], ref[iv] = kj, rj
+        for j, dj in dampers.items():
+            d[m.v_index(j, "damper")] = dj
+        return cls(k, ref, d)
+
+    def forces(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """tau_p (nv,), generalised forces on the tree."""
+        return -self.k * (q - self.ref) - self.d * qdot
+
+
+class Dynamics:
+    """Inverse, forward and reduced dynamics of a :class:`ClosedLoopModel`.
+
+    ``passive``: joint springs and dampers (:class:`JointPassive`) that act in inverse and
+    forward dynamics as forces of the state (not in M_red, h, g of :meth:`reduced`).
+    """
+
+    def __init__(self, m: ClosedLoopModel, passive: JointPassive | None = None):
         self.m = m
+        self.passive = passive
         model = m.model
         self.nv = model.nv
         self.na = len(m.act_v)
@@ -258,6 +291,7 @@ class Dynamics:
         wrench=None,
         gravity: bool = True,
         options: FrictionOptions | None = None,
+        tau_extra=None,
     ) -> InverseDynamicsResult:
         """Actuator forces, closure forces and joint reactions that produce ``st``.
 
@@ -267,10 +301,14 @@ class Dynamics:
         friction : include joint friction (fixed point to ``options.tol``).
         wrench : (6,) external wrench (F_w [N], M_w [N*m]) at the reference point, world.
         gravity : include gravity (False gives the velocity/inertia parts alone).
+        tau_extra : (nv,) generalised forces applied to the tree (e.g. a joint torque of
+            the state), as in :meth:`forward`; joint springs and dampers of ``passive``
+            are added to it.
         """
         model, data, m = self.m.model, self.m.data, self.m
         opts = options or FrictionOptions()
         w = None if wrench is None else _vec("wrench", wrench, 6)
+        extra = None if tau_extra is None else _vec("tau_extra", tau_extra, self.nv)
         g_saved = model.gravity.linear.copy()
         if not gravity:
             model.gravity.linear = np.zeros(3)
@@ -293,6 +331,10 @@ class Dynamics:
             b0 = pin.rnea(model, data, st.q, st.qdot, st.qddot).copy()
             if w is not None:
                 b0 -= pin.getFrameJacobian(model, data, m.ref.frame_id, LWA).T @ w
+            if extra is not None:
+                b0 -= extra
+            if self.passive is not None:
+                b0 -= self.passive.forces(st.q, st.qdot)
             tree = self._tree_wrenches()  # data.f of the RNEA above (no external forces)
             sol = lu @ b0
             tau_f = np.zeros(self.nv)
@@ -354,6 +396,8 @@ class Dynamics:
         tau[m.act_v] = F
         if tau_extra is not None:
             tau += _vec("tau_extra", tau_extra, self.nv)
+        if self.passive is not None:
+            tau += self.passive.forces(st.q, st.qdot)
         if wrench is not None:
             pin.computeJointJacobians(model, data, st.q)
             pin.updateFramePlacements(model, data)

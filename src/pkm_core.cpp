@@ -764,6 +764,12 @@ namespace pkm
     bool friction = false, gravity = true, check = true, kinematics = true, reduced = true;
     bool decompose = false, has_wrench = false, stop_on_error = true;
     V6 wrench = V6::Zero();
+    // per state (row k): external wrench at the reference point (N x 6, overrides wrench)
+    // and generalised forces added to the tree (N x nv); null when not given
+    const double * wrenches = nullptr;
+    const double * tau_extra = nullptr;
+    // joint springs and dampers (nv each, empty: none): tau_p = -k (q - q_ref) - d qdot
+    std::vector<double> spring_k, spring_ref, damping;
     // 0: path (predictor near the previous state, else its q), 1: previous q, 2: home,
     // 3: auto (path near the previous state, else from the nearest solved state)
     int warm = 0;
@@ -801,6 +807,8 @@ namespace pkm
     Data data;
     Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, tmp_v, tmp_v2;
     Vec x, xd, xdd, dx, b0raw;
+    V6 wk = V6::Zero();  // the external wrench of the state being solved
+    bool has_wk = false;
     std::vector<V3> kp; // positions of the kinematics output point frames
     std::vector<double> Phi; // per body: J_body G (6 x nt, column-major), the output frames' rows
     std::vector<V6> Gam;     // per body: J_body gamma
@@ -1557,10 +1565,10 @@ namespace pkm
         (ax < 3 ? w.Wf[2 * k + 1] : w.Wc[2 * k + 1])[ax % 3] = -l;
       }
     }
-    if (o.has_wrench)
+    if (w.has_wk)
     {
-      w.Wf[n_app - 1] = o.wrench.head<3>();
-      w.Wc[n_app - 1] = o.wrench.tail<3>();
+      w.Wf[n_app - 1] = w.wk.head<3>();
+      w.Wc[n_app - 1] = w.wk.tail<3>();
     }
     for (size_t k = 0; k < closures.size(); ++k)
       if (w.sph_set[k])
@@ -1706,6 +1714,8 @@ namespace pkm
     w.xd = CMapVec(xdp, nt);
     w.xdd = CMapVec(xddp, nt);
     const Vec & x = w.x;
+    w.has_wk = o.has_wrench || o.wrenches != nullptr;
+    w.wk = o.wrenches ? V6(Eigen::Map<const V6>(o.wrenches + 6 * k)) : o.wrench;
 
     // ---- start of Newton (compare.models.reference_batch's rule for "path")
     bool predicted = false;
@@ -1817,7 +1827,7 @@ namespace pkm
     }
 
     // ---- everything that needs data.J at q, before the velocity passes
-    if (o.has_wrench)
+    if (w.has_wk)
     {
       frame_jacobian(data, ref_frame, w.Jf1);
       w.Jref = w.Jf1;
@@ -1955,8 +1965,12 @@ namespace pkm
       w.b0 += w.gq;
     mul_M(w.M, w.qddot.data(), w.b0.data(), true);
     w.b0raw = w.b0;
-    if (o.has_wrench)
-      w.b0 -= w.Jref.transpose().lazyProduct(o.wrench);
+    if (w.has_wk)
+      w.b0 -= w.Jref.transpose().lazyProduct(w.wk);
+    if (o.tau_extra)
+      w.b0 -= CMapVec(o.tau_extra + k * (size_t)nv, nv);
+    for (size_t j = 0; j < o.spring_k.size(); ++j) // joint springs and dampers, forces of the state
+      w.b0[(int)j] += o.spring_k[j] * (w.q[(int)j] - o.spring_ref[j]) + o.damping[j] * w.qdot[(int)j];
     tree_wrenches(w, o.gravity);
     mul(w.Ainv, w.b0, w.sol);
     if (out.sol_nof)
@@ -2261,6 +2275,30 @@ namespace pkm
       for (int i = 0; i < 6; ++i)
         o.wrench[i] = wv[(size_t)i];
     }
+    // per-state arrays stay alive in these holders for the whole call
+    py::array_t<double, py::array::c_style | py::array::forcecast> wrenches_arr, tau_arr;
+    if (opts.contains("wrenches") && !opts["wrenches"].is_none())
+    {
+      wrenches_arr = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(opts["wrenches"]);
+      if (!wrenches_arr || wrenches_arr.ndim() != 2 || wrenches_arr.shape(0) != N || wrenches_arr.shape(1) != 6)
+        throw std::invalid_argument("wrenches: expected shape (N, 6)");
+      o.wrenches = wrenches_arr.data();
+    }
+    if (opts.contains("tau_extra") && !opts["tau_extra"].is_none())
+    {
+      tau_arr = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(opts["tau_extra"]);
+      if (!tau_arr || tau_arr.ndim() != 2 || tau_arr.shape(0) != N || tau_arr.shape(1) != nv)
+        throw std::invalid_argument("tau_extra: expected shape (N, nv)");
+      o.tau_extra = tau_arr.data();
+    }
+    if (opts.contains("spring_k") && !opts["spring_k"].is_none())
+    {
+      o.spring_k = opts["spring_k"].cast<std::vector<double>>();
+      o.spring_ref = opts["spring_ref"].cast<std::vector<double>>();
+      o.damping = opts["damping"].cast<std::vector<double>>();
+      if ((int)o.spring_k.size() != nv || (int)o.spring_ref.size() != nv || (int)o.damping.size() != nv)
+        throw std::invalid_argument("spring_k, spring_ref, damping: expected nv numbers each");
+    }
     if (opts.contains("warm"))
       o.warm = opts["warm"].cast<int>();
     if (opts.contains("predictor"))
@@ -2393,6 +2431,8 @@ PYBIND11_MODULE(_core, m)
 {
   m.doc() = "pkm-xval compiled reference core: the closed-loop pipeline of pinmodel on Pinocchio";
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  // options this build reads (pinmodel.compiled refuses to pass one to a core without it)
+  m.attr("FEATURES") = py::make_tuple("wrenches", "tau_extra", "passive");
   m.attr("EIGEN_VERSION") = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "."
                             + std::to_string(EIGEN_MINOR_VERSION);
   py::class_<pkm::Core>(m, "Core")

@@ -82,3 +82,29 @@ def test_bad_robot_input_one_line(capsys, argv, pattern):
     assert main(argv) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert pattern in line
+
+
+def test_home_picks_the_assembly_branch(capsys):
+    """The same motor angles on two branches: the other elbow gives other passive angles
+    and other torques; both close (the reference closes every row)."""
+    pose = ["--pose", "1.0", "-0.2", "--acceleration", "1.0", "-0.5"]
+    assert main(["inverse", "--robot", FIVEBAR, *pose, "--json"]) == 0
+    a = json.loads(capsys.readouterr().out)
+    # the tip mirrored across the line of the two elbows (the other circle intersection)
+    other = "mot1=1.0032044,passive1=-2.378,mot2=-0.2658418,passive2=2.592"
+    assert main(["inverse", "--robot", FIVEBAR, "--home", other, *pose, "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)
+    assert a["q"]["mot1"] == b["q"]["mot1"] == 1.0
+    assert a["q"]["passive1"] > 0 > b["q"]["passive1"]
+    assert abs(a["F"][0] - b["F"][0]) > 1e-3 * abs(a["F"][0])
+
+
+@pytest.mark.parametrize("home,pattern", [
+    ("mot9=1", "--home: 'mot9' is not a moving joint"),
+    ("mot1=x", "--home 'mot1=x': 'mot1=x' must be JOINT=VALUE"),
+    ("mot1=1,mot1=2", "joint 'mot1' is given twice"),
+])
+def test_bad_home(capsys, home, pattern):
+    assert main(["describe", FIVEBAR, "--home", home]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert pattern in line

@@ -52,7 +52,8 @@ def _energy(m, st):
 
 
 def test_power_balance_along_the_trajectory(mech):
-    """F . Ldot = dE/dt (no friction, no wrench): Ldot = xdot here (coordinates = actuated joints)."""
+    """F . Ldot + tau_p . qdot = dE/dt (no friction, no wrench; tau_p the springs and dampers,
+    E kinetic + gravity): Ldot = xdot here (coordinates = actuated joints)."""
     m = mech.redundant.model
     h0, a = mech._home_x(), mech._amplitudes()
     w = 2 * math.pi / 2.0
@@ -66,6 +67,8 @@ def test_power_balance_along_the_trajectory(mech):
     for t in (0.1, 0.7, 1.3):
         st = state(t)
         power = float(dyn.inverse(st).F @ st.Ldot)
+        if dyn.passive is not None:  # the files' springs and dampers work on the tree too
+            power += float(dyn.passive.forces(st.q, st.qdot) @ st.qdot)
         dt = 1e-4
         dE = (-_energy(m, state(t + 2 * dt)) + 8 * _energy(m, state(t + dt)) - 8 * _energy(m, state(t - dt))
               + _energy(m, state(t - 2 * dt))) / (12 * dt)

@@ -80,9 +80,10 @@ def describe_lines(f) -> list[str]:
         out += _wrap("meshes: ", f"{_n(len(f.missing_meshes), 'mesh file')} not found (e.g. {f.missing_meshes[0]}); "
                      "meshes do not enter the dynamics")
     for j, (k, r) in f.springs.items():
-        out += _wrap("spring: ", f"{j}: stiffness {_num(k)}, reference {_num(r)} (not in the reference dynamics)")
+        out += _wrap("spring: ", f"{j}: stiffness {_num(k)}, reference {_num(r)} (a force of the state; its "
+                     "generalised force is the term Q_passive)")
     for j, d in f.dampers.items():
-        out += _wrap("damper: ", f"{j}: {_num(d)} (not in the reference dynamics)")
+        out += _wrap("damper: ", f"{j}: {_num(d)} (a force of the state; term Q_passive)")
     for e, w in f.notes:
         out += _wrap("note: ", f"{e}: {w}")
     for e, w in f.not_represented:

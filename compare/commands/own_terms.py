@@ -234,7 +234,7 @@ def run_states(args, spec: TermsSpec | None = None) -> int:
     say("next: evaluate your terms at these states, then run")
     robot = getattr(args, "robot", None)
     src = f"--robot {robot} " if robot is not None else ""  # the robot options must come along
-    for opt in ("closures", "task"):
+    for opt in ("closures", "task", "home"):
         if getattr(args, opt, None) is not None:
             src += f"--{opt} {getattr(args, opt)} "
     for opt in ("actuated", "fastened"):

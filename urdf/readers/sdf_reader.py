@@ -35,6 +35,9 @@ def read_sdf(path: str | Path, actuated: Sequence[str], *, home: dict | None = N
     spec = make_spec(source=path.name, name=model.name, urdf_name=path.with_suffix(".urdf").name,
                      closures=desc.closures, actuated=act, gravity=SDF_GRAVITY, home=home, task=task)
     dampers = {j.name: j.damping for j in model.joints if j.damping and j.name in desc.tree.tree_joints}
-    return RobotDescription(source=str(path), kind="sdf", urdf=desc.urdf, spec=spec, notes=tuple(desc.notes),
+    # urdf.sdf notes that springs and damping are not in its closure file; here they are
+    # carried (springs, dampers) and enter the reference as forces of the state
+    notes = tuple(n for n in desc.notes if "<dynamics>" not in n[0])
+    return RobotDescription(source=str(path), kind="sdf", urdf=desc.urdf, spec=spec, notes=notes,
                             not_represented=tuple(desc.not_represented), springs=dict(desc.springs),
                             dampers=dampers)

@@ -17,6 +17,9 @@ def add_robot_file_options(p: argparse.ArgumentParser) -> None:
                    help="actuated joints, actuator order (onshape-to-robot URDF, SDF; MJCF: its <actuator>)")
     p.add_argument("--fastened", metavar="NAME,...", default="",
                    help="onshape closing_<NAME> mates that are fastened (6D closure; default: ball)")
+    p.add_argument("--home", metavar="J=V,...",
+                   help="joint values (rad or m) the loops are closed from: picks the assembly branch (default: "
+                   "the closure file's home, else zero)")
     p.add_argument("--task", metavar="LINK[:x,y,z]",
                    help="coordinates = world position of a point of LINK (offset in m; default: the actuated "
                    "joints)")
@@ -44,12 +47,42 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(n.strip() for n in text.split(",") if n.strip()) if text else ()
 
 
-def read_robot_args(path: str, args: argparse.Namespace) -> RobotDescription:
-    """The description of ``path`` with the options of :func:`add_robot_file_options`."""
-    from urdf.readers.read import read_robot
+def parse_home(text: str | None) -> dict[str, float]:
+    """``J1=V1,J2=V2`` (rad or m) -> {joint: value}."""
+    if not text:
+        return {}
+    out = {}
+    for item in text.split(","):
+        name, eq, value = item.partition("=")
+        try:
+            v = float(value)
+        except ValueError:
+            v = math.nan
+        if not eq or not name.strip() or not math.isfinite(v):
+            raise DescriptionError(f"--home {text!r}: {item!r} must be JOINT=VALUE with a finite value (rad or m)")
+        if name.strip() in out:
+            raise DescriptionError(f"--home {text!r}: joint {name.strip()!r} is given twice")
+        out[name.strip()] = v
+    return out
 
-    return read_robot(path, closures=getattr(args, "closures", None), actuated=_names(getattr(args, "actuated", "")),
+
+def read_robot_args(path: str, args: argparse.Namespace) -> RobotDescription:
+    """The description of ``path`` with the options of :func:`add_robot_file_options`
+    (``--home`` overrides the home of the description joint by joint)."""
+    import dataclasses
+
+    from urdf.readers.read import read_robot
+    from urdf.readers.urdf_tree import parse_urdf_tree
+
+    home = parse_home(getattr(args, "home", None))
+    desc = read_robot(path, closures=getattr(args, "closures", None), actuated=_names(getattr(args, "actuated", "")),
                       fastened=_names(getattr(args, "fastened", "")), task=parse_task(getattr(args, "task", None)))
+    if home:
+        tree = parse_urdf_tree(desc.urdf, desc.source)
+        for j in home:
+            tree.moving_joint(j, "--home")
+        desc = dataclasses.replace(desc, spec=dataclasses.replace(desc.spec, home={**desc.spec.home, **home}))
+    return desc
 
 
 def add_robot_option(p: argparse.ArgumentParser) -> None:
@@ -67,7 +100,7 @@ def mechanism_of(args: argparse.Namespace):
 
     robot = getattr(args, "robot", None)
     if robot is None:
-        for opt in ("closures", "task"):
+        for opt in ("closures", "task", "home"):
             if getattr(args, opt, None) is not None:
                 raise DescriptionError(f"--{opt} applies to --robot PATH only")
         for opt in ("actuated", "fastened"):

@@ -89,8 +89,11 @@ class RobotMechanism(Mechanism):
     @cached_property
     def _dyn(self):
         from pinmodel import Dynamics
+        from pinmodel.dynamics import JointPassive
 
-        return Dynamics(self.redundant.model)
+        m, d = self.redundant.model, self.desc
+        passive = JointPassive.from_joints(m, d.springs, d.dampers) if (d.springs or d.dampers) else None
+        return Dynamics(m, passive=passive)
 
     @cached_property
     def coordinates(self) -> tuple[Coordinate, ...]:  # type: ignore[override]
@@ -140,6 +143,7 @@ class RobotMechanism(Mechanism):
                      ref=lambda s, link=link: s.centroid_jacobian(link)[1]),
             ]
         force, inertia = self._si("N*m", "N"), self._si("kg*m^2", "kg")
+        passive = bool(self.desc.springs or self.desc.dampers)
         jw = tuple(f"J_w_{_ident(k)}" for k in links) + tuple(f"J_C_{_ident(k)}" for k in links)
         jd = tuple(f"Jdot_w_v_{_ident(k)}" for k in links) + tuple(f"Jdot_C_v_{_ident(k)}" for k in links)
         out += [
@@ -149,8 +153,16 @@ class RobotMechanism(Mechanism):
                  unit=force, depends=("M_red", *jd), ref=lambda s: s.reduced().h),
             Term("g", "g", "G^T g(q): gravity forces in the coordinates", "pinmodel.dynamics", unit=force,
                  depends=tuple(f"J_C_{_ident(k)}" for k in links), ref=lambda s: s.reduced().g),
-            Term("F", "F", "driving forces of the actuated joints", "pinmodel.dynamics", unit=force,
-                 depends=("M_red", "h", "g", "J"), ref=lambda s: s.actuator_forces()),
+        ]
+        if passive:  # J^T F = M_red xddot + h + g - Q_passive
+            out.append(Term("Q_passive", "Q_passive", "G^T tau_p: the joint springs' and dampers' generalised "
+                            "force in the coordinates, tau_p = -k (q - q_ref) - d qdot", "pinmodel.dynamics",
+                            unit=force, ref=lambda s: s.st.G.T @ s.dyn.passive.forces(s.st.q, s.st.qdot)))
+        out += [
+            Term("F", "F", "driving forces of the actuated joints" + (" (the files' joint springs and dampers "
+                 "included)" if passive else ""), "pinmodel.dynamics", unit=force,
+                 depends=("M_red", "h", "g", "J") + (("Q_passive",) if passive else ()),
+                 ref=lambda s: s.actuator_forces()),
             Term("M_CI", "M_CI", "J^-T M_red J^-1: joint-space inertia of the actuators", "Eq. 32", unit=inertia,
                  depends=("M_red", "J"), ref=lambda s: s.reduced().M_CI),
             Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",),

@@ -127,3 +127,23 @@ def test_idle_robot_is_refused_by_the_batch_road():
     mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
     with pytest.raises(PkmXvalError, match=r"robot.urdf: 3 idle DOFs \(spherical1, spherical2, spherical3\)"):
         mech.reference_batch(None, np.zeros((1, 3)))
+
+
+def test_continuation_keeps_the_assembly_branch():
+    """Five-bar, 0.2 rad from home in both motors: Newton straight from home lands on the
+    other assembly mode (the distal links' crossing sign sin(t4 - t2) flips), the
+    continuation of reference_batch keeps the home's on both backends."""
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_fivebar"))
+    m = mech.redundant.model
+
+    def mode(q):  # q: mot1, passive1, mot2, passive2, closedloop1_B; t4 includes mot2's 3 pi / 4 zero
+        return math.sin(3 * math.pi / 4 + q[2] + q[3] - q[0] - q[1])
+
+    x = mech._home_x() + [-0.2, 0.2]
+    home = mode(mech.redundant.rows.q_home)
+    assert mode(solve_state(m, x).q) * home < 0  # the direct solve changes branch
+    for backend in ("python", "compiled"):
+        q = mech.reference_batch(None, x[None], backend=backend)["q"][0]
+        assert mode(q) * home > 0, backend
+        r, _, _ = _rows(mech.redundant.full, q)
+        assert np.abs(r).max() < 1e-11

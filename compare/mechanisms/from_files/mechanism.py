@@ -20,6 +20,14 @@ that ``check --terms`` names the lowest differing one):
 - ``lam_<closure>``: the closure forces on the independent rows of each closure (force
   on link1, world frame; not unique where rows are redundant: see ``describe``).
 
+Branch: the reference reaches each requested state from the assembled home (the
+description's home closed with every joint free, :mod:`pinmodel.redundancy`) along a
+continuation: straight segments in the coordinates, from home to the first state and
+from each state to the next, cut into steps of at most :data:`CONTINUATION_STEP`, each
+solved from the one before. Newton straight from home can land on another assembly
+branch when the requested state is far; the continuation keeps the home's branch
+(unless a segment crosses a singularity, which is then reported).
+
 Trajectory: every coordinate x_i(t) = home_i + a sin(2 pi t / T + phi_i), T = 2 s,
 a = 0.05 rad (0.02 m for prismatic joints, 1 % of the mechanism's size for a point),
 phi_i = 2 pi i / nt. Random states: home +- 2a, rates +- 0.5, accelerations +- 2 (SI).
@@ -41,6 +49,9 @@ from urdf.readers.description import RobotDescription
 
 PERIOD = 2.0  # s
 AMPLITUDE = {"rad": 0.05, "m": 0.02}
+# rad or m: continuation steps, below the 0.05 within which both backends start Newton
+# from the previous state (compare.mechanisms.base._python_states, pinmodel.compiled.NEAR)
+CONTINUATION_STEP = 0.04
 
 
 @dataclass(frozen=True)
@@ -215,6 +226,34 @@ class RobotMechanism(Mechanism):
         if self.desc.spec.coordinate_joints:
             return np.array([AMPLITUDE[c.unit] for c in self.coordinates])
         return np.full(self.nt, 0.01 * self.redundant.rows.length)
+
+    def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None, progress=None,
+                        backend: str = "compiled"):
+        """The generated terms at N states, reached by continuation from the assembled home
+        (see the module docstring); the batch holds the requested states only."""
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        X, XD, XDD, keep = self._continuation(x, xd, xdd)
+        b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend)
+        if progress is not None:
+            progress(len(x))
+        return b.take(keep) if len(X) != len(x) else b
+
+    def _continuation(self, x, xd, xdd):
+        rows, vel, acc, keep = [], [], [], []
+        prev = self._home_x()
+        for k in range(len(x)):
+            d = x[k] - prev
+            n = int(np.ceil(np.abs(d).max() / CONTINUATION_STEP)) if len(d) else 0
+            for i in range(1, n):  # intermediate poses at rest
+                rows.append(prev + d * (i / n))
+                vel.append(np.zeros_like(d))
+                acc.append(np.zeros_like(d))
+            keep.append(len(rows))
+            rows.append(x[k])
+            vel.append(xd[k])
+            acc.append(xdd[k])
+            prev = x[k]
+        return np.array(rows), np.array(vel), np.array(acc), np.array(keep, dtype=int)
 
     def trajectory(self, n: int, params=None) -> States:
         t = np.linspace(0.0, PERIOD, n)

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
@@ -126,10 +125,9 @@ def srdf_state(name: str = SRDF_STATE) -> dict[str, float]:
     """1-DOF joint values (rad) of the group state ``name`` of example-robot-data's
     ``cassie_v2.srdf`` (written for ``cassie.sdf``; multi-value entries skipped)."""
     path = robot_data_file(CASSIE_SRDF)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise DescriptionError(f"cannot read SRDF {path.name!r}: {exc}") from exc
+    from urdf.readers.xmlsafe import load_xml
+
+    root = load_xml(path, "SRDF")  # defusedxml, size bounded; DescriptionError naming the file
     for gs in root.iter("group_state"):
         if gs.get("name") == name:
             out = {}

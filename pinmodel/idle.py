@@ -43,16 +43,21 @@ class IdleSolution:
     idle_accel : (ni,) accelerations of the idle joints (from the dynamics).
     inverse : the model's inverse dynamics at ``state`` (its F[na:] is the idle
         generalised force, zero to rounding).
+    M_CI : (na, na) the actuators' inertia with the idle DOFs free: dF/dxddot =
+        B_xx - B_xs B_ss^+ B_sx with B = J^-T M_red of the model (the Schur complement
+        that eliminates the idle accelerations), kg or kg*m^2.
     """
 
     state: ClosedLoopState
     F: np.ndarray
     idle_accel: np.ndarray
     inverse: InverseDynamicsResult
+    M_CI: np.ndarray
 
 
 def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=None, idle_rates=None,
-               gravity: bool = True, dyn: Dynamics | None = None) -> IdleSolution:
+               gravity: bool = True, dyn: Dynamics | None = None,
+               previous: IdleSolution | None = None) -> IdleSolution:
     """Closed-loop state and driving forces with the idle accelerations from the dynamics.
 
     Parameters
@@ -60,6 +65,7 @@ def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=N
     x, xdot, xddot : (na,) the description's coordinates and their rates (SI).
     idle_positions : (ni,) idle joint coordinates (default: the assembled home).
     idle_rates : (ni,) idle joint rates (default 0).
+    previous : a nearby solution (a path, a continuation): Newton starts from it.
     """
     m = rm.model
     na, ni = rm.na, len(rm.idle_joints)
@@ -68,7 +74,8 @@ def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=N
     s = (np.array([rm.spec.home[j] for j in rm.idle_joints]) if idle_positions is None
          else _as_vec("idle_positions", idle_positions, ni))
     sd = _as_vec("idle_rates", idle_rates, ni)
-    st0 = solve_state(m, np.concatenate([x, s]), np.concatenate([xdot, sd]), np.concatenate([xddot, np.zeros(ni)]))
+    st0 = solve_state(m, np.concatenate([x, s]), np.concatenate([xdot, sd]), np.concatenate([xddot, np.zeros(ni)]),
+                      previous=None if previous is None else previous.state)
     res0 = dyn.inverse(st0, gravity=gravity)
     red = dyn.reduced(st0)
     B = np.linalg.solve(red.J.T, red.M_red)
@@ -79,4 +86,6 @@ def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=N
     st = dataclasses.replace(st0, xddot=xdd, qddot=st0.G @ xdd + st0.gamma)
     object.__setattr__(st, "_act_v", m.act_v)
     res = dyn.inverse(st, gravity=gravity)
-    return IdleSolution(state=st, F=res.F[:na].copy(), idle_accel=sdd, inverse=res)
+    Bss_pinv = np.linalg.pinv(B[na:, na:])
+    M_CI = B[:na, :na] - B[:na, na:] @ Bss_pinv @ B[na:, :na]
+    return IdleSolution(state=st, F=res.F[:na].copy(), idle_accel=sdd, inverse=res, M_CI=0.5 * (M_CI + M_CI.T))

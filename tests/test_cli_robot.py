@@ -73,7 +73,6 @@ def test_mechanisms_terms_of_a_robot(capsys):
     (["check", "--robot", FIVEBAR], "has no explicit variants to compare; check your own model's values"),
     (["inverse", "--robot", FIVEBAR, "--mechanism", "stewart", "--pose", "1", "2"], "--robot and --mechanism"),
     (["inverse", "--pose", "0", "0", "1", "--actuated", "a"], "--actuated applies to --robot PATH only"),
-    (["inverse", "--robot", str(ROBOTS / "gepetto_delta"), "--pose", "0", "0", "0"], "3 idle DOFs"),
     (["inverse", "--robot", FIVEBAR, "--pose", "1"], "five_bar has 2 task coordinates (mot1 [rad], mot2 [rad])"),
     (["states", "--robot", FIVEBAR, "--params", "x.toml", "--random", "3", "--out", "s.csv"],
      "the robot's parameters are its files"),

@@ -121,12 +121,33 @@ def test_terms_spec_and_lowest_differing_term(tmp_path, mech):
     assert root["term"] == key
 
 
-def test_idle_robot_is_refused_by_the_batch_road():
-    from urdf.errors import PkmXvalError
+def test_idle_robot_through_the_batch_road(tmp_path):
+    """The Delta-like robot (3 idle rod spins): the batch is pinmodel.idle's solution
+    (constrained forward dynamics under F alone reproduces it), asked of the compiled
+    backend it is the Python reference's and says so, and the own-terms round trip works."""
+    from pinmodel import Dynamics
+    from pinmodel.idle import solve_idle
 
     mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
-    with pytest.raises(PkmXvalError, match=r"robot.urdf: 3 idle DOFs \(spherical1, spherical2, spherical3\)"):
-        mech.reference_batch(None, np.zeros((1, 3)))
+    st = mech.trajectory(4)
+    b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python")
+    c = mech.reference_batch(None, st.x, st.xdot, st.xddot)
+    assert not b.diagnostics and "evaluated by the Python reference" in c.diagnostics[0]
+    np.testing.assert_array_equal(b["F"], c["F"])
+    dyn = Dynamics(mech.redundant.model)
+    for k in range(4):
+        sol = solve_idle(mech.redundant, st.x[k], st.xdot[k], st.xddot[k])
+        np.testing.assert_allclose(b["F"][k], sol.F, rtol=1e-10, atol=1e-12)
+        qdd = dyn.forward(sol.state, np.concatenate([b["F"][k], np.zeros(3)]))
+        np.testing.assert_allclose(qdd, sol.state.qddot, rtol=0, atol=1e-8 * np.abs(qdd).max())
+    from compare.commands.own_terms import run_own_check
+    from compare.own_terms import write_states, write_terms
+
+    spec = mech.terms_spec()
+    states = write_states(tmp_path / "s.csv", spec, mech.default_params(), st.x, st.xdot, st.xddot)
+    b.values["M_CI"] = b.values["M_CI"] * (1 + 1e-3)
+    doc = run_own_check(spec, write_terms(tmp_path / "t.csv", b, spec, terms=["F", "M_CI"]), states_path=states)
+    assert {t["term"]: t["verdict"] for t in doc["terms"]} == {"F": "agrees", "M_CI": "differs"}
 
 
 def test_continuation_keeps_the_assembly_branch():

@@ -260,3 +260,19 @@ def test_centimetre_mechanism_converges_to_its_own_rounding():
         Fi = db.inverse(sb, gravity=False).F[0]
         Fg = db.inverse(sb).F[0] - Fi
         assert Dynamics(sm).inverse(ss).F[0] == pytest.approx(s**5 * Fi + s**4 * Fg, rel=1e-12)
+
+
+def test_effective_inertia_with_free_idle_dofs_is_dF_dxddot(delta):
+    """M_CI of solve_idle is the derivative of F in the driving accelerations with the idle
+    accelerations following (finite differences of solve_idle itself are exact: F is
+    affine in xddot)."""
+    from pinmodel.idle import solve_idle
+
+    base = solve_idle(delta, X, XD, XDD)
+    cols = []
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1.0
+        cols.append(solve_idle(delta, X, XD, XDD + e).F - base.F)
+    np.testing.assert_allclose(np.array(cols).T, base.M_CI, rtol=1e-8, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(base.M_CI) > 0)

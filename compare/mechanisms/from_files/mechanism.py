@@ -89,13 +89,12 @@ class RobotMechanism(Mechanism):
     def redundant(self):
         from pinmodel.redundancy import RedundantModel
 
-        rm = RedundantModel(self.desc.urdf, self.desc.spec)
-        if rm.idle_joints:
-            raise PkmXvalError(
-                f"{self.desc.source}: {len(rm.idle_joints)} idle DOFs ({', '.join(rm.idle_joints)}): their "
-                "accelerations come from the dynamics (pinmodel.idle, Python API); the generated terms and "
-                "batch commands do not take idle DOFs yet; `pkm-xval describe` reports them")
-        return rm
+        return RedundantModel(self.desc.urdf, self.desc.spec)
+
+    @property
+    def idle(self) -> bool:
+        """The robot has idle DOFs (compare.mechanisms.from_files.idle)."""
+        return bool(self.redundant.idle_joints)
 
     @cached_property
     def _dyn(self):
@@ -131,6 +130,10 @@ class RobotMechanism(Mechanism):
 
     @cached_property
     def terms(self) -> tuple[Term, ...]:  # type: ignore[override]
+        if self.idle:
+            from compare.mechanisms.from_files.idle import idle_terms
+
+            return idle_terms(self)
         m = self.redundant.model
         links = sorted(m.com_points)
         out = [Term("q", "q", f"tree joint coordinates ({', '.join(self.joint_names)}), the assembly branch",
@@ -214,8 +217,8 @@ class RobotMechanism(Mechanism):
 
     def _home_x(self) -> np.ndarray:
         m = self.redundant.model
-        if len(m.coord_v):
-            return self.redundant.rows.q_home[m.coord_v].copy()
+        if len(m.coord_v):  # with idle DOFs the model's coordinates end with the idle joints
+            return self.redundant.rows.q_home[m.coord_v[: self.nt]].copy()
         import pinocchio as pin
 
         pin.forwardKinematics(m.model, m.data, self.redundant.rows.q_home)
@@ -233,10 +236,22 @@ class RobotMechanism(Mechanism):
         (see the module docstring); the batch holds the requested states only."""
         x, xd, xdd = self.as_states(x, xdot, xddot)
         X, XD, XDD, keep = self._continuation(x, xd, xdd)
-        b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend)
+        if self.idle:
+            from compare.mechanisms.from_files import idle
+
+            b = idle.idle_batch(self, X, XD, XDD, idle.backend_note(self, backend))
+        else:
+            b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend)
         if progress is not None:
             progress(len(x))
         return b.take(keep) if len(X) != len(x) else b
+
+    def in_workspace(self, params, x, ref=None, backend: str = "compiled") -> np.ndarray:
+        if self.idle:
+            from compare.mechanisms.from_files.idle import in_workspace
+
+            return in_workspace(self, x)
+        return super().in_workspace(params, x, ref, backend)
 
     def _continuation(self, x, xd, xdd):
         rows, vel, acc, keep = [], [], [], []

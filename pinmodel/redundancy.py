@@ -279,6 +279,7 @@ class RedundantModel:
                                    "are not unique" if na > nt else
                                    f"{na} actuated joints for {nt} coordinates ({numbers}): they cannot drive it")
         self.spec = independent_spec(spec, self.full, r)
+        self.independent_spec = self.spec  # the description on its independent rows, as written (input (a))
         if self.idle_joints:
             # the idle joints become coordinates with a generalised force of their own, held
             # at zero by pinmodel.idle (their accelerations follow from the dynamics)

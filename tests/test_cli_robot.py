@@ -50,8 +50,7 @@ def test_states_then_check_terms_round_trip(tmp_path, capsys):
     doc = json.loads((tmp_path / "rep.json").read_text())
     verdicts = {t["term"]: t["verdict"] for t in doc["terms"]}
     assert verdicts == {"J": "agrees", "M_red": "differs", "F": "agrees"}
-    (root,) = [c for c in doc["root_causes"] if c["lowest"]]
-    assert root["term"] == "M_red"
+    assert doc["lowest_differing"][doc["variant"]] == ["M_red"]
 
 
 def test_urdf_writes_the_independent_description(tmp_path, capsys):
@@ -107,3 +106,17 @@ def test_bad_home(capsys, home, pattern):
     assert main(["describe", FIVEBAR, "--home", home]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert pattern in line
+
+
+def test_inverse_of_a_robot_with_idle_dofs(capsys):
+    assert main(["inverse", "--robot", str(ROBOTS / "gepetto_delta"), "--pose", "0.1", "-0.05", "0.2",
+                 "--velocity", "0.5", "-0.3", "0.8", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    from pinmodel.idle import solve_idle
+
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
+    sol = solve_idle(mech.redundant, [0.1, -0.05, 0.2], [0.5, -0.3, 0.8])
+    np.testing.assert_allclose(out["F"], sol.F, rtol=1e-10)
+    assert out["actuators"] == ["mot1", "mot2", "mot3"]
+    assert out["q"]["spherical2__ry"] == pytest.approx(sol.state.q[6], abs=1e-12)
+    assert any("evaluated by the Python reference" in d for d in out["diagnostics"])

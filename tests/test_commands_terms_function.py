@@ -44,7 +44,7 @@ def test_injected_error_is_the_lowest_differing_term(tmp_path, states):
     pytest.importorskip("sympy")
     rc, doc = _check(tmp_path, f"{DERIVE}:terms_with_error", states)
     assert rc == 1
-    assert [c["term"] for c in doc["root_causes"] if c["lowest"]] == ["J_C_link4"]
+    assert doc["lowest_differing"][doc["variant"]] == ["J_C_link4"]
     verdicts = {t["term"]: t["verdict"] for t in doc["terms"]}
     assert verdicts["M_red"] == verdicts["M_CI"] == "differs" and verdicts["J_C_link2"] == "agrees"
 

@@ -117,8 +117,7 @@ def test_terms_spec_and_lowest_differing_term(tmp_path, mech):
     ref.values[key] = ref.values[key] * (1 + 1e-3)
     bad = write_terms(tmp_path / "bad.csv", ref, spec, terms=[key])
     doc = run_own_check(spec, bad, states_path=states)
-    (root,) = [c for c in doc["root_causes"] if c["lowest"]]
-    assert root["term"] == key
+    assert doc["lowest_differing"][doc["variant"]] == [key]
 
 
 def test_idle_robot_through_the_batch_road(tmp_path):

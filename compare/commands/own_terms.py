@@ -29,7 +29,7 @@ from compare.provenance import version as _version
 from compare.provenance import versions
 from compare.registry import DEFAULT_RTOL
 from compare.tables import FORMATS, table_format
-from compare.terminal import say
+from compare.terminal import round_err, say
 from urdf.files import missing_or_irregular
 
 
@@ -53,7 +53,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     """Read a terms file, evaluate the reference at its states, compare; the JSON document.
 
     The document has the keys of the built-in check's (``terms``, ``summary``, ...; the
-    studies, claims and attributions empty) plus ``root_causes`` and ``source``.
+    studies, claims and attributions empty), ``lowest_differing`` and ``root_causes`` (per
+    variant, as ``check``'s: one rule, :mod:`compare.rootcause`) and ``source``.
     """
     t0 = time.perf_counter()
     states = read_states(states_path, spec) if states_path is not None else None
@@ -79,6 +80,7 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     ids = st.state_id
     where = f"{own.path}" + (f" (states of {states.path})" if states is not None else "")
     doc: dict = {
+        "schema_version": 2,
         "mechanism": spec.mechanism, "friction": friction, "rtol": DEFAULT_RTOL,
         "states": {"n": int(st.n), "description": f"{st.n} states of {where}, {STATE_ID} "
                    f"{int(ids.min())}..{int(ids.max())}; peak_state is the {STATE_ID}"},
@@ -86,7 +88,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
         "source": {"terms": str(own.path), "states": None if states is None else str(states.path),
                    "supplied": list(own.supplied)},
         "terms": rows,
-        "root_causes": [c.to_dict() for c in roots],
+        "lowest_differing": {own.name: [c.term for c in roots if c.lowest]},
+        "root_causes": {own.name: {c.term: c.to_dict() for c in roots}},
         "diagnostics": [], "attribution": [], "attribution_F": [], "ablations": [], "claims": [],
         "parameters": params.to_dict(), "versions": {**versions(), "scipy": _version("scipy")},
     }
@@ -103,32 +106,40 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
 
 
 def print_own_summary(doc: dict, file=None) -> None:
-    """Terminal summary of a terms check: verdict per supplied term, then the root causes."""
+    """Terminal summary of a terms check in the form of ``check``'s (one table style, the
+    tolerance stated, :func:`compare.terminal.round_err` numbers, 80 columns): verdict and
+    relative error per supplied term, the worst state, the root causes."""
+    from rich import box
     from rich.console import Console
     from rich.table import Table as RichTable
 
-    console = Console(file=file if file is not None else sys.stdout, highlight=False)
+    console = Console(file=file if file is not None else sys.stdout, width=80, highlight=False)
     name = doc["variant"]
-    roots = {c["term"]: c for c in doc["root_causes"]}
-    table = RichTable(title=f"{name} vs the reference ({doc['states']['n']} states, rtol {doc['rtol']:g})")
-    for col in ("term", "verdict", "max rel err", "at state", "root cause"):
+    roots = doc["root_causes"][name]
+    console.print(f"[bold]pkm-xval check --terms[/] {name}: {doc['states']['n']} states, friction "
+                  f"{'on' if doc['friction'] else 'off'}, rtol {doc['rtol']:g}")
+    table = RichTable(box=box.SIMPLE_HEAD, pad_edge=False, title="terms vs the reference (relative error)",
+                      title_justify="left")
+    for col in ("term", name, "at state_id", "root cause"):
         table.add_column(col)
     for t in doc["terms"]:
         rel = t["max_rel_err"]
-        size = "-" if t["max_abs_err"] is None else (f"{rel:.2e}" if rel is not None else f"abs {t['max_abs_err']:.2e}")
-        verdict = {"agrees": "[green]agrees[/]", "differs": "[red]differs[/]",
-                   "undefined": "[yellow]undefined[/]"}[t["verdict"]]
+        if t["verdict"] == "undefined":
+            cell = "[yellow]undefined[/]"
+        else:
+            size = round_err(rel) if rel is not None else f"abs {round_err(t['max_abs_err'])}"
+            cell = ("[green]agrees[/] " if t["verdict"] == "agrees" else "[red]differs[/] ") + size
         c = roots.get(t["term"])
         cause = "" if c is None else ("[bold]lowest[/]" if c["lowest"] else "after " + ", ".join(c["explained_by"]))
-        table.add_row(t["term"], verdict, size, "-" if t["peak_state"] is None else str(t["peak_state"]), cause)
+        table.add_row(t["term"], cell, "-" if t["peak_state"] is None else str(t["peak_state"]), cause)
     console.print(table)
-    lowest = [c["term"] for c in doc["root_causes"] if c["lowest"]]
+    lowest = doc["lowest_differing"][name]
     if lowest:
         console.print(f"lowest differing: {', '.join(lowest)} (no compared term they are computed from differs: "
-                      "the error enters there; see docs/own-terms.md)", soft_wrap=True)
+                      "the error enters there; see docs/own-terms.md)")
     undefined = [t["term"] for t in doc["terms"] if t["verdict"] == "undefined"]
     if undefined:
-        console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}", soft_wrap=True)
+        console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}")
     s = doc["summary"][name]
     console.print(f"{name}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
 

@@ -74,6 +74,7 @@ class RobotMechanism(Mechanism):
 
     variants = ()
     check_variant = None
+    inverse_terms = {"F": "F", "M_red": "M_red", "M_CI": "M_CI", "MCI": "MCI"}
     figure_terms = ("F",)
     dataset_terms = ("F", "M_CI", "MCI")
 
@@ -202,8 +203,12 @@ class RobotMechanism(Mechanism):
                            f"{str(path)!r} does not apply")
 
     def description(self, params=None):
-        """(URDF of the open tree, closure spec on the independent rows, home = the assembly)."""
-        return self.desc.urdf, self.redundant.spec
+        """(URDF of the open tree, closure spec on the independent rows, home = the assembly;
+        the description's actuated joints and coordinates, idle joints not among them)."""
+        return self.desc.urdf, self.redundant.independent_spec
+
+    def actuators(self, params=None) -> tuple[str, ...]:
+        return tuple(self.desc.spec.actuated_joints)
 
     def dynamics(self, params=None):
         return self._dyn
@@ -252,6 +257,25 @@ class RobotMechanism(Mechanism):
 
             return in_workspace(self, x)
         return super().in_workspace(params, x, ref, backend)
+
+    def open_tree_state(self, params, x, xdot=None, xddot=None) -> dict:
+        """The assembled open tree at one state, reached by the continuation of
+        :meth:`reference_batch` (the home's branch): joint name -> q, v, a (SI)."""
+        from pinmodel import solve_state
+
+        x, xd, xdd = self.as_states(x, xdot, xddot)
+        X, XD, XDD, _ = self._continuation(x[:1], xd[:1], xdd[:1])
+        m, st = self.redundant.model, None
+        if self.idle:
+            from compare.mechanisms.from_files.idle import solutions
+
+            st = solutions(self, X, XD, XDD)[-1].state
+        else:
+            for k in range(len(X)):
+                st = solve_state(m, X[k], XD[k], XDD[k], previous=st)
+        names = list(m.model.names[1:])
+        return {key: {n: float(v) for n, v in zip(names, vec, strict=True)}
+                for key, vec in (("q", st.q), ("v", st.qdot), ("a", st.qddot))}
 
     def _continuation(self, x, xd, xdd):
         rows, vel, acc, keep = [], [], [], []

@@ -43,8 +43,7 @@ def idle_terms(mech) -> tuple[Term, ...]:
     )
 
 
-PYTHON_NOTE = ("idle DOFs ({joints}): evaluated by the Python reference (the compiled core does not solve idle "
-               "accelerations)")
+PYTHON_NOTE = "{n} idle DOFs: evaluated by the Python reference (not by the compiled core)"  # fits 80 columns
 
 
 def backend_note(mech, backend: str) -> list[str]:
@@ -53,7 +52,7 @@ def backend_note(mech, backend: str) -> list[str]:
 
     if check_backend(backend) == "python":
         return []
-    return [PYTHON_NOTE.format(joints=", ".join(mech.redundant.idle_joints))]
+    return [PYTHON_NOTE.format(n=len(mech.redundant.idle_joints))]
 
 
 def solutions(mech, X, XD, XDD):

@@ -86,9 +86,9 @@ def _chunk_seed(seed: int, chunk: int) -> int:
 
 def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     """Rows of one chunk (the job of :func:`compare.dataset.compute_chunk` plus ``mechanism``)."""
-    from compare.mechanisms import get
+    from compare.mechanisms.from_files.inputs import mechanism_from_options
 
-    mech = get(job["mechanism"])
+    mech = mechanism_from_options(job["mechanism"], tuple(map(tuple, job.get("robot", ()))))
     params = type(mech.default_params())(**json.loads(job["params_json"]))
     s = job["sampling"]
     start, stop, chunk = job["start"], job["stop"], job["chunk"]

@@ -570,15 +570,16 @@ class DatasetConfig:
     out: Path
     mechanism: str = "3ups_up"  # another one: columns and sampling of compare.dataset_mechanism
     backend: str = "compiled"  # the reference's (rows agree to rounding, not bit for bit)
+    robot: tuple = ()  # --robot PATH and its options (compare.mechanisms.from_files.inputs.robot_options)
 
     @property
     def generic(self) -> bool:
-        return self.mechanism != "3ups_up"
+        return self.mechanism != "3ups_up" or bool(self.robot)
 
     def mech(self):
-        from compare.mechanisms import get
+        from compare.mechanisms.from_files.inputs import mechanism_from_options
 
-        return get(self.mechanism)
+        return mechanism_from_options(None if self.robot else self.mechanism, self.robot)
 
     def column_names(self) -> list[str]:
         if self.generic:
@@ -606,6 +607,10 @@ class DatasetConfig:
                  "columns": self.column_names(), "versions": _versions(), "reference_backend": self.backend}
         if self.generic:
             ident["mechanism"] = self.mechanism
+        if self.robot:  # the files and what was read from them
+            from compare.mechanisms.from_files.inputs import description_digest
+
+            ident["robot"] = {**dict(self.robot), "description_sha256": description_digest(self.mech())}
         return ident
 
 
@@ -683,16 +688,19 @@ def _generic_config(args: argparse.Namespace, mech) -> DatasetConfig:
                         seed=int(args.seed), v_range=None, a_range=None)
     out = Path(args.out)
     _check_out(out)
+    from compare.mechanisms.from_files.inputs import robot_options
+
     return DatasetConfig(params=mech.load_params(args.params), sampling=sampling, friction=bool(args.friction),
                          models=models, chunk_size=int(args.chunk_size), out=out, mechanism=mech.name,
-                         backend=check_backend(getattr(args, "backend", "compiled")))
+                         backend=check_backend(getattr(args, "backend", "compiled")), robot=robot_options(args))
 
 
 def config_from_args(args: argparse.Namespace) -> DatasetConfig:
     """Validate parsed arguments (DatasetError / ParameterError with a clear message)."""
-    from compare.mechanisms import DEFAULT, get
+    from compare.mechanisms import DEFAULT
+    from compare.mechanisms.from_files.inputs import mechanism_of
 
-    mech = get(getattr(args, "mechanism", None))
+    mech = mechanism_of(args)  # --mechanism NAME or --robot PATH
     modes = [m for m, on in (("--trajectory", args.trajectory is not None), ("--grid", args.grid),
                              ("--random", args.random is not None)) if on]
     if len(modes) != 1:
@@ -1031,10 +1039,10 @@ def _validated_description(job: dict[str, Any]) -> dict:
     """The driver validates the mechanism's URDF once (yourdfpy; about a second, mostly its
     import) while the workers start; the workers adopt the summary
     (:func:`urdf.validate.remember_summaries`) instead of importing yourdfpy each."""
-    from compare.mechanisms import get
+    from compare.mechanisms.from_files.inputs import mechanism_from_options
     from urdf.validate import known_summaries, summarize_urdf
 
-    mech = get(job.get("mechanism"))
+    mech = mechanism_from_options(job.get("mechanism"), tuple(map(tuple, job.get("robot", ()))))
     with warnings.catch_warnings():  # the parameters were checked (and warned about) at the start
         warnings.simplefilter("ignore")
         params = type(mech.default_params())(**json.loads(job["params_json"]))
@@ -1223,6 +1231,7 @@ def _generate_locked(cfg, wd, schema, workers, client, progress, after_chunk, wo
     if cfg.generic:
         for job in jobs:
             job["mechanism"] = cfg.mechanism
+            job["robot"] = [list(o) for o in cfg.robot]
     by_chunk = {c: (c, s, e) for c, s, e in chunks}
     if client is not None:
         results = _dask(jobs, client, worker_timeout)
@@ -1315,6 +1324,9 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.add_argument("--mechanism", default=None, metavar="NAME",
                         help="mechanism (default: the paper's 3ups_up; others: --trajectory default or --random N, "
                         "columns from its declared terms; docs/datasets.md)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(parser)
     g = parser.add_argument_group("sampling (choose one)")
     g.add_argument("--trajectory", metavar="NAME",
                    help="trajectory sampling; NAME: circle (Eq. 31, one 5 s period); other mechanisms: default")

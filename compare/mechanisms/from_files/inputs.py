@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 
 from urdf.errors import DescriptionError
@@ -112,3 +113,47 @@ def mechanism_of(args: argparse.Namespace):
     from compare.mechanisms.from_files.mechanism import RobotMechanism
 
     return RobotMechanism(read_robot_args(robot, args))
+
+
+ROBOT_OPTIONS = ("closures", "actuated", "fastened", "task", "home")
+
+
+def robot_options(args: argparse.Namespace) -> tuple[tuple[str, str], ...]:
+    """``--robot PATH`` and its options as a hashable tuple (for jobs handed to workers);
+    empty without ``--robot``. The path is made absolute (workers may run elsewhere)."""
+    from pathlib import Path
+
+    robot = getattr(args, "robot", None)
+    if robot is None:
+        return ()
+    out = [("robot", str(Path(robot).resolve()))]
+    for opt in ROBOT_OPTIONS:
+        v = getattr(args, opt, None)
+        if v:
+            out.append((opt, str(Path(v).resolve()) if opt == "closures" else str(v)))
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=8)
+def mechanism_from_options(mechanism: str | None, robot: tuple[tuple[str, str], ...] = ()):
+    """The mechanism of :func:`mechanism_of` from ``--mechanism`` or :func:`robot_options`
+    (a worker process rebuilds a robot once)."""
+    if robot:
+        d = dict(robot)
+        return mechanism_of(argparse.Namespace(robot=d["robot"], mechanism=None,
+                                               **{k: d.get(k, "" if k in ("actuated", "fastened") else None)
+                                                  for k in ROBOT_OPTIONS}))
+    from compare.mechanisms import get
+
+    return get(mechanism)
+
+
+def description_digest(mech) -> str:
+    """sha256 of a robot's translated description (URDF + closure spec): a dataset resumed
+    after its files changed is refused, not mixed."""
+    import hashlib
+
+    desc = getattr(mech, "desc", None)
+    if desc is None:
+        return ""
+    return hashlib.sha256((desc.urdf + desc.spec.dumps()).encode()).hexdigest()

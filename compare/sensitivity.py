@@ -626,6 +626,9 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--mechanism", default=None, metavar="NAME",
                         help="mechanism (default: the paper's 3ups_up; others: every parameter of its dataclass, "
                         "outputs on its trajectory and random workspace states)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(parser)  # --robot PATH: every link's inertial parameters and the armature
     parser.add_argument("--params", metavar="TOML",
                         help="mechanism parameter file (default: the paper's values)")
     # None: not given, so another mechanism can refuse what only 3ups_up implements
@@ -815,9 +818,9 @@ def _check_targets(args: argparse.Namespace) -> None:
 def run_sensitivity(args: argparse.Namespace) -> int:
     """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
     try:
-        from compare.mechanisms import get
+        from compare.mechanisms.from_files.inputs import mechanism_of
 
-        mech = get(getattr(args, "mechanism", None))
+        mech = mechanism_of(args)  # --mechanism NAME or --robot PATH
         if args.out == "-":  # the usual name of standard output
             args.out = None
         _check_targets(args)  # before the minutes of computing

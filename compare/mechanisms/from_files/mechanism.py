@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -52,17 +51,6 @@ AMPLITUDE = {"rad": 0.05, "m": 0.02}
 # rad or m: continuation steps, below the 0.05 within which both backends start Newton
 # from the previous state (compare.mechanisms.base._python_states, pinmodel.compiled.NEAR)
 CONTINUATION_STEP = 0.04
-
-
-@dataclass(frozen=True)
-class RobotParams:
-    """A robot's parameters are its files: where they were read from."""
-
-    source: str
-    kind: str
-
-    def to_dict(self) -> dict:
-        return {"source": self.source, "kind": self.kind}
 
 
 def _ident(name: str) -> str:
@@ -193,8 +181,36 @@ class RobotMechanism(Mechanism):
         return tuple(out)
 
     # ------------------------------------------------------------ Mechanism
-    def default_params(self) -> RobotParams:
-        return RobotParams(source=self.desc.source, kind=self.desc.kind)
+    @cached_property
+    def _params(self):
+        from compare.mechanisms.from_files.params import params_class
+
+        return params_class(self)
+
+    def default_params(self):
+        """Every link's inertial parameters and every joint's armature, as read
+        (:mod:`compare.mechanisms.from_files.params`)."""
+        return self._params[1]
+
+    def _built(self, params):
+        """(URDF, closure spec, Dynamics) at ``params`` (None or the defaults: as read)."""
+        if params is None or params == self._params[1]:
+            return self.desc.urdf, self.redundant.independent_spec, self._dyn
+        cache = self.__dict__.setdefault("_builds", {})
+        if params not in cache:
+            import dataclasses as dc
+
+            from compare.mechanisms.from_files.params import armature_of, urdf_with
+            from pinmodel import Dynamics
+            from pinmodel.redundancy import RedundantModel
+
+            urdf = urdf_with(self, params)
+            spec = dc.replace(self.desc.spec, armature=armature_of(self, params, self._params[2]))
+            rm = RedundantModel(urdf, spec)
+            if len(cache) > 64:
+                cache.clear()
+            cache[params] = (urdf, rm.independent_spec, Dynamics(rm.model, passive=self._dyn.passive))
+        return cache[params]
 
     def load_params(self, path):
         if path is None:
@@ -205,16 +221,17 @@ class RobotMechanism(Mechanism):
     def description(self, params=None):
         """(URDF of the open tree, closure spec on the independent rows, home = the assembly;
         the description's actuated joints and coordinates, idle joints not among them)."""
-        return self.desc.urdf, self.redundant.independent_spec
+        urdf, spec, _ = self._built(params)
+        return urdf, spec
 
     def actuators(self, params=None) -> tuple[str, ...]:
         return tuple(self.desc.spec.actuated_joints)
 
     def dynamics(self, params=None):
-        return self._dyn
+        return self._built(params)[2]
 
     def reference(self, params=None):
-        return self._dyn
+        return self._built(params)[2]
 
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False):
         raise PkmXvalError(f"{self.name}: a robot from files has no explicit variants; check your own model's "

@@ -21,7 +21,7 @@ from compare.terminal import say
 from urdf.errors import PkmXvalError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states")
+_COMMANDS = ("check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states", "describe")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -32,14 +32,17 @@ from compare.commands.inverse import _jsonable, _lists  # noqa: E402,F401 - thei
 
 
 def _mechanism(args):
-    from compare.mechanisms import get
+    from compare.mechanisms.from_files.inputs import mechanism_of
 
-    return get(getattr(args, "mechanism", None))
+    return mechanism_of(args)
 
 
 def _add_mechanism(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mechanism", default=None, metavar="NAME",
                    help="mechanism (default: the paper's; `pkm-xval mechanisms` lists them)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
 
 
 # ------------------------------------------------------------------ mechanisms
@@ -47,11 +50,14 @@ def _cmd_mechanisms(args) -> int:
     from compare.mechanisms import available, broken
 
     mechs = available()
+    if args.robot is not None and args.terms is None:
+        args.terms = ""  # a robot's listing is its terms
     if args.terms is not None:
-        from compare.mechanisms import get
+        from compare.mechanisms.from_files.inputs import mechanism_of
         from compare.own_terms import describe_columns
 
-        m = get(args.terms)
+        args.mechanism = args.terms or None  # `--terms --robot PATH`: the robot's
+        m = mechanism_of(args)
         d = m.describe()
         if args.json:
             print(json.dumps(d["terms"]))
@@ -121,7 +127,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("mechanisms", help="list the installed mechanisms (coordinates, variants, terms)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--terms", metavar="NAME", help="list the terms of mechanism NAME (name, units, meaning, Eq.)")
+    p.add_argument("--terms", metavar="NAME", nargs="?", const="",
+                   help="list the terms of mechanism NAME (name, units, meaning, Eq.); with --robot PATH: the robot's")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
     p.set_defaults(func=_cmd_mechanisms)
 
     p = sub.add_parser("urdf", help="write the URDF of the open tree and its loop-closure file")
@@ -164,6 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("states", help="write states to evaluate your own model on (docs/own-terms.md)")
     build_states_parser(p)
     p.set_defaults(func=run_states)
+    from compare.commands.describe import build_describe_parser, run_describe
+
+    p = sub.add_parser("describe", help="what a robot's own files describe (docs/robots-from-files.md)")
+    build_describe_parser(p)
+    p.set_defaults(func=run_describe)
     return parser
 
 

@@ -19,6 +19,18 @@ from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
 from urdf.validate import summarize_urdf
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+POSITION_TOL = 1e-13  # m (or rad): Newton's stopping residual for a mechanism of 1 m or more
+
+
+def mechanism_size(m: ClosedLoopModel, q: np.ndarray) -> float:
+    """L: the largest distance of a joint or closure frame from the world origin at ``q``, m
+    (1 m if everything sits at the origin)."""
+    pin.forwardKinematics(m.model, m.data, q)
+    pin.updateFramePlacements(m.model, m.data)
+    pts = [m.data.oMi[j].translation for j in range(1, m.model.njoints)]
+    pts += [m.data.oMf[f.frame_id].translation for _, f1, f2, _ in m.closure_frames for f in (f1, f2)]
+    L = max((float(np.linalg.norm(p)) for p in pts), default=0.0)
+    return L if L > 0 else 1.0
 
 
 @dataclass(frozen=True)
@@ -48,7 +60,10 @@ class ClosedLoopModel:
         Number of constraint rows and of task (generalised) coordinates.
     """
 
-    def __init__(self, urdf_text: str, spec: ClosureSpec):
+    def __init__(self, urdf_text: str, spec: ClosureSpec, *, check_dof: bool = True):
+        # check_dof=False: the closure rows may be redundant and the coordinates fewer than
+        # the mobility (pinmodel.redundancy builds such a model only to assemble and
+        # choose independent rows; kinematics and dynamics need check_dof=True)
         info = summarize_urdf(urdf_text)
         try:
             model = pin.buildModelFromXML(urdf_text)
@@ -73,18 +88,22 @@ class ClosedLoopModel:
             f1 = self._add_point(f"closure_{c.name}_1", c.link1, c.xyz1, f"closure {c.name!r}.link1")
             f2 = self._add_point(f"closure_{c.name}_2", c.link2, c.xyz2, f"closure {c.name!r}.link2")
             self.closure_frames.append((c, f1, f2, np.asarray(c.axes, dtype=int)))
-        self.ref = self._add_point("reference_point", spec.reference_link, spec.reference_xyz, "reference_point")
+        # no reference point (joint coordinates): the wrench point is the root link's origin
+        ref_link = spec.reference_link or next(
+            f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == 0
+            and f.name in self.link_names)
+        self.ref = self._add_point("reference_point", ref_link, spec.reference_xyz, "reference_point")
         self.ref_axes = np.asarray(spec.reference_axes, dtype=int)
         self.act_v = np.array([self.v_index(j, "actuated_joints") for j in spec.actuated_joints])
         self.coord_v = np.array([self.v_index(j, "coordinate_joints") for j in spec.coordinate_joints], dtype=int)
         self.nc = sum(len(ax) for *_, ax in self.closure_frames)
         self.nt = len(self.coord_v) if len(self.coord_v) else len(self.ref_axes)
-        if self.nc + self.nt != model.nv:
+        if check_dof and self.nc + self.nt != model.nv:
             raise DescriptionError(
                 f"closure rows ({self.nc}) + task coordinates ({self.nt}) = {self.nc + self.nt} "
                 f"must equal the tree DOF nv = {model.nv}"
             )
-        if len(self.act_v) != self.nt:
+        if check_dof and len(self.act_v) != self.nt:
             raise DescriptionError(
                 f"{len(self.act_v)} actuated joints for {self.nt} task coordinates: must be equal"
             )
@@ -117,6 +136,11 @@ class ClosedLoopModel:
         for jname, value in spec.home.items():
             self.q_home[self.v_index(jname, "home")] = value
         self.data = model.createData()
+        self.size = mechanism_size(self, self.q_home)
+        # Newton's stopping residual: POSITION_TOL for mechanisms of a metre or more, relative
+        # to the size below (a centimetre mechanism stopped at 1e-13 m kept a 4e-11 relative
+        # error in its torques), never below the rounding of positions of that size
+        self.position_tol = max(POSITION_TOL * min(1.0, self.size), 64 * np.finfo(float).eps * self.size)
 
     # ----------------------------------------------------------------- loading
     @classmethod

@@ -27,13 +27,13 @@
 // as a status code plus an integer detail and a value; Python turns them into the same
 // exceptions and messages as the Python path.
 //
-// Four translation units, built in parallel (Ninja): this header (types, helpers, the
-// Core class), core_build.cpp (construction from the description; the only one that
-// includes Pinocchio's URDF parser, which alone costs a TU 1.1 GB of compiler memory),
+// Translation units, built in parallel (Ninja): this header (types, helpers, the Core
+// class), core_build.cpp (construction from the description; the only one that includes
+// Pinocchio's URDF parser, which alone costs a TU 1.1 GB of compiler memory),
 // core_kernels.cpp (the per-state pipeline: one TU, so that the compiler can inline the
-// kernels into each other as it did when all was one file) and core_module.cpp (the
-// Python entry and the module). One file needed 3.3 GB and 2.8 min of one core to compile;
-// the split bounds the largest TU's memory and lets the 2 cores work at once.
+// kernels into each other as it did when all was one file) and core_module.cpp (the Python entry and the module). As one file the core
+// needed 3.3 GB and ~3 min of one core to compile; split, the largest TU needs less and
+// the cores work at once (docs/benchmarks.md, "Install").
 // PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION (set by the pinocchio CMake targets) makes the
 // algorithms link to the wheel's own instantiations.
 
@@ -771,6 +771,12 @@ namespace pkm
     bool friction = false, gravity = true, check = true, kinematics = true, reduced = true;
     bool decompose = false, has_wrench = false, stop_on_error = true;
     V6 wrench = V6::Zero();
+    // per state (row k): external wrench at the reference point (N x 6, overrides wrench)
+    // and generalised forces added to the tree (N x nv); null when not given
+    const double * wrenches = nullptr;
+    const double * tau_extra = nullptr;
+    // joint springs and dampers (nv each, empty: none): tau_p = -k (q - q_ref) - d qdot
+    std::vector<double> spring_k, spring_ref, damping;
     // 0: path (predictor near the previous state, else its q), 1: previous q, 2: home,
     // 3: auto (path near the previous state, else from the nearest solved state)
     int warm = 0;
@@ -808,6 +814,8 @@ namespace pkm
     Data data;
     Vec q, qn, r, dq, qdot, qddot, gamma, drift, zero, b0, sol, sol_new, tau_f, nle, gq, tmp_v, tmp_v2;
     Vec x, xd, xdd, dx, b0raw;
+    V6 wk = V6::Zero();  // the external wrench of the state being solved
+    bool has_wk = false;
     std::vector<V3> kp; // positions of the kinematics output point frames
     std::vector<double> Phi; // per body: J_body G (6 x nt, column-major), the output frames' rows
     std::vector<V6> Gam;     // per body: J_body gamma
@@ -986,6 +994,5 @@ namespace pkm
                       py::array_t<double, py::array::c_style | py::array::forcecast> XDD,
                       const py::dict & opts);
   };
-
 
 } // namespace pkm

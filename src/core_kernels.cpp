@@ -12,7 +12,6 @@ namespace pkm
   // compile time of this TU.
   using CRef = Eigen::Ref<const Vec>;
 
-
   // data.oMi and data.J (world, at the origin) at w.q: what computeJointJacobians leaves
   // there, by the product of the placements with each joint's rotation about (or shift
   // along) its axis. Pinocchio's generic joint dispatch cost 4000 instructions per
@@ -353,10 +352,10 @@ namespace pkm
         (ax < 3 ? w.Wf[2 * k + 1] : w.Wc[2 * k + 1])[ax % 3] = -l;
       }
     }
-    if (o.has_wrench)
+    if (w.has_wk)
     {
-      w.Wf[n_app - 1] = o.wrench.head<3>();
-      w.Wc[n_app - 1] = o.wrench.tail<3>();
+      w.Wf[n_app - 1] = w.wk.head<3>();
+      w.Wc[n_app - 1] = w.wk.tail<3>();
     }
     for (size_t k = 0; k < closures.size(); ++k)
       if (w.sph_set[k])
@@ -502,6 +501,8 @@ namespace pkm
     w.xd = CMapVec(xdp, nt);
     w.xdd = CMapVec(xddp, nt);
     const Vec & x = w.x;
+    w.has_wk = o.has_wrench || o.wrenches != nullptr;
+    w.wk = o.wrenches ? V6(Eigen::Map<const V6>(o.wrenches + 6 * k)) : o.wrench;
 
     // ---- start of Newton (compare.models.reference_batch's rule for "path")
     bool predicted = false;
@@ -613,7 +614,7 @@ namespace pkm
     }
 
     // ---- everything that needs data.J at q, before the velocity passes
-    if (o.has_wrench)
+    if (w.has_wk)
     {
       frame_jacobian(data, ref_frame, w.Jf1);
       w.Jref = w.Jf1;
@@ -751,8 +752,12 @@ namespace pkm
       w.b0 += w.gq;
     mul_M(w.M, w.qddot.data(), w.b0.data(), true);
     w.b0raw = w.b0;
-    if (o.has_wrench)
-      w.b0 -= w.Jref.transpose().lazyProduct(o.wrench);
+    if (w.has_wk)
+      w.b0 -= w.Jref.transpose().lazyProduct(w.wk);
+    if (o.tau_extra)
+      w.b0 -= CMapVec(o.tau_extra + k * (size_t)nv, nv);
+    for (size_t j = 0; j < o.spring_k.size(); ++j) // joint springs and dampers, forces of the state
+      w.b0[(int)j] += o.spring_k[j] * (w.q[(int)j] - o.spring_ref[j]) + o.damping[j] * w.qdot[(int)j];
     tree_wrenches(w, o.gravity);
     mul(w.Ainv, w.b0, w.sol);
     if (out.sol_nof)
@@ -977,6 +982,5 @@ namespace pkm
       }
     }
   }
-
 
 } // namespace pkm

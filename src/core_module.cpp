@@ -85,6 +85,30 @@ namespace pkm
       for (int i = 0; i < 6; ++i)
         o.wrench[i] = wv[(size_t)i];
     }
+    // per-state arrays stay alive in these holders for the whole call
+    py::array_t<double, py::array::c_style | py::array::forcecast> wrenches_arr, tau_arr;
+    if (opts.contains("wrenches") && !opts["wrenches"].is_none())
+    {
+      wrenches_arr = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(opts["wrenches"]);
+      if (!wrenches_arr || wrenches_arr.ndim() != 2 || wrenches_arr.shape(0) != N || wrenches_arr.shape(1) != 6)
+        throw std::invalid_argument("wrenches: expected shape (N, 6)");
+      o.wrenches = wrenches_arr.data();
+    }
+    if (opts.contains("tau_extra") && !opts["tau_extra"].is_none())
+    {
+      tau_arr = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(opts["tau_extra"]);
+      if (!tau_arr || tau_arr.ndim() != 2 || tau_arr.shape(0) != N || tau_arr.shape(1) != nv)
+        throw std::invalid_argument("tau_extra: expected shape (N, nv)");
+      o.tau_extra = tau_arr.data();
+    }
+    if (opts.contains("spring_k") && !opts["spring_k"].is_none())
+    {
+      o.spring_k = opts["spring_k"].cast<std::vector<double>>();
+      o.spring_ref = opts["spring_ref"].cast<std::vector<double>>();
+      o.damping = opts["damping"].cast<std::vector<double>>();
+      if ((int)o.spring_k.size() != nv || (int)o.spring_ref.size() != nv || (int)o.damping.size() != nv)
+        throw std::invalid_argument("spring_k, spring_ref, damping: expected nv numbers each");
+    }
     if (opts.contains("warm"))
       o.warm = opts["warm"].cast<int>();
     if (opts.contains("predictor"))
@@ -217,6 +241,8 @@ PYBIND11_MODULE(_core, m)
 {
   m.doc() = "pkm-xval compiled reference core: the closed-loop pipeline of pinmodel on Pinocchio";
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  // options this build reads (pinmodel.compiled refuses to pass one to a core without it)
+  m.attr("FEATURES") = py::make_tuple("wrenches", "tau_extra", "passive");
   m.attr("EIGEN_VERSION") = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "."
                             + std::to_string(EIGEN_MINOR_VERSION);
   py::class_<pkm::Core>(m, "Core")

@@ -49,7 +49,7 @@ def _progress_bar(enabled: bool, description: str, total: int):
 
 def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | None = None, params=None,
                   friction: bool = False, out_dir: Path | None = None, json_path: Path | None = None,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, own=None) -> dict:
     """Read a terms file, evaluate the reference at its states, compare; the JSON document.
 
     The document has the keys of the built-in check's (``terms``, ``summary``, ...; the
@@ -58,7 +58,8 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     """
     t0 = time.perf_counter()
     states = read_states(states_path, spec) if states_path is not None else None
-    own = read_terms(terms_path, spec, states=states, name=name)
+    # own: values already in memory (check --terms FILE.py:function, compare.commands.terms_function)
+    own = own if own is not None else read_terms(terms_path, spec, states=states, name=name)
     sources = ([(states.path, states.metadata)] if states is not None else []) + [(own.path, own.metadata)]
     params = resolve_params(spec, params, sources)
     keys = tuple(spec.term(n).term.key for n in own.supplied)
@@ -155,9 +156,9 @@ def add_terms_options(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def _spec_and_loader(args, spec):
-    from compare.mechanisms import get
+    from compare.mechanisms.from_files.inputs import mechanism_of
 
-    mech = get(getattr(args, "mechanism", None))
+    mech = mechanism_of(args)
     return spec or mech.terms_spec(), mech.load_params
 
 
@@ -169,9 +170,15 @@ def run_terms_check(args, spec: TermsSpec | None = None) -> int:
     if args.states is not None and not Path(args.states).is_file():
         raise OwnTermsError(f"--states {args.states!r}: {missing_or_irregular(args.states)}")
     params = _load_params(args.params) if args.params is not None else None
+    own = None
+    from compare.commands.terms_function import is_python_target, own_terms_from_function
+
+    if is_python_target(args.terms):  # FILE.py[:function]: the user's trusted Python code
+        own = own_terms_from_function(args.terms, spec, args.states,
+                                      params if params is not None else spec.default_params())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        doc = run_own_check(spec, args.terms, states_path=args.states, name=args.name, params=params,
+        doc = run_own_check(spec, args.terms, states_path=args.states, name=args.name, params=params, own=own,
                             friction=args.friction, out_dir=Path(args.out),
                             json_path=Path(args.json) if args.json else None,
                             progress=not args.no_progress and sys.stderr.isatty())
@@ -194,6 +201,9 @@ def build_states_parser(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                      "and accelerations, SI; mechanism parameters in the metadata); see docs/own-terms.md.")
     p.add_argument("--mechanism", default=None, metavar="NAME",
                    help="mechanism (default: the paper's 3ups_up; `pkm-xval mechanisms` lists them)")
+    from compare.mechanisms.from_files.inputs import add_robot_option
+
+    add_robot_option(p)
     g = p.add_argument_group("sampling (choose one)")
     g.add_argument("--trajectory", metavar="NAME", help="trajectory: circle (3UPS/UP, Eq. 31, one 5 s period); "
                    "other mechanisms: default")
@@ -233,5 +243,13 @@ def run_states(args, spec: TermsSpec | None = None) -> int:
     say(f"wrote {path}: {len(q)} states, {description}")
     say(f"columns: {', '.join(cols)} (SI: {', '.join(units)}); metadata: parameters, units, term columns")
     say("next: evaluate your terms at these states, then run")
-    print(f"  pkm-xval check --terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
+    robot = getattr(args, "robot", None)
+    src = f"--robot {robot} " if robot is not None else ""  # the robot options must come along
+    for opt in ("closures", "task", "home"):
+        if getattr(args, opt, None) is not None:
+            src += f"--{opt} {getattr(args, opt)} "
+    for opt in ("actuated", "fastened"):
+        if getattr(args, opt, ""):
+            src += f"--{opt} {getattr(args, opt)} "
+    print(f"  pkm-xval check {src}--terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
     return 0

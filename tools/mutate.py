@@ -34,6 +34,12 @@ directory that is removed afterwards, also when interrupted (Ctrl-C or SIGTERM k
 running suites, which run in their own process groups; with ``--out`` every finished
 result is already on disk and ``--resume`` continues).
 
+Mutations of the C++ core (``src/``, ``CMakeLists.txt``) rebuild the scratch copy's
+``pinmodel._core`` once per mutation, in the copy's own build directory (``cmake`` of the
+copy's sources against the venv's Pinocchio, as ``pip install`` does, replacing the
+installed core the copy got); the build time is reported with the result (``build_seconds``)
+and counts in ``seconds``. A mutation that does not compile is an ``error``, not a catch.
+
 Exit codes: 0 every mutation caught, 1 some survived, 2 bad arguments or a stale
 mutation list (an ``old`` snippet not found exactly once), 130 interrupted.
 """
@@ -68,6 +74,8 @@ END_TO_END = ("test_studies.py", "test_claims.py", "test_sensitivity.py", "test_
 IGNORE = (".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", ".ruff_cache", "build", "out",
           "report", "*.tmp")
 DEFAULT_TIMEOUT = 1800.0  # s per mutation (the unmutated suite takes 45-150 s on the shared machine)
+BUILD_TIMEOUT = 3600.0  # s: one build of the compiled core (5-10 min on the shared machine)
+CORE_SOURCES = ("src/", "CMakeLists.txt")  # a mutation here needs a rebuild of pinmodel._core
 DIAGNOSTIC_TIMEOUT = 240.0  # s: re-runs that only look for the catching test after a collection error
 FAIL_LINE = re.compile(r"^(FAILED|ERROR) (\S+)")
 
@@ -85,6 +93,7 @@ class Result:
     catching_test: str
     seconds: float
     own: bool = False  # caught by a test file of the mutated module's own package
+    build_seconds: float = 0.0  # rebuild of the compiled core (C++ mutations only)
 
 
 # ------------------------------------------------------------------ mutations
@@ -192,10 +201,42 @@ def environment(dest: Path) -> dict:
     return env
 
 
+def needs_build(m: M) -> bool:
+    """Whether the mutation edits the compiled core's sources (a rebuild per mutation)."""
+    return any(f.startswith(CORE_SOURCES) for f, _, _ in m.edits)
+
+
+def build_core(dest: Path, timeout: float = BUILD_TIMEOUT) -> tuple[bool, str, float]:
+    """Build the scratch copy's ``pinmodel._core`` from its own sources in its own build
+    directory (``dest/build/core``) and put it in place of the copied one.
+    Returns (ok, last output line, seconds)."""
+    t0 = time.perf_counter()
+    build = dest / "build" / "core"
+    steps = [["cmake", "-S", str(dest), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release",
+              f"-DPython_EXECUTABLE={sys.executable}", "-DPKM_STRIP=ON"],
+             ["cmake", "--build", str(build), "-j", "1"]]
+    for cmd in steps:
+        left = timeout - (time.perf_counter() - t0)
+        rc, out = _run(cmd, dest, max(left, 1.0))
+        if rc != 0:
+            return False, ("build timed out" if rc is None else f"build failed: {_tail(out)}"), \
+                time.perf_counter() - t0
+    built = sorted(build.glob("_core*.so"))
+    if not built:
+        return False, "build produced no _core*.so", time.perf_counter() - t0
+    for old in (dest / "pinmodel").glob("_core*.so"):
+        old.unlink()
+    shutil.copy2(built[0], dest / "pinmodel" / built[0].name)
+    return True, "", time.perf_counter() - t0
+
+
 def own_tests(files: list[str], mutated: str) -> list[str]:
     """The test files of the mutated module's package: ``tests/test_<package>_*.py``, and
-    for ``compare/<module>.py`` also ``tests/test_<module>.py`` (claims, studies, check, ...)."""
+    for ``compare/<module>.py`` also ``tests/test_<module>.py`` (claims, studies, check, ...).
+    The C++ core (``src/``) is ``pinmodel._core``: its package is ``pinmodel``."""
     pkg, _, mod = mutated.partition("/")
+    if pkg == "src" or mutated == "CMakeLists.txt":
+        pkg, mod = "pinmodel", "_core"
     mod = Path(mod).stem
     return [f for f in files if f.startswith(f"test_{pkg}_") or (pkg == "compare" and f == f"test_{mod}.py")]
 
@@ -301,8 +342,14 @@ def sanity(timeout: float) -> None:
 def run_one(index: int, m: M, timeout: float, tests=None) -> Result:
     t0 = time.perf_counter()
     dest = scratch_copy()
+    built = 0.0
     try:
         apply(m, dest)
+        if needs_build(m):
+            ok, why, built = build_core(dest)
+            if not ok:
+                return Result(index, m.description, m.file, "error", why, time.perf_counter() - t0,
+                              build_seconds=built)
         cmd = pytest_cmd(dest, tests, m.file)
         rc, out = _run(cmd, dest, timeout)
         broken: list[str] = []
@@ -322,17 +369,19 @@ def run_one(index: int, m: M, timeout: float, tests=None) -> Result:
         remove_scratch(dest)
     dt = time.perf_counter() - t0
     if rc is None:
-        return Result(index, m.description, m.file, "timeout", f"(no result in {timeout:g} s)", dt)
+        return Result(index, m.description, m.file, "timeout", f"(no result in {timeout:g} s)", dt,
+                      build_seconds=built)
     if rc == 0:
-        return Result(index, m.description, m.file, "survived", "", dt)
+        return Result(index, m.description, m.file, "survived", "", dt, build_seconds=built)
     if rc in (1, 2):  # test failures, or collection / import errors (interrupted session)
         first = first_failure(out)
         own = "::" in first and Path(first.split("::")[0]).name in own_tests(
             [Path(f).name for f in test_files(ROOT)], m.file)
         if "(after collection errors" in out:
             first += " (others fail to import)"
-        return Result(index, m.description, m.file, "caught", first or _tail(out), dt, own)
-    return Result(index, m.description, m.file, "error", f"pytest exit {rc}: {_tail(out)}", dt)
+        return Result(index, m.description, m.file, "caught", first or _tail(out), dt, own, built)
+    return Result(index, m.description, m.file, "error", f"pytest exit {rc}: {_tail(out)}", dt,
+                  build_seconds=built)
 
 
 def _tail(out: str) -> str:
@@ -389,14 +438,22 @@ def report(path: Path) -> str:
     caught = [r for r in rows if r["status"] in ("caught", "timeout")]
     own = sum(bool(r.get("own")) for r in caught)
     dates = sorted({r.get("date", "?") for r in rows})
+    core = [r for r in rows if r.get("build_seconds")]
+    total = sum(float(r.get("seconds", 0.0)) for r in rows)
+    spans = [r["build_seconds"] for r in core]
+    builds = f"; {len(core)} in the C++ core, each rebuilt in {min(spans):.0f}-{max(spans):.0f} s" if core else ""
     out = [f"Score: **{len(caught)}/{len(rows)} caught = {100.0 * len(caught) / len(rows):.1f} %** "
-           f"({', '.join(dates)}); {own} of the caught by a test of the mutated module's own package.", "",
-           "| # | file | mutation | result | first failing test |", "|---|---|---|---|---|"]
+           f"({', '.join(dates)}); {own} of the caught by a test of the mutated module's own package; "
+           f"{total / 60:.0f} min of mutation runs{builds}.", "",
+           "| # | file | mutation | result | first failing test | s |", "|---|---|---|---|---|---|"]
     for r in rows:
         test = r["catching_test"].replace("tests/", "").replace("|", "\\|") if r["status"] != "survived" else "-"
         mark = {"caught": "caught" + (" (own)" if r.get("own") else ""), "survived": "**survived**"}.get(
             r["status"], r["status"])
-        out.append(f"| {r['index']} | `{r['file']}` | {r['description']} | {mark} | `{test}` |")
+        secs = f"{float(r.get('seconds', 0.0)):.0f}"
+        if r.get("build_seconds"):
+            secs += f" (build {r['build_seconds']:.0f})"
+        out.append(f"| {r['index']} | `{r['file']}` | {r['description']} | {mark} | `{test}` | {secs} |")
     return "\n".join(out)
 
 
@@ -428,7 +485,7 @@ def main(argv=None) -> int:
         return 2
     if args.list:
         for k, m in enumerate(MUTATIONS, 1):
-            extra = f" (+{len(m.also)} more edit)" if m.also else ""
+            extra = (f" (+{len(m.also)} more edit)" if m.also else "") + (" [rebuilds the core]" * needs_build(m))
             _print(f"{k:3d}  {m.file:28s} {m.description}{extra}")
         return 0
     if args.jobs < 1:
@@ -471,7 +528,8 @@ def main(argv=None) -> int:
             for fut in as_completed(futs):
                 r = fut.result()
                 results.append(r)
-                _print(f"[{len(results):3d}/{len(selected)}] #{r.index:<3d} {r.status:8s} {r.seconds:6.0f} s  "
+                build = f" (build {r.build_seconds:.0f} s)" if r.build_seconds else ""
+                _print(f"[{len(results):3d}/{len(selected)}] #{r.index:<3d} {r.status:8s} {r.seconds:6.0f} s{build}  "
                        f"{r.description}  <- {r.catching_test or '-'}")
                 if out_path is not None:
                     with out_path.open("a", encoding="utf-8") as fh:

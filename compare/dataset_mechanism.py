@@ -105,6 +105,8 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     # the dataset terms need no per-leg split: skip it where the mechanism's reference offers that
     extra = {"decompose": False} if "decompose" in inspect.signature(mech.reference_batch).parameters else {}
     extra["backend"] = job.get("backend", "compiled")
+    # the reference with the friction the variants get (the file's metadata says which)
+    extra["friction"] = bool(job["friction"])
     # the whole chunk in one batch; a batch with a rejected state is halved until the
     # rejected states stand alone (they are skipped, not fatal): O(bad log n) batches
     pieces: list[tuple[int, Any]] = []

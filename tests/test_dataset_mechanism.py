@@ -175,3 +175,64 @@ def test_the_3ups_up_ranges_are_refused_for_stewart_up_front(option, tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{option[0]}: applies to the 3ups_up mechanism only" in err[0], err
     assert not ds.work_dir(out).exists()
+
+
+def _fourbar_job(p, **kw):
+    import json
+
+    from generic_cases import MECHANISM
+
+    job = {"mechanism": MECHANISM.name, "params_json": json.dumps(MECHANISM.params_dict(p)), "friction": False,
+           "sampling": {"mode": "trajectory", "samples": 12}, "models": [], "chunk": 0, "start": 0, "stop": 12,
+           "backend": "compiled"}
+    return job | kw
+
+
+@pytest.fixture
+def fourbar_registered(monkeypatch):
+    """The friction four-bar of tests/generic_cases.py as the mechanism a chunk job names."""
+    from generic_cases import MECHANISM
+
+    import compare.mechanisms
+
+    monkeypatch.setattr(compare.mechanisms, "get", lambda name: MECHANISM if name == MECHANISM.name else get(name))
+    return MECHANISM
+
+
+def test_random_chunks_are_seeded_by_their_chunk_number(fourbar_registered):
+    """Chunk c of ``--random`` holds the mechanism's random states of seed
+    SeedSequence(seed, spawn_key=(c,)).generate_state(1)[0] (the documented rule, computed
+    here with numpy), numbered from the chunk's start: two chunks, two sets of states."""
+    from compare.dataset_mechanism import compute_chunk
+
+    mech = fourbar_registered
+    p = mech.default_params()
+    cols = {}
+    for c, (start, stop) in enumerate([(0, 6), (6, 12)]):
+        res = compute_chunk(_fourbar_job(p, sampling={"mode": "random", "seed": 7}, chunk=c, start=start, stop=stop))
+        cols[c] = res["columns"]
+        seed = int(np.random.SeedSequence(7, spawn_key=(c,)).generate_state(1)[0])
+        want = mech.random_states(p, 6, seed)
+        np.testing.assert_array_equal(cols[c]["theta"], want.x[:, 0])
+        np.testing.assert_array_equal(cols[c]["theta_ddot"], want.xddot[:, 0])
+        np.testing.assert_array_equal(cols[c]["sample"], np.arange(start, stop))
+    assert not np.intersect1d(cols[0]["theta"], cols[1]["theta"]).size
+
+
+def test_the_reference_gets_the_friction_the_variants_get(fourbar_registered):
+    """``--friction``: the reference columns carry the friction pair's torque, the closed form
+    of tests/generic_cases.py (sum mu_v r^2 qdot_j^2 / thetadot) over the frictionless ones."""
+    from generic_cases import friction_torque, joint_rates
+
+    from compare.dataset_mechanism import compute_chunk
+
+    mech = fourbar_registered
+    p = mech.default_params()
+    on = compute_chunk(_fourbar_job(p, friction=True))["columns"]
+    off = compute_chunk(_fourbar_job(p, friction=False))["columns"]
+    st = mech.trajectory(12, p)
+    np.testing.assert_array_equal(on["theta"], st.x[:, 0])
+    rates = joint_rates(mech, p, st.x, st.xdot)
+    want = friction_torque(rates[:, 0], rates[:, 1], st.xdot[:, 0])
+    assert np.abs(want).min() > 1e-3
+    assert np.abs(on["ref_tau_1"] - off["ref_tau_1"] - want).max() <= 1e-7 * np.abs(want).max()

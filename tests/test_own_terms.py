@@ -258,6 +258,7 @@ def _write(tmp_path, cols, name="bad.csv", meta=None):
     (lambda c: c[STATE_ID].__setitem__(0, 99), "state_id 99 is not in the states file"),
     (lambda c: c[STATE_ID].__setitem__(0, 1), "state_id 1 appears 2 times"),
     (lambda c: c.__setitem__(STATE_ID, c[STATE_ID] + 0.5), "state_id in row 1 is 0.5"),
+    (lambda c: c[STATE_ID].__setitem__(3, -1), "state_id in row 4 is -1.0; must be a non-negative integer"),
     (lambda c: c["J_1_1"].__setitem__(0, np.inf), "J_1_1 is inf at state_id 0"),
     (lambda c: c.update(M_CI_12=c["M_CI_1_2"]), "columns 'M_CI_1_2' and 'M_CI_12' are the same element of M_CI"),
     (lambda c: [c.pop(k) for k in list(c) if k.startswith(("M_CI", "J_"))], "no term columns"),
@@ -269,6 +270,44 @@ def test_bad_terms_files(tmp_path, setup, states_file, edit, fragment):
     with pytest.raises(OwnTermsError) as exc:
         read_terms(_write(tmp_path, cols), SPEC, states=states_file)
     assert fragment in str(exc.value) and "bad.csv" in str(exc.value)
+
+
+def test_a_negative_state_id_is_refused_also_without_a_states_file(tmp_path, setup):
+    """Without a states file nothing looks the rows up: the identifier rule alone refuses -1."""
+    cols = _exact_csv(tmp_path, setup)
+    cols[STATE_ID] = cols[STATE_ID] - 1  # -1, 0, 1, ...: unique integers, the first negative
+    with pytest.raises(OwnTermsError, match=r"state_id in row 1 is -1.0; must be a non-negative integer"):
+        read_terms(_write(tmp_path, cols), SPEC)
+
+
+def test_a_terms_peak_is_reported_at_the_files_state_id(tmp_path, setup, states_file):
+    """A terms file for states 2, 5, 9, 11 of the states file (4 rows), with an error injected
+    at state_id 9 (row 3 of the file): the peak is state 9, the identifier the user wrote."""
+    _, _, _, ref, exact, _ = setup
+    ids = np.array([2, 5, 9, 11])
+    user = _edit(exact.take(ids), "M_CI", lambda x: (x.__setitem__((2, 0, 1), x[2, 0, 1] * 1.5), x)[1])
+    path = write_terms(tmp_path / "subset.csv", user, SPEC, terms=["M_CI"], state_id=ids)
+    own = read_terms(path, SPEC, states=states_file)
+    assert np.array_equal(own.states.state_id, ids)
+    (res,) = check_terms(own, ref.take(ids), SPEC)
+    assert res.verdict == "differs" and res.peak_state == 9
+
+
+def test_a_generic_mechanisms_columns_carry_the_si_units_of_its_coordinates_and_terms():
+    """The own-terms declarations of any mechanism (mechanism_spec): coordinate c in its unit,
+    c_dot in unit/s, c_ddot in unit/s^2; each term in its declared unit, named by the rule."""
+    from generic_cases import MECHANISM
+
+    from compare.own_terms import mechanism_spec
+
+    spec = mechanism_spec(MECHANISM)
+    assert [(n, u) for n, u, _ in spec.state_columns] == [("theta", "rad"), ("theta_dot", "rad/s"),
+                                                         ("theta_ddot", "rad/s^2")]
+    assert {t.name: (t.unit, t.shape) for t in spec.terms} == {"tau": ("N*m", (1,)), "J": ("1", (1, 1)),
+                                                                "M_CI": ("kg*m^2", (1, 1))}
+    assert column_names(spec.term("tau")) == ["tau_1"] and column_names(spec.term("M_CI")) == ["M_CI_1_1"]
+    two_by_three = TermInfo(Term("X", "X", "", ""), (("row", 2), ("col", 3)), "m")
+    assert column_names(two_by_three) == ["X_1_1", "X_1_2", "X_1_3", "X_2_1", "X_2_2", "X_2_3"]
 
 
 def test_units_metadata_must_be_si(tmp_path, setup, states_file):

@@ -171,7 +171,8 @@ def test_each_joint_reaction_belongs_to_its_joint(fourbar, fourbar_dims, fourbar
 
 def test_frame_builders_after_the_inverse_dynamics_are_those_of_the_state(fourbar, fourbar_dims):
     """The Python builders share one Pinocchio data: after inverse dynamics (which leaves
-    it at the state's qddot) the next frame builder recomputes the velocity-level pass,
+    it at the state's qddot) and the reduced terms the next frame builder recomputes the
+    velocity-level pass,
     so a drift read after actuator_forces() is still Jdot xdot (finite differences), not
     Jdot xdot + J xddot; and a new state's builders give that state's values."""
     m, dyn, _ = fourbar
@@ -180,6 +181,7 @@ def test_frame_builders_after_the_inverse_dynamics_are_those_of_the_state(fourba
         s = StateTerms.at(dyn, solve_state(m, [x0], [xd], [xdd]))
         before = {k: s.centroid_jacobian(k)[1] for k in LINKS}
         s.actuator_forces()
+        s.reduced()
         for link in LINKS:
             after = s.centroid_jacobian(link)[1]
             w = want[link]["centroid"][1]

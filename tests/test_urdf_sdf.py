@@ -292,3 +292,58 @@ def test_revolute_loop_joint_is_refused_with_reason():
         sdf_to_urdf(parse_sdf(text), "base")
     lax = sdf_to_urdf(parse_sdf(text), "base", strict=False)
     assert lax.closures == () and lax.tree.loop_joints == ("loop",)
+
+
+# ------------------------------------------------------------------ closure extraction by hand
+LOOP = """<?xml version="1.0"?>
+<sdf version="1.7">
+  <model name="loop">
+    <link name="base"><pose>0 0 0 0 0 0</pose></link>
+    <link name="a"><pose>1 0 0 0 0 0</pose>{inertial}</link>
+    <link name="b"><pose>1 0 2 0 {pitch_b} 0</pose>{inertial}</link>
+    <link name="c"><pose>0 0 2 0 {pitch_c} 0</pose>{inertial}</link>
+    <joint name="ja" type="revolute"><parent>base</parent><child>a</child><axis><xyz>0 1 0</xyz></axis></joint>
+    <joint name="jb" type="revolute"><parent>a</parent><child>b</child><axis><xyz>0 1 0</xyz></axis></joint>
+    <joint name="jc" type="revolute"><parent>base</parent><child>c</child><axis><xyz>0 1 0</xyz></axis></joint>
+    <joint name="loop" type="{loop}"><pose>-0.5 0 0.3 0 0 0</pose><parent>c</parent><child>b</child></joint>
+  </model>
+</sdf>
+"""
+INERTIAL = "<inertial><mass>1</mass><inertia><ixx>0.1</ixx><iyy>0.1</iyy><izz>0.1</izz></inertia></inertial>"
+
+
+def _ry(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def test_a_ball_loop_joint_becomes_a_point_closure_between_its_links():
+    """Loop base -> a -> b, base -> c, closed by a ball joint of parent c and child b, its
+    pose (-0.5, 0, 0.3) in b (SDFormat: relative to the child). link1 = b with that point;
+    link2 = c with the same model point, (1, 0, 2) + R_y(0.6) (-0.5, 0, 0.3) in model axes,
+    seen from c at (0, 0, 2) pitched by -0.4: R_y(-0.4)^T (that point - (0, 0, 2)). All
+    three revolute axes are +y: the loop is planar and the closure keeps the rows x, z."""
+    desc = sdf_to_urdf(parse_sdf(LOOP.format(inertial=INERTIAL, pitch_b=0.6, pitch_c=-0.4, loop="ball")), "base")
+    (cl,) = desc.closures
+    point = np.array([1.0, 0.0, 2.0]) + _ry(0.6) @ np.array([-0.5, 0.0, 0.3])
+    in_c = _ry(-0.4).T @ (point - np.array([0.0, 0.0, 2.0]))
+    assert (cl["name"], cl["type"], cl["link1"], cl["link2"]) == ("loop", "point", "b", "c")
+    np.testing.assert_allclose(cl["xyz1"], [-0.5, 0.0, 0.3], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(cl["xyz2"], in_c, rtol=0, atol=1e-15)
+    assert cl["axes"] == [0, 2]
+    normal, drop = desc.planar_loops["loop"]
+    assert drop == 1 and abs(abs(normal[1]) - 1.0) < 1e-12
+    assert desc.tree.loop_joints == ("loop",)
+
+
+def test_a_fixed_loop_joint_becomes_a_6d_closure_when_the_frames_agree():
+    """The same loop welded (b and c unpitched, so their frames have one orientation):
+    a 6D closure, the point (-0.5, 0, 0.3) in b and (0.5, 0, 0.3) in c; pitched frames
+    cannot be written (the closure file's 6D frames have the link's orientation)."""
+    desc = sdf_to_urdf(parse_sdf(LOOP.format(inertial=INERTIAL, pitch_b=0.0, pitch_c=0.0, loop="fixed")), "base")
+    (cl,) = desc.closures
+    assert (cl["type"], cl["link1"], cl["link2"]) == ("6d", "b", "c")
+    np.testing.assert_allclose(cl["xyz1"], [-0.5, 0.0, 0.3], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(cl["xyz2"], [0.5, 0.0, 0.3], rtol=0, atol=1e-15)
+    with pytest.raises(DescriptionError, match="differ"):
+        sdf_to_urdf(parse_sdf(LOOP.format(inertial=INERTIAL, pitch_b=0.6, pitch_c=-0.4, loop="fixed")), "base")

@@ -98,3 +98,20 @@ def test_a_stewart_pose_in_millimetres_gets_the_metres_hint(capsys):
     assert "inputs are in metres (SI): did you mean 0.02 -0.01 0.8 0.05 -0.04 0.1?" in err
     assert main(["inverse", "--mechanism", "stewart", "--pose", "0", "0", "8", "0", "0", "0"]) == 2
     assert "did you mean" not in capsys.readouterr().err  # 8 mm is not in the workspace either
+
+
+def test_inverse_of_a_generic_mechanism_gets_the_friction_option():
+    """inverse --mechanism NAME --friction: the reference adds the friction pair's torque of the
+    four-bar of tests/generic_cases.py, its closed form (sum mu_v r^2 qdot_j^2 / thetadot)."""
+    from generic_cases import MECHANISM, friction_torque, joint_rates
+
+    from compare.cli import inverse_generic
+
+    p = MECHANISM.default_params()
+    x, xd, xdd = np.array([[0.8]]), np.array([[1.7]]), np.array([[-0.6]])
+    on = inverse_generic(MECHANISM, "reference", p, x, xd, xdd, friction=True)
+    off = inverse_generic(MECHANISM, "reference", p, x, xd, xdd, friction=False)
+    rates = joint_rates(MECHANISM, p, x, xd)
+    want = float(friction_torque(rates[0, 0], rates[0, 1], 1.7))
+    assert want > 1e-3
+    assert abs(on["tau"][0] - off["tau"][0] - want) <= 1e-7 * want

@@ -310,6 +310,24 @@ def test_a_generic_mechanisms_columns_carry_the_si_units_of_its_coordinates_and_
     assert column_names(two_by_three) == ["X_1_1", "X_1_2", "X_1_3", "X_2_1", "X_2_2", "X_2_3"]
 
 
+def test_a_generic_mechanisms_reference_gets_the_friction_option():
+    """The own-terms reference of a generic mechanism with a friction pair: friction=True adds
+    the pair's torque, the closed form of tests/generic_cases.py."""
+    from generic_cases import MECHANISM, friction_torque, joint_rates
+
+    from compare.own_terms import mechanism_spec
+
+    spec = mechanism_spec(MECHANISM)
+    p = MECHANISM.default_params()
+    st = MECHANISM.trajectory(6, p)
+    on = spec.reference(p, st.x, st.xdot, st.xddot, friction=True)
+    off = spec.reference(p, st.x, st.xdot, st.xddot, friction=False)
+    rates = joint_rates(MECHANISM, p, st.x, st.xdot)
+    want = friction_torque(rates[:, 0], rates[:, 1], st.xdot[:, 0])
+    assert np.abs(want).min() > 1e-3
+    assert np.abs(on["F"][:, 0] - off["F"][:, 0] - want).max() <= 1e-7 * np.abs(want).max()
+
+
 def test_units_metadata_must_be_si(tmp_path, setup, states_file):
     cols = _exact_csv(tmp_path, setup)
     for units, fragment in (({"x": "mm"}, "column 'x' has unit 'mm' in the file's metadata; pkm-xval expects SI 'm'"),

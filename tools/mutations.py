@@ -350,4 +350,11 @@ MUTATIONS: tuple[M, ...] = (
       "[C++][sign] gravity as a base acceleration with the wrong sign"),
     M("src/pkm_core.cpp", "tau += Jd.transpose().lazyProduct(mom);", "tau -= Jd.transpose().lazyProduct(mom);",
       "[C++][sign] spherical-friction couple enters the generalised friction with the wrong sign"),
+    # ---------------------------------------------------------- issue 25: friction through the other generic routes
+    M("compare/cli.py", "b = mech.reference_batch(params, x, xd, xdd, friction=friction, backend=backend)",
+      "b = mech.reference_batch(params, x, xd, xdd, backend=backend)",
+      "[dropped] inverse --mechanism NAME: the reference without --friction"),
+    M("compare/own_terms.py", "return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)",
+      "return mech.reference_batch(params, q, qd, qdd, progress=progress)",
+      "[dropped] check --terms of a generic mechanism: the reference without --friction"),
 )

@@ -23,9 +23,13 @@ def test_inverse_json_has_the_same_keys_for_every_model(model, capsys):
                  "--acceleration", "-0.474", "0", "0", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("F", "Mci", "MCI", "L", "diagnostics", "model"):
+    for key in ("F", "M_CI", "MCI", "M_red", "units", "coordinates", "actuators", "q", "v", "a", "extras",
+                "diagnostics", "model"):
         assert key in out
-    assert np.asarray(out["Mci"], float).shape == (3, 3) and len(out["MCI"]) == 3 and len(out["L"]) == 3
+    assert np.asarray(out["M_CI"], float).shape == (3, 3) and len(out["MCI"]) == 3 and len(out["extras"]["L"]) == 3
+    assert out["units"]["F"] == "N" and [c["name"] for c in out["coordinates"]] == ["x", "y", "z"]
+    # the open tree: the actuated joints' coordinates are the leg lengths L
+    assert [out["q"][j] for j in out["actuators"]] == pytest.approx(out["extras"]["L"], rel=1e-12)
     if model == "published":
         assert out["F"] is None and any("rank" in d for d in out["diagnostics"])
     else:
@@ -98,20 +102,3 @@ def test_a_stewart_pose_in_millimetres_gets_the_metres_hint(capsys):
     assert "inputs are in metres (SI): did you mean 0.02 -0.01 0.8 0.05 -0.04 0.1?" in err
     assert main(["inverse", "--mechanism", "stewart", "--pose", "0", "0", "8", "0", "0", "0"]) == 2
     assert "did you mean" not in capsys.readouterr().err  # 8 mm is not in the workspace either
-
-
-def test_inverse_of_a_generic_mechanism_gets_the_friction_option():
-    """inverse --mechanism NAME --friction: the reference adds the friction pair's torque of the
-    four-bar of tests/generic_cases.py, its closed form (sum mu_v r^2 qdot_j^2 / thetadot)."""
-    from generic_cases import MECHANISM, friction_torque, joint_rates
-
-    from compare.cli import inverse_generic
-
-    p = MECHANISM.default_params()
-    x, xd, xdd = np.array([[0.8]]), np.array([[1.7]]), np.array([[-0.6]])
-    on = inverse_generic(MECHANISM, "reference", p, x, xd, xdd, friction=True)
-    off = inverse_generic(MECHANISM, "reference", p, x, xd, xdd, friction=False)
-    rates = joint_rates(MECHANISM, p, x, xd)
-    want = float(friction_torque(rates[0, 0], rates[0, 1], 1.7))
-    assert want > 1e-3
-    assert abs(on["tau"][0] - off["tau"][0] - want) <= 1e-7 * want

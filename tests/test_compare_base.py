@@ -71,3 +71,16 @@ def test_state_arrays_with_a_non_finite_entry_are_refused(mech, bad, which):
     arrays[which][1, 0] = bad
     with pytest.raises(InputShapeError, match="must be finite"):
         mech.as_states(*arrays)
+
+
+def test_inverse_of_a_generic_mechanism_gets_the_friction_option(mech):
+    """inverse --mechanism NAME --friction (Mechanism.inverse): the reference adds the friction
+    pair's torque, its closed form (sum mu_v r^2 qdot_j^2 / thetadot)."""
+    p = mech.default_params()
+    x, xd, xdd = np.array([[0.8]]), np.array([[1.7]]), np.array([[-0.6]])
+    on = mech.inverse("reference", p, x, xd, xdd, friction=True)
+    off = mech.inverse("reference", p, x, xd, xdd, friction=False)
+    rates = joint_rates(mech, p, x, xd)
+    want = float(friction_torque(rates[0, 0], rates[0, 1], 1.7))
+    assert want > 1e-3
+    assert abs(on["F"][0, 0] - off["F"][0, 0] - want) <= 1e-7 * want

@@ -236,3 +236,15 @@ def test_the_reference_gets_the_friction_the_variants_get(fourbar_registered):
     want = friction_torque(rates[:, 0], rates[:, 1], st.xdot[:, 0])
     assert np.abs(want).min() > 1e-3
     assert np.abs(on["ref_tau_1"] - off["ref_tau_1"] - want).max() <= 1e-7 * np.abs(want).max()
+
+
+def test_friction_for_a_mechanism_without_friction_is_one_line_and_no_file(tmp_path, capsys):
+    """The reference now gets --friction: the Stewart platform refuses it as its check does,
+    in one line that fits 80 columns with the program's prefix, and writes nothing."""
+    out = tmp_path / "sw.parquet"
+    rc = ds.dataset_main(["--mechanism", "stewart", "--trajectory", "default", "--samples", "5", "--friction",
+                          "--out", str(out)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert rc == 2 and not out.exists() and not list(tmp_path.iterdir())
+    assert len(err) == 1 and "--friction" in err[0] and "no joint friction" in err[0]
+    assert len(err[0]) <= 80, err[0]

@@ -224,7 +224,7 @@ def _no_friction(friction: bool) -> None:
     if friction:
         from urdf.errors import InputShapeError
 
-        raise InputShapeError("--friction: the Stewart platform's models have no joint friction (docs/stewart.md)")
+        raise InputShapeError("--friction: the Stewart models have no joint friction")
 
 
 MECHANISM = Stewart()

@@ -92,7 +92,7 @@ MUTATIONS: tuple[M, ...] = (
     M("pinmodel/kinematics.py", "bad = np.flatnonzero(cos < cos_min)",
       "bad = np.flatnonzero(cos <= np.cos(m.cone_max))",
       "[limits] reference cone limits strict and without the shared tolerance"),
-    M("pinmodel/kinematics.py", "POSITION_TOL = 1e-13", "POSITION_TOL = 1e-6",
+    M("pinmodel/model.py", "POSITION_TOL = 1e-13", "POSITION_TOL = 1e-6",
       "[tolerance] Newton position tolerance loosened to 1e-6 m"),
     M("pinmodel/pkm_3ups_up.py", "F_a = -raw.lam.reshape(3, 3)", "F_a = raw.lam.reshape(3, 3)",
       "[sign] F_a read from the closure force on the rod instead of on the platform"),

@@ -330,3 +330,69 @@ def test_mirror_tolerance_is_1e_6():
         c = _claim(synthetic(mci_fn=shifted), "mirror_L2_L3")
         assert c.holds is holds
         assert c.data["max_abs_diff"] == pytest.approx(off, rel=1e-6)
+
+
+# ------------------------------------------------------------------ verdicts at half and twice the threshold
+def _rule_at(monkeypatch, S, cid, factor):
+    """The claim's own rule, run with its module tolerances scaled by ``factor`` (the
+    distance from the ideal: 1 - |corr|, 1 - R^2, the band half-width, ...)."""
+    from compare.mechanisms.pkm_3ups_up import claims as C
+
+    with monkeypatch.context() as mp:
+        mp.setattr(C, "LAMBDA_TOL", C.LAMBDA_TOL * factor)
+        mp.setattr(C, "MEAN_TOL", C.MEAN_TOL * factor)
+        mp.setattr(C, "MIRROR_TOL", C.MIRROR_TOL * factor)
+        mp.setattr(C, "SYMMETRY_TOL", C.SYMMETRY_TOL * factor)
+        mp.setattr(C, "FLAT_REL_TOL", C.FLAT_REL_TOL * factor)
+        mp.setattr(C, "CORR_THRESHOLD", 1 - (1 - C.CORR_THRESHOLD) * factor)
+        mp.setattr(C, "SINE_R2_MIN", 1 - (1 - C.SINE_R2_MIN) * factor)
+        return C._RULES[cid](S, "reference").holds
+
+
+def _near_threshold_cases():
+    """Studies whose numbers sit between half and twice a threshold, so that the scaled
+    verdicts differ from the default one: mean map 0.405 + 0.04 (inside 0.05, outside
+    0.025), MCI_1 with a relative range of 7 % (outside 5 %, inside 10 %), correlations
+    of -0.8 (inside 0.7, outside 0.85)."""
+    def off_mean(r):
+        return good_mci(r) + 0.03
+
+    def bumpy(r):
+        m = good_mci(r)
+        m[:, 0] = 0.405 + 0.014 * (r[:, 1] / 0.4) ** 2  # symmetric in y, range / mean about 3.5-7 %
+        return m
+
+    S = synthetic()
+    dL = S.circle["reference"]["L"] - 1.35
+    u = -dL / dL.std(axis=0)
+    w = _quadrature(S) / _quadrature(S).std(axis=0)
+    F = 500.0 + 100.0 * (0.8 * u + math.sqrt(1 - 0.8**2) * w)
+    return [synthetic(mci_fn=off_mean), synthetic(mci_fn=bumpy), _with_circle(S, F=F), synthetic()]
+
+
+def test_threshold_verdicts_follow_the_rule(monkeypatch):
+    from compare.mechanisms.pkm_3ups_up.thresholds import THRESHOLDS, at_scale
+
+    changed = set()
+    for S in _near_threshold_cases():
+        for c in evaluate_claims(S, conventions=False):
+            if c.model != "reference":
+                continue
+            if c.id not in THRESHOLDS:
+                assert "thresholds" not in c.data  # strict monotonicity: no tolerance to scale
+                continue
+            tv = c.data["thresholds"]
+            assert at_scale(c.id, c.data, 1.0) is c.holds
+            for key, f in (("half", 0.5), ("twice", 2.0)):
+                assert tv[key] is _rule_at(monkeypatch, S, c.id, f), (c.id, key)
+                if tv[key] is not c.holds:
+                    changed.add(c.id)
+    # the cases were built to move these verdicts: the scaled rules are really exercised
+    assert {"mean_mci_0405", "y_trend", "force_vs_length"} <= changed
+
+
+def test_threshold_verdicts_of_an_untestable_claim_are_none():
+    S = synthetic(f_undefined=("reference",))
+    c = next(c for c in evaluate_claims(S, conventions=False) if c.id == "force_vs_length")
+    assert c.holds is None
+    assert c.data["thresholds"]["half"] is None and c.data["thresholds"]["twice"] is None

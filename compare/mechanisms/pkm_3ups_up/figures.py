@@ -6,9 +6,16 @@ printed model get their own panels wherever their scales differ, so the referenc
 shape stays visible. The exact variant (which agrees with the reference to round-off)
 is drawn as sparse markers on the reference. Every axis carries its unit.
 
+What each figure must show (issue 24): Fig. 6 has a second row with the printed model
+minus the reference (the dashed curves lie under the solid ones); Fig. 7 draws every
+curve under one condition, friction off (the printed model has no friction terms to
+repair); Fig. 8 puts the reference and the printed model on one shared y axis (the
+factor of 2 between them) and the reference again on its own axis (its shape).
+Resolution 150 dpi, tick labels 9 pt.
+
 Speed: figures are built with :class:`matplotlib.figure.Figure` on the Agg canvas
 (no pyplot state), with fixed margins instead of ``tight_layout`` (which redraws
-every text to measure it), at a modest dpi and with fast PNG compression.
+every text to measure it), and with fast PNG compression.
 :func:`figure_facts` returns the numbers the captions cite (for the JSON document).
 """
 
@@ -26,12 +33,13 @@ __all__ = ["FIGURES", "figure_facts", "make_figures"]
 FIGURES = ("fig6", "fig7", "fig8", "fig9", "fig10", "fig11")
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
 _LEGS = ("L1", "L2", "L3")
-_DPI = 80
+_DPI = 150
 _PNG = {"compress_level": 1}
 _MARKS = 24  # exact-variant markers per curve
 # explicit title height: matplotlib otherwise measures every axis to place titles (slow)
-_RC = {"axes.titley": 1.0, "axes.titlepad": 4.0, "font.size": 9, "axes.labelsize": 9, "xtick.labelsize": 8,
-       "ytick.labelsize": 8}
+_RC = {"axes.titley": 1.0, "axes.titlepad": 4.0, "font.size": 10, "axes.labelsize": 10, "xtick.labelsize": 9,
+       "ytick.labelsize": 9, "legend.fontsize": 9}
+TICK_PT = 9  # the smallest text of a figure: tick labels, legend
 
 
 def _figure(w: float, h: float, **adjust):
@@ -107,7 +115,7 @@ def _style_legend(fig, models, extra=None, y=0.995):
         else:
             h.append(Line2D([], [], color="0.3", lw=1.2, ls="--"))
         lab.append(extra.get(m, names[m]) if extra else names[m])
-    fig.legend(h, lab, loc="upper center", ncol=len(lab), fontsize=8, frameon=False, bbox_to_anchor=(0.5, y))
+    fig.legend(h, lab, loc="upper center", ncol=len(lab), fontsize=TICK_PT, frameon=False, bbox_to_anchor=(0.5, y))
 
 
 def _circle_models(S):
@@ -116,25 +124,38 @@ def _circle_models(S):
 
 # ------------------------------------------------------------------ figures
 def _fig6(S):
-    fig = _figure(12, 3.4, left=0.06, right=0.99, bottom=0.16, top=0.84, wspace=0.28)
-    axes = _axes(fig, 1, 3, sharex=True)
-    rows = (("L", "leg length l_i [mm]"), ("Ldot", "leg velocity dl_i/dt [mm/s]"),
-            ("Lddot", "leg acceleration d2l_i/dt2 [mm/s^2]"))
+    """Top: l_i, dl_i/dt, d2l_i/dt2 of every model; bottom: printed minus reference."""
+    fig = _figure(12, 5.6, left=0.07, right=0.99, bottom=0.09, top=0.88, wspace=0.3, hspace=0.35)
+    axes = _axes(fig, 2, 3, sharex=True)
+    rows = (("L", "leg length l_i [mm]", "mm"), ("Ldot", "leg velocity dl_i/dt [mm/s]", "mm/s"),
+            ("Lddot", "leg acceleration d2l_i/dt2 [mm/s^2]", "mm/s^2"))
     models = _circle_models(S)
-    for ax, (key, label) in zip(axes, rows, strict=True):
+    for k, (key, label, unit) in enumerate(rows):
+        ax, dax = axes[0, k], axes[1, k]
         for m in models:
             v, ok = _values(S.circle.get(m), key)
             if ok:
                 _legs(ax, S.t, v, model=m, scale=1e3)
         ax.set_ylabel(label)
-        ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
+        ref, ok_r = _values(S.circle.get("reference"), key)
+        pub, ok_p = _values(S.circle.get("published"), key)
+        if ok_r and ok_p:
+            d = (pub - ref) * 1e3
+            for i in range(3):
+                dax.plot(S.t, d[:, i], color=LEG_COLORS[i], lw=1.2)
+        dax.axhline(0.0, color="0.5", lw=0.6)
+        dax.set_title("printed minus reference", fontsize=TICK_PT)
+        dax.set_ylabel(f"difference [{unit}]")
+        dax.set_xlabel("t [s]")
+        dax.grid(alpha=0.3)
     _style_legend(fig, models)
     return fig
 
 
 def _fig7(S, forces):
-    fig = _figure(12, 3.5, left=0.07, right=0.99, bottom=0.15, top=0.84, wspace=0.25)
+    """Driving forces on the circle, every curve under one condition (friction off)."""
+    fig = _figure(12, 3.7, left=0.07, right=0.99, bottom=0.15, top=0.8, wspace=0.28)
     axes = _axes(fig, 1, 3, sharex=True)
     t = forces["t"]
     c = forces["curves"]
@@ -143,7 +164,7 @@ def _fig7(S, forces):
         ax.plot(t, c["exact"][:, i], ls="none", marker="o", ms=3.5, mfc="none", mec="tab:orange", mew=0.9,
                 markevery=_every(len(t)))
         ax.plot(t, c["printed_repaired"][:, i], color="tab:blue", lw=1.3, ls="--")
-        ax.set_title(f"leg {_LEGS[i]}", fontsize=9)
+        ax.set_title(f"leg {_LEGS[i]}", fontsize=TICK_PT)
         ax.set_xlabel("t [s]")
         ax.set_ylabel(f"driving force F_{i + 1} [N]")
         ax.grid(alpha=0.3)
@@ -152,9 +173,10 @@ def _fig7(S, forces):
     h = [Line2D([], [], color="k", lw=2),
          Line2D([], [], ls="none", marker="o", mfc="none", mec="tab:orange"),
          Line2D([], [], color="tab:blue", ls="--")]
-    fig.legend(h, ["reference, friction on", "exact variant, friction on",
-                   "printed model, only the projection of Eq. 25 repaired (no friction)"],
-               loc="upper center", ncol=3, fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.995))
+    cond = "friction " + ("on" if forces.get("friction") else "off")
+    fig.legend(h, ["reference", "exact variant", "printed model, only the projection of Eq. 25 repaired"],
+               loc="upper center", ncol=3, fontsize=TICK_PT, frameon=False, bbox_to_anchor=(0.5, 0.995))
+    fig.text(0.5, 0.865, f"every curve: {cond}", ha="center", fontsize=TICK_PT)
     return fig
 
 
@@ -172,16 +194,33 @@ def _pair(S, fig, axes, x, batches, key, xlabel, ylabel):
         else:
             axes[1].text(0.5, 0.5, "undefined", ha="center", va="center", transform=axes[1].transAxes)
     for ax, name in zip(axes, ("reference and exact variant", "printed model"), strict=True):
-        ax.set_title(name, fontsize=9)
+        ax.set_title(name, fontsize=TICK_PT)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
 
 
 def _fig8(S):
-    fig = _figure(11, 3.5, left=0.07, right=0.99, bottom=0.15, top=0.82, wspace=0.22)
-    axes = _axes(fig, 1, 2, sharex=True)
-    _pair(S, fig, axes, S.t, S.circle, "MCI", "t [s]", "MCI_i [-]")
+    """Left and middle: the reference and the printed model on one shared y axis (the factor
+    between them shows); right: the reference on its own axis (its shape shows)."""
+    import math
+
+    fig = _figure(13, 3.7, left=0.06, right=0.99, bottom=0.15, top=0.8, wspace=0.25)
+    axes = _axes(fig, 1, 3, sharex=True)
+    axes[1].sharey(axes[0])
+    _pair(S, fig, axes[:2], S.t, S.circle, "MCI", "t [s]", "MCI_i [-]")
+    for ax in axes[:2]:
+        ax.axhline(math.log(1.5), color="0.4", lw=0.8, ls=":")
+    axes[0].set_title("reference and exact variant (shared y axis)", fontsize=TICK_PT)
+    axes[1].set_title("printed model (shared y axis); dotted: ln 1.5", fontsize=TICK_PT)
+    for m in ("reference", "exact"):
+        v, ok = _values(S.circle.get(m), "MCI")
+        if ok and m in S.models:
+            _legs(axes[2], S.t, v, model=m)
+    axes[2].set_title("reference, own y axis", fontsize=TICK_PT)
+    axes[2].set_xlabel("t [s]")
+    axes[2].set_ylabel("MCI_i [-]")
+    axes[2].grid(alpha=0.3)
     _style_legend(fig, _circle_models(S))
     return fig
 
@@ -224,7 +263,7 @@ def _maps(fig, rows, cols, panels, row_labels, col_titles, cbar_label):
                 continue
             im = ax.imshow(g.to_map(v), origin="lower", extent=_extent(g), aspect="equal", vmin=lo, vmax=hi,
                            cmap="viridis", interpolation="nearest")
-            ax.set_title(f"{row_labels[r]}: {col_titles[c]}", fontsize=9)
+            ax.set_title(f"{row_labels[r]}: {col_titles[c]}", fontsize=TICK_PT)
             if r == len(rows) - 1:
                 ax.set_xlabel("X [mm]")
             if c == 0:
@@ -281,7 +320,8 @@ def make_figures(studies, out_dir, *, forces: dict | None = None) -> list[Path]:
     if forces is None:
         ref, _ = _values(S.circle.get("reference", S.circle.get("exact")), "F")
         ex, _ = _values(S.circle.get("exact", S.circle.get("reference")), "F")
-        forces = {"t": S.t, "curves": {"reference": ref, "exact": ex, "printed_repaired": np.full_like(ref, np.nan)}}
+        forces = {"t": S.t, "friction": S.friction,
+                  "curves": {"reference": ref, "exact": ex, "printed_repaired": np.full_like(ref, np.nan)}}
     import matplotlib
 
     paths: list[Path] = []

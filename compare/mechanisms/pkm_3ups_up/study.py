@@ -15,7 +15,7 @@ Declared as :attr:`Pkm3UpsUp.studies` (the extension point of
 - ``claims``: the paper's claims on the circle, lines and planes of the grid studies, with
   the conventions under which each verdict flips;
 - ``figure_facts``: the numbers the captions of Figs. 6-11 cite (``fig7``: the driving
-  forces of Fig. 7, friction on as in the paper's ADAMS run).
+  forces of Fig. 7, every curve friction off, and how much friction changes them).
 
 Option: ``--grid-step`` (the workspace planes Z = 1.2, 1.3, 1.4 m of the grid studies).
 Figures: ``fig6.png`` .. ``fig11.png``.
@@ -35,15 +35,18 @@ GRID_STEP = StudyOption("grid_step", 0.05, 0.005, 0.2, "m",
 
 
 def fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
-    """Driving forces on the circle for Fig. 7, friction on as in the paper's ADAMS run:
-    the reference, the exact variant, and the printed model with only the projection of
-    Eq. 25 repaired (``explicit.pkm_3ups_up.exact.paper_form``; it has no friction terms, so that curve
-    is frictionless). ``summary`` holds the errors for the JSON document."""
+    """Driving forces on the circle for Fig. 7, every curve under one condition, friction
+    off: the reference, the exact variant, and the printed model with only the projection
+    of Eq. 25 repaired (``explicit.pkm_3ups_up.exact.paper_form``; it has no friction terms
+    of its own, so friction off is the one condition all three share). The paper's ADAMS
+    run had friction on: ``summary["friction_effect"]`` is how much it changes the
+    reference forces (relative to the peak friction-off force). ``summary`` holds the
+    errors for the JSON document, each relative to the peak reference force."""
     from compare.mechanisms.pkm_3ups_up.models import exact_batch
     from explicit.pkm_3ups_up.exact import CORRECTIONS, paper_form
 
-    F_ref = np.asarray(ref_friction["F"])
-    F_exact = exact_batch(params, r, v, a, friction=True)["F"]
+    F_ref = np.asarray(ref_plain["F"])
+    F_exact = exact_batch(params, r, v, a, friction=False)["F"]
     revert = tuple(c for c in CORRECTIONS if c != "projection")
     F_printed = paper_form(params, r, v, a, revert=revert, check_workspace=False)["F"]
     scale = float(np.abs(F_ref).max())
@@ -51,13 +54,12 @@ def fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
     def rel(F, G=F_ref):
         return float(np.abs(F - G).max() / np.abs(G).max())
 
-    summary = {"friction": True, "printed_friction": False, "n": int(len(t)),
+    summary = {"friction": False, "n": int(len(t)),
                "rel_err_exact": rel(F_exact), "rel_err_printed_repaired": rel(F_printed),
-               "rel_err_printed_repaired_vs_frictionless": rel(F_printed, np.asarray(ref_plain["F"])),
-               "friction_effect": rel(np.asarray(ref_plain["F"])),
+               "friction_effect": rel(np.asarray(ref_friction["F"])),
                "F_ref_range": [[float(F_ref[:, i].min()), float(F_ref[:, i].max())] for i in range(3)],
                "F_ref_max_abs": scale}
-    return {"t": t, "curves": {"reference": F_ref, "exact": F_exact, "printed_repaired": F_printed},
+    return {"t": t, "friction": False, "curves": {"reference": F_ref, "exact": F_exact, "printed_repaired": F_printed},
             "summary": summary}
 
 

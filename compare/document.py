@@ -15,6 +15,7 @@ A block is a tuple: ("h", level, text, anchor), ("p", inlines), ("ul", [inlines]
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 
 
@@ -131,22 +132,58 @@ def _unit(u: str) -> str:
     return "" if u in ("", "1") else " " + u
 
 
-def _diag_ids(doc: dict) -> list[str]:
-    """Every distinct diagnostic of the run, in the order they are numbered D1, D2, ..."""
-    seen = list(doc.get("diagnostics", []))
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?|\binf\b")
+
+
+def _diag_template(text: str) -> str:
+    """A diagnostic with its numbers blanked: two diagnostics of one cause at different state
+    sets (the check states, the claims' circle) share it."""
+    return _NUMBER.sub("#", text)
+
+
+def _diag_groups(doc: dict) -> list[list[str]]:
+    """Every diagnostic of the run (the check's, then the claims'), grouped by template; the
+    groups sorted by their first text, which is the one shown (the check states' own)."""
+    seen = list(dict.fromkeys(doc.get("diagnostics", [])))
     for c in doc.get("claims", []):
         for d in (c.get("data") or {}).get("diagnostics", []):
             if d not in seen:
                 seen.append(d)
-    return seen
+    groups: dict[str, list[str]] = {}
+    for d in seen:
+        groups.setdefault(_diag_template(d), []).append(d)
+    return sorted(groups.values(), key=lambda g: g[0])
 
 
-def _with_refs(text: str, diags: list[str]) -> str:
+def _diag_ids(doc: dict) -> list[str]:
+    """The distinct diagnostics of the run, sorted, numbered D1, D2, ... in this order."""
+    return [g[0] for g in _diag_groups(doc)]
+
+
+def _diag_numbers(doc: dict) -> dict[str, int]:
+    """Every diagnostic text of the run -> its number k of [Dk] (shared by its group)."""
+    return {d: k + 1 for k, g in enumerate(_diag_groups(doc)) for d in g}
+
+
+def _with_refs(text: str, numbers: dict[str, int]) -> str:
     """``text`` with every full diagnostic replaced by its reference [Dk]."""
-    for k in sorted(range(len(diags)), key=lambda k: -len(diags[k])):
-        if diags[k] and diags[k] in text:
-            text = text.replace(diags[k], f"[D{k + 1}]")
+    for d in sorted(numbers, key=len, reverse=True):
+        if d and d in text:
+            text = text.replace(d, f"[D{numbers[d]}]")
     return text
+
+
+def _short(x):
+    """A parameter value for display: floats as their shortest round-trip text or 6
+    significant digits, whichever is shorter (0.65708, not 0.6570800000000001)."""
+    if isinstance(x, bool) or x is None:
+        return json.dumps(x)
+    if isinstance(x, float):
+        r, g = repr(x), f"{x:.6g}"
+        return g if len(g) < len(r) else r
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(_short(v) for v in x) + "]"
+    return json.dumps(x)
 
 
 # ------------------------------------------------------------------ summary
@@ -166,13 +203,16 @@ def _verdict_cell(D: _Doc, ptr: str | None) -> list:
 def _tail(D: _Doc) -> list:
     doc = D.doc
     out = []
-    diags = _diag_ids(doc)
-    if diags:
+    groups = _diag_groups(doc)
+    if groups:
         out += [("h", 2, "Diagnostics of the printed model", "diagnostics"),
-                ("ul", [[f"[D{k + 1}] ", d] for k, d in enumerate(diags)])]
+                ("ul", [[f"[D{k + 1}] ", g[0]] + ([" (The same at the states of the claims' circle, with their own "
+                                                     "numbers.)"] if len(g) > 1 else [])
+                        for k, g in enumerate(groups)])]
     if doc.get("parameters"):
-        rows = [[[f"`{k}`"], [json.dumps(v)]] for k, v in doc["parameters"].items()]
-        out += [("h", 2, "Parameters (SI)", "parameters"),
+        rows = [[[f"`{k}`"], [_short(v)]] for k, v in doc["parameters"].items()]
+        out += [("h", 2, "Parameters (SI; floats as their shortest round-trip value or 6 significant digits)",
+                 "parameters"),
                 ("table", ["name", "value"], rows, [""] * len(rows), (25, 75))]
     if doc.get("versions"):
         rows = [[[k], [v]] for k, v in doc["versions"].items()]

@@ -85,7 +85,7 @@ def test_undefined_terms_say_why():
     r = np.zeros((2, 3))
     ref = Batch("reference", r, r, r, {"F": np.ones((2, 3))})
     var = Batch("published", r, r, r, {"F": np.full((2, 3), np.nan)}, {"F": np.zeros(2, bool)},
-                ["S (Eq. 27): numerical rank [2] of 3"])
+                ["S (Eq. 27): numerical rank 2 of 3"])
     t = compare_term(TERM_BY_NAME["tau"], var, ref)
     assert t.verdict == "undefined" and "rank" in t.note
 

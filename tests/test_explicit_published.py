@@ -316,7 +316,7 @@ def test_S_has_rank_two_and_Eq27_is_not_solved():
     assert np.max(np.abs(RES.rhs_e4)) < 1e-10 * np.max(np.abs(RES.rhs))
     assert np.max(np.abs(mv(RES.S, RES.S_null))) < 1e-12 * np.max(np.abs(RES.S))
     text = " ".join(RES.diagnostics)
-    assert "S (Eq. 27): numerical rank [2] of 3" in text and f"{N}/{N} states" in text
+    assert "S (Eq. 27): numerical rank 2 of 3" in text and f"{N}/{N} states" in text
     assert "cannot be solved" in text
     # what depends on F is NaN, what does not is a number
     for name in ("F_ai", "F_ai_axial", "F_bi", "F_nci", "F_B"):
@@ -340,7 +340,7 @@ def test_M_structure_finding():
     Me4 = np.linalg.norm(mv(M, e4), axis=1) / nM
     asym = np.linalg.norm(M - np.swapaxes(M, 1, 2), axis=(1, 2)) / nM
     assert np.median(Me4) > 1e-3 and np.median(asym) > 1e-3, (np.median(Me4), np.median(asym))
-    assert "M (Eq. 26): numerical rank [2] of 3" in " ".join(res.diagnostics)
+    assert "M (Eq. 26): numerical rank 2 of 3" in " ".join(res.diagnostics)
 
 
 def test_M_CI_eq32_finding():

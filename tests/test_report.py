@@ -202,9 +202,14 @@ def test_figure_captions_say_what_to_see(run):
         m = re.search(rf"!\[fig{k}\.png\]\(fig{k}\.png\)\n\n(.+)", md)
         assert m and m.group(1).startswith(f"**Fig. {k}.**") and len(m.group(1)) > 150
     f7 = doc["figure_facts"]["fig7"]
-    assert f7["friction"] is True and f7["rel_err_exact"] < 1e-9
+    # Fig. 7 under one condition, friction off, which the printed model (no friction terms) shares
+    assert f7["friction"] is False and f7["rel_err_exact"] < 1e-9
+    assert "every curve with friction off" in md
     # the printed model with only the projection repaired: the attribution's starting point
-    assert f7["rel_err_printed_repaired_vs_frictionless"] == pytest.approx(doc["attribution_F"][0]["max_rel_err"])
+    assert f7["rel_err_printed_repaired"] == pytest.approx(doc["attribution_F"][0]["max_rel_err"])
+    # friction on changes the reference forces by the friction ablation (same states, same norm)
+    abl = next(a for a in doc["ablations"] if a["name"].startswith("friction on"))
+    assert f7["friction_effect"] == pytest.approx(abl["max_rel_change_F"])
 
 
 def test_terminal_summary_fits_80_columns_and_ends_with_the_report(run):

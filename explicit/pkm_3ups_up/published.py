@@ -558,6 +558,12 @@ def _solve_masked(S: np.ndarray, rhs: np.ndarray, mask: np.ndarray) -> np.ndarra
     return out
 
 
+def _ranks(ranks) -> str:
+    """The distinct numerical ranks of a batch as text: "2", or "1 to 2" (a diagnostic's wording)."""
+    r = sorted(set(int(x) for x in ranks))
+    return str(r[0]) if len(r) == 1 else f"{r[0]} to {r[-1]}"
+
+
 def _range(x: np.ndarray) -> str:
     x = np.asarray(x, dtype=float)
     return f"{np.nanmin(x):.3g}..{np.nanmax(x):.3g}" if np.any(np.isfinite(x)) else "nan"
@@ -787,9 +793,8 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
         e4M = np.linalg.norm(_row(e4, M), axis=1) / np.linalg.norm(M, axis=(1, 2))
     n_sing = int((~F_def).sum())
     if n_sing:
-        ranks = sorted(set(int(r) for r in S_rank[~F_def]))
         diagnostics.append(
-            f"S (Eq. 27): numerical rank {ranks} of 3 at {n_sing}/{N} states (singular values "
+            f"S (Eq. 27): numerical rank {_ranks(S_rank[~F_def])} of 3 at {n_sing}/{N} states (singular values "
             f"<= {RANK_RTOL:g} sigma_max discarded), condition number {_range(S_cond[~F_def])}; "
             f"||e4^T S||/||S|| = {_range(e4S)}: every column P_i e_i is normal to e4 because "
             f"P_i = e4_cross(a_i_cross + (l4 - l_m) e4_cross). Eq. 27 cannot be solved for the driving "
@@ -802,7 +807,7 @@ def evaluate_published(params: MechanismParams, r_A, v_A, vdot_A, *, friction: b
         diagnostics.append(f"S regular (rank 3) at {int(F_def.sum())}/{N} states, condition number "
                            f"{_range(S_cond[F_def])}")
     diagnostics.append(
-        f"M (Eq. 26): numerical rank {sorted(set(int(r) for r in M_rank))} of 3, condition number "
+        f"M (Eq. 26): numerical rank {_ranks(M_rank)} of 3, condition number "
         f"{_range(M_cond)}; ||e4^T M||/||M|| = {_range(e4M)} (every column of M^T is normal to e4)")
     if np.any(~J_def):
         diagnostics.append(f"J singular (rank < 3) at {int((~J_def).sum())}/{N} states: M_CI, lambda, "
@@ -850,7 +855,7 @@ def to_canonical(result: PublishedResult) -> CanonicalForm:
     diags = []
     if np.any(~defined):
         diags.append(f"canonical form undefined at {int((~defined).sum())}/{N} states: S singular "
-                     f"(rank {sorted(set(int(x) for x in r.S_rank[~defined]))} of 3), A = S^-1 M and "
+                     f"(rank {_ranks(r.S_rank[~defined])} of 3), A = S^-1 M and "
                      f"b = S^-1 (C v + G + tau_f + E) are NaN there")
     if np.any(defined & ~b_def):
         diags.append(f"b undefined at {int((defined & ~b_def).sum())}/{N} states: tau_f undefined (friction)")

@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from compare.document import (
-    _diag_ids,
+    _diag_numbers,
     _Doc,
     _join,
     _range,
@@ -24,6 +24,7 @@ from compare.document import (
     _verdict_cell,
     _with_refs,
 )
+from compare.mechanisms.pkm_3ups_up.report_summary import claims_table, paper_values, plain_summary
 
 MODEL_NAME = {"reference": "reference", "exact": "exact variant", "published": "printed model"}
 VERDICT = {True: "holds", False: "fails", None: "not testable"}
@@ -170,8 +171,8 @@ def _force_attribution(D: _Doc) -> list:
     out += ["; all corrections together leave ", D.num(f"{a}/{len(rows) - 1}/max_rel_err", ".1e"), "."]
     ff = "/figure_facts/fig7"
     if D.has(ff):
-        out += [" Fig. 7 draws that curve against the reference with friction on (", D.pct(f"{ff}/rel_err_printed_"
-                "repaired"), " off there)."]
+        out += [" Fig. 7 draws that curve against the reference, both friction off (", D.pct(f"{ff}/rel_err_printed_"
+                "repaired"), " of the peak reference force off there)."]
     return [("p", out)]
 
 
@@ -211,44 +212,6 @@ def _mci_claim(D: _Doc) -> list:
     return [("p", out)]
 
 
-def _alt_summary(D: _Doc, ptr: str) -> list:
-    """The conventions under which a claim's verdict differs from the default one."""
-    c = D.get(ptr)
-    alts = (c.get("data") or {}).get("conventions") or []
-    if not alts:
-        return ["-"]
-    diff = [k for k, a in enumerate(alts) if a["holds"] != c["holds"]]
-    if not diff:
-        return [f"{VERDICT[c['holds']]} also with "] + _join(
-            [[D.ref(f"{ptr}/data/conventions/{k}/convention")] for k in range(len(alts))], "; ")
-    return _join([[VERDICT[alts[k]["holds"]], " with ", D.ref(f"{ptr}/data/conventions/{k}/convention")]
-                  for k in diff], "; ")
-
-
-def _claims_table(D: _Doc) -> list:
-    doc = D.doc
-    ids = list(dict.fromkeys(c["id"] for c in doc.get("claims", [])))
-    if not ids:
-        return []
-    rows, cls = [], []
-    for cid in ids:
-        cr, cp = D.claim(cid, "reference"), D.claim(cid, "published")
-        pub = [VERDICT[D.get(cp)["holds"]]] if cp else ["-"]
-        alt_p = _alt_summary(D, cp) if cp else ["-"]
-        if cp and alt_p != ["-"] and not str(alt_p[0]).startswith(VERDICT[D.get(cp)["holds"]] + " also"):
-            pub += ["; "] + alt_p
-        rows.append([[f"`{cid}`: ", D.ref(f"{cr or cp}/claim")],
-                     [VERDICT[D.get(cr)["holds"]]] if cr else ["-"], pub,
-                     _alt_summary(D, cr) if cr else ["-"]])
-        cls.append({True: "agrees", False: "differs", None: "undefined"}[D.get(cr)["holds"] if cr else None])
-    return [("p", ["**The paper's claims.** Verdict of each claim for the reference (the real mechanism) and the "
-                   "printed model under the project's conventions, and the conventions under which the "
-                   "reference's verdict changes (each checked with the exact variant; details in the Claims "
-                   "section)."]),
-            ("table", ["claim", "reference", "printed model", "other conventions (reference)"], rows, cls,
-             (32, 9, 19, 40))]
-
-
 def _parameter_findings(D: _Doc) -> list:
     out = []
     for k, f in enumerate(D.doc.get("parameter_findings") or []):
@@ -256,23 +219,27 @@ def _parameter_findings(D: _Doc) -> list:
         s = [f"**Table 3's {f['body']} inertia is not a rigid body's.** Its principal moments "] + _join(
             [D.num(f"{p}/principal/{j}", ".0f", 1e6) for j in range(3)]) + [
             " kg mm^2 violate the triangle inequality: the largest exceeds the sum of the other two by ",
-            D.num(f"{p}/excess", ".0f", 1e6), " kg mm^2 (", D.pct(f"{p}/relative", ".2f"), "). "]
+            D.num(f"{p}/excess", ".0f", 1e6), " kg mm^2 (", D.pct(f"{p}/relative", ".2f"), " of that sum). "]
         if f.get("accepted"):
-            s += [f"The tool keeps it as printed (`{f['name']}` is listed in `nonphysical_inertia_ok`; loading "
-                  "warns), in every model"]
+            s += [f"The tool keeps it as printed, in every model, because the shipped parameter file lists "
+                  f"`{f['name']}` in `nonphysical_inertia_ok`"]
         else:
             s += ["The parameters were accepted"]
         if "clipped_rel_change_F" in f:
             s += ["; clipping the largest moment to the sum of the other two changes the driving forces on "
                   "the circle by ", D.pct(f"{p}/clipped_rel_change_F", ".4f"), " and M_CI by ",
-                  D.pct(f"{p}/clipped_rel_change_M_CI", ".3f"), " (exact variant), so no finding depends on it"]
+                  D.pct(f"{p}/clipped_rel_change_M_CI", ".3f"), " (exact variant; largest change relative to the "
+                  "largest value), so no finding depends on it"]
         out.append(("p", s + ["."]))
     return out
 
 
 def _summary(D: _Doc) -> list:
-    return ([("open", "summary"), ("h", 2, "Summary", "summary-title")] + _overview(D) + _cannot_compute(D)
-            + _lowest(D) + _force_attribution(D) + _mci_claim(D) + _claims_table(D) + _parameter_findings(D)
+    """The plain summary, the paper's values beside ours and the claims at a glance
+    (:mod:`compare.mechanisms.pkm_3ups_up.report_summary`), then the findings in detail."""
+    return ([("open", "summary"), ("h", 2, "Summary", "summary-title")] + plain_summary(D) + paper_values(D)
+            + claims_table(D) + [("h", 3, "The findings in detail", "summary-detail")] + _overview(D)
+            + _cannot_compute(D) + _lowest(D) + _force_attribution(D) + _mci_claim(D) + _parameter_findings(D)
             + [("close",)])
 
 
@@ -325,7 +292,7 @@ def _peak(D: _Doc, ptr: str) -> list:
     return out
 
 
-def _cause(D: _Doc, t: dict, diags: list[str]) -> list:
+def _cause(D: _Doc, t: dict, diags: dict[str, int]) -> list:
     if t["verdict"] == "agrees":
         return ["trivial: the reference is identically zero"] if t.get("reference_zero") else [""]
     rc = D.doc.get("root_causes", {}).get(t["variant"], {}).get(t["term"], {})
@@ -335,9 +302,9 @@ def _cause(D: _Doc, t: dict, diags: list[str]) -> list:
     bad = rc.get("bad_inputs") or []
     if bad:
         parts.append("inputs that do not agree: " + ", ".join(bad))
-    refs = sorted({k for k, d in enumerate(diags) if d and d in t.get("note", "")})
+    refs = sorted({k for d, k in diags.items() if d and d in t.get("note", "")})
     if refs:
-        parts.append("see " + ", ".join(f"[D{k + 1}]" for k in refs))
+        parts.append("see " + ", ".join(f"[D{k}]" for k in refs))
     if t["verdict"] == "differs" and not parts:
         parts.append("not diagnosed")
     return ["; ".join(parts)]
@@ -345,7 +312,7 @@ def _cause(D: _Doc, t: dict, diags: list[str]) -> list:
 
 def _terms(D: _Doc) -> list:
     doc = D.doc
-    diags = _diag_ids(doc)
+    diags = _diag_numbers(doc)
     names = list(dict.fromkeys(t["term"] for t in doc.get("terms", [])))
     rows, cls = [], []
     for name in names:
@@ -396,60 +363,91 @@ def _attributions(D: _Doc) -> list:
                        "(`explicit.pkm_3ups_up.exact.paper_form`), on the Eq. 31 circle, friction off. "
                        "Error relative to the "
                        "peak reference force; a negative share makes the error larger."]),
-                ("table", ["applied", "what it changes", "F rel. error", "share of the error removed"], rows,
+                ("table", ["applied", "what it changes", "F error / max |F_ref|", "share of the error removed"],
+                 rows,
                  [""] * len(rows), (24, 50, 11, 15))]
     if doc.get("attribution"):
         rows = [[[a["substituted"]], [a["note"]], [D.num(f"/attribution/{k}/max_rel_err", ".3g")],
                  [D.pct(f"/attribution/{k}/removed_fraction", ".3g")]] for k, a in enumerate(doc["attribution"])]
         out += [("h", 2, "The M_CI error, one term at a time", "attribution-mci"),
                 ("p", ["In the printed M_CI = J^-T M J^-1 with M = M_m + sum_i P_i M_i + S M_s J (Eqs. 26, 32), "
-                       "one printed term at a time replaced by the reference's, at the check states."]),
-                ("table", ["substituted", "note", "M_CI rel. error", "share of the error removed"], rows,
+                       "one printed term at a time replaced by the reference's, at the check states. Error: "
+                       "max |M_CI - M_CI_ref| / max |M_CI_ref| over the states and entries."]),
+                ("table", ["substituted", "note", "M_CI error / max |M_CI_ref|", "share of the error removed"], rows,
                  [""] * len(rows), (26, 48, 11, 15))]
     if doc.get("ablations"):
         rows = [[[a["name"]], [D.pct(f"/ablations/{k}/max_rel_change_F", ".3g")],
                  [D.pct(f"/ablations/{k}/max_rel_change_M_CI", ".3g")], [a.get("note", "")]]
                 for k, a in enumerate(doc["ablations"])]
         out += [("h", 2, "Ablations of the reference", "ablations"),
-                ("p", ["One modelling ingredient of the reference switched off at a time, on the circle: the "
-                       "largest change relative to the largest value."]),
-                ("table", ["ingredient", "change of F", "change of M_CI", "note"], rows, [""] * len(rows),
+                ("p", ["One modelling ingredient of the reference switched off at a time, on the circle (friction "
+                       "off unless switched on): the largest change over the states and legs, divided by the "
+                       "largest value of the unchanged reference, max |F - F_ref| / max |F_ref| and likewise for "
+                       "M_CI. A change above 100 % means the ingredient is larger than the rest together (gravity: "
+                       "the forces are mostly the weight)."]),
+                ("table", ["ingredient", "change of F / max |F_ref|", "change of M_CI / max |M_CI_ref|", "note"],
+                 rows, [""] * len(rows),
                  (45, 15, 15, 25))]
     return out
 
 
 # ------------------------------------------------------------------ claims
+def _split_rule(note: str) -> tuple[str, str]:
+    """(the rule, the rest) of a claim note ``"rule: ...; rest"`` (claims.py writes the rule
+    first, up to the first "; " or ". "); ("", note) for a note without a rule."""
+    if not note.startswith("rule: "):
+        return "", note
+    cuts = [k for k in (note.find("; "), note.find(". ")) if k >= 0]
+    k = min(cuts) if cuts else len(note)
+    return note[:k], note[k + 2:].strip()
+
+
+def _threshold_text(D: _Doc, ptrs: dict) -> list:
+    """What is scaled in the headline table's half / twice column, and the verdicts."""
+    tv = {m: D.get(f"{p}/data/thresholds") for m, p in ptrs.items() if D.has(f"{p}/data/thresholds")}
+    if not tv:
+        return [" No tolerance: the rule is strict, so there is no threshold to halve or double."]
+    t = next(iter(tv.values()))
+    out = [f" Threshold scaled in the headline table: {t['scaled']} ({t['value']}); verdicts at half / twice it: "]
+    return out + _join([[f"{MODEL_NAME[m]} {VERDICT[x['half']]} / {VERDICT[x['twice']]}"] for m, x in tv.items()
+                        if m != "exact"]) + ["."]
+
+
 def _claims(D: _Doc) -> list:
     doc = D.doc
-    diags = _diag_ids(doc)
+    diags = _diag_numbers(doc)
     ids = list(dict.fromkeys(c["id"] for c in doc.get("claims", [])))
     if not ids:
         return []
     out = [("h", 2, "Claims", "claims"),
            ("p", ["Each claim's rule and tolerance are fixed in `compare/mechanisms/pkm_3ups_up/claims.py` "
-                  "before any result is seen. "
-                  "The exact variant equals the reference term by term, so its rows repeat the reference's."])]
+                  "before any result is seen; the rule is given once per claim, the rows hold what differs between "
+                  "the models. The exact variant equals the reference term by term, so its rows repeat the "
+                  "reference's."])]
     for cid in ids:
         first = D.get(D.claim(cid, next(m for m in ("reference", "exact", "published") if D.claim(cid, m))))
         out.append(("h", 3, f"{cid}: {first['claim']}", f"claim-{cid}"))
+        ptrs = {m: D.claim(cid, m) for m in ("reference", "exact", "published") if D.claim(cid, m)}
+        rules = {m: _split_rule(D.get(p)["note"])[0] for m, p in ptrs.items()}
+        rule = next((r for r in rules.values() if r), "")
+        if rule:
+            out.append(("p", ["**Rule.** ", rule[len("rule: "):] + "."] + _threshold_text(D, ptrs)))
         rows, cls = [], []
-        for m in ("reference", "exact", "published"):
-            ptr = D.claim(cid, m)
-            if ptr is None:
-                continue
+        for m, ptr in ptrs.items():
             c = D.get(ptr)
-            ref_c = D.get(D.claim(cid, "reference")) if m == "exact" and D.claim(cid, "reference") else None
-            note = _with_refs(c["note"], diags)
+            own_rule, rest = _split_rule(c["note"])
+            note = _with_refs(rest if own_rule == rule else c["note"], diags)
+            ref_c = D.get(ptrs["reference"]) if m == "exact" and "reference" in ptrs else None
             if ref_c is not None and ref_c["note"] == c["note"]:
                 note = "as for the reference"
-            refs = [f"[D{diags.index(d) + 1}]" for d in (c.get("data") or {}).get("diagnostics", []) if d in diags]
+            refs = sorted({diags[d] for d in (c.get("data") or {}).get("diagnostics", []) if d in diags})
             if refs:
-                note += " Diagnostics: " + ", ".join(refs) + "."
+                note += " Diagnostics: " + ", ".join(f"[D{k}]" for k in refs) + "."
             rows.append([[MODEL_NAME[m]], [VERDICT[c["holds"]]], [D.ref(f"{ptr}/measured")
                                                                   if isinstance(c["measured"], str) else
-                                                                  D.num(f"{ptr}/measured", ".4g")], [note]])
+                                                                  D.num(f"{ptr}/measured", ".4g")], [note or "-"]])
             cls.append({True: "agrees", False: "differs", None: "undefined"}[c["holds"]])
-        out.append(("table", ["model", "verdict", "measured", "rule and notes"], rows, cls, (11, 9, 30, 50)))
+        out.append(("table", ["model", "verdict", "measured", "notes"], rows, cls, (11, 9, 35, 45)))
         cr = D.claim(cid, "reference")
         alts = (D.get(cr).get("data") or {}).get("conventions") if cr else None
         if alts:
@@ -471,38 +469,42 @@ def _caption(D: _Doc, name: str) -> list:
     term_rel = {n: D.term(n, "published") for n in ("J", "MCI")}
     if name == "fig6":
         out = ["**Fig. 6.** Leg lengths, velocities and accelerations on the circle of Eq. 31 (one 5 s period), "
-               "the three legs on each axis (colour = leg). The printed model's curves (dashed) lie under the "
-               "reference's: its leg velocities differ by at most "]
+               "the three legs on each axis (colour = leg). Top: every model; the printed model's curves (dashed) "
+               "lie under the reference's. Bottom: printed model minus reference, per leg: its leg velocities "
+               "differ by at most "]
         out += [D.num(f"{ff}/Ldot_max_diff_published", ".2g", 1e3, " mm/s"), " and its accelerations by ",
                 D.num(f"{ff}/Lddot_max_diff_published", ".2g", 1e3, " mm/s^2")]
         if term_rel["J"]:
-            out += [" (its J is off by ", D.num(f"{term_rel['J']}/max_rel_err", ".1e"), " relative)"]
+            out += [" (its J is off by ", D.num(f"{term_rel['J']}/max_rel_err", ".1e"), " of max |J|)"]
         return out + ["; the exact variant (markers) matches to ", D.num(f"{ff}/Ldot_max_diff_exact", ".0e", 1e3,
                                                                           " mm/s"), "."]
     if name == "fig7":
-        out = ["**Fig. 7.** Driving forces on the circle with the joint friction of Table 4 switched on, as in "
-               "the paper's ADAMS run; F_i > 0 pushes the rod out along e_i. The reference (black) and the exact "
-               "variant (markers) coincide (", D.num(f"{ff}/rel_err_exact", ".0e"), " relative). The printed "
-               "model has no driving forces (rank-2 S, see the Summary); the dashed curve is the printed model "
-               "with only the projection of Eq. 25 repaired, without friction (its friction terms need the "
-               "printed reactions): off by ", D.pct(f"{ff}/rel_err_printed_repaired"), " of the peak force"]
+        cond = "on" if D.get(f"{ff}/friction") else "off"
+        out = [f"**Fig. 7.** Driving forces on the circle, every curve with friction {cond}; F_i > 0 pushes the "
+               "rod out along e_i. The reference (black) and the exact variant (markers) coincide (",
+               D.num(f"{ff}/rel_err_exact", ".0e"), " of the peak reference force). The printed model has no "
+               "driving forces (rank-2 S, see the Summary); the dashed curve is the printed model with only the "
+               "projection of Eq. 25 repaired (it has no friction terms of its own, so friction is off for "
+               "every curve): off by ", D.pct(f"{ff}/rel_err_printed_repaired"), " of the peak reference force"]
         att = D.doc.get("attribution_F") or []
         if len(att) > 2:
             k = max(range(1, len(att) - 1), key=lambda j: att[j]["removed_fraction"])
             out += [", of which the correction `", att[k]["substituted"], "` alone removes ",
-                    D.pct(f"/attribution_F/{k}/removed_fraction"), " (friction off)"]
-        out += [". Friction itself changes the reference forces by ", D.pct(f"{ff}/friction_effect", ".2f"),
-                ". Reference ranges: "]
+                    D.pct(f"/attribution_F/{k}/removed_fraction")]
+        out += [". The paper's ADAMS run had the joint friction of Table 4 on: it changes the reference forces by ",
+                D.pct(f"{ff}/friction_effect", ".2f"), " of the peak friction-off force. Reference ranges: "]
         return out + _join([[f"F_{i + 1} "] + _range(D, f"{ff}/F_ref_range/{i}", ".0f", unit=" N")
                             for i in range(3)]) + ["."]
     if name == "fig8":
-        out = ["**Fig. 8.** MCI_1..3 along the circle (legs on one axis as in the paper). Left the reference "
-               "(exact variant as markers, within ", D.num(f"{ff}/MCI_max_diff_exact", ".0e"), "), right the "
-               "printed model on its own axis: the reference varies over "]
+        out = ["**Fig. 8.** MCI_1..3 along the circle (legs on one axis as in the paper). Left and middle, on one "
+               "shared y axis: the reference (exact variant as markers, within ",
+               D.num(f"{ff}/MCI_max_diff_exact", ".0e"), ") and the printed model, about twice as large: the "
+               "reference varies over "]
         out += _range(D, f"{ff}/MCI_range_reference", ".3f") if D.has(f"{ff}/MCI_range_reference") else ["-"]
         out += [", the printed model over "]
         out += _range(D, f"{ff}/MCI_range_published", ".3f") if D.has(f"{ff}/MCI_range_published") else ["-"]
-        return out + [" (ln 1.5 is the MCI of lambda = 1/2; the MCI claim in the Summary)."]
+        return out + [" (dotted: ln 1.5, the MCI of lambda = 1/2; the MCI claim in the Summary). Right: the "
+                      "reference on its own y axis, to show its shape."]
     if name == "fig9":
         out = ["**Fig. 9.** MCI along X (top, Y = 0) and along Y (bottom, X = 0) on Z = 1300 mm at rest, over "
                "the workspace segments X "]

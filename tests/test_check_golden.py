@@ -7,6 +7,10 @@ to its place in the document of the one road (schema 2) and must be equal there:
 for verdicts, names, counts, booleans, states and parameters; to 1e-9 relative for
 floating-point results (the same computation, so equal up to summation order); round-off
 errors of agreeing terms (|err| < 1e-9 relative, backend-dependent) only by verdict.
+
+Changed on purpose since (issue 24, :func:`issue24`): the diagnostics say "rank 2 of 3"
+(was "rank [2] of 3"); Fig. 7 draws every curve friction off, so its old friction-on
+numbers are gone and the printed curve's error is the old frictionless one.
 """
 
 from __future__ import annotations
@@ -34,6 +38,25 @@ def new_place(path: tuple) -> tuple:
     if head == "terms" and len(rest) >= 2 and rest[1] == "peak_r_A":
         return ("terms", rest[0], "peak_x", *rest[2:])
     return path
+
+
+#: Fig. 7 numbers of the friction-on reference the figure no longer draws (issue 24)
+FIG7_FRICTION_ON = {"F_ref_max_abs", "F_ref_range", "friction", "printed_friction", "rel_err_exact",
+                    "rel_err_printed_repaired", "friction_effect"}
+
+
+def issue24(path: tuple, g):
+    """(new path, expected value) of an old value after issue 24's changes; None to skip."""
+    if path[:2] == ("figure_facts", "fig7"):
+        if path[2] == "rel_err_printed_repaired_vs_frictionless":
+            return ("figure_facts", "fig7", "rel_err_printed_repaired", *path[3:]), g
+        if path[2] in FIG7_FRICTION_ON:
+            return None
+    if isinstance(g, str):
+        g = g.replace("rank [2] of 3", "rank 2 of 3")
+    elif isinstance(g, list) and all(isinstance(e, str) for e in g):
+        g = [e.replace("rank [2] of 3", "rank 2 of 3") for e in g]
+    return path, g
 
 
 def leaves(x, path=()):
@@ -76,7 +99,11 @@ def test_every_value_of_the_old_document_is_in_the_new_one(docs):
     for path, g in leaves(gold):
         if _roundoff(gold, path):
             continue
-        v = at(now, new_place(path))
+        moved = issue24(path, g)
+        if moved is None:
+            continue
+        new, g = moved
+        v = at(now, new_place(new))
         if path == ("mechanism",):  # a label: the registry's title (Mechanism.title + citation) now
             assert "3UPS/UP parallel manipulator" in v and "Guo, Cheng, Pang" in v and "104509" in v
             continue

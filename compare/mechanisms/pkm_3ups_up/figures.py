@@ -28,7 +28,7 @@ import numpy as np
 
 from urdf.files import PNG_METADATA, replace_own
 
-__all__ = ["FIGURES", "figure_facts", "make_figures"]
+__all__ = ["FIGURES", "RC", "build_figure", "figure_facts", "make_figures"]
 
 FIGURES = ("fig6", "fig7", "fig8", "fig9", "fig10", "fig11")
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
@@ -40,6 +40,7 @@ _MARKS = 24  # exact-variant markers per curve
 _RC = {"axes.titley": 1.0, "axes.titlepad": 4.0, "font.size": 10, "axes.labelsize": 10, "xtick.labelsize": 9,
        "ytick.labelsize": 9, "legend.fontsize": 9}
 TICK_PT = 9  # the smallest text of a figure: tick labels, legend
+RC = _RC
 
 
 def _figure(w: float, h: float, **adjust):
@@ -317,20 +318,27 @@ def make_figures(studies, out_dir, *, forces: dict | None = None) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     S = studies
+    import matplotlib
+
+    paths: list[Path] = []
+    with matplotlib.rc_context(_RC):
+        for name in FIGURES:
+            _save(build_figure(name, S, forces), out, name, paths)
+    return paths
+
+
+def build_figure(name: str, studies, forces: dict | None = None):
+    """The matplotlib Figure ``name`` (one of :data:`FIGURES`); call it inside
+    ``matplotlib.rc_context(RC)`` as :func:`make_figures` does (fonts, tick sizes)."""
+    S = studies
     if forces is None:
         ref, _ = _values(S.circle.get("reference", S.circle.get("exact")), "F")
         ex, _ = _values(S.circle.get("exact", S.circle.get("reference")), "F")
         forces = {"t": S.t, "friction": S.friction,
                   "curves": {"reference": ref, "exact": ex, "printed_repaired": np.full_like(ref, np.nan)}}
-    import matplotlib
-
-    paths: list[Path] = []
-    with matplotlib.rc_context(_RC):
-        for name, build in (("fig6", lambda: _fig6(S)), ("fig7", lambda: _fig7(S, forces)),
-                            ("fig8", lambda: _fig8(S)), ("fig9", lambda: _fig9(S)), ("fig10", lambda: _fig10(S)),
-                            ("fig11", lambda: _fig11(S))):
-            _save(build(), out, name, paths)
-    return paths
+    builders = {"fig6": lambda: _fig6(S), "fig7": lambda: _fig7(S, forces), "fig8": lambda: _fig8(S),
+                "fig9": lambda: _fig9(S), "fig10": lambda: _fig10(S), "fig11": lambda: _fig11(S)}
+    return builders[name]()
 
 
 def _maxdiff(a, b):

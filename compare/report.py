@@ -32,13 +32,19 @@ __all__ = ["Num", "Ref", "build", "check_report_targets", "markdown", "to_html",
 
 
 # ------------------------------------------------------------------ any other mechanism
+def _plural(n: int, one: str, many: str) -> str:
+    return one if n == 1 else many
+
+
 def _generic_summary(D: _Doc) -> list:
     doc = D.doc
     items = []
     for v in doc.get("summary", {}):
-        t = token(v)
-        items.append([f"`{v}`: ", D.num(f"/summary/{t}/agrees", "d"), " terms agree, ",
-                      D.num(f"/summary/{t}/differs", "d"), " differ, ", D.num(f"/summary/{t}/undefined", "d"),
+        t, c = token(v), doc["summary"][v]
+        items.append([f"`{v}`: ", D.num(f"/summary/{t}/agrees", "d"), _plural(c["agrees"], " term agrees, ",
+                                                                             " terms agree, "),
+                      D.num(f"/summary/{t}/differs", "d"), _plural(c["differs"], " differs, ", " differ, "),
+                      D.num(f"/summary/{t}/undefined", "d"),
                       " undefined" + (" (the variant that must agree everywhere)."
                                       if v == doc.get("check_variant") else ".")])
     for v, names in doc.get("lowest_differing", {}).items():
@@ -49,19 +55,39 @@ def _generic_summary(D: _Doc) -> list:
             ptr = D.term(name, v)
             parts += ([", "] if k else []) + [f"`{name}`", " (relative error ", D.num(f"{ptr}/max_rel_err", ".2g"),
                                                   ")"]
-        parts.append(" (the lowest differing terms: every term they are computed from agrees); every other "
-                     "differing term is computed from them.")
+        parts.append(" (the lowest differing " + _plural(len(names), "term", "terms") + ": every term "
+                     + _plural(len(names), "it is", "they are") + " computed from agrees); every other differing "
+                     "term is computed from " + _plural(len(names), "it", "them") + ".")
         items.append(parts)
-    own = doc["root_causes"].get(doc["variant"], {}) if "source" in doc else {}
-    for c in own.values():  # the check of one's own values (compare.own_terms)
-        if c.get("lowest") and c["verdict"] == "differs":
-            ptr = D.term(c["term"], doc["variant"])
-            items.append([f"`{doc['variant']}`: the error enters at `{c['term']}` (relative error ",
-                          D.num(f"{ptr}/max_rel_err", ".2g"), "): ", c.get("note", "")])
     for k, a in enumerate(doc.get("input_attribution", [])):
         items.append([f"`{a['variant']}`: repairing `{a['input']}` alone removes ",
                       D.pct(f"/input_attribution/{k}/share"), f" of the error of `{a['output']}`."])
     return [("open", "summary"), ("h", 2, "Summary", "summary-title"), ("ul", items), ("close",)]
+
+
+def _coordinates(doc: dict) -> str:
+    """The task coordinates as ``name [unit]`` (meaning), or a plain statement that the
+    document names none."""
+    cs = doc.get("coordinates") or []
+    if not cs:
+        return "the document names no task coordinates"
+    return ", ".join(f"{c['name']} [{c['unit']}]" + (f" ({c['meaning']})" if c.get("meaning") else "") for c in cs)
+
+
+def _peak_cell(D: _Doc, p: str, t: dict) -> list:
+    """Where a term's largest error is: the state (its id in a user's file) and its coordinates."""
+    out: list = []
+    if "source" in D.doc and t.get("peak_state") is not None:
+        out += ["state_id ", D.num(f"{p}/peak_state", "d")]
+    if t.get("peak_x") is not None:
+        cs = D.doc.get("coordinates") or []
+        units = [c["unit"] for c in cs]
+        label = "(" + ", ".join(c["name"] for c in cs) + ")" if len(cs) == len(t["peak_x"]) else "x"
+        unit = "" if not units else f" {units[0]}" if len(set(units)) == 1 else " [" + ", ".join(units) + "]"
+        out += ([", " if out else ""] + [f"{label} = "] + _vec(D, f"{p}/peak_x", ".4g", unit))
+    if t.get("peak_t") is not None:
+        out += [", t = ", D.num(f"{p}/peak_t", ".2f"), " s"]
+    return out or ["-"]
 
 
 def _generic_terms(D: _Doc) -> list:
@@ -73,40 +99,48 @@ def _generic_terms(D: _Doc) -> list:
         ptrs = [D.term(name, v) for v in variants]
         t0 = D.get(next(p for p in ptrs if p))
         unit = t0.get("unit", "")
-        cells = [[f"`{name}`"], [t0.get("meaning", ""), f" ({t0['eq']})" if t0.get("eq") else "",
-                                 f"; unit {unit}" if unit not in ("", "1") else ""]]
+        cells = [[f"`{name}`"], [t0.get("meaning", "") or "-", f" ({t0['eq']})" if t0.get("eq") else "",
+                                 f"; unit {unit}" if unit not in ("", "1") else "; dimensionless"]]
         cells += [_verdict_cell(D, p) for p in ptrs]
         bad = [(p, D.get(p)) for p in ptrs if p and D.get(p)["verdict"] == "differs"]
         if bad:
             p, t = max(bad, key=lambda pt: pt[1].get("max_rel_err") or 0.0)
-            at = ["x = "] + _vec(D, f"{p}/peak_x", ".3f", "") if t.get("peak_x") is not None else ["-"]
-            if t.get("peak_t") is not None:
-                at += [", t = ", D.num(f"{p}/peak_t", ".2f"), " s"]
-            cells += [[D.num(f"{p}/max_abs_err", ".3g"), _unit(unit), f" ({t['variant']})"], at]
+            cells += [[D.num(f"{p}/max_abs_err", ".3g"), _unit(unit) if unit not in ("", "1") else " (dimensionless)",
+                       f" ({t['variant']})" if len(variants) > 1 else ""], _peak_cell(D, p, t)]
             cls.append("differs")
         else:
             cells += [["-"], ["-"]]
             cls.append("")
         rows.append(cells)
-    head = ["term", "meaning (Eq.)"] + [f"{v}: relative error" for v in variants] + [
-        "largest abs. error", "at state (task coordinates)"]
+    head = ["term", "meaning (Eq.); unit"] + [f"{v}: relative error" for v in variants] + [
+        "largest abs. error (unit)", "at state"]
     return [("h", 2, "Terms", "terms"),
-            ("p", [f"Each declared term of the explicit variants against the reference at the "
+            ("p", ["Each term supplied against the reference at the " if "source" in doc else
+                   "Each declared term of the explicit variants against the reference at the ",
                    f"{doc['states']['description']} (", D.num("/states/n", "d"), " states). Relative error = "
-                   "max abs. error / max |reference|; `agrees` within ", D.num("/rtol", ".0e"), "."]),
+                   "max over states of max |value - reference| / max over states of max |reference| "
+                   "(dimensionless); absolute error in the term's unit; `agrees` within ", D.num("/rtol", ".0e"),
+                   ". Meaning, equation and unit from the term registry (`compare/registry.py`)."]),
             ("table", head, rows, cls)]
 
 
 def _build_generic(D: _Doc, figures: list[Path]) -> list:
     doc = D.doc
+    if "source" in doc:  # a user's own values (check --terms)
+        src = doc["source"]
+        what = (f"The values compared are the ones in your file `{src['terms']}` (variant `{doc['variant']}`"
+                + (f"; states from `{src['states']}`" if src.get("states") else "") + "); the reference is the "
+                "multibody model of `pinmodel` (Pinocchio) on the mechanism's URDF and closure file, evaluated "
+                "at exactly those states.")
+    else:
+        what = ("The reference is the multibody model of `pinmodel` (Pinocchio) on the mechanism's URDF and closure "
+                "file; the variants are the mechanism's hand-derived explicit models.")
     head = [("h", 1, f"pkm-xval check: {doc['mechanism']}", "top"),
             ("p", [f"Mechanism `{doc.get('mechanism_name', '3ups_up')}`; states: {doc['states']['description']}; "
                    "friction "
                    f"{'on' if doc['friction'] else 'off'}; run time ",
                    D.num("/elapsed_s", ".1f", suffix=" s") if "elapsed_s" in doc else "-",
-                   ". The reference is the multibody model of `pinmodel` (Pinocchio) on the mechanism's URDF and "
-                   "closure file; the variants are the mechanism's hand-derived explicit models. Task coordinates: ",
-                   ", ".join(f"{c['name']} [{c['unit']}]" for c in doc.get("coordinates", [])), "."])]
+                   f". {what} Task coordinates: {_coordinates(doc)}."])]
     figs = []
     if figures:
         figs = [("h", 2, "Figures", "figures")]

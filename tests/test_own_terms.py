@@ -515,3 +515,41 @@ def test_a_stewart_state_outside_the_workspace_is_named_by_its_row(tmp_path, cap
     err = " ".join(capsys.readouterr().err.split())
     assert "state in row 2 (x, y, z, roll, pitch, yaw = [" in err and "outside the workspace of stewart" in err
     assert "stroke" in err and "Traceback" not in err
+
+
+def test_check_terms_report_names_coordinates_terms_units_and_peaks(tmp_path, params):
+    """The report of a user's file: the task coordinates, each term's meaning, Eq. and unit
+    from the registry, the state of the largest error with its coordinates, units on the
+    errors, plurals, and words for a user's file (not the mechanism's own models)."""
+    states = tmp_path / "states.mat"
+    assert main(["states", "--trajectory", "circle", "--samples", "6", "--out", str(states)]) == 0
+    st = read_states(states, SPEC)
+    user = evaluate_batch("published", params, st.q, st.qd, st.qdd)
+    path = write_terms(tmp_path / "mine.csv", user, SPEC, terms=["L", "J", "J_w", "lambda"], with_states=False)
+    out, js = tmp_path / "rep", tmp_path / "c.json"
+    assert main(["check", "--terms", str(path), "--states", str(states), "--out", str(out), "--json", str(js),
+                 "--no-progress"]) == 1
+    doc = json.loads(js.read_text())
+    md = (out / "report.md").read_text()
+    assert "Task coordinates: x [m] (platform point A, x in {B}), y [m]" in md and "coordinates: ." not in md
+    assert "your file" in md and "hand-derived explicit models" not in md
+    assert "`mine`: 1 term agrees, 3 differ, 0 undefined." in md
+    assert "the lowest differing term: every term it is computed from agrees" in md
+    rows = {r.split("|")[1].strip(" `"): [c.strip() for c in r.split("|")[1:-1]]
+            for r in md.splitlines() if r.startswith("| `")}
+    for name in ("L", "J", "J_w", "lambda"):
+        info = SPEC.term(name)
+        cell = rows[name][1]
+        assert cell.startswith(info.term.meaning) and f"({info.term.eq})" in cell, cell
+        assert (f"unit {info.unit}" if info.unit not in ("", "1") else "dimensionless") in cell
+    for t in doc["terms"]:
+        if t["verdict"] != "differs":
+            continue
+        k = int(np.flatnonzero(st.state_id == t["peak_state"])[0])
+        assert t["peak_x"] == pytest.approx(list(st.q[k]))
+        err, at = rows[t["term"]][3], rows[t["term"]][4]
+        unit = SPEC.term(t["term"]).unit
+        assert err.endswith(unit if unit not in ("", "1") else "(dimensionless)"), err
+        x, y, z = st.q[k]
+        assert at == f"state_id {t['peak_state']}, (x, y, z) = ({x:.4g}, {y:.4g}, {z:.4g}) m", at
+    assert rows["L"][4] == "-"  # agrees: no peak to show

@@ -14,6 +14,8 @@ import time
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from compare.own_terms import (
     STATE_ID,
     OwnTermsError,
@@ -71,6 +73,11 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     rows = []
     for r in results:  # the root cause also in the note, so that every report format shows it
         d = r.to_dict()
+        info = spec.term(r.term)  # the registry's meaning and Eq., the declared unit: the report's columns
+        d.update(meaning=info.term.meaning, eq=info.term.eq, unit=info.unit)
+        at = np.flatnonzero(st.state_id == r.peak_state) if r.peak_state is not None else ()
+        d["peak_x"] = [float(v) for v in st.q[at[0]]] if len(at) else None
+        d["peak_t"] = None
         c = by_term.get(r.term)
         if c is not None:
             tag = "lowest differing term" if c.lowest else f"after {', '.join(c.explained_by)} (differs too)"
@@ -84,6 +91,7 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
         "states": {"n": int(st.n), "description": f"{st.n} states of {where}, {STATE_ID} "
                    f"{int(ids.min())}..{int(ids.max())}; peak_state is the {STATE_ID}"},
         "variant": own.name,
+        "coordinates": [{"name": c.name, "unit": c.unit, "meaning": c.meaning} for c in spec.coordinates],
         "source": {"terms": str(own.path), "states": None if states is None else str(states.path),
                    "supplied": list(own.supplied)},
         "terms": rows,

@@ -129,7 +129,7 @@ def _fig6(S):
     fig = _figure(12, 5.6, left=0.07, right=0.99, bottom=0.09, top=0.88, wspace=0.3, hspace=0.35)
     axes = _axes(fig, 2, 3, sharex=True)
     rows = (("L", "leg length l_i [mm]", "mm"), ("Ldot", "leg velocity dl_i/dt [mm/s]", "mm/s"),
-            ("Lddot", "leg acceleration d2l_i/dt2 [mm/s^2]", "mm/s^2"))
+            ("Lddot", "leg accel. d2l_i/dt2 [mm/s^2]", "mm/s^2"))
     models = _circle_models(S)
     for k, (key, label, unit) in enumerate(rows):
         ax, dax = axes[0, k], axes[1, k]

@@ -192,7 +192,7 @@ def markdown(doc: dict, figures: list[Path]) -> str:
         elif kind == "ul":
             out += [f"- {_md_inline(i)}" for i in b[1]] + [""]
         elif kind == "table":
-            out += ["| " + " | ".join(b[1]) + " |", "|" + "---|" * len(b[1])]
+            out += ["| " + " | ".join(h.replace("|", "\\|") for h in b[1]) + " |", "|" + "---|" * len(b[1])]
             out += ["| " + " | ".join(_md_inline(c, True) for c in r) + " |" for r in b[2]] + [""]
         elif kind == "fig":
             out += [f"![{b[1]}]({b[1]})", "", _md_inline(b[2]), ""]
@@ -238,7 +238,10 @@ h1{font-size:1.45em}h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid 
 table{border-collapse:collapse;font-size:13px;width:100%;margin:.4em 0}
 table.fixed{table-layout:fixed}
 td,th{border:1px solid #ccc;padding:3px 6px;vertical-align:top;text-align:left;overflow-wrap:break-word}
-table.fixed td,table.fixed th{overflow-wrap:anywhere}
+table.fixed td{overflow-wrap:anywhere}
+th{overflow-wrap:normal;word-break:normal;hyphens:manual}
+@media (max-width:900px){table.fixed{table-layout:auto}table.fixed td{overflow-wrap:break-word}
+table{font-size:12px}td,th{padding:2px 4px}}
 th{background:#eee}tr.differs{background:#fde8e8}tr.agrees{background:#e6f5e6}tr.undefined{background:#fff4d6}
 code{font-size:92%;background:#eef;padding:0 2px;border-radius:3px}
 figure{margin:1.2em 0}img{max-width:100%;height:auto;display:block}figcaption{font-size:14px;margin-top:.3em}

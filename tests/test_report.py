@@ -13,6 +13,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from compare.check import print_summary
@@ -225,14 +226,26 @@ def test_terminal_summary_fits_80_columns_and_ends_with_the_report(run):
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed (Debian package 'chromium')")
-def test_report_renders_in_chromium(run, tmp_path):
-    """Every figure decodes, nothing overflows its box, the page has no horizontal scroll."""
+@pytest.mark.parametrize("width", [1280, 800])
+def test_report_renders_in_chromium(run, tmp_path, width):
+    """Every figure decodes, nothing overflows its box, the page has no horizontal scroll,
+    no header breaks inside a word, at a desktop and a narrow window."""
     out, _ = run
     probe = """<script>
 window.addEventListener('load', function () {
   var r = {overflow: [], images: [], first: null, pageOverflow: 0};
   document.querySelectorAll('td,th,p,li,figcaption,h1,h2,h3').forEach(function (el) {
     if (el.scrollWidth > el.clientWidth + 1) r.overflow.push(el.tagName + ': ' + el.textContent.slice(0, 60));
+  });
+  r.broken = [];
+  document.querySelectorAll('th').forEach(function (th) {
+    th.textContent.split(/\s+/).forEach(function (w) {
+      if (!w) return;
+      var s = document.createElement('span'); s.textContent = w; s.style.whiteSpace = 'nowrap';
+      th.appendChild(s);
+      if (s.getBoundingClientRect().width > th.clientWidth) r.broken.push(w);
+      th.removeChild(s);
+    });
   });
   document.querySelectorAll('img').forEach(function (im) {
     r.images.push([im.alt, im.complete, im.naturalWidth, im.naturalHeight, im.getBoundingClientRect().width]);
@@ -248,7 +261,7 @@ window.addEventListener('load', function () {
     page.write_text((out / "report.html").read_text().replace("</body>", probe + "</body>"), encoding="utf-8")
     cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1280,2000", "--virtual-time-budget=10000",
+           f"--user-data-dir={tmp_path / 'profile'}", f"--window-size={width},2000", "--virtual-time-budget=10000",
            "--dump-dom", page.as_uri()]
     dom = subprocess.run(cmd, capture_output=True, text=True, timeout=120).stdout
     m = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.S)
@@ -262,3 +275,127 @@ window.addEventListener('load', function () {
         assert complete and w > 300 and h > 150 and shown > 300, alt
     assert r["overflow"] == []
     assert r["pageOverflow"] <= 0
+    assert r["broken"] == []  # a header word wider than its column would break ("refe/rence")
+
+
+# ------------------------------------------------------------------ issue 24: what a referee reads first
+def _section(md: str, start: str, end: str) -> str:
+    return md[md.index(start):md.index(end)]
+
+
+def test_summary_opens_with_plain_sentences(run):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    first = _section(md, "## Summary", "**The paper's values beside ours.**").split("\n\n")[1]
+    sentences = [x for x in re.split(r"(?<=[.)])\s+(?=[A-Z])", first) if x.strip()]
+    assert 3 <= len(sentences) <= 6, sentences
+    for notation in ("||", "e4_cross", "e4^T", "S^-1", "J^-T", "rank 2", "[P_i"):
+        assert notation not in first, notation
+    # what was checked, against what, what is wrong, how much, which claims fail and why
+    assert "printed in the paper" in first and "multibody simulation" in first
+    att = doc["attribution_F"]
+    assert f"off by {att[0]['max_rel_err'] * 100:.0f} % of the largest driving force" in first
+    mci = next(t for t in doc["terms"] if t["term"] == "M_CI" and t["variant"] == "published")
+    assert f"M_CI (Eq. 32) is off by {mci['max_rel_err'] * 100:.0f} %" in first
+    ref = {c["id"]: c for c in doc["claims"] if c["model"] == "reference"}
+    for cid, c in ref.items():
+        assert (f"`{cid}`" in first) is (c["holds"] is False), cid
+    assert "counted positive when it pulls" in first  # why the force claims fail
+
+
+def test_the_papers_values_are_quoted_beside_ours(run):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    table = _section(md, "**The paper's values beside ours.**", "**The paper's claims.**")
+    c = {(x["id"], x["model"]): x["data"] for x in doc["claims"]}
+    lam = [r for r in table.splitlines() if r.startswith("| lambda_i in [0, 1]")]
+    assert lam == [f"| lambda_i in [0, 1] (Eq. 33) | {c['lambda_in_0_1', 'reference']['lambda_min']:.3f}.."
+                   f"{c['lambda_in_0_1', 'reference']['lambda_max']:.3f} | "
+                   f"{c['lambda_in_0_1', 'published']['lambda_min']:.3f}.."
+                   f"{c['lambda_in_0_1', 'published']['lambda_max']:.3f} |"]
+    mean = next(r for r in table.splitlines() if "stays around 0.405" in r)
+    assert f"| {c['mean_mci_0405', 'reference']['mean']:.4f} (map" in mean
+    assert f"| {c['mean_mci_0405', 'published']['mean']:.4f} (map" in mean
+    assert "Table 3: cylinder block inertia" in table and "14597782" in table
+
+
+def test_headline_claims_table_marks_conventions_and_thresholds(run):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    table = _section(md, "**The paper's claims.**", "### The findings in detail")
+    word = {True: "holds", False: "fails", None: "not testable"}
+    assert "holds also with" not in md and "fails also with" not in md
+    for c in (x for x in doc["claims"] if x["model"] == "reference"):
+        row = next(r for r in table.splitlines() if r.startswith(f"| `{c['id']}`"))
+        cells = [x.strip() for x in row.split(" | ")]
+        tv = c["data"].get("thresholds")
+        assert cells[3] == (f"{word[tv['half']]} / {word[tv['twice']]}" if tv else "no threshold (strict rule)")
+        flips = [a for a in c["data"].get("conventions", []) if a["holds"] != c["holds"]]
+        if c["id"] in ("force_vs_length", "mci_vs_force"):
+            assert "on the sign convention of F" in cells[4]
+        elif flips:
+            assert all(a["convention"] in cells[4] for a in flips)
+        else:
+            assert cells[4].startswith("no (checked: ")
+
+
+def test_each_claim_rule_is_written_once(run):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    for c in doc["claims"]:
+        if c["note"].startswith("rule: "):
+            rule = c["note"][len("rule: "):].split("; ")[0].split(". ")[0]
+            assert md.count(rule) == 1, rule
+
+
+def test_parameters_are_printed_without_float_noise(run):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    table = _section(md, "## Parameters", "## Versions")
+    assert "0.6570800000000001" not in table and "4.904999999999999" not in table
+    shown = {r.split("|")[1].strip(" `"): r.split("|")[2].strip() for r in table.splitlines() if r.startswith("| `")}
+    assert set(shown) == set(doc["parameters"])
+    for k, v in doc["parameters"].items():
+        flat = np.ravel(v) if isinstance(v, list) else [v]
+        if not all(isinstance(x, float) for x in flat):
+            continue
+        nums = [float(x) for x in re.findall(r"[-+]?\d[\d.e+-]*", shown[k])]
+        assert nums == pytest.approx([float(x) for x in flat], rel=5e-6), k
+        for text in re.findall(r"[-+]?\d[\d.e+-]*", shown[k]):
+            assert len(text.split("e")[0].replace("-", "").replace(".", "").lstrip("0")) <= 17
+            assert len(text.split("e")[0].replace("-", "").replace(".", "").lstrip("0").rstrip("0")) <= 6 \
+                or float(text) == float(repr(float(text))), text
+
+
+def test_diagnostics_are_unique_and_sorted(run):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    items = re.findall(r"^- \[D(\d+)\] (.*)$", _section(md, "## Diagnostics", "## Parameters"), re.M)
+    assert [int(k) for k, _ in items] == list(range(1, len(items) + 1))
+    texts = [t.split(" (The same at")[0] for _, t in items]
+    assert texts == sorted(texts)
+    blank = [re.sub(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?|\binf\b", "#", t) for t in texts]
+    assert len(set(blank)) == len(blank)  # no diagnostic twice with other numbers
+    claim_diags = {d for c in doc["claims"] for d in c["data"].get("diagnostics", [])}
+    assert claim_diags - set(doc["diagnostics"])  # the claims' circle has its own texts ...
+    assert "(The same at the states of the claims' circle" in md  # ... folded into the check's
+    assert "rank [" not in md
+
+
+def test_no_text_claims_what_does_not_happen(run, recwarn):
+    out, doc = run
+    md = (out / "report.md").read_text()
+    assert "warns" not in md  # loading the shipped parameters warns of nothing
+    from compare.mechanisms import get
+
+    get("3ups_up").default_params()
+    assert not [w for w in recwarn if "inertia" in str(w.message)]
+
+
+def test_every_normalisation_is_stated(run):
+    out, _ = run
+    md = (out / "report.md").read_text()
+    abl = _section(md, "## Ablations of the reference", "## Claims")
+    assert "| ingredient | change of F / max \\|F_ref\\| | change of M_CI / max \\|M_CI_ref\\| | note |" in abl
+    assert "F error / max \\|F_ref\\|" in md and "M_CI error / max \\|M_CI_ref\\|" in md
+    assert "of the peak reference force" in md and "(0.91 % of that sum)" in md

@@ -110,7 +110,7 @@ def plain_summary(D: _Doc) -> list:
             out += [" and ", _word(len(fails)), " fail: "]
             out += _join([[f"`{cid}` ("] + _why_fails(D, cid, D.claim(cid, "reference")) + [")"] for cid in fails],
                          "; ")
-        out += [". The details follow."]
+        out += ["."]
     return [("p", out)]
 
 
@@ -160,21 +160,30 @@ def paper_values(D: _Doc) -> list:
 
 
 def _mark(D: _Doc, cid: str, ptr: str | None) -> list:
-    """The conventions under which the reference's verdict flips, or a plain 'no'."""
+    """Whether a reading the paper leaves open flips the reference's verdict: the sign of F
+    said once for the claims that depend on it, every other flip by name, else 'no'."""
     if ptr is None:
         return ["-"]
     c = D.get(ptr)
     alts = (c.get("data") or {}).get("conventions") or []
     flips = [k for k, a in enumerate(alts) if a["holds"] != c["holds"]]
+    pulling = [k for k, a in enumerate(alts) if "F_i > 0 pulling" in a["convention"]]
     out: list = []
     if cid in F_SIGN_CLAIMS:
-        out.append("**depends on the sign convention of F**")
+        out.append("**yes: on the sign convention of F**")
+        if pulling and all(k in flips for k in pulling):
+            out += [f"; {VERDICT[alts[pulling[0]]['holds']]} with ",
+                    D.ref(f"{ptr}/data/conventions/{pulling[0]}/convention"), " in every one of the ",
+                    _word(len(pulling)), " readings checked with that sign (listed in the Claims section)"]
+            flips = [k for k in flips if k not in pulling]
     if flips:
-        out += ([": " if out else ""] + _join([[VERDICT[alts[k]["holds"]], " with ",
-                                                D.ref(f"{ptr}/data/conventions/{k}/convention")] for k in flips],
-                                              "; "))
-    return out or (["no (checked: "] + _join([[D.ref(f"{ptr}/data/conventions/{k}/convention")]
-                                              for k in range(len(alts))], "; ") + [")"] if alts else ["-"])
+        out += (["; " if out else "yes: "] + _join([[VERDICT[alts[k]["holds"]], " with ",
+                                                     D.ref(f"{ptr}/data/conventions/{k}/convention")]
+                                                    for k in flips], "; "))
+    if out:
+        return out
+    return ["no (checked: "] + _join([[D.ref(f"{ptr}/data/conventions/{k}/convention")]
+                                      for k in range(len(alts))], "; ") + [")"] if alts else ["-"]
 
 
 def _scaled(D: _Doc, ptr: str | None) -> list:

@@ -231,7 +231,7 @@ def test_report_renders_in_chromium(run, tmp_path, width):
     """Every figure decodes, nothing overflows its box, the page has no horizontal scroll,
     no header breaks inside a word, at a desktop and a narrow window."""
     out, _ = run
-    probe = """<script>
+    probe = r"""<script>
 window.addEventListener('load', function () {
   var r = {overflow: [], images: [], first: null, pageOverflow: 0};
   document.querySelectorAll('td,th,p,li,figcaption,h1,h2,h3').forEach(function (el) {

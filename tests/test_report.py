@@ -286,7 +286,7 @@ def _section(md: str, start: str, end: str) -> str:
 def test_summary_opens_with_plain_sentences(run):
     out, doc = run
     md = (out / "report.md").read_text()
-    first = _section(md, "## Summary", "**The paper's values beside ours.**").split("\n\n")[1]
+    first = " ".join(_section(md, "## Summary", "**The paper's values beside ours.**").split("\n\n")[1:])
     sentences = [x for x in re.split(r"(?<=[.)])\s+(?=[A-Z])", first) if x.strip()]
     assert 3 <= len(sentences) <= 6, sentences
     for notation in ("||", "e4_cross", "e4^T", "S^-1", "J^-T", "rank 2", "[P_i"):

@@ -54,25 +54,36 @@ def _why_fails(D: _Doc, cid: str, ptr: str) -> list:
                 "does not state"]
     if cid == "mean_mci_0405" and D.has(f"{ptr}/data/mean"):
         return ["the mean index is ", D.num(f"{ptr}/data/mean", ".3f"), ", about half the value claimed"]
-    if cid in ("x_trend", "y_trend"):
-        return ["the indices do not change steadily along the line"]
+    if cid == "x_trend":
+        return ["the indices do not change steadily along X"]
+    if cid == "y_trend":
+        from compare.mechanisms.pkm_3ups_up.claims import FLAT_REL_TOL
+
+        out: list = []
+        if (d.get("mci1_relative_range") or 0.0) > FLAT_REL_TOL:
+            out += ["MCI_1 varies by ", D.pct(f"{ptr}/data/mci1_relative_range"), " of its mean along Y"]
+        if not all(d.get("monotone_23") or [False]):
+            out += [" and " if out else "", "MCI_2, MCI_3 do not change steadily along Y"]
+        return out or ["its rule is not met (Claims section)"]
     return ["its rule is not met (Claims section)"]
 
 
 def plain_summary(D: _Doc) -> list:
-    """Three to six sentences, no notation: the opening paragraph of the report."""
+    """Three to six sentences, no notation: the opening of the report (what was checked and
+    against what; then what is wrong, how much it matters and which claims fail)."""
     doc = D.doc
     s = doc.get("summary", {})
-    out: list = ["We checked the dynamic model printed in the paper (Eqs. 1-33, transcribed exactly as printed) "
+    intro: list = ["We checked the dynamic model printed in the paper (Eqs. 1-33, transcribed exactly as printed) "
                  "against an independent multibody simulation of the same mechanism with its closed loops "
                  "(Pinocchio), at ", D.num("/states/n", "d"), " positions and motions of the moving platform: "
                  "along the paper's circular path and at random points of the workspace. "]
     if "exact" in s and not s["exact"].get("differs") and not s["exact"].get("undefined"):
         ex = [(t.get("max_rel_err") or 0.0, i) for i, t in enumerate(doc["terms"]) if t["variant"] == "exact"]
-        out += ["A corrected version of the same equations agrees with the simulation in every one of its ",
+        intro += ["A corrected version of the same equations agrees with the simulation in every one of its ",
                 D.num("/summary/exact/agrees", "d"), " quantities, to ",
                 D.num(f"/terms/{max(ex)[1]}/max_rel_err", ".0e"), " of their size, so the comparison itself "
-                "is sound. "]
+                "is sound."]
+    out: list = []
     low = (doc.get("lowest_differing") or {}).get("published") or []
     starts = [PLAIN_START.get(n, n) for n in low]
     st = doc.get("published_structure") or {}
@@ -111,7 +122,7 @@ def plain_summary(D: _Doc) -> list:
             out += _join([[f"`{cid}` ("] + _why_fails(D, cid, D.claim(cid, "reference")) + [")"] for cid in fails],
                          "; ")
         out += ["."]
-    return [("p", out)]
+    return [("p", intro), ("p", out)]
 
 
 def paper_values(D: _Doc) -> list:

@@ -371,11 +371,11 @@ def _near_threshold_cases():
 
 
 def test_threshold_verdicts_follow_the_rule(monkeypatch):
-    from compare.mechanisms.pkm_3ups_up.thresholds import THRESHOLDS, at_scale
+    from compare.mechanisms.pkm_3ups_up.thresholds import THRESHOLDS, at_scale, with_thresholds
 
     changed = set()
     for S in _near_threshold_cases():
-        for c in evaluate_claims(S, conventions=False):
+        for c in map(with_thresholds, evaluate_claims(S, conventions=False)):
             if c.model != "reference":
                 continue
             if c.id not in THRESHOLDS:
@@ -392,7 +392,9 @@ def test_threshold_verdicts_follow_the_rule(monkeypatch):
 
 
 def test_threshold_verdicts_of_an_untestable_claim_are_none():
+    from compare.mechanisms.pkm_3ups_up.thresholds import with_thresholds
+
     S = synthetic(f_undefined=("reference",))
-    c = next(c for c in evaluate_claims(S, conventions=False) if c.id == "force_vs_length")
+    c = with_thresholds(next(c for c in evaluate_claims(S, conventions=False) if c.id == "force_vs_length"))
     assert c.holds is None
     assert c.data["thresholds"]["half"] is None and c.data["thresholds"]["twice"] is None

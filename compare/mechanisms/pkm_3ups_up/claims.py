@@ -633,10 +633,9 @@ def evaluate_claims(studies, *, conventions: bool = True) -> list[Claim]:
 
     With ``conventions``, each claim's ``data["conventions"]`` lists its verdict under the
     other conventions (module docstring); the default one is the claim's own verdict.
-    A claim with a tolerance carries ``data["thresholds"]``: its verdict at half and at
-    twice the tolerance (:mod:`compare.mechanisms.pkm_3ups_up.thresholds`).
+    The verdicts at half and twice each tolerance are added by
+    :func:`compare.mechanisms.pkm_3ups_up.thresholds.with_thresholds`.
     """
-    from compare.mechanisms.pkm_3ups_up.thresholds import threshold_verdicts
 
     out = []
     A = _Alternatives(studies)
@@ -651,8 +650,5 @@ def evaluate_claims(studies, *, conventions: bool = True) -> list[Claim]:
                 alts = _alternatives(A, cid, model, c)
                 if alts:
                     c = dataclasses.replace(c, data={**c.data, "conventions": alts})
-            tv = threshold_verdicts(cid, c.holds, c.data)
-            if tv is not None:
-                c = dataclasses.replace(c, data={**c.data, "thresholds": tv})
             out.append(c)
     return out

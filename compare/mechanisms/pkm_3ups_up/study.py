@@ -116,12 +116,13 @@ class PaperStudy(Study):
             from compare.mechanisms.pkm_3ups_up import figures as figs
             from compare.mechanisms.pkm_3ups_up.claims import evaluate_claims
             from compare.mechanisms.pkm_3ups_up.studies import run_studies, study_size
+            from compare.mechanisms.pkm_3ups_up.thresholds import with_thresholds
 
             grid_step = ctx.options.get("grid_step", GRID_STEP.default)
             total = study_size(params, n_circle=n_c, grid_step=grid_step)
             studies = run_studies(params, ref, n_circle=n_c, friction=ctx.friction, grid_step=grid_step,
                                   progress=ctx.task("studies (circle, lines, planes)", total), backend=backend)
-            out["claims"] = [c.to_dict() for c in evaluate_claims(studies)]
+            out["claims"] = [with_thresholds(c).to_dict() for c in evaluate_claims(studies)]
             out["figure_facts"] = figs.figure_facts(studies) | {"fig7": fig7["summary"]}
             if ctx.out_dir is not None:
                 figures = figs.make_figures(studies, ctx.out_dir, forces=fig7)

@@ -27,7 +27,7 @@ import math
 
 from compare.mechanisms.pkm_3ups_up import claims as C
 
-__all__ = ["FACTORS", "THRESHOLDS", "at_scale", "threshold_verdicts"]
+__all__ = ["FACTORS", "THRESHOLDS", "at_scale", "threshold_verdicts", "with_thresholds"]
 
 FACTORS = (0.5, 2.0)
 
@@ -103,3 +103,12 @@ def threshold_verdicts(cid: str, holds: bool | None, data: dict) -> dict | None:
     ok = holds is not None
     return {"scaled": what, "value": value(), "half": at_scale(cid, data, 0.5) if ok else None,
             "twice": at_scale(cid, data, 2.0) if ok else None}
+
+
+def with_thresholds(claim):
+    """``claim`` (a :class:`~compare.mechanisms.pkm_3ups_up.claims.Claim`) with
+    ``data["thresholds"]`` when its rule has a tolerance; unchanged otherwise."""
+    import dataclasses
+
+    tv = threshold_verdicts(claim.id, claim.holds, claim.data)
+    return claim if tv is None else dataclasses.replace(claim, data={**claim.data, "thresholds": tv})

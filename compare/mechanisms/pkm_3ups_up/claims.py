@@ -633,7 +633,10 @@ def evaluate_claims(studies, *, conventions: bool = True) -> list[Claim]:
 
     With ``conventions``, each claim's ``data["conventions"]`` lists its verdict under the
     other conventions (module docstring); the default one is the claim's own verdict.
+    The verdicts at half and twice each tolerance are added by
+    :func:`compare.mechanisms.pkm_3ups_up.thresholds.with_thresholds`.
     """
+
     out = []
     A = _Alternatives(studies)
     for cid in CLAIM_IDS:

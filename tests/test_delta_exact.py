@@ -73,8 +73,8 @@ def test_M_red_is_the_kinetic_energy_of_the_reference(p, ref):
     x, _, _ = _states(p, 4, 2)
     E = evaluate_exact(p, x, np.zeros_like(x), np.zeros_like(x))
     for k in range(len(x)):
-        def T(vel):
-            return ref.kinetic_energy(ref.state(x[k], vel))
+        def T(vel, xk=x[k]):
+            return ref.kinetic_energy(ref.state(xk, vel))
 
         ex = np.eye(3)
         M = np.array([[T(ex[i] + ex[j]) - T(ex[i] - ex[j]) for j in range(3)] for i in range(3)]) / 2
@@ -87,7 +87,7 @@ def test_h_by_lagrange_from_finite_differences_of_M_red_and_g_of_the_potential(p
     x, v, _ = _states(p, 3, 3)
     eps = 1e-6
     for k in range(len(x)):
-        def M(xx):
+        def M(xx):  # noqa: B023 - used within the iteration
             return evaluate_exact(p, xx[None], np.zeros((1, 3)), np.zeros((1, 3)), check_workspace=False)["M_red"][0]
 
         dM = [(M(x[k] + eps * e) - M(x[k] - eps * e)) / (2 * eps) for e in np.eye(3)]
@@ -96,7 +96,7 @@ def test_h_by_lagrange_from_finite_differences_of_M_red_and_g_of_the_potential(p
         E = evaluate_exact(p, x[k:k + 1], v[k:k + 1], np.zeros((1, 3)))
         assert E["h"][0] == pytest.approx(h_fd, rel=1e-6, abs=1e-6 * np.abs(h_fd).max())
 
-        def V(xx):
+        def V(xx):  # noqa: B023 - used within the iteration
             return ref.potential_energy(ref.state(xx))
 
         g_fd = np.array([(V(x[k] + eps * e) - V(x[k] - eps * e)) / (2 * eps) for e in np.eye(3)])

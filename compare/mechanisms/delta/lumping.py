@@ -12,6 +12,8 @@ and random workspace states), against the reference's shoulder torques tau_ref:
 - the same for forearm-to-platform mass ratios 6 m_rod / m_platform in
   :data:`MASS_RATIOS` (the platform's mass changed, the rods kept): the reference is
   evaluated again at each;
+- the same for rods with a fraction f of their mass in their end fittings
+  (:data:`END_FRACTIONS`): what does move the best split;
 - the error split between its two causes, by repairing one at a time (the term
   attribution of ``check``, applied to the model's two parts): the **mass split**
   (repaired: the rods' point masses replaced by each rod's mass at its centroid,
@@ -36,10 +38,13 @@ import numpy as np
 from explicit.delta import DEFAULT_SPLIT, evaluate_exact, evaluate_lumped, kinematics
 from explicit.delta.exact import rod_terms, torques
 
-__all__ = ["MASS_RATIOS", "SPLITS", "lumping_study"]
+__all__ = ["END_FRACTIONS", "MASS_RATIOS", "SPLITS", "lumping_study"]
 
 SPLITS = np.linspace(0.0, 1.0, 1001)
 MASS_RATIOS = (0.1, 0.4, 1.0, 2.0)  # 6 m_rod / m_platform; the default design has 0.4
+#: fraction f of each rod's mass in its two end fittings (ball cups, half at each end), the rest
+#: a uniform tube: rod_com = L_B / 2, I_rod = m L_B^2 (f / 4 + (1 - f) / 12); f = 1 is a dumbbell
+END_FRACTIONS = (0.0, 0.25, 0.5, 1.0)
 
 
 def _errors(tau, ref) -> dict:
@@ -112,7 +117,40 @@ def lumping_study(p, states, tau_ref: np.ndarray, reference_tau: Callable[[objec
             row["sets"][name] = _set_summary(q, x[on], xd[on], xdd[on], ref[on])
         out["mass_ratios"].append(row)
     out["default_ratio"] = base_ratio
+    out["end_fractions"] = []
+    for f in END_FRACTIONS:
+        L, m = p.forearm_length, p.m_rod
+        q = p.replace(rod_com=L / 2, I_rod=m * L * L * (f / 4 + (1 - f) / 12))
+        ref = np.asarray(reference_tau(q))
+        row = {"end_fraction": f, "I_rod": q.I_rod, "sets": {}}
+        for name, on in sets.items():
+            row["sets"][name] = _set_summary(q, x[on], xd[on], xdd[on], ref[on])
+        out["end_fractions"].append(row)
     return out
+
+
+def summary_lines(study: dict) -> list[str]:
+    """The study's numbers as short lines (terminal summary, docs/delta.md)."""
+    lines = []
+    for name, r in study["sets"].items():
+        d, bm, br = r["at_default"], r["best_for_max"], r["best_for_rms"]
+        lines.append(f"{name} ({r['n']} states): split 2/3 max {100 * d['max_rel']:.3g} % "
+                     f"({d['max_abs']:.3g} N*m), RMS {100 * d['rms_rel']:.3g} %; best for max s = {bm['split']:.3f} "
+                     f"({100 * bm['max_rel']:.3g} %), for RMS s = {br['split']:.3f} ({100 * br['rms_rel']:.3g} %)")
+    for row in study["mass_ratios"]:
+        parts = [f"{n} s = {r['best_for_max']['split']:.3f} / {100 * r['best_for_max']['max_rel']:.3g} %"
+                 for n, r in row["sets"].items()]
+        lines.append(f"mass ratio {row['ratio']:g}: best for max " + ", ".join(parts))
+    for row in study["end_fractions"]:
+        parts = [f"{n} s = {r['best_for_max']['split']:.3f} / {100 * r['best_for_max']['max_rel']:.3g} %"
+                 for n, r in row["sets"].items()]
+        lines.append(f"rod end fraction {row['end_fraction']:g}: best for max " + ", ".join(parts))
+    for name, c in study["causes"].items():
+        lines.append(f"{name} causes (share of max error removed): mass split "
+                     f"{100 * c['mass_split_repaired']['share_max']:.3g} %, rod inertia "
+                     f"{100 * c['rod_inertia_repaired']['share_max']:.3g} %, both "
+                     f"{100 * (1 - c['both_repaired']['max_abs'] / c['lumped']['max_abs']):.4g} %")
+    return lines
 
 
 def to_json(study: dict) -> dict:

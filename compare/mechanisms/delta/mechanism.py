@@ -78,8 +78,7 @@ class Delta(Mechanism):
 
     name = "delta"
     title = "Delta robot (Clavel's R-(SS)2, parallelogram forearms)"
-    citation = ("docs/delta.md; R. Clavel, US patent 4,976,582 (1990); lumped model after R. Codourey, "
-                "Int. J. Robotics Research 17(12), 1998")
+    citation = "docs/delta.md; Clavel (1990); Codourey, IJRR 17(12), 1998"
     coordinates = (Coordinate("x", "m", "platform centre P, X in {B}"),
                    Coordinate("y", "m", "P, Y in {B}"),
                    Coordinate("z", "m", "P, Z in {B} (up; the platform hangs below the base, z < 0)"))

@@ -63,7 +63,15 @@ def test_check_exact_agrees_lumped_differs_in_the_dynamics(delta, tmp_path, back
     assert {t for (var, t), v in verdict.items() if var == "lumped" and v == "differs"} == {
         "M_red", "h", "g", "tau", "M_CI", "MCI"}
     assert verdict[("lumped", "J")] == verdict[("lumped", "Jdot_v")] == "agrees"
-    assert (tmp_path / "r" / "delta_tau_trajectory.png").is_file()
+    assert doc["lowest_differing"] == {"exact": [], "lumped": ["M_red", "h", "g"]}
+    for name in ("delta_tau_trajectory.png", "delta_MCI_trajectory.png", "delta_lumping_split.png"):
+        assert (tmp_path / "r" / name).is_file()
+    # the lumping study, a declared study: its section, at the check's own states
+    assert doc["studies"] == [{"name": "lumping", "sections": ["lumping"]}]
+    lump = doc["lumping"]
+    assert {k: v["n"] for k, v in lump["sets"].items()} == {"cycle": 60, "random": 20}
+    assert len(lump["mass_ratios"]) >= 3 and 0.0 <= lump["sets"]["cycle"]["best_for_max"]["split"] <= 1.0
+    assert "Measured: cycle (60 states)" in doc["figure_captions"]["delta_lumping_split"]
     assert doc["summary"]["lumped"] == {"agrees": 2, "differs": 6, "undefined": 4}
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.mechanisms.base import Coordinate, Mechanism, States
+from compare.mechanisms.delta.study import LumpingStudy
 from compare.models import Batch
 from compare.registry import Term
 
@@ -86,6 +87,7 @@ class Delta(Mechanism):
     terms = TERMS
     check_variant = "exact"
     figure_terms = ("tau", "MCI")
+    studies = (LumpingStudy(),)
 
     def default_params(self):
         from urdf.delta import default_delta_params
@@ -138,24 +140,11 @@ class Delta(Mechanism):
         reach = np.array([0.45, 0.45, 0.3])
         return params.home_pose - reach, params.home_pose + reach, 2.0, 30.0
 
-    def figure_files(self) -> tuple[str, ...]:
-        from compare.mechanisms.delta.figures import FIGURE
-
-        return super().figure_files() + (f"{FIGURE}.png",)
-
-    def figures(self, params, states: States, batches: dict, out_dir, backend: str = "compiled") -> list[Path]:
-        """tau and MCI along the cycle (generic), and the lumping study's figure."""
-        from compare.mechanisms.delta.study import run_lumping
-
-        paths = super().figures(params, states, batches, out_dir)
-        self._lumping, more = run_lumping(self, params, states, batches["reference"]["F"], backend, out_dir)
-        return paths + more
-
     def figure_captions(self, paths) -> dict[str, str]:
         from compare.mechanisms.delta.figures import FIGURE
 
         out = super().figure_captions(paths)
-        lines = getattr(self, "_lumping", {}).get("summary", [])
+        lines = self.studies[0].last_summary
         out[FIGURE] = ("The lumped (Codourey) model's largest torque error relative to the reference's largest "
                        "torque against the split ratio s, one curve per forearm-to-platform mass ratio; dashed: "
                        "s = 2/3, dots: the best s. Measured: " + "; ".join(lines))

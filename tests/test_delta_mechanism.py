@@ -91,6 +91,17 @@ def test_inverse_both_backends_and_the_lumped_variant(delta, capsys):
         assert len(err) == 1 and words in err[0]
 
 
+@pytest.mark.parametrize("model, extra, words", [
+    ("reference", ["--velocity", "1e200", "0", "0"], "--velocity 1e+200 0 0 m/s: the results overflow"),
+    ("exact", ["--velocity", "1e200", "0", "0"], "--velocity 1e+200 0 0 m/s: the results overflow"),
+    ("lumped", ["--acceleration", "0", "0", "1e308"], "--acceleration 0 0 1e+308 m/s^2: the results overflow"),
+])
+def test_overflowing_rates_are_named_not_printed_as_nan(delta, capsys, model, extra, words):
+    assert main(["inverse", "--mechanism", "delta", "--pose", "0", "0", "-0.9", "--model", model, *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
+
+
 def test_states_then_check_terms_with_the_lumped_model_as_ones_own(delta, tmp_path, capsys):
     from compare.own_terms import mechanism_spec, read_states, write_terms
 

@@ -113,6 +113,17 @@ class Delta(Mechanism):
         params.check_reference_range()  # a clear refusal, not a check that reports false differences
         return super().reference(params)
 
+    def reference_batch(self, params, x, xdot=None, xddot=None, *, friction: bool = False, ref=None,
+                        progress=None, backend: str = "compiled") -> Batch:
+        """The generic reference (every declared term by the generic builders), refusing results
+        that overflow (:func:`_finite`)."""
+        batch = super().reference_batch(params, x, xdot, xddot, friction=friction, ref=ref, progress=progress,
+                                        backend=backend)
+        def one(x1, v, a):
+            return super(Delta, self).reference_batch(params, x1, v, a, ref=ref, backend=backend).values
+
+        return _finite(batch, one)
+
     def evaluate(self, variant, params, x, xdot, xddot, *, friction=False, split: float | None = None) -> Batch:
         """``exact`` or ``lumped`` (``split``: the lumped model's elbow fraction, default 2/3)."""
         from explicit.delta import DEFAULT_SPLIT, evaluate_exact, evaluate_lumped
@@ -123,11 +134,16 @@ class Delta(Mechanism):
         if variant not in self.variants:
             raise InputShapeError(f"variant {variant!r}: delta has {list(self.variants)}")
         x, xd, xdd = self.as_states(x, xdot, xddot)
-        if variant == "exact":
-            vals = evaluate_exact(params, x, xd, xdd)
-        else:
-            vals = evaluate_lumped(params, x, xd, xdd, split=DEFAULT_SPLIT if split is None else split)
-        return Batch(variant, x, xd, xdd, {_KEYS[k]: v for k, v in vals.items() if k in _KEYS})
+        s = DEFAULT_SPLIT if split is None else split
+
+        def values(x1, v, a) -> dict:
+            if variant == "exact":
+                vals = evaluate_exact(params, x1, v, a)
+            else:
+                vals = evaluate_lumped(params, x1, v, a, split=s)
+            return {_KEYS[k]: val for k, val in vals.items() if k in _KEYS}
+
+        return _finite(Batch(variant, x, xd, xdd, values(x, xd, xdd)), values)
 
     def trajectory(self, n: int, params=None) -> States:
         from compare.mechanisms.delta.cycle import CYCLE, cycle_states
@@ -156,6 +172,30 @@ class Delta(Mechanism):
         from explicit.delta import workspace_mask
 
         return workspace_mask(params, np.asarray(x, float).reshape(-1, 3))
+
+
+def _finite(batch: Batch, evaluate) -> Batch:
+    """``batch`` if every term is finite; else the overflow error of its first bad state
+    (:func:`compare.inputs.overflow_error`: the velocity, the acceleration or both named),
+    never a NaN printed or written. ``evaluate(x, v, a)`` gives the values at one state."""
+    rows = np.zeros(batch.n, bool)
+    for v in batch.values.values():
+        rows |= ~np.isfinite(np.asarray(v, float).reshape(batch.n, -1)).all(axis=1)
+    if not rows.any():
+        return batch
+    from compare.inputs import overflow_error
+
+    k = int(np.flatnonzero(rows)[0])
+    names = {t.key: t.name for t in TERMS}
+
+    def bad_terms(vals: dict) -> list[str]:
+        return [names.get(key, key) for key, v in vals.items() if not np.all(np.isfinite(np.asarray(v, float)))]
+
+    x = batch.r_A[k:k + 1]
+    raise overflow_error(lambda vv, aa: evaluate(x, np.array([vv], float), np.array([aa], float)),
+                         batch.v_A[k].tolist(), batch.vdot_A[k].tolist(),
+                         bad_terms({key: v[k:k + 1] for key, v in batch.values.items()}),
+                         where="" if batch.n == 1 else f"state {k}: ", nonfinite=bad_terms)
 
 
 MECHANISM = Delta()

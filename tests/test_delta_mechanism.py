@@ -40,6 +40,15 @@ def test_listed_with_its_coordinates_and_variants(delta, capsys):
     assert by["delta"]["variants"] == ["exact", "lumped"]
 
 
+def test_urdf_command_writes_the_committed_description(delta, tmp_path):
+    from urdf.delta import DELTA_CLOSURE_NAME, DELTA_DEFAULT_DIR, DELTA_URDF_NAME
+
+    assert main(["urdf", "--mechanism", "delta", "--out", str(tmp_path)]) == 0
+    for name in (DELTA_URDF_NAME, DELTA_CLOSURE_NAME):
+        assert (tmp_path / name).read_bytes() == (DELTA_DEFAULT_DIR / name).read_bytes()
+    assert main(["urdf", "--mechanism", "delta", "--out", str(tmp_path)]) == 2  # never overwrites
+
+
 @pytest.mark.parametrize("backend", ["compiled", "python"])
 def test_closed_form_workspace_is_the_reference_assembly_rule(delta, backend):
     p = delta.default_params()

@@ -90,7 +90,7 @@ def test_inverse_both_backends_and_the_lumped_variant(delta, capsys):
     res = {}
     for extra in (["--backend", "compiled"], ["--backend", "python"], ["--model", "exact"], ["--model", "lumped"]):
         assert main(argv + extra) == 0
-        res[extra[1]] = np.array(json.loads(capsys.readouterr().out)["tau"])
+        res[extra[1]] = np.array(json.loads(capsys.readouterr().out)["F"])  # the driving torques, N*m
     assert res["compiled"] == pytest.approx(res["python"], rel=1e-12)
     assert res["exact"] == pytest.approx(res["compiled"], rel=1e-10)
     assert not np.allclose(res["lumped"], res["exact"], rtol=1e-4)

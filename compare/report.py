@@ -148,25 +148,31 @@ def _build_generic(D: _Doc, figures: list[Path]) -> list:
         figs += [("fig", f.name, [captions.get(f.stem, f.stem)]) for f in figures]
     from compare.mechanisms.generic_study import STUDY
 
-    return head + _generic_summary(D) + _generic_terms(D) + figs + STUDY.report_blocks(D) + _tail(D)
+    return (head + _generic_summary(D) + _generic_terms(D) + figs + STUDY.report_blocks(D)
+            + [b for study in _studies_of(doc) for b in study.report_blocks(D)] + _tail(D))
 
 
-def _study_report(doc: dict, figures: list[Path]) -> list | None:
-    """The report a study of the document's mechanism writes instead of the generic one."""
+def _studies_of(doc: dict) -> list:
+    """The studies of the document's mechanism that ran in it (none for a user's own terms,
+    or for a mechanism not installed here)."""
     names = {s["name"] for s in doc.get("studies", [])}
     if not names or "source" in doc:
-        return None
+        return []
     from compare.mechanisms import MechanismError, get
 
     try:
         mech = get(doc.get("mechanism_name"))
-    except MechanismError:  # a document of a mechanism not installed here: the generic report
-        return None
-    for study in mech.studies:
-        if study.name in names:
-            blocks = study.report(doc, figures)
-            if blocks is not None:
-                return blocks
+    except MechanismError:
+        return []
+    return [study for study in mech.studies if study.name in names]
+
+
+def _study_report(doc: dict, figures: list[Path]) -> list | None:
+    """The report a study of the document's mechanism writes instead of the generic one."""
+    for study in _studies_of(doc):
+        blocks = study.report(doc, figures)
+        if blocks is not None:
+            return blocks
     return None
 
 

@@ -105,3 +105,29 @@ def test_the_pick_and_place_cycle():
     (xp, vp, _), (xm, vm, _), (_, v0, a0) = cycle_at(p, tt + h), cycle_at(p, tt - h), cycle_at(p, tt)
     assert (xp - xm) / (2 * h) == pytest.approx(v0, abs=1e-6)
     assert (vp - vm) / (2 * h) == pytest.approx(a0, abs=1e-4)
+
+
+def test_the_report_carries_the_lumping_studys_numbers(tmp_path):
+    """The generic report of check --mechanism delta has a section of the lumping study whose
+    numbers are the JSON section's (each a pointer into ``lumping``), not only its caption."""
+    from compare.document import _Doc
+    from compare.mechanisms.delta.study import LumpingStudy
+    from compare.report import markdown
+
+    sets = {"cycle": {"n": 5, "at_default": {"max_rel": 0.0123, "rms_rel": 0.0045},
+                      "best_for_max": {"split": 0.655, "max_rel": 0.0111},
+                      "best_for_rms": {"split": 0.664, "rms_rel": 0.0044}}}
+    lump = {"sets": sets, "cycle": "5 samples",
+            "mass_ratios": [{"ratio": r, "sets": {"cycle": {"best_for_max": {"split": 0.655, "max_rel": 0.001 * r}}}}
+                            for r in (0.1, 1.0, 2.0)],
+            "end_fractions": [],
+            "causes": {"cycle": {"mass_split_repaired": {"share_max": -2.63}, "rod_inertia_repaired": {"share_max": 0.5},
+                                 "both_repaired": {"max_abs": 7.4e-13}}}}
+    blocks = LumpingStudy().report_blocks(_Doc({"lumping": lump}))
+    text = str(blocks)
+    assert blocks[0][0] == "h" and "Lumping study" in blocks[0][2]
+    for ptr in ("/lumping/sets/cycle/at_default/max_rel", "/lumping/sets/cycle/best_for_rms/split",
+                "/lumping/mass_ratios/2/sets/cycle/best_for_max/max_rel", "/lumping/causes/cycle/both_repaired/max_abs"):
+        assert ptr in text, ptr
+    assert LumpingStudy().report_blocks(_Doc({})) == []
+    assert callable(markdown)

@@ -109,3 +109,8 @@ class Study(abc.ABC):
         """The report's blocks (:mod:`compare.document`) when the study writes the whole
         report of its mechanism (the paper's does); None (default): the generic report."""
         return None
+
+    def report_blocks(self, D) -> list:
+        """Blocks (:mod:`compare.document`) this study adds to the generic report, after the
+        generic study's section (``D``: the document with its JSON pointers); default none."""
+        return []

@@ -55,6 +55,9 @@ class LumpingStudy(Study):
         self.last_summary = list(doc["summary"])
         return StudyResult({"lumping": doc}, figures)
 
+    def report_blocks(self, D) -> list:
+        return _report_blocks(D)
+
     def summary(self, doc: dict) -> list:
         """A table of the error at 2/3 and at the best splits, and three short lines (80 columns)."""
         from rich import box
@@ -86,3 +89,58 @@ class LumpingStudy(Study):
 
 def _pct(x: float) -> str:
     return f"{100 * x:.3g} %"
+
+
+def _report_blocks(D) -> list:
+    """The lumping study's section of the report: the error at the 2/3 split and at the best
+    splits per set of states, how the best split moves with the mass ratio and the rods' mass
+    distribution, and the two causes (every number a JSON pointer into ``lumping``)."""
+    lump = D.doc.get("lumping")
+    if not lump:
+        return []
+
+    def pct(ptr: str):
+        return D.num(ptr, ".3g", scale=100, suffix=" %")
+
+    out: list = [("h", 2, "Lumping study: the Codourey model against the reference", "lumping"),
+                 ("p", ["The lumped model (each forearm rod's mass split between the elbow and the platform, "
+                        "rod rotational inertia neglected) against the reference's shoulder torques. Errors are "
+                        "max over states of max |tau_lumped - tau_ref| over the three motors, divided by max |tau_ref| "
+                        "over the same states (RMS: the root mean square of the differences over states and motors, "
+                        "divided by that of the reference torques). Split s = the fraction of a rod's mass put at the elbow. States: ",
+                        lump.get("cycle", ""), "."])]
+    head = ["states", "s = 2/3: max", "s = 2/3: RMS", "best s for max", "its max", "best s for RMS", "its RMS"]
+    rows = []
+    for name, r in lump["sets"].items():
+        b = f"/lumping/sets/{name}"
+        rows.append([[f"{name} ({r['n']})"], [pct(f"{b}/at_default/max_rel")], [pct(f"{b}/at_default/rms_rel")],
+                     [D.num(f"{b}/best_for_max/split", ".3f")], [pct(f"{b}/best_for_max/max_rel")],
+                     [D.num(f"{b}/best_for_rms/split", ".3f")], [pct(f"{b}/best_for_rms/rms_rel")]])
+    out.append(("table", head, rows, [""] * len(rows)))
+    sets = list(lump["sets"])
+    head2 = ["6 m_rod / m_platform"] + [f"{n}: best s / its max" for n in sets]
+    rows2 = [[[D.num(f"/lumping/mass_ratios/{k}/ratio", "g")]]
+             + [[D.num(f"/lumping/mass_ratios/{k}/sets/{n}/best_for_max/split", ".3f"), " / ",
+                 pct(f"/lumping/mass_ratios/{k}/sets/{n}/best_for_max/max_rel")] for n in sets]
+             for k in range(len(lump["mass_ratios"]))]
+    out += [("p", ["How the best split moves with the forearm-to-platform mass ratio (the figure draws the "
+                   "error against s for each):"]), ("table", head2, rows2, [""] * len(rows2))]
+    if lump.get("end_fractions"):
+        head3 = ["rod mass in its end fittings"] + [f"{n}: best s / its max" for n in sets]
+        rows3 = [[[D.num(f"/lumping/end_fractions/{k}/end_fraction", "g")]]
+                 + [[D.num(f"/lumping/end_fractions/{k}/sets/{n}/best_for_max/split", ".3f"), " / ",
+                     pct(f"/lumping/end_fractions/{k}/sets/{n}/best_for_max/max_rel")] for n in sets]
+                 for k in range(len(lump["end_fractions"]))]
+        out += [("p", ["How it moves with the rods' mass distribution (fraction of each rod's mass in "
+                       "point masses at its ends):"]), ("table", head3, rows3, [""] * len(rows3))]
+    items = []
+    for name in lump.get("causes", {}):
+        b = f"/lumping/causes/{name}"
+        items.append([f"{name}: repairing the mass split alone removes ", pct(f"{b}/mass_split_repaired/share_max"),
+                      " of the largest error, the rod inertia alone ", pct(f"{b}/rod_inertia_repaired/share_max"),
+                      " (a negative share: repairing one cause alone makes the error larger, the two cancel "
+                      "in part); both together leave ", D.num(f"{b}/both_repaired/max_abs", ".2g", suffix=" N*m"),
+                      " (the exact model)."])
+    if items:
+        out += [("p", ["The error split between its two causes, one term repaired at a time:"]), ("ul", items)]
+    return out

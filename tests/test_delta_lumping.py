@@ -121,13 +121,15 @@ def test_the_report_carries_the_lumping_studys_numbers(tmp_path):
             "mass_ratios": [{"ratio": r, "sets": {"cycle": {"best_for_max": {"split": 0.655, "max_rel": 0.001 * r}}}}
                             for r in (0.1, 1.0, 2.0)],
             "end_fractions": [],
-            "causes": {"cycle": {"mass_split_repaired": {"share_max": -2.63}, "rod_inertia_repaired": {"share_max": 0.5},
+            "causes": {"cycle": {"mass_split_repaired": {"share_max": -2.63},
+                                 "rod_inertia_repaired": {"share_max": 0.5},
                                  "both_repaired": {"max_abs": 7.4e-13}}}}
     blocks = LumpingStudy().report_blocks(_Doc({"lumping": lump}))
     text = str(blocks)
     assert blocks[0][0] == "h" and "Lumping study" in blocks[0][2]
     for ptr in ("/lumping/sets/cycle/at_default/max_rel", "/lumping/sets/cycle/best_for_rms/split",
-                "/lumping/mass_ratios/2/sets/cycle/best_for_max/max_rel", "/lumping/causes/cycle/both_repaired/max_abs"):
+                "/lumping/mass_ratios/2/sets/cycle/best_for_max/max_rel",
+                "/lumping/causes/cycle/both_repaired/max_abs"):
         assert ptr in text, ptr
     assert LumpingStudy().report_blocks(_Doc({})) == []
     assert callable(markdown)

@@ -107,7 +107,8 @@ def _report_blocks(D) -> list:
                         "rod rotational inertia neglected) against the reference's shoulder torques. Errors are "
                         "max over states of max |tau_lumped - tau_ref| over the three motors, divided by max |tau_ref| "
                         "over the same states (RMS: the root mean square of the differences over states and motors, "
-                        "divided by that of the reference torques). Split s = the fraction of a rod's mass put at the elbow. States: ",
+                        "divided by that of the reference torques). Split s = the fraction of a rod's mass put at "
+                        "the elbow. States: ",
                         lump.get("cycle", ""), "."])]
     head = ["states", "s = 2/3: max", "s = 2/3: RMS", "best s for max", "its max", "best s for RMS", "its RMS"]
     rows = []

@@ -76,7 +76,9 @@ def test_check_exact_agrees_lumped_differs_in_the_dynamics(delta, tmp_path, back
     for name in ("delta_tau_trajectory.png", "delta_MCI_trajectory.png", "delta_lumping_split.png"):
         assert (tmp_path / "r" / name).is_file()
     # the lumping study, a declared study: its section, at the check's own states
-    assert doc["studies"] == [{"name": "lumping", "sections": ["lumping"]}]
+    # the generic study of every mechanism first (issue 21), then the Delta's own
+    assert doc["studies"][-1] == {"name": "lumping", "sections": ["lumping"]}
+    assert [s["name"] for s in doc["studies"]] == ["generic", "lumping"]
     lump = doc["lumping"]
     assert {k: v["n"] for k, v in lump["sets"].items()} == {"cycle": 60, "random": 20}
     assert len(lump["mass_ratios"]) >= 3 and 0.0 <= lump["sets"]["cycle"]["best_for_max"]["split"] <= 1.0

@@ -163,6 +163,7 @@ def test_workspace_errors_name_the_arm_and_range(p):
     only = (np.all(w["reach"] >= 0, 1) & np.all((w["theta"] >= p.theta_min) & (w["theta"] <= p.theta_max), 1)
             & (w["elbow"].max(1) > p.elbow_cone_max + 0.01) & (w["platform"].max(1) < p.platform_cone_max))
     assert only.any()
-    with pytest.raises(WorkspaceError, match=r"elbow ball-joint cone = [0-9.]+ rad outside the valid range \[0, 1.0472\] rad"):
+    with pytest.raises(WorkspaceError,
+                       match=r"elbow ball-joint cone = [0-9.]+ rad outside the valid range \[0, 1.0472\] rad"):
         evaluate_exact(p, cand[only][:1], [[0, 0, 0]], [[0, 0, 0]])
     assert not workspace_mask(p, cand[only]).any()

@@ -194,9 +194,14 @@ def test_stewart_dimension_in_millimetres_under_a_metre_key(tmp_path):
         load_stewart_params(path)
 
 
-@pytest.mark.parametrize("mechanism", ["3ups_up", "stewart"])
+@pytest.mark.parametrize("mechanism", ["3ups_up", "stewart", "delta"])
 def test_misspelled_key_gets_the_closest_name_the_file_and_the_shipped_spelling(tmp_path, mechanism):
-    if mechanism == "3ups_up":
+    if mechanism == "delta":
+        from urdf.delta.params import DEFAULT_DELTA_FILE as default
+        from urdf.delta.params import load_delta_params as load
+        line = next(ln for ln in default.read_text(encoding="utf-8").splitlines() if ln.startswith("m_platform_kg"))
+        old, typo, meant = line, line.replace("m_platform_kg", "m_platfrom_kg"), "m_platform_kg"
+    elif mechanism == "3ups_up":
         from urdf.pkm_3ups_up.params import DEFAULT_PARAMS_FILE as default
         from urdf.pkm_3ups_up.params import load_params as load
         old, typo, meant = "m_kg = 32.66", "m_kgs = 32.66", "m_kg"
@@ -232,3 +237,14 @@ def test_a_range_message_puts_the_unit_beside_the_value_and_the_range():
     assert text == "L1: stroke l_i = 2.01556 m outside the valid range [0.95, 1.77] m"
     text = str(WorkspaceError("cone S1", "angle", 1.0, (0.0, 0.7), unit="rad"))
     assert text == "cone S1: angle = 1 rad outside the valid range [0, 0.7] rad"
+
+
+def test_delta_dimension_in_millimetres_under_a_metre_key(tmp_path):
+    from urdf.delta.params import DEFAULT_DELTA_FILE, load_delta_params
+
+    text = DEFAULT_DELTA_FILE.read_text(encoding="utf-8")
+    line = next(ln for ln in text.splitlines() if ln.startswith("arm_length_m"))
+    value = float(line.split("=")[1].split("#")[0])
+    path = _write(tmp_path, DEFAULT_DELTA_FILE, line, f"arm_length_m = {value * 1000:g}")
+    with pytest.raises(ParameterError, match=r"did you mean arm_length_mm = "):
+        load_delta_params(path)

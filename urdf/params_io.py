@@ -33,7 +33,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 
 __all__ = ["MAX_FILE_BYTES", "UNIT_SUFFIXES", "ParamsMixin", "as_inertia", "as_number", "as_numbers",
            "check_bound", "check_components", "check_inertia", "check_unit_plausible", "file_keys", "flat_keys",
-           "in_file", "read_toml", "show", "unknown_key"]
+           "in_file", "load_toml_params", "read_toml", "show", "unknown_key"]
 
 MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
 
@@ -104,6 +104,17 @@ def file_keys(path: str | Path) -> list[str]:
     for section, body in read_toml(path).items():
         keys.extend(body if isinstance(body, dict) else [section])
     return keys
+
+
+def load_toml_params(path: str | Path | None, default: Path, from_mapping: Callable[[dict[str, Any]], Any]):
+    """A mechanism's parameters from the TOML file ``path`` (None: its shipped ``default``),
+    built by ``from_mapping``; every error of the file's content names the file."""
+    path = default if path is None else path
+    data = read_toml(path)
+    try:
+        return from_mapping(data)
+    except ParameterError as exc:
+        raise in_file(path, exc) from exc
 
 
 def in_file(path: str | Path, exc: ParameterError) -> ParameterError:

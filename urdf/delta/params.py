@@ -35,8 +35,11 @@ from urdf.params_io import (
     as_numbers,
     check_bound,
     check_components,
+    check_unit_plausible,
+    file_keys,
     flat_keys,
-    read_toml,
+    load_toml_params,
+    unknown_key,
 )
 
 DEFAULT_DELTA_FILE = Path(__file__).with_name("data") / "default.toml"
@@ -51,6 +54,8 @@ _MASSES = ("m_arm", "m_rod", "m_platform")
 _INERTIAS = ("I_arm", "I_rod", "rotor_inertia")  # scalar moments, kg*m^2
 _ANGLES = ("theta_min", "theta_max", "elbow_cone_max", "platform_cone_max")
 _RATIOS = ("gear_ratio",)
+#: the main dimensions (never below 1 mm; urdf.params_io.check_unit_plausible)
+_DIMENSIONS = ("base_radius", "platform_radius", "arm_length", "forearm_length", "parallelogram_width")
 
 #: stated bounds (SI, closed intervals); a table-top Delta to a large palletiser
 BOUNDS: dict[str, tuple[float, float, str]] = {
@@ -267,12 +272,13 @@ def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
     if key in _RATIOS:  # dimensionless: no suffix
         return key, as_number(key, value)
     for suffix, factor in UNIT_SUFFIXES:
-        if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES and key[: -len(suffix)] not in _RATIOS:
+        name = key[: -len(suffix)]
+        if key.endswith(suffix) and name in _FIELD_NAMES and name not in _RATIOS:
+            check_unit_plausible(key, name, suffix, value, name in _DIMENSIONS)
             arr = as_numbers(key, value) if isinstance(value, list) else as_number(key, value)
-            return key[: -len(suffix)], (np.asarray(arr) * factor).tolist()
-    raise ParameterError(
-        f"unknown parameter key {key!r}: use a field name with a unit suffix "
-        f"({', '.join(s for s, _ in UNIT_SUFFIXES)}; gear_ratio has none); fields: {sorted(_FIELD_NAMES)}")
+            return name, (np.asarray(arr) * factor).tolist()
+    raise unknown_key(key, sorted({f + s for f in _FIELD_NAMES - set(_RATIOS) for s, _ in UNIT_SUFFIXES}
+                                  | set(_RATIOS)), file_keys(DEFAULT_DELTA_FILE))
 
 
 def delta_params_from_mapping(data: dict[str, Any]) -> DeltaParams:
@@ -295,7 +301,7 @@ def load_delta_params(path: str | Path | None = None) -> DeltaParams:
     ParameterError
         If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
     """
-    return delta_params_from_mapping(read_toml(DEFAULT_DELTA_FILE if path is None else path))
+    return load_toml_params(path, DEFAULT_DELTA_FILE, delta_params_from_mapping)
 
 
 def default_delta_params() -> DeltaParams:

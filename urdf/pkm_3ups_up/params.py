@@ -37,9 +37,8 @@ from urdf.params_io import (
     check_unit_plausible,
     file_keys,
     flat_keys,
-    in_file,
     kind,
-    read_toml,
+    load_toml_params,
     show,
     unknown_key,
 )
@@ -373,12 +372,7 @@ def load_params(path: str | Path | None = None) -> MechanismParams:
         If the file is missing, not a regular file, too large, not TOML, has unknown keys,
         or a value breaks a rule.
     """
-    path = DEFAULT_PARAMS_FILE if path is None else path
-    data = read_toml(path)
-    try:
-        return params_from_mapping(data)
-    except ParameterError as exc:
-        raise in_file(path, exc) from exc
+    return load_toml_params(path, DEFAULT_PARAMS_FILE, params_from_mapping)
 
 
 def default_params() -> MechanismParams:

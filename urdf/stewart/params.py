@@ -40,8 +40,7 @@ from urdf.params_io import (
     check_unit_plausible,
     file_keys,
     flat_keys,
-    in_file,
-    read_toml,
+    load_toml_params,
     unknown_key,
 )
 
@@ -386,12 +385,7 @@ def load_stewart_params(path: str | Path | None = None) -> StewartParams:
     ParameterError
         If the file is missing, not TOML, has unknown keys, or a value breaks a rule.
     """
-    path = DEFAULT_STEWART_FILE if path is None else path
-    data = read_toml(path)
-    try:
-        return stewart_params_from_mapping(data)
-    except ParameterError as exc:
-        raise in_file(path, exc) from exc
+    return load_toml_params(path, DEFAULT_STEWART_FILE, stewart_params_from_mapping)
 
 
 def default_stewart_params() -> StewartParams:

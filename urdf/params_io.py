@@ -33,7 +33,7 @@ else:  # pragma: no cover - exercised on 3.10 only
 
 __all__ = ["MAX_FILE_BYTES", "UNIT_SUFFIXES", "ParamsMixin", "as_inertia", "as_number", "as_numbers",
            "check_bound", "check_components", "check_inertia", "check_unit_plausible", "file_keys", "flat_keys",
-           "in_file", "load_toml_params", "read_toml", "show", "unknown_key"]
+           "in_file", "load_toml_params", "read_toml", "show", "suffixed_key_to_field", "unknown_key"]
 
 MAX_FILE_BYTES = 1 << 20  # a parameter file is a few kB: read at most 1 MiB
 
@@ -96,6 +96,25 @@ def unknown_key(key: str, candidates: list[str], shown: list[str]) -> ParameterE
     hint = f"did you mean {close[0]!r}? " if close else ""
     return ParameterError(f"unknown parameter key {key!r}: {hint}the keys (as in the shipped file): "
                           f"{', '.join(shown)}")
+
+
+def suffixed_key_to_field(key: str, value: Any, fields: set[str], dimensions: tuple[str, ...], shipped: Path,
+                          unitless: tuple[str, ...] = ()) -> tuple[str, Any]:
+    """(field name, SI value) of a parameter-file key: a field of ``fields`` with a unit suffix
+    (:data:`UNIT_SUFFIXES`, checked by :func:`check_unit_plausible`; ``dimensions`` are the main
+    dimensions), or one of the ``unitless`` fields as it stands; numbers only (``true`` or
+    ``"0.5"`` is an error, not 1 or 0.5). Any other key: :func:`unknown_key` against every key
+    this rule takes, listing those of the ``shipped`` file."""
+    if key in unitless:
+        return key, as_number(key, value)
+    for suffix, factor in UNIT_SUFFIXES:
+        name = key[: -len(suffix)]
+        if key.endswith(suffix) and name in fields and name not in unitless:
+            check_unit_plausible(key, name, suffix, value, name in dimensions)
+            arr = as_numbers(key, value) if isinstance(value, list) else as_number(key, value)
+            return name, (np.asarray(arr) * factor).tolist()
+    candidates = {f + s for f in fields - set(unitless) for s, _ in UNIT_SUFFIXES} | set(unitless)
+    raise unknown_key(key, sorted(candidates), file_keys(shipped))
 
 
 def file_keys(path: str | Path) -> list[str]:

@@ -29,17 +29,12 @@ import numpy as np
 
 from urdf.errors import ParameterError
 from urdf.params_io import (
-    UNIT_SUFFIXES,
     ParamsMixin,
-    as_number,
-    as_numbers,
     check_bound,
     check_components,
-    check_unit_plausible,
-    file_keys,
     flat_keys,
     load_toml_params,
-    unknown_key,
+    suffixed_key_to_field,
 )
 
 DEFAULT_DELTA_FILE = Path(__file__).with_name("data") / "default.toml"
@@ -269,16 +264,7 @@ _FIELD_NAMES = {f.name for f in dataclasses.fields(DeltaParams)}
 
 
 def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
-    if key in _RATIOS:  # dimensionless: no suffix
-        return key, as_number(key, value)
-    for suffix, factor in UNIT_SUFFIXES:
-        name = key[: -len(suffix)]
-        if key.endswith(suffix) and name in _FIELD_NAMES and name not in _RATIOS:
-            check_unit_plausible(key, name, suffix, value, name in _DIMENSIONS)
-            arr = as_numbers(key, value) if isinstance(value, list) else as_number(key, value)
-            return name, (np.asarray(arr) * factor).tolist()
-    raise unknown_key(key, sorted({f + s for f in _FIELD_NAMES - set(_RATIOS) for s, _ in UNIT_SUFFIXES}
-                                  | set(_RATIOS)), file_keys(DEFAULT_DELTA_FILE))
+    return suffixed_key_to_field(key, value, _FIELD_NAMES, _DIMENSIONS, DEFAULT_DELTA_FILE, unitless=_RATIOS)
 
 
 def delta_params_from_mapping(data: dict[str, Any]) -> DeltaParams:

@@ -28,20 +28,15 @@ import numpy as np
 
 from urdf.errors import ParameterError
 from urdf.params_io import (
-    UNIT_SUFFIXES,
     ParamsMixin,
     as_inertia,
-    as_number,
-    as_numbers,
     check_bound,
     check_components,
     check_inertia,
     check_leg_ratio,
-    check_unit_plausible,
-    file_keys,
     flat_keys,
     load_toml_params,
-    unknown_key,
+    suffixed_key_to_field,
 )
 
 DEFAULT_STEWART_FILE = Path(__file__).with_name("data") / "default.toml"
@@ -355,14 +350,7 @@ _FIELD_NAMES = {f.name for f in dataclasses.fields(StewartParams)}
 
 
 def _key_to_field(key: str, value: Any) -> tuple[str, Any]:
-    for suffix, factor in UNIT_SUFFIXES:
-        if key.endswith(suffix) and key[: -len(suffix)] in _FIELD_NAMES:
-            check_unit_plausible(key, key[: -len(suffix)], suffix, value, key[: -len(suffix)] in _DIMENSIONS)
-            # numbers only: `true` or "0.5" is an error, not 1 or 0.5
-            arr = as_numbers(key, value) if isinstance(value, list) else as_number(key, value)
-            return key[: -len(suffix)], (np.asarray(arr) * factor).tolist()
-    raise unknown_key(key, sorted(f + s for f in _FIELD_NAMES for s, _ in UNIT_SUFFIXES),
-                      file_keys(DEFAULT_STEWART_FILE))
+    return suffixed_key_to_field(key, value, _FIELD_NAMES, _DIMENSIONS, DEFAULT_STEWART_FILE)
 
 
 def stewart_params_from_mapping(data: dict[str, Any]) -> StewartParams:

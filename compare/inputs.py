@@ -3,8 +3,9 @@
 - :func:`quiet_numerics`: numpy's floating-point warnings off while a command runs. Results
   are checked for finiteness instead (:func:`overflow_error`), and a non-finite one is bad
   input reported in one line, never a screenful of RuntimeWarnings on stderr.
-- :func:`metres_hint`: the paper writes millimetres, pkm-xval reads metres (SI); a pose or a
-  plane that misses the workspace but would hit it divided by 1000 gets a hint.
+- :func:`mechanism_metres_hint`: papers write millimetres, pkm-xval reads metres (SI); a state
+  that misses the mechanism's workspace but would hit it with its lengths divided by 1000 gets
+  a hint (the paper's plane hint: ``compare.mechanisms.pkm_3ups_up.hints``).
 """
 
 from __future__ import annotations
@@ -15,8 +16,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from urdf.errors import NonFiniteResultError, PkmXvalError, PoseError
-from urdf.pkm_3ups_up.params import MechanismParams
+from urdf.errors import NonFiniteResultError, PkmXvalError
 
 MM_PER_M = 1000.0
 
@@ -29,33 +29,14 @@ def quiet_numerics() -> Iterator[None]:
         yield
 
 
-def in_workspace(params: MechanismParams, r_A) -> bool:
-    """True if the platform position r_A (m, {B}) satisfies Eq. (34) (explicit geometry)."""
-    from explicit.pkm_3ups_up.geometry import pose
-
-    try:
-        pose(params, np.asarray(r_A, dtype=float).reshape(1, 3))
-    except PoseError:
-        return False
-    return True
-
-
 def _fmt(v: Sequence[float]) -> str:
     return " ".join(f"{x:g}" for x in v)
 
 
-def metres_hint(params: MechanismParams, r_A) -> str:
-    """``"; inputs are in metres (SI): did you mean X Y Z?"`` when r_A misses the workspace but
-    r_A / 1000 lies in it (a pose typed in millimetres); else ``""``."""
-    r = np.asarray(r_A, dtype=float)
-    if not np.all(np.isfinite(r)) or in_workspace(params, r) or not in_workspace(params, r / MM_PER_M):
-        return ""
-    return f"; inputs are in metres (SI): did you mean {_fmt(r / MM_PER_M)}?"
-
-
 def mechanism_metres_hint(mech, params, x) -> str:
-    """:func:`metres_hint` for any mechanism: its length coordinates (unit m) divided by 1000
-    (angles kept) reach its workspace while ``x`` does not; else ``""``."""
+    """``"; inputs are in metres (SI): did you mean ...?"`` when the state ``x`` misses the
+    mechanism's workspace but reaches it with its length coordinates (unit m) divided by 1000
+    (angles kept): a state typed in millimetres; else ``""``."""
     x = np.asarray(x, dtype=float)
     lengths = np.array([c.unit == "m" for c in mech.coordinates])
     if x.shape != lengths.shape or not lengths.any() or not np.all(np.isfinite(x)):
@@ -67,13 +48,6 @@ def mechanism_metres_hint(mech, params, x) -> str:
     except Exception:  # noqa: BLE001 - a hint never replaces the error it decorates
         return ""
     return f"; inputs are in metres (SI): did you mean {_fmt(scaled)}?"
-
-
-def plane_hint(params: MechanismParams, z: float) -> str:
-    """The hint of :func:`metres_hint` for a workspace plane Z = z (tested at X = Y = 0)."""
-    if in_workspace(params, [0.0, 0.0, z]) or not in_workspace(params, [0.0, 0.0, z / MM_PER_M]):
-        return ""
-    return f"; inputs are in metres (SI): did you mean {z / MM_PER_M:g}?"
 
 
 def nonfinite_keys(out: dict) -> list[str]:

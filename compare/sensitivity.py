@@ -67,7 +67,8 @@ from typing import Any
 import numpy as np
 
 from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
-from compare.inputs import metres_hint, nonfinite_keys, overflow_error, plane_hint, quiet_numerics
+from compare.inputs import nonfinite_keys, overflow_error, quiet_numerics
+from compare.mechanisms.pkm_3ups_up.hints import metres_hint, plane_hint
 from compare.models import add_backend_option
 from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError

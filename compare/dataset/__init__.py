@@ -109,7 +109,7 @@ from compare.dataset.storage import (  # noqa: F401
     work_dir,
 )
 from compare.dataset_errors import DatasetError, EmptyDatasetError, check_models_once
-from compare.inputs import metres_hint, plane_hint
+from compare.mechanisms.pkm_3ups_up.hints import metres_hint, plane_hint
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states
 from compare.models import add_backend_option

@@ -91,7 +91,7 @@ def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, ke
     bad = np.flatnonzero(~in_workspace(params, q))
     if bad.size:
         k = bad[0]
-        from compare.inputs import metres_hint
+        from compare.mechanisms.pkm_3ups_up.hints import metres_hint
 
         raise OwnTermsError(f"state in row {k + 1} (x, y, z = {q[k].tolist()} m) is outside the workspace (Eq. 34); "
                             f"the reference cannot be evaluated there{metres_hint(params, q[k])}")
@@ -122,7 +122,7 @@ def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.nd
             raise OwnTermsError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
         r = np.vstack([plane_grid(z, step, params).r for z in planes])
         if len(r) == 0:
-            from compare.inputs import plane_hint
+            from compare.mechanisms.pkm_3ups_up.hints import plane_hint
 
             hint = next((h for h in (plane_hint(params, z) for z in planes) if h), "")
             raise OwnTermsError(f"--grid: no workspace point (Eq. 34) on the planes Z = {list(planes)} m{hint}")

@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from compare.mechanisms.pkm_3ups_up.statistics import pearson, sinusoid_r2, spearman
 from compare.models import Batch
 from urdf.errors import PkmXvalError
 
@@ -111,52 +112,6 @@ def _plain(x):
     if isinstance(x, np.integer):
         return int(x)
     return x
-
-
-# ------------------------------------------------------------------ statistics
-def _ranks(x: np.ndarray) -> np.ndarray:
-    """Average ranks (ties share their mean rank)."""
-    x = np.asarray(x, float)
-    order = np.argsort(x, kind="mergesort")
-    r = np.empty(x.size)
-    r[order] = np.arange(x.size, dtype=float)
-    xs = x[order]
-    i = 0
-    while i < x.size:
-        j = i
-        while j + 1 < x.size and xs[j + 1] == xs[i]:
-            j += 1
-        if j > i:
-            r[order[i:j + 1]] = 0.5 * (i + j)
-        i = j + 1
-    return r
-
-
-def _corr(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.size < 3:
-        return float("nan")
-    sa, sb = a.std(), b.std()
-    if sa == 0 or sb == 0:
-        return float("nan")
-    return float(np.mean((a - a.mean()) * (b - b.mean())) / (sa * sb))
-
-
-def spearman(x, y) -> float:
-    """Spearman rank correlation of two samples (NaN if either is constant)."""
-    return _corr(_ranks(x), _ranks(y))
-
-
-def sinusoid_r2(t, y, omega: float) -> float:
-    """R^2 of the least-squares fit y ~ c0 + c1 cos(omega t) + c2 sin(omega t)."""
-    t, y = np.asarray(t, float), np.asarray(y, float)
-    A = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
-    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-    res = y - A @ coef
-    tot = np.sum((y - y.mean()) ** 2)
-    if tot == 0:
-        return float("nan")
-    return float(1.0 - np.sum(res**2) / tot)
 
 
 def _f(x, nd=4) -> str:
@@ -450,8 +405,8 @@ def _c_force(S, model):
     from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_OMEGA
 
     F, L, Ldd, t = arrs["F"], arrs["L"], arrs["Lddot"], arrs["t"]
-    cFL = [_corr(F[:, i], L[:, i]) for i in range(3)]
-    cFA = [_corr(F[:, i], Ldd[:, i]) for i in range(3)]
+    cFL = [pearson(F[:, i], L[:, i]) for i in range(3)]
+    cFA = [pearson(F[:, i], Ldd[:, i]) for i in range(3)]
     r2 = [sinusoid_r2(t, F[:, i], CIRCLE_OMEGA) for i in range(3)]
     ok = [cFL[i] <= -CORR_THRESHOLD and cFA[i] >= CORR_THRESHOLD and r2[i] >= SINE_R2_MIN for i in range(3)]
     holds = all(ok)
@@ -466,8 +421,8 @@ def _c_force(S, model):
     data = {"corr_F_L": cFL, "corr_F_Lddot": cFA, "sine_R2": r2, "n": arrs["n"]}
     if dyn is not None:
         stat = F - dyn
-        cdyn = [_corr(dyn[:, i], Ldd[:, i]) for i in range(3)]
-        cstat = [_corr(stat[:, i], L[:, i]) for i in range(3)]
+        cdyn = [pearson(dyn[:, i], Ldd[:, i]) for i in range(3)]
+        cstat = [pearson(stat[:, i], L[:, i]) for i in range(3)]
         p_dyn = [float(np.ptp(dyn[:, i])) for i in range(3)]
         p_stat = [float(np.ptp(stat[:, i])) for i in range(3)]
         data.update({"corr_Fdyn_Lddot": cdyn, "corr_Fstatic_L": cstat, "ptp_Fdyn": p_dyn,
@@ -487,7 +442,7 @@ def _c_mci_force(S, model):
     if arrs is None:
         return _f_undefined(S, cid, model, why)
     F, M = arrs["F"], arrs["MCI"]
-    c = [_corr(M[:, i], F[:, i]) for i in range(3)]
+    c = [pearson(M[:, i], F[:, i]) for i in range(3)]
     holds = all(x <= -CORR_THRESHOLD for x in c)
     note = (f"rule: per leg corr(MCI_i, F_i) <= -{CORR_THRESHOLD} on the circle; sign: F_i > 0 pushes "
             "the rod out along e_i")
@@ -495,7 +450,7 @@ def _c_mci_force(S, model):
         note += "; with the opposite sign convention of F the rule would hold"
     arrs_l, _ = _circle_arrays(S, model, ("F", "MCI", "L"))
     if arrs_l is not None:
-        cl = [_corr(arrs_l["MCI"][:, i], arrs_l["L"][:, i]) for i in range(3)]
+        cl = [pearson(arrs_l["MCI"][:, i], arrs_l["L"][:, i]) for i in range(3)]
         note += f"; corr(MCI_i, L_i) = {_legs(cl)}"
     return Claim(cid, CLAIM_TEXT[cid], bool(holds), f"corr(MCI_i, F_i) = {_legs(c)}", note, model,
                  {"corr_MCI_F": c, "n": arrs["n"]})

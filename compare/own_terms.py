@@ -13,8 +13,9 @@ The commands (``check --terms``, ``states``: arguments, reports, terminal) are
 
 This module is mechanism-generic: it works on a :class:`TermsSpec` (coordinates, the
 declared terms with their per-state shape, unit and dependencies, a reference
-evaluator, a state sampler). The 3UPS/UP declarations are in
-:mod:`compare.mechanisms.pkm_3ups_up.terms`.
+evaluator, a state sampler), which :func:`mechanism_spec` makes of every mechanism the
+same way from what it declares (``Mechanism.coordinates``, ``terms``, ``term_axes``,
+``grid_states``, ...).
 
 Naming rule (:func:`column_names`): a term ``NAME`` of per-state shape ``s`` is
 flattened into the columns ``NAME_i_j_k`` with one 1-based index per axis of ``s``,
@@ -113,7 +114,8 @@ class TermsSpec:
     :class:`Batch` at the (N, n) states (at least the Batch ``keys``; ``progress(1)``
     after each state, or None);
     ``sample(params, mode, **options)`` returns ``(q, qd, qdd, description)``;
-    ``params_from_dict`` rebuilds parameters from their ``to_dict()`` (file metadata).
+    ``params_from_dict`` rebuilds parameters from their ``to_dict()`` (file metadata);
+    ``former_ids``: other ids that files written for this mechanism by earlier versions carry.
     """
 
     name: str
@@ -124,6 +126,7 @@ class TermsSpec:
     sample: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray, str]]
     params_from_dict: Callable[[dict], object]
     default_params: Callable[[], object]
+    former_ids: tuple[str, ...] = ()
 
     def term(self, name: str) -> TermInfo:
         for t in self.terms:
@@ -307,15 +310,9 @@ def _stack(block: Mapping[str, np.ndarray], spec: TermsSpec) -> tuple[np.ndarray
 def _check_mechanism(table: Table, spec: TermsSpec) -> None:
     """A file written for another mechanism (its metadata's ``mechanism_id``) is named as such,
     not reported column by column."""
-    def cli(name: str) -> str:  # the paper's spec is named '3ups-up', its mechanism '3ups_up'
-        return "3ups_up" if name in ("3ups-up", "3ups_up") else name
-
     mid = table.metadata.get("mechanism_id") if isinstance(table.metadata, dict) else None
-    if isinstance(mid, str) and cli(mid) != cli(spec.name):
-        theirs, ours = cli(mid), cli(spec.name)
-        raise OwnTermsError(f"{table.path}: written for mechanism {theirs!r}, not {ours!r}: "
-                            + (f"add --mechanism {theirs}" if ours == "3ups_up" else
-                               "omit --mechanism" if theirs == "3ups_up" else f"use --mechanism {theirs}"))
+    if isinstance(mid, str) and mid not in (spec.name, *spec.former_ids):
+        raise OwnTermsError(f"{table.path}: written for mechanism {mid!r}, not {spec.name!r}: use --mechanism {mid}")
 
 
 def read_states(path: str | Path, spec: TermsSpec) -> StatesFile:
@@ -538,27 +535,37 @@ def resolve_params(spec: TermsSpec, given, sources: Sequence[tuple[object, Mappi
 
 
 def mechanism_spec(mech) -> TermsSpec:
-    """The :class:`TermsSpec` of any :class:`compare.mechanisms.Mechanism`.
+    """The :class:`TermsSpec` of any :class:`compare.mechanisms.Mechanism`, the paper's included.
 
-    Coordinates ``c`` get the rate and acceleration columns ``c_dot``, ``c_ddot``; each
-    term's per-state shape is read off a reference evaluation at the first trajectory
-    state (axes named ``index``); units and dependencies are the terms' own. Sampling:
-    ``trajectory`` (the mechanism's, ``--trajectory`` is its name or ``default``) and
-    ``random``; a grid is not generic.
+    Coordinates ``c`` get the rate and acceleration columns the mechanism declares
+    (``Coordinate.rate_column``, default ``c_dot``, ``c_ddot``); each term's per-state shape is
+    read off a reference evaluation at the first trajectory state, its axes named by
+    ``Mechanism.term_axes`` (``index`` where undeclared); units and dependencies are the
+    terms' own. Sampling: ``trajectory`` (the mechanism's: ``--trajectory default`` or its
+    declared name), ``random`` and, where the mechanism declares one, ``grid``
+    (:meth:`Mechanism.grid_states`).
     """
-    coords = tuple(Coordinate(c.name, c.unit, f"{c.name}_dot", c.rate_units()[0], f"{c.name}_ddot",
+    coords = tuple(Coordinate(c.name, c.unit, c.rate_column, c.rate_units()[0], c.accel_column,
                               c.rate_units()[1], c.meaning) for c in mech.coordinates)
     params0 = mech.default_params()
     first = mech.trajectory(2, params0)
     probe = mech.reference_batch(params0, first.x[:1], first.xdot[:1], first.xddot[:1])
-    terms = tuple(TermInfo(t, tuple(("index", n) for n in probe[t.key].shape[1:]), t.unit, t.depends)
-                  for t in mech.terms if t.key in probe.values)
+
+    def axes(t) -> tuple[tuple[str, int], ...]:
+        shape = probe[t.key].shape[1:]
+        named = mech.term_axes.get(t.name)
+        if named is not None and tuple(n for _, n in named) == shape:
+            return tuple(named)
+        return tuple(("index", n) for n in shape)
+
+    terms = tuple(TermInfo(t, axes(t), t.unit, t.depends) for t in mech.terms if t.key in probe.values)
 
     def reference(params, q, qd, qdd, *, friction=False, keys=None, progress=None):
+        q = np.asarray(q, float)
         try:
             return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)
-        except PoseError as exc:  # name the row, as the paper's mechanism does
-            bad = np.flatnonzero(~np.asarray(mech.in_workspace(params, np.asarray(q, float)), bool))
+        except PoseError as exc:  # name the row
+            bad = np.flatnonzero(~np.asarray(mech.in_workspace(params, q), bool))
             if not bad.size:
                 raise
             k = int(bad[0])
@@ -566,16 +573,17 @@ def mechanism_spec(mech) -> TermsSpec:
             from compare.inputs import mechanism_metres_hint
 
             hint = mechanism_metres_hint(mech, params, q[k])
-            raise OwnTermsError(f"state in row {k + 1} ({names} = {np.asarray(q[k], float).tolist()}) is outside "
+            raise OwnTermsError(f"state in row {k + 1} ({names} = {q[k].tolist()}) is outside "
                                 f"the workspace of {mech.name} ({exc}); the reference cannot be evaluated "
                                 f"there{hint}") from exc
 
+    trajectories = tuple(dict.fromkeys(("default", mech.trajectory_name)))
+
     def sample(params, mode, **opt):
-        # the same ranges as the paper's mechanism (compare.mechanisms.pkm_3ups_up.terms.sample)
         if mode == "trajectory":
-            if opt["trajectory"] not in ("default", mech.name):
+            if opt["trajectory"] not in (*trajectories, mech.name):
                 raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: {mech.name} declares one trajectory, "
-                                    f"'default'")
+                                    + " or ".join(repr(n) for n in trajectories))
             if not 2 <= opt["samples"] <= MAX_STATES:
                 raise OwnTermsError(f"--samples {opt['samples']}: must be in 2..{MAX_STATES}")
             st = mech.trajectory(opt["samples"], params)
@@ -585,15 +593,15 @@ def mechanism_spec(mech) -> TermsSpec:
             if opt["seed"] < 0:
                 raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
             st = mech.random_states(params, opt["n"], opt["seed"])
+        elif mode == "grid":
+            st = mech.grid_states(params, tuple(opt.get("planes") or ()), float(opt["step"]))
         else:
-            raise OwnTermsError(f"--grid: {mech.name} declares no grid; use --trajectory default or --random N")
+            raise OwnTermsError(f"sampling {mode!r}: must be trajectory, grid or random")
         return st.x, st.xdot, st.xddot, st.description
 
-    def params_from_dict(d):
-        return type(params0)(**d)
-
     return TermsSpec(name=mech.name, mechanism=mech.title, coordinates=coords, terms=terms, reference=reference,
-                     sample=sample, params_from_dict=params_from_dict, default_params=mech.default_params)
+                     sample=sample, params_from_dict=mech.params_from_dict, default_params=mech.default_params,
+                     former_ids=tuple(mech.former_ids))
 
 
 # the command side (run_own_check, the parsers and runners of `check --terms` and `states`)

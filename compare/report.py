@@ -136,7 +136,7 @@ def _build_generic(D: _Doc, figures: list[Path]) -> list:
         what = ("The reference is the multibody model of `pinmodel` (Pinocchio) on the mechanism's URDF and closure "
                 "file; the variants are the mechanism's hand-derived explicit models.")
     head = [("h", 1, f"pkm-xval check: {doc['mechanism']}", "top"),
-            ("p", [f"Mechanism `{doc.get('mechanism_name', '3ups_up')}`; states: {doc['states']['description']}; "
+            ("p", [f"Mechanism `{doc['mechanism_name']}`; states: {doc['states']['description']}; "
                    "friction "
                    f"{'on' if doc['friction'] else 'off'}; run time ",
                    D.num("/elapsed_s", ".1f", suffix=" s") if "elapsed_s" in doc else "-",
@@ -148,8 +148,10 @@ def _build_generic(D: _Doc, figures: list[Path]) -> list:
         figs += [("fig", f.name, [captions.get(f.stem, f.stem)]) for f in figures]
     from compare.mechanisms.generic_study import STUDY
 
-    return (head + _generic_summary(D) + _generic_terms(D) + figs + STUDY.report_blocks(D)
-            + [b for study in _studies_of(doc) for b in study.report_blocks(D)] + _tail(D))
+    studies = _studies_of(doc)
+    covered = tuple(k for study in studies for k in study.covers)
+    return (head + _generic_summary(D) + _generic_terms(D) + figs + STUDY.report_blocks(D, covered)
+            + [b for study in studies for b in study.report_blocks(D)] + _tail(D))
 
 
 def _studies_of(doc: dict) -> list:

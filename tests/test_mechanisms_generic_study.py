@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import json
+
 import numpy as np
 import pytest
 
@@ -108,4 +110,19 @@ def test_the_generic_study_runs_for_every_mechanism_in_check(fivebar_installed, 
         assert "gravity off: F " in text and "inertias: all" in text
         assert "no friction ablation: the closure file declares no friction elements" in text
         assert max(len(line) for line in text.splitlines()) <= 80
-        assert "Inertias, ablations, conventions" in (tmp_path / name / "report.md").read_text()
+        assert "## Inertias, ablations and conventions (every mechanism)" in (tmp_path / name / "report.md").read_text()
+
+
+def test_the_papers_report_gives_its_conventions_and_ablations_once(tmp_path):
+    """The paper's study covers the generic conventions and ablations with its own sections:
+    the generic section then keeps the inertias only and points to them."""
+    from compare.cli import main
+
+    assert main(["check", "--samples", "20", "--random", "0", "--grid-step", "0.2", "--no-progress",
+                 "--out", str(tmp_path / "r"), "--json", str(tmp_path / "c.json")]) == 0
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert md.count("## Conventions") == 1 and md.count("Conventions:") == 0
+    assert md.count("## Ablations of the reference") == 1 and "| ablation | change of F |" not in md
+    assert "## Inertias (every mechanism)" in md and "| `L1_cylinder` |" in md
+    doc = json.loads((tmp_path / "c.json").read_text())
+    assert doc["conventions"]["declared"] and doc["reference_ablations"]["rows"]  # the JSON keeps both

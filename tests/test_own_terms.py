@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from compare.mechanisms.pkm_3ups_up.mechanism import MECHANISM
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
-from compare.mechanisms.pkm_3ups_up.terms import AXES, SPEC
+from compare.mechanisms.pkm_3ups_up.terms import AXES
 from compare.models import Batch
 from compare.own_terms import (
     STATE_ID,
@@ -36,6 +37,8 @@ from compare.own_terms import (
 )
 from compare.registry import TERMS, Term, TermResult, compare_batches
 from compare.tables import read_table, write_table
+
+SPEC = MECHANISM.terms_spec()  # the paper's, made by the generic rule as every mechanism's
 
 TERM_DEPENDS = {t.name: t.depends for t in TERMS}
 
@@ -397,7 +400,7 @@ def test_states_command_in_every_format(tmp_path, capsys):
     (["states", "--out", "x.csv"], "choose exactly one sampling"),
     (["states", "--grid", "--random", "3", "--out", "x.csv"], "got --grid and --random"),
     (["states", "--random", "3", "--out", "x.txt"], "unknown file type '.txt'"),
-    (["states", "--trajectory", "square", "--out", "x.csv"], "only 'circle'"),
+    (["states", "--trajectory", "square", "--out", "x.csv"], "declares one trajectory, 'default' or 'circle'"),
     (["states", "--random", "0", "--out", "x.csv"], "--random 0"),
     (["states", "--grid", "--planes", "3.0", "--out", "x.csv"], "no workspace point"),
     (["check", "--terms", "missing.csv"], "'missing.csv': no such file"),
@@ -548,11 +551,27 @@ def test_a_states_file_of_the_other_mechanism_is_named_as_such(tmp_path, capsys)
     capsys.readouterr()
     assert main(["check", "--terms", str(terms), "--states", str(stewart), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "written for mechanism 'stewart', not '3ups_up': add --mechanism stewart" in " ".join(err.split())
+    assert "written for mechanism 'stewart', not '3ups_up': use --mechanism stewart" in " ".join(err.split())
     assert main(["check", "--mechanism", "stewart", "--terms", str(terms), "--states", str(paper),
                  "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "written for mechanism '3ups_up', not 'stewart': omit --mechanism" in " ".join(err.split())
+    assert "written for mechanism '3ups_up', not 'stewart': use --mechanism 3ups_up" in " ".join(err.split())
+
+
+def test_a_states_file_with_the_papers_former_id_is_still_the_papers(tmp_path):
+    """Files written before the one road carry mechanism_id '3ups-up' (the paper's declared former id)."""
+    path = tmp_path / "old.csv"
+    assert main(["states", "--random", "3", "--out", str(path)]) == 0
+    text = path.read_text()
+    assert '"mechanism_id":"3ups_up"' in text
+    old = tmp_path / "older.csv"
+    old.write_text(text.replace('"mechanism_id":"3ups_up"', '"mechanism_id":"3ups-up"'))
+    st = read_states(old, SPEC)
+    assert st.n == 3 and np.array_equal(st.q, read_states(path, SPEC).q)
+    from compare.mechanisms import get
+
+    with pytest.raises(OwnTermsError, match="written for mechanism '3ups-up', not 'stewart'"):
+        read_states(old, get("stewart").terms_spec())
 
 
 def test_a_stewart_state_outside_the_workspace_is_named_by_its_row(tmp_path, capsys):
@@ -588,7 +607,7 @@ def test_check_terms_report_names_coordinates_terms_units_and_peaks(tmp_path, pa
                  "--no-progress"]) == 1
     doc = json.loads(js.read_text())
     md = (out / "report.md").read_text()
-    assert "Task coordinates: x [m] (platform point A, x in {B}), y [m]" in md and "coordinates: ." not in md
+    assert "Task coordinates: x [m] (X of the platform point A in the base frame {B}), y [m]" in md and "coordinates: ." not in md
     assert "your file" in md and "hand-derived explicit models" not in md
     assert "`mine`: 1 term agrees, 3 differ, 0 undefined." in md
     assert "the lowest differing term: every term it is computed from agrees" in md

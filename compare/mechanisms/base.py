@@ -39,11 +39,26 @@ from urdf.errors import InputShapeError, PkmXvalError, PoseError, WorkspaceError
 
 @dataclass(frozen=True)
 class Coordinate:
-    """One task coordinate: ``name`` (a column/option name), SI ``unit``, ``meaning`` with its frame."""
+    """One task coordinate: ``name`` (a column/option name), SI ``unit``, ``meaning`` with its frame.
+
+    ``rate_name``, ``accel_name``: the columns of its rate and acceleration in states files
+    (default ``<name>_dot``, ``<name>_ddot``); a mechanism whose files have always used other
+    names (the paper's ``vx``, ``ax``) declares them here.
+    """
 
     name: str
     unit: str
     meaning: str
+    rate_name: str = ""
+    accel_name: str = ""
+
+    @property
+    def rate_column(self) -> str:
+        return self.rate_name or f"{self.name}_dot"
+
+    @property
+    def accel_column(self) -> str:
+        return self.accel_name or f"{self.name}_ddot"
 
     def rate_units(self) -> tuple[str, str]:
         """Units of the coordinate's first and second time derivatives."""
@@ -123,6 +138,15 @@ class Mechanism(abc.ABC):
     #: the declared terms ``inverse`` reports as F (driving forces or torques), M_red, M_CI, MCI
     inverse_terms: ClassVar[dict[str, str]] = {"F": "tau", "M_red": "M_red", "M_CI": "M_CI", "MCI": "MCI"}
 
+    # own terms (``states``, ``check --terms``: compare.own_terms.mechanism_spec)
+    #: what each axis of a term's per-state shape numbers, (meaning, length) in C order, by term
+    #: name, for the column listing; undeclared axes are called ``index``
+    term_axes: ClassVar[dict[str, tuple[tuple[str, int], ...]]] = {}
+    #: ids that states and terms files of earlier versions carry for this mechanism
+    former_ids: ClassVar[tuple[str, ...]] = ()
+    #: the name ``--trajectory`` gives the mechanism's trajectory (``default`` is always accepted)
+    trajectory_name: ClassVar[str] = "default"
+
     # ------------------------------------------------------------ to implement
     @abc.abstractmethod
     def default_params(self) -> Any:
@@ -145,6 +169,10 @@ class Mechanism(abc.ABC):
         if path is None:
             return self.default_params()
         raise PkmXvalError(f"mechanism {self.name!r} takes no parameter file (got {str(path)!r})")
+
+    def params_from_dict(self, d: dict):
+        """Parameters from :meth:`params_dict` output (the metadata of states and terms files)."""
+        return type(self.default_params())(**d)
 
     def params_dict(self, params) -> dict:
         """Every parameter, SI, JSON-serialisable (for reports and dataset metadata)."""
@@ -264,6 +292,11 @@ class Mechanism(abc.ABC):
         x = np.array(keep[:n]).reshape(n, self.nt)
         return States(x, rng.uniform(-vmax, vmax, (n, self.nt)), rng.uniform(-amax, amax, (n, self.nt)),
                       np.full(n, math.nan), f"{n} random workspace states (seed {seed})")
+
+    def grid_states(self, params, planes: tuple[float, ...], step: float) -> States:
+        """States at rest on a grid of the workspace (``states --grid``): override where the
+        mechanism has one (the paper's: Z planes of the platform point); default: none."""
+        raise PkmXvalError(f"--grid: {self.name} declares no grid; use --trajectory default or --random N")
 
     def check_states(self, params, samples: int, random_n: int, seed: int, ref=None) -> States:
         """The states ``check`` compares at: the trajectory, then random workspace states."""

@@ -194,12 +194,21 @@ class GenericStudy(Study):
                 lines.append(f"  no {r['switch']} ablation: {r['why']}")
         return lines
 
-    def report_blocks(self, D) -> list:
-        """The report's section of the generic study (blocks of :mod:`compare.document`)."""
+    def report_blocks(self, D, covered: tuple[str, ...] = ()) -> list:
+        """The report's section of the generic study (blocks of :mod:`compare.document`);
+        ``covered``: its sections that a mechanism's study reports itself (:attr:`Study.covers`),
+        given as a pointer, not repeated."""
         doc = D.doc
         if not any(k in doc for k in self.sections):  # a document written before the study existed
             return []
-        out: list = [("h", 2, "Inertias, ablations, conventions (every mechanism)", "generic-study")]
+        shown = {"inertia_physicality": "inertias", "reference_ablations": "ablations", "conventions": "conventions"}
+        parts = [w for k, w in shown.items() if k not in covered]
+        title = (", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]).capitalize()
+        out: list = [("h", 2, f"{title} (every mechanism)", "generic-study")]
+        if covered:
+            said = [w for k, w in shown.items() if k in covered]
+            out.append(("p", [f"The mechanism's own sections above give its {' and '.join(said)} (the JSON "
+                              "document has both forms); they are not repeated here."]))
         ip = doc.get("inertia_physicality")
         if ip is not None:
             rows, cls = [], []
@@ -216,7 +225,7 @@ class GenericStudy(Study):
                               else "All physical.")]),
                     ("table", ["link", "mass, kg", "principal moments, kg m^2", "positive definite",
                                "I_3 - (I_1 + I_2), kg m^2", "physical"], rows, cls)]
-        ab = doc.get("reference_ablations")
+        ab = doc.get("reference_ablations") if "reference_ablations" not in covered else None
         if ab and ab["rows"]:
             rows = [[[r["name"]], [D.num(f"/reference_ablations/rows/{k}/max_rel_change_F", ".3g")],
                      [D.num(f"/reference_ablations/rows/{k}/max_rel_change_M_CI", ".3g")], [r["note"]]]
@@ -227,7 +236,7 @@ class GenericStudy(Study):
             if ab.get("not_applicable"):
                 out.append(("p", ["Not applicable: " + "; ".join(f"{r['switch']} ({r['why']})"
                                                                  for r in ab["not_applicable"]) + "."]))
-        cv = doc.get("conventions")
+        cv = doc.get("conventions") if "conventions" not in covered else None
         if cv is not None:
             items = [[f"{c['topic']}: {c['text']}"] for c in cv["declared"]]
             items.append(["Gravity (closure file): "

@@ -95,6 +95,10 @@ class Study(abc.ABC):
     sections: ClassVar[tuple[str, ...]] = ()
     options: ClassVar[tuple[StudyOption, ...]] = ()
     figure_files: ClassVar[tuple[str, ...]] = ()
+    #: sections of the generic study this study reports itself, in its own words (the paper's:
+    #: its conventions and ablations); the generic report section then points to them instead
+    #: of repeating them (the JSON keeps both)
+    covers: ClassVar[tuple[str, ...]] = ()
 
     @abc.abstractmethod
     def run(self, ctx: CheckContext) -> StudyResult:

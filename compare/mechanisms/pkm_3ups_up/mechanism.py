@@ -17,6 +17,7 @@ import numpy as np
 
 from compare.mechanisms.base import Convention, Coordinate, Mechanism, States
 from compare.mechanisms.pkm_3ups_up.study import STUDY
+from compare.mechanisms.pkm_3ups_up.terms import AXES
 from compare.models import Batch
 from compare.registry import TERMS
 
@@ -28,9 +29,9 @@ class Pkm3UpsUp(Mechanism):
     title = "3UPS/UP parallel manipulator of a 5-DOF hybrid mirror-polishing robot"
     citation = "Guo, Cheng, Pang, Mech. Mach. Theory 167 (2022) 104509"
     coordinates = (
-        Coordinate("x", "m", "X of the platform point A in the base frame {B}"),
-        Coordinate("y", "m", "Y of the platform point A in {B}"),
-        Coordinate("z", "m", "Z of the platform point A in {B} (towards the platform)"),
+        Coordinate("x", "m", "X of the platform point A in the base frame {B}", "vx", "ax"),
+        Coordinate("y", "m", "Y of the platform point A in {B}", "vy", "ay"),
+        Coordinate("z", "m", "Z of the platform point A in {B} (towards the platform)", "vz", "az"),
     )
     variants = ("exact", "published")
     terms = TERMS
@@ -49,6 +50,9 @@ class Pkm3UpsUp(Mechanism):
                                "(parameter spherical_friction_frame); F_fi of Eq. 24, never defined, is zero"),
         Convention("l_m", "the UP leg's front end to A (the text's reading; Table 1's wording says centroid to A)"),
     )
+    term_axes = AXES
+    former_ids = ("3ups-up",)  # the mechanism_id of states and terms files before the one road
+    trajectory_name = "circle"
     sensitivity_options = ("pose", "vel", "acc", "plane_z", "grid_step", "grid_extent", "friction")
 
     def default_params(self):
@@ -57,6 +61,13 @@ class Pkm3UpsUp(Mechanism):
         with warnings.catch_warnings():  # the shipped Table 3 inertia warning is documented
             warnings.simplefilter("ignore")
             return default_params()
+
+    def params_from_dict(self, d):
+        from urdf.pkm_3ups_up.params import MechanismParams
+
+        with warnings.catch_warnings():  # the documented Table 3 inertia warning of the default
+            warnings.simplefilter("ignore")
+            return MechanismParams(**d)
 
     def load_params(self, path):
         if path is None:
@@ -124,17 +135,16 @@ class Pkm3UpsUp(Mechanism):
         r, v, a = random_states(params, n, seed)
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
 
-
     def figure_files(self) -> tuple[str, ...]:
         """The paper's Figs. 6-11 (``compare.check.run`` writes them)."""
         from compare.mechanisms.pkm_3ups_up.figures import FIGURES
 
         return tuple(f"{n}.png" for n in FIGURES)
 
-    def terms_spec(self):
-        from compare.mechanisms.pkm_3ups_up.terms import SPEC
+    def grid_states(self, params, planes, step) -> States:
+        from compare.mechanisms.pkm_3ups_up.terms import grid_states
 
-        return SPEC
+        return grid_states(params, planes, step)
 
 
 MECHANISM = Pkm3UpsUp()

@@ -579,6 +579,7 @@ def build(doc: dict, figures: list[Path]) -> list:
                    "patched); the reference is the multibody model of `pinmodel` (Pinocchio); the exact variant "
                    "is `explicit/pkm_3ups_up/exact.py`. Mechanism, frames and conventions: `docs/mechanism.md`."])]
     from compare.mechanisms.generic_study import STUDY
+    from compare.mechanisms.pkm_3ups_up.study import PaperStudy
 
     return head + _summary(D) + _conventions(D) + _terms(D) + _attributions(D) + _claims(D) + _figures(D, figures) \
-        + STUDY.report_blocks(D) + _tail(D)
+        + STUDY.report_blocks(D, PaperStudy.covers) + _tail(D)

@@ -79,6 +79,7 @@ class PaperStudy(Study):
     """The claims, structure, attributions, ablations and Figs. 6-11 of [Guo2022]."""
 
     name = "guo2022"
+    covers = ("conventions", "reference_ablations")  # its Conventions and Ablations sections
     sections = ("published_structure", "parameter_findings", "attribution", "ablations", "attribution_F", "claims",
                 "figure_facts")
     options = (GRID_STEP,)

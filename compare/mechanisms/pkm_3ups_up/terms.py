@@ -1,8 +1,10 @@
 """The 3UPS/UP declarations for checking one's own model from values (:mod:`compare.own_terms`).
 
-Per-mechanism part: the task coordinates, each term's axes (which index is the
-leg, the row, the column), SI unit and dependencies, the reference evaluator and
-the state sampler. To be absorbed by the mechanism interface.
+What :class:`compare.mechanisms.pkm_3ups_up.mechanism.Pkm3UpsUp` declares for ``states`` and
+``check --terms`` beyond its coordinates and terms: each term's axes (which index is the
+leg, the row, the column: ``Mechanism.term_axes``) and its grid of workspace planes
+(``Mechanism.grid_states``). The generic :func:`compare.own_terms.mechanism_spec` does the
+rest, as for every mechanism.
 
 Coordinates: the platform point A in the base frame {B}: ``x, y, z`` [m], rates
 ``vx, vy, vz`` [m/s], accelerations ``ax, ay, az`` [m/s^2] (the columns of
@@ -39,22 +41,13 @@ Eqs. 2-33, used to find the lowest differing term):
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
-from compare.mechanisms.pkm_3ups_up.models import reference_batch
-from compare.mechanisms.pkm_3ups_up.states import MECHANISM
-from compare.models import Batch
-from compare.own_terms import MAX_STATES, Coordinate, OwnTermsError, TermInfo, TermsSpec
-from compare.registry import TERM_BY_NAME
-from urdf.pkm_3ups_up.params import MechanismParams, default_params
+from compare.mechanisms.base import States
+from urdf.errors import PkmXvalError
+from urdf.pkm_3ups_up.params import MechanismParams
 
-__all__ = ["AXES", "COORDINATES", "SPEC", "reference", "sample"]
-
-COORDINATES = tuple(
-    Coordinate(ax, "m", f"v{ax}", "m/s", f"a{ax}", "m/s^2", f"platform point A, {ax} in {{B}}") for ax in "xyz"
-)
+__all__ = ["AXES", "STEP_RANGE", "grid_states"]
 
 _LEG = ("leg", 3)
 _C = ("component in {B}", 3)  # x, y, z
@@ -74,86 +67,26 @@ AXES: dict[str, tuple[tuple[str, int], ...]] = {
 }
 """Per-state axes (meaning, length) of every term, C order."""
 
-
-_DECOMPOSED = {"M_i", "C_i", "G_i", "tau_fi"}  # keys the reference has only with its per-leg term split
-
-
-def reference(params: MechanismParams, q, qd, qdd, *, friction: bool = False, keys=None, progress=None) -> Batch:
-    """The Pinocchio reference at states (N, 3) each; the per-leg split only if a key needs it.
-
-    A pose outside Eq. (34) is reported with its row before any work (numpy check);
-    ``progress(1)`` is called after each state.
-    """
-    from compare.mechanisms.pkm_3ups_up.studies import in_workspace
-    from pinmodel import ReferenceModel
-
-    q = np.asarray(q, float)
-    bad = np.flatnonzero(~in_workspace(params, q))
-    if bad.size:
-        k = bad[0]
-        from compare.mechanisms.pkm_3ups_up.hints import metres_hint
-
-        raise OwnTermsError(f"state in row {k + 1} (x, y, z = {q[k].tolist()} m) is outside the workspace (Eq. 34); "
-                            f"the reference cannot be evaluated there{metres_hint(params, q[k])}")
-    decompose = keys is None or bool(_DECOMPOSED & set(keys))
-    return reference_batch(ReferenceModel.from_params(params), q, qd, qdd, friction=friction, decompose=decompose,
-                           progress=progress)
+STEP_RANGE = (0.005, 0.5)  # m, spacing of the grid of ``states --grid``
 
 
-def sample(params: MechanismParams, mode: str, **opt) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-    """States to hand out: ``trajectory`` (circle, Eq. 31), ``grid`` (Z planes, at rest), ``random``."""
-    from compare.mechanisms.pkm_3ups_up.states import random_states
-    from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, circle_states, plane_grid
+def grid_states(params: MechanismParams, planes: tuple[float, ...], step: float) -> States:
+    """States at rest (v_A = vdot_A = 0) on the Z planes ``planes`` (m, {B}; default the circle's
+    Z = 1.3 m), X and Y spaced ``step`` m, the poses of Eq. (34) only."""
+    from compare.mechanisms.pkm_3ups_up.hints import plane_hint
+    from compare.mechanisms.pkm_3ups_up.studies import CIRCLE_Z, plane_grid
 
-    if mode == "trajectory":
-        if opt["trajectory"] != "circle":
-            raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: only 'circle' (Eq. 31) is available")
-        n = opt["samples"]
-        if not 2 <= n <= MAX_STATES:
-            raise OwnTermsError(f"--samples {n}: must be in 2..{MAX_STATES}")
-        _, r, v, a = circle_states(n)
-        return r, v, a, f"{n} instants t = 5 k / {n} s of the Eq. 31 circle (Z = {CIRCLE_Z} m)"
-    if mode == "grid":
-        step = float(opt["step"])
-        if not 0.005 <= step <= 0.5:
-            raise OwnTermsError(f"--step {step} m: must lie in [0.005, 0.5]")
-        planes = opt["planes"] or (CIRCLE_Z,)
-        if not all(np.isfinite(z) and z > 0 for z in planes):
-            raise OwnTermsError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
-        r = np.vstack([plane_grid(z, step, params).r for z in planes])
-        if len(r) == 0:
-            from compare.mechanisms.pkm_3ups_up.hints import plane_hint
-
-            hint = next((h for h in (plane_hint(params, z) for z in planes) if h), "")
-            raise OwnTermsError(f"--grid: no workspace point (Eq. 34) on the planes Z = {list(planes)} m{hint}")
-        zero = np.zeros_like(r)
-        return r, zero, zero.copy(), (f"grid step {step} m on Z = {', '.join(f'{z:g}' for z in planes)} m, "
-                                      "Eq. 34 poses only, at rest (v = a = 0)")
-    if mode == "random":
-        n = opt["n"]
-        if not 1 <= n <= MAX_STATES:
-            raise OwnTermsError(f"--random {n}: must be in 1..{MAX_STATES}")
-        if opt["seed"] < 0:
-            raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
-        r, v, a = random_states(params, n, opt["seed"])
-        return r, v, a, (f"{n} random workspace states (seed {opt['seed']}): X, Y in [-0.35, 0.35] m, Z in "
-                         "[1.1, 1.55] m, v in [-0.5, 0.5] m/s, a in [-2, 2] m/s^2 per component")
-    raise OwnTermsError(f"sampling {mode!r}: must be trajectory, grid or random")
-
-
-def _params_from_dict(d: dict) -> MechanismParams:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the documented Table 3 inertia warning of the default
-        return MechanismParams(**d)
-
-
-SPEC = TermsSpec(
-    name="3ups-up",
-    mechanism=MECHANISM,
-    coordinates=COORDINATES,
-    terms=tuple(TermInfo(t, AXES[n], t.unit, t.depends) for n, t in TERM_BY_NAME.items()),
-    reference=reference,
-    sample=sample,
-    params_from_dict=_params_from_dict,
-    default_params=default_params,
-)
+    lo, hi = STEP_RANGE
+    if not lo <= step <= hi:
+        raise PkmXvalError(f"--step {step} m: must lie in [{lo}, {hi}] m")
+    planes = tuple(planes) or (CIRCLE_Z,)
+    if not all(np.isfinite(z) and z > 0 for z in planes):
+        raise PkmXvalError(f"--planes {list(planes)}: Z values must be finite and > 0 (m)")
+    r = np.vstack([plane_grid(z, step, params).r for z in planes])
+    if len(r) == 0:
+        hint = next((h for h in (plane_hint(params, z) for z in planes) if h), "")
+        raise PkmXvalError(f"--grid: no workspace point (Eq. 34) on the planes Z = {list(planes)} m{hint}")
+    zero = np.zeros_like(r)
+    return States(r, zero, zero.copy(), np.full(len(r), np.nan),
+                  f"grid step {step} m on Z = {', '.join(f'{z:g}' for z in planes)} m, Eq. 34 poses only, at rest "
+                  "(v = a = 0)")

@@ -9,7 +9,7 @@ at exactly those states and compares term by term (:func:`check_terms`, the engi
 declared dependency graph (:func:`lowest_differing`).
 
 The commands (``check --terms``, ``states``: arguments, reports, terminal) are
-:mod:`compare.commands.own_terms`; their old names here are lazy aliases.
+:mod:`compare.commands.own_terms`.
 
 This module is mechanism-generic: it works on a :class:`TermsSpec` (coordinates, the
 declared terms with their per-state shape, unit and dependencies, a reference
@@ -602,17 +602,3 @@ def mechanism_spec(mech) -> TermsSpec:
     return TermsSpec(name=mech.name, mechanism=mech.title, coordinates=coords, terms=terms, reference=reference,
                      sample=sample, params_from_dict=mech.params_from_dict, default_params=mech.default_params,
                      former_ids=tuple(mech.former_ids))
-
-
-# the command side (run_own_check, the parsers and runners of `check --terms` and `states`)
-# moved to compare.commands.own_terms; the old names stay importable from here
-_COMMAND_NAMES = ("add_terms_options", "build_states_parser", "print_own_summary", "run_own_check", "run_states",
-                  "run_terms_check")
-
-
-def __getattr__(name: str):
-    if name in _COMMAND_NAMES:  # lazily: the command module imports this one
-        import importlib
-
-        return getattr(importlib.import_module("compare.commands.own_terms"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from compare.commands.own_terms import run_own_check
 from compare.mechanisms.pkm_3ups_up.mechanism import MECHANISM
 from compare.mechanisms.pkm_3ups_up.models import evaluate_batch
 from compare.mechanisms.pkm_3ups_up.terms import AXES
@@ -31,7 +32,6 @@ from compare.own_terms import (
     lowest_differing,
     read_states,
     read_terms,
-    run_own_check,
     write_states,
     write_terms,
 )
@@ -606,8 +606,11 @@ def test_check_terms_report_names_coordinates_terms_units_and_peaks(tmp_path, pa
     assert main(["check", "--terms", str(path), "--states", str(states), "--out", str(out), "--json", str(js),
                  "--no-progress"]) == 1
     doc = json.loads(js.read_text())
+    assert doc["mechanism_name"] == "3ups_up" and doc["schema_version"] == 2  # the keys of every check
     md = (out / "report.md").read_text()
-    assert "Task coordinates: x [m] (X of the platform point A in the base frame {B}), y [m]" in md and "coordinates: ." not in md
+    assert "Mechanism `3ups_up`" in md
+    assert "Task coordinates: x [m] (X of the platform point A in the base frame {B}), y [m]" in md
+    assert "coordinates: ." not in md
     assert "your file" in md and "hand-derived explicit models" not in md
     assert "`mine`: 1 term agrees, 3 differ, 0 undefined." in md
     assert "the lowest differing term: every term it is computed from agrees" in md

@@ -88,7 +88,7 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     where = f"{own.path}" + (f" (states of {states.path})" if states is not None else "")
     doc: dict = {
         "schema_version": 2,
-        "mechanism": spec.mechanism, "friction": friction, "rtol": DEFAULT_RTOL,
+        "mechanism": spec.mechanism, "mechanism_name": spec.name, "friction": friction, "rtol": DEFAULT_RTOL,
         "states": {"n": int(st.n), "description": f"{st.n} states of {where}, {STATE_ID} "
                    f"{int(ids.min())}..{int(ids.max())}; peak_state is the {STATE_ID}"},
         "variant": own.name,

@@ -398,3 +398,18 @@ def test_threshold_verdicts_of_an_untestable_claim_are_none():
     c = with_thresholds(next(c for c in evaluate_claims(S, conventions=False) if c.id == "force_vs_length"))
     assert c.holds is None
     assert c.data["thresholds"]["half"] is None and c.data["thresholds"]["twice"] is None
+
+
+def test_the_terminal_says_a_flip_under_every_pulling_reading_is_the_sign_of_F():
+    from compare.mechanisms.pkm_3ups_up.study import _claim_alternatives
+
+    def claim(*alts):
+        return {"holds": False, "data": {"conventions": [{"convention": c, "holds": h} for c, h in alts]}}
+
+    both = claim(("F_i > 0 pulling (opposite sign)", True), ("F_i > 0 pulling, gravity flipped", True),
+                 ("gravity flipped", False))
+    assert _claim_alternatives(both) == "sign of F: holds with F_i > 0 pulling (all 2 readings)"
+    partly = claim(("F_i > 0 pulling (opposite sign)", True), ("F_i > 0 pulling, gravity flipped", False),
+                   ("u_axis radial", True))
+    assert _claim_alternatives(partly) == "holds with F_i > 0 pulling (opposite sign) (+1 more)"
+    assert _claim_alternatives(claim(("u_axis radial", False))) == ""

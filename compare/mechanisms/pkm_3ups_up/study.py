@@ -65,14 +65,24 @@ def fig7_curves(params, t, r, v, a, ref_friction, ref_plain) -> dict:
 
 
 def _claim_alternatives(c: dict) -> str:
-    """The conventions under which a claim's verdict flips, shortly."""
-    alts = [a for a in (c.get("data") or {}).get("conventions", []) if a["holds"] != c["holds"]]
-    if not alts:
+    """The conventions under which a claim's verdict flips, shortly: a flip under every reading
+    with the opposite sign of F is said as the sign dependence it is (as in the report)."""
+    alts = (c.get("data") or {}).get("conventions", [])
+    flips = [a for a in alts if a["holds"] != c["holds"]]
+    if not flips:
         return ""
     word = {True: "holds", False: "fails", None: "n/a"}
-    first = alts[0]
-    more = f" (+{len(alts) - 1} more)" if len(alts) > 1 else ""
-    return f"{word[first['holds']]} with {first['convention']}{more}"
+    pulling = [a for a in alts if "F_i > 0 pulling" in a["convention"]]
+    parts = []
+    if pulling and all(a in flips for a in pulling):
+        n = len(pulling)
+        parts.append(f"sign of F: {word[pulling[0]['holds']]} with F_i > 0 pulling"
+                     + (f" (all {n} readings)" if n > 1 else ""))
+        flips = [a for a in flips if a not in pulling]
+    if flips:
+        more = f" (+{len(flips) - 1} more)" if len(flips) > 1 else ""
+        parts.append(f"{word[flips[0]['holds']]} with {flips[0]['convention']}{more}")
+    return "; ".join(parts)
 
 
 class PaperStudy(Study):

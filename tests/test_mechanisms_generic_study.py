@@ -5,7 +5,6 @@ study (the explicit models without gravity, hand-made inertias)."""
 from __future__ import annotations
 
 import dataclasses
-
 import json
 
 import numpy as np
@@ -26,11 +25,14 @@ def _urdf(links: dict[str, tuple[float, float, float]]) -> str:
 
 
 def test_a_made_up_nonphysical_inertia_is_flagged_by_name():
-    # diag(1, 1, 3): I_3 exceeds I_1 + I_2 by 1 kg m^2; diag(1, 1, 0) (an ideal thin rod) is only
-    # semi-definite and diag(2, 2, -0.5) indefinite; a box diag(2, 3, 4) is physical
+    # diag(1, 1, 3): I_3 exceeds I_1 + I_2 by 1 kg m^2; diag(2, 2, -0.5) is indefinite; a box
+    # diag(2, 3, 4) is physical; diag(1, 1, 0) (an ideal thin rod) and diag(0, 0, 0) (a point
+    # mass) are only semi-definite: the limits of thin bodies, valid models, named apart
     out = inertia_physicality(_urdf({"good_box": (2.0, 3.0, 4.0), "rod": (1.0, 1.0, 0.0),
-                                     "impossible": (1.0, 1.0, 3.0), "negative": (2.0, 2.0, -0.5)}))
-    assert out["nonphysical"] == ["rod", "impossible", "negative"]
+                                     "impossible": (1.0, 1.0, 3.0), "negative": (2.0, 2.0, -0.5),
+                                     "point": (0.0, 0.0, 0.0), "flat_bad": (0.0, 1.0, 3.0)}))
+    assert out["nonphysical"] == ["impossible", "negative", "flat_bad"]
+    assert out["limits"] == ["rod", "point"]
     by = {d["link"]: d for d in out["links"]}
     assert by["impossible"]["principal"] == pytest.approx([1.0, 1.0, 3.0])
     assert by["impossible"]["positive_definite"]
@@ -126,3 +128,14 @@ def test_the_papers_report_gives_its_conventions_and_ablations_once(tmp_path):
     assert "## Inertias (every mechanism)" in md and "| `L1_cylinder` |" in md
     doc = json.loads((tmp_path / "c.json").read_text())
     assert doc["conventions"]["declared"] and doc["reference_ablations"]["rows"]  # the JSON keeps both
+
+
+def test_the_deltas_thin_line_rods_are_limits_not_errors():
+    """docs/delta.md models each forearm rod as a thin line (I_1 = 0 about its axis): the limit of
+    rods of vanishing thickness, named as a limit, not as an impossible body."""
+    mech = get("delta")
+    out = inertia_physicality(mech.description(mech.default_params())[0])
+    rods = [d["link"] for d in out["links"] if d["link"].endswith("_rod")]
+    assert len(rods) == 6 and out["limits"] == rods and out["nonphysical"] == []
+    line = "\n".join(STUDY.summary({"inertia_physicality": out}))
+    assert "not physical" not in line and "6 of 10 links thin-body limits" in line

@@ -8,8 +8,10 @@ Its JSON sections (``docs/json.md``):
 - ``inertia_physicality``: every link inertia of the mechanism's URDF (about the link's
   centroid), principal moments I_1 <= I_2 <= I_3 (kg m^2), whether the tensor is
   positive definite and satisfies the triangle inequality I_3 <= I_1 + I_2 that every
-  rigid body's inertia satisfies; the links that violate either are named in
-  ``nonphysical``.
+  rigid body's inertia satisfies. A tensor that is only positive *semi*-definite and meets
+  the triangle inequality (a thin line: I_1 = 0, I_2 = I_3; a point mass: all zero) is the
+  limit of rigid bodies of vanishing thickness, a valid model (the Delta's rods), named in
+  ``limits``; the links that violate either rule are named in ``nonphysical``.
 - ``reference_ablations``: the reference rerun along the trajectory with one ingredient
   of the closure file switched: gravity off (when the closure file has gravity),
   armature off (the rotor / screw inertia reflected on the joints, when it declares one),
@@ -45,8 +47,10 @@ def inertia_physicality(urdf_text: str) -> dict:
     """Every link inertia of ``urdf_text`` checked (see the module docstring).
 
     Returns ``{"links": [{"link", "mass", "principal", "positive_definite",
-    "triangle_excess", "triangle_relative", "physical"}], "nonphysical": [link names],
-    "rule"}``; ``triangle_excess`` = I_3 - (I_1 + I_2) (kg m^2, > 0 violates),
+    "triangle_excess", "triangle_relative", "physical", "limit"}], "nonphysical": [link
+    names], "limits": [link names], "rule"}``; ``limit``: semi-definite (I_1 = 0 within the
+    slack) with the triangle inequality, the limit of thin bodies; ``triangle_excess`` =
+    I_3 - (I_1 + I_2) (kg m^2, > 0 violates),
     ``triangle_relative`` = excess / (I_1 + I_2). Links without an inertial are omitted.
     """
     from urdf.validate import summarize_urdf
@@ -56,15 +60,20 @@ def inertia_physicality(urdf_text: str) -> dict:
         I = np.asarray(li.inertia, float)
         ev = np.linalg.eigvalsh(0.5 * (I + I.T))
         excess = float(ev[2] - ev[0] - ev[1])
+        slack = TRIANGLE_RTOL * float(np.abs(ev).sum())
         pd = bool(ev[0] > 0.0)
-        tri = excess <= TRIANGLE_RTOL * float(np.abs(ev).sum())
+        tri = excess <= slack
+        physical = bool(pd and tri and li.mass > 0)
+        limit = bool(not physical and ev[0] >= -slack and tri and li.mass > 0)
         links.append({"link": name, "mass": float(li.mass), "principal": [float(v) for v in ev],
                       "positive_definite": pd, "triangle_excess": excess,
                       "triangle_relative": excess / float(ev[0] + ev[1]) if ev[0] + ev[1] > 0 else None,
-                      "physical": bool(pd and tri and li.mass > 0)})
-    return {"links": links, "nonphysical": [d["link"] for d in links if not d["physical"]],
+                      "physical": physical, "limit": limit})
+    return {"links": links, "nonphysical": [d["link"] for d in links if not (d["physical"] or d["limit"])],
+            "limits": [d["link"] for d in links if d["limit"]],
             "rule": "principal moments about the centroid: I_1 > 0 (positive definite) and I_3 <= I_1 + I_2 "
-                    f"(triangle inequality, relative slack {TRIANGLE_RTOL:g}); mass > 0"}
+                    f"(triangle inequality, relative slack {TRIANGLE_RTOL:g}); mass > 0; a limit of thin bodies "
+                    "(a line, a point mass): I_1 = 0 with the triangle inequality"}
 
 
 def _key(mech, which: str) -> str | None:
@@ -178,11 +187,13 @@ class GenericStudy(Study):
         lines = []
         ip = doc.get("inertia_physicality")
         if ip is not None:
-            bad = ip["nonphysical"]
+            bad, lim, n = ip["nonphysical"], ip.get("limits", []), len(ip["links"])
             if bad:
-                lines.append(f"inertias: {len(bad)} of {len(ip['links'])} links not physical: {', '.join(bad)}")
-            else:
-                lines.append(f"inertias: all {len(ip['links'])} links physical (positive definite, triangle)")
+                lines.append(f"inertias: {len(bad)} of {n} links not physical: {', '.join(bad)}")
+            if lim:
+                lines.append(f"inertias: {len(lim)} of {n} links thin-body limits (I_1 = 0): {', '.join(lim)}")
+            if not bad and not lim:
+                lines.append(f"inertias: all {n} links physical (positive definite, triangle)")
         ab = doc.get("reference_ablations")
         if ab and ab["rows"]:
             lines.append("reference ablations (max |change| / max |value|, trajectory):")
@@ -217,12 +228,15 @@ class GenericStudy(Study):
                 rows.append([[f"`{li['link']}`"], [D.num(f"{p}/mass", ".4g")],
                              [D.num(f"{p}/principal/0", ".4g"), ", ", D.num(f"{p}/principal/1", ".4g"), ", ",
                               D.num(f"{p}/principal/2", ".4g")],
-                             ["yes" if li["positive_definite"] else "**no**"],
-                             [D.num(f"{p}/triangle_excess", ".3g")], ["yes" if li["physical"] else "**no**"]])
-                cls.append("" if li["physical"] else "differs")
+                               ["yes" if li["positive_definite"] else "**no**"],
+                             [D.num(f"{p}/triangle_excess", ".3g")],
+                             ["yes" if li["physical"] else "limit (thin body)" if li.get("limit") else "**no**"]])
+                cls.append("" if li["physical"] or li.get("limit") else "differs")
             out += [("p", ["Every link inertia of the URDF: ", ip["rule"], ". "
-                           + (f"Not physical: {', '.join(ip['nonphysical'])}." if ip["nonphysical"]
-                              else "All physical.")]),
+                           + (f"Not physical: {', '.join(ip['nonphysical'])}. " if ip["nonphysical"] else "")
+                           + (f"Limits of thin bodies (I_1 = 0, valid models): {', '.join(ip['limits'])}."
+                              if ip.get("limits") else "")
+                           + ("All physical." if not ip["nonphysical"] and not ip.get("limits") else "")]),
                     ("table", ["link", "mass, kg", "principal moments, kg m^2", "positive definite",
                                "I_3 - (I_1 + I_2), kg m^2", "physical"], rows, cls)]
         ab = doc.get("reference_ablations") if "reference_ablations" not in covered else None

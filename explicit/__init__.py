@@ -5,4 +5,9 @@ checks, one package per mechanism, independent of each other and of Pinocchio.
 position maps shared by its variants), ``published`` (the Newton-Euler model as printed,
 docs/mechanism.md section 5), ``exact`` (the same structure, corrected).
 ``explicit.stewart``: the 6-UPS Gough-Stewart platform: ``exact``, ``massless_legs``.
+``explicit.delta``: the Delta robot (Clavel's R-(SS)2): ``exact`` (rigid forearm rods) and
+``lumped`` (the usual model: each rod's mass split between its two ends).
+
+Robots read from their own files (URDF, MJCF, SDF) have no explicit model here: the user's
+derivation comes as values (``check --terms``) instead.
 """

@@ -124,6 +124,9 @@ class TermsSpec:
     sample: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray, str]]
     params_from_dict: Callable[[dict], object]
     default_params: Callable[[], object]
+    #: rate-only state columns (name, unit, meaning) after the rates: the idle DOFs' rates
+    #: of a robot from files, all or none in a file (none: zero), appended to ``qd``
+    idle_rates: tuple[tuple[str, str, str], ...] = ()
 
     def term(self, name: str) -> TermInfo:
         for t in self.terms:
@@ -136,7 +139,7 @@ class TermsSpec:
         """(name, unit, meaning) of the state columns, file order (after ``state_id``)."""
         c = self.coordinates
         return ([(x.name, x.unit, x.meaning) for x in c] + [(x.rate, x.rate_unit, f"rate of {x.name}") for x in c]
-                + [(x.accel, x.accel_unit, f"acceleration of {x.name}") for x in c])
+                + list(self.idle_rates) + [(x.accel, x.accel_unit, f"acceleration of {x.name}") for x in c])
 
 
 # =============================================================== naming rule
@@ -229,7 +232,10 @@ def write_states(path: str | Path, spec: TermsSpec, params, q, qd, qdd, *, descr
     q, qd, qdd = (np.asarray(x, float) for x in (q, qd, qdd))
     n = len(q)
     cols: dict[str, np.ndarray] = {STATE_ID: np.arange(n, dtype=np.int64)}
-    for arr, names in ((q, [c.name for c in spec.coordinates]), (qd, [c.rate for c in spec.coordinates]),
+    rates = [c.rate for c in spec.coordinates] + [r[0] for r in spec.idle_rates]
+    if qd.shape[1] < len(rates):  # idle rates not given: zero
+        qd = np.hstack([qd, np.zeros((n, len(rates) - qd.shape[1]))])
+    for arr, names in ((q, [c.name for c in spec.coordinates]), (qd, rates),
                        (qdd, [c.accel for c in spec.coordinates])):
         for j, name in enumerate(names):
             cols[name] = arr[:, j]
@@ -283,8 +289,16 @@ def _state_ids(table: Table) -> np.ndarray:
 
 
 def _state_block(table: Table, spec: TermsSpec, required: bool) -> dict[str, np.ndarray]:
-    present = {}
+    idle = [r[0] for r in spec.idle_rates]
+    given = [n for n in idle if n in table.columns]
+    if given and len(given) != len(idle):
+        raise OwnTermsError(f"{table.path}: {len(given)} of the {len(idle)} idle-rate columns ({', '.join(given)}); "
+                            f"give all of {', '.join(idle)}, or none (zero idle rates)")
+    # absent idle rates are zero where the block is the states (not matched against a states file)
+    present = {n: np.zeros(table.n) for n in idle} if required and not given else {}
     for name, _, _ in spec.state_columns:
+        if name in present:
+            continue
         if name in table.columns:
             col = table.columns[name]
             bad = np.flatnonzero(~np.isfinite(col))
@@ -300,8 +314,9 @@ def _state_block(table: Table, spec: TermsSpec, required: bool) -> dict[str, np.
 
 
 def _stack(block: Mapping[str, np.ndarray], spec: TermsSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    c = spec.coordinates
-    return tuple(np.column_stack([block[getattr(x, a)] for x in c]) for a in ("name", "rate", "accel"))
+    c, idle = spec.coordinates, [r[0] for r in spec.idle_rates]
+    q, qdd = (np.column_stack([block[getattr(x, a)] for x in c]) for a in ("name", "accel"))
+    return q, np.column_stack([block[x.rate] for x in c] + [block[n] for n in idle]), qdd
 
 
 def _check_mechanism(table: Table, spec: TermsSpec) -> None:
@@ -593,7 +608,8 @@ def mechanism_spec(mech) -> TermsSpec:
         return type(params0)(**d)
 
     return TermsSpec(name=mech.name, mechanism=mech.title, coordinates=coords, terms=terms, reference=reference,
-                     sample=sample, params_from_dict=params_from_dict, default_params=mech.default_params)
+                     sample=sample, params_from_dict=params_from_dict, default_params=mech.default_params,
+                     idle_rates=tuple(getattr(mech, "idle_rate_columns", ())))
 
 
 # the command side (run_own_check, the parsers and runners of `check --terms` and `states`)

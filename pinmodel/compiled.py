@@ -191,7 +191,8 @@ class CompiledBatch:
     ``newton_iterations``. Inverse dynamics: ``F`` (na), ``lam`` (nc, closure forces on
     link1), ``tau_f`` (nv), ``joint_force``, ``joint_moment`` (njoints - 1, 3; joint j at
     row j - 1), ``friction_iterations``, ``friction_change``, ``element_power``
-    (friction elements, W). Reduced terms (``reduced``): ``M_red``, ``M_CI``, ``A`` =
+    (friction elements, W). Idle DOFs (``idle``): ``xddot`` (nt), the task accelerations
+    with the idle ones from the dynamics. Reduced terms (``reduced``): ``M_red``, ``M_CI``, ``A`` =
     J^-T M_red (nt, nt), ``h``, ``g``, ``lam_ci`` (lambda_i of Eq. 33), ``MCI`` (nt).
     Kinematics (``kinematics``): ``angular_J`` (k, 3, nt) = J_omega G and
     ``angular_acc`` (k, 3) at xddot = 0 for the angular frames; ``point_J``,
@@ -402,7 +403,7 @@ class CompiledModel:
                  decompose: bool = False, angular_frames=(), point_frames=(), rotation_frames=(),
                  warm: str = "auto", predictor: int = 2, on_error: str = "raise",
                  threads: int = 1, pinocchio_passes: bool = False, dense_lu: bool = False,
-                 tau_extra=None) -> CompiledBatch:
+                 tau_extra=None, idle: int = 0) -> CompiledBatch:
         """Evaluate N states (x, xdot, xddot: (N, nt), SI, world frame).
 
         Parameters
@@ -442,6 +443,12 @@ class CompiledModel:
             (:attr:`k_blocks`); the same values to rounding (a test hook).
         threads : worker threads; the batch is cut into contiguous chunks, each starting
             from home.
+        idle : the last ``idle`` task coordinates are idle DOFs (:mod:`pinmodel.idle`; they
+            must also be the last actuated joints, as
+            :class:`pinmodel.redundancy.RedundantModel` makes them): no generalised force
+            along them, their accelerations follow from the dynamics (the given ones are
+            ignored) and come back in the output ``xddot`` (N, nt); F, lam, qddot and the
+            reactions are at those accelerations. Not with friction.
         """
         if on_error not in ("raise", "skip"):
             raise InputShapeError(f"on_error = {on_error!r}: must be 'raise' or 'skip'")
@@ -471,8 +478,14 @@ class CompiledModel:
             if extra.shape != (n, self.m.model.nv) or not np.all(np.isfinite(extra)):
                 raise InputShapeError(f"tau_extra: expected shape ({n}, {self.m.model.nv}) of finite numbers, "
                                       f"got {extra.shape}")
+        if isinstance(idle, bool) or not isinstance(idle, int | np.integer) or not 0 <= idle <= nt:
+            raise InputShapeError(f"idle = {idle!r}: must be an integer in 0..{nt} (idle task coordinates)")
+        if idle and (len(self.m.act_v) != nt or list(self.m.act_v[nt - idle:]) != list(self.m.coord_v[nt - idle:])):
+            raise InputShapeError(f"idle = {idle}: the last {idle} task coordinates must be the last actuated joints")
+        if idle and friction and self.m.spec.friction:
+            raise InputShapeError("idle DOFs with friction: friction is not modelled on idle DOFs")
         wanted = [f for f, on in (("wrenches", wrenches is not None), ("tau_extra", extra is not None),
-                                  ("passive", self.passive is not None)) if on]
+                                  ("passive", self.passive is not None), ("idle", bool(idle))) if on]
         missing = [f for f in wanted if f not in getattr(_core, "FEATURES", ())]
         if missing:  # an older build would ignore them silently
             raise BackendUnavailableError(f"the compiled core was built without {missing}: rebuild it (pip install "
@@ -491,7 +504,7 @@ class CompiledModel:
             "warm": _WARM[warm], "predictor": int(predictor), "near": NEAR,
             "smooth": float(opts.smooth), "zero_rate": float(opts.zero_rate), "tol": float(opts.tol),
             "max_iter": int(opts.max_iter), "threads": int(threads), "pinocchio_passes": bool(pinocchio_passes),
-            "dense_lu": bool(dense_lu),
+            "dense_lu": bool(dense_lu), "n_idle": int(idle),
             "angular_frames": [int(f) for f in angular_frames], "point_frames": [int(f) for f in point_frames],
             "rotation_frames": [int(f) for f in rotation_frames],
         })

@@ -86,6 +86,13 @@ def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=N
     st = dataclasses.replace(st0, xddot=xdd, qddot=st0.G @ xdd + st0.gamma)
     object.__setattr__(st, "_act_v", m.act_v)
     res = dyn.inverse(st, gravity=gravity)
-    Bss_pinv = np.linalg.pinv(B[na:, na:])
-    M_CI = B[:na, :na] - B[:na, na:] @ Bss_pinv @ B[na:, :na]
-    return IdleSolution(state=st, F=res.F[:na].copy(), idle_accel=sdd, inverse=res, M_CI=0.5 * (M_CI + M_CI.T))
+    return IdleSolution(state=st, F=res.F[:na].copy(), idle_accel=sdd, inverse=res, M_CI=free_idle_inertia(B, na))
+
+
+def free_idle_inertia(B: np.ndarray, na: int) -> np.ndarray:
+    """dF/dxddot of the first ``na`` forces with the idle accelerations following the
+    dynamics: ``B_xx - B_xs B_ss^+ B_sx`` (symmetrised), B = J^-T M_red of the model with
+    the idle joints as the last coordinates (kg or kg*m^2). Works on (..., n, n) arrays."""
+    B = np.asarray(B, dtype=float)
+    M = B[..., :na, :na] - B[..., :na, na:] @ np.linalg.pinv(B[..., na:, na:]) @ B[..., na:, :na]
+    return 0.5 * (M + np.swapaxes(M, -1, -2))

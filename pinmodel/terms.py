@@ -156,11 +156,13 @@ class CompiledTerms:
     (``actuator_jacobian``, ``angular_jacobian``, ``centroid_jacobian``,
     ``origin_jacobian``, ``joint_reaction``, ``closure_force``, ``inverse()``,
     ``reduced()``, ``st``), so a mechanism's declared ``ref`` builders run unchanged on
-    either backend. Same frames, units and signs as :class:`StateTerms`.
+    either backend. Same frames, units and signs as :class:`StateTerms`. ``idle``: the
+    last ``idle`` coordinates are idle DOFs (:meth:`pinmodel.compiled.CompiledModel.evaluate`;
+    the states' ``xddot`` then holds the idle accelerations of the dynamics).
     """
 
     def __init__(self, dyn: Dynamics, x, xdot, xddot, *, friction: bool = False, wrench=None,
-                 gravity: bool = True, core=None):
+                 gravity: bool = True, core=None, idle: int = 0):
         from pinmodel.compiled import compiled_of
 
         m = dyn.m
@@ -171,9 +173,11 @@ class CompiledTerms:
         self.point = {fid: k for k, fid in enumerate(points)}
         core = core if core is not None else compiled_of(dyn, m, dyn)
         self.batch = core.evaluate(x, xdot, xddot, friction=friction, wrench=wrench, gravity=gravity,
-                                   angular_frames=links, point_frames=points)
+                                   angular_frames=links, point_frames=points, idle=idle)
         self.n = self.batch.n
         self.x, self.xdot, self.xddot = (np.asarray(v, dtype=float).reshape(self.n, -1) for v in (x, xdot, xddot))
+        if idle:  # the idle accelerations are the dynamics' (CompiledModel.evaluate)
+            self.xddot = self.batch["xddot"]
 
     def at(self, k: int) -> _CompiledState:
         return _CompiledState(self, k)

@@ -781,6 +781,10 @@ namespace pkm
     // 3: auto (path near the previous state, else from the nearest solved state)
     int warm = 0;
     int predictor = 2;
+    // idle DOFs (pinmodel.idle): the last n_idle task coordinates, which are also the last
+    // n_idle actuated joints, carry no generalised force; their accelerations in xddot are
+    // replaced by those of the dynamics (output xddot)
+    int n_idle = 0;
     double near = 0.05;
     double smooth = 0.0, zero_rate = 1e-12, ftol = 1e-12;
     int fmax = 200;
@@ -801,7 +805,7 @@ namespace pkm
     double *F = nullptr, *lam = nullptr, *tau_f = nullptr, *jforce = nullptr, *jmoment = nullptr,
            *fric_change = nullptr, *power = nullptr;
     double *M_red = nullptr, *h = nullptr, *g = nullptr, *M_CI = nullptr, *lam_ci = nullptr,
-           *MCI = nullptr, *A_task = nullptr;
+           *MCI = nullptr, *A_task = nullptr, *xddot = nullptr;
     double *ang_J = nullptr, *ang_a = nullptr, *pt_J = nullptr, *pt_a = nullptr, *rot = nullptr;
     double *sol_M = nullptr, *sol_C = nullptr, *sol_G = nullptr, *sol_nof = nullptr;
     // every output array as (first byte, bytes per state): the rows run() prefetches
@@ -821,6 +825,8 @@ namespace pkm
     std::vector<V6> Gam;     // per body: J_body gamma
     Mat K, Kinv, G, J, Jinv, Ainv, M, M_red, M_CI, MG, T1, T2, GJ, SKc, X2;
     Mat6x Jf1, Jf2;
+    Mat MGs, Bss; // idle DOFs: M G over the idle columns, B_ss = (J^-T G^T M G) over the idle rows and columns
+    Vec Fs, sdd;
     SmallLU luK, luJ, luN;
     bool pinocchio_kinematics = false; // computeJointJacobians even where Core::kin applies
     // previous accepted state (warm start)
@@ -982,6 +988,8 @@ namespace pkm
     void pinocchio_passes(Work & w) const;
     void internal_wrenches(Work & w, const double * lam, const Options & o) const;
     void friction_terms(Work & w, const double * lam, const Options & o, Vec & tau) const;
+    void rnea_rhs(Work & w, const Options & o, size_t k) const;
+    void idle_accelerations(Work & w, const Options & o, size_t k) const;
     int32_t solve_one(Work & w, const double * x, const double * xd, const double * xdd,
                       const Options & o, const Out & out, size_t k, int32_t & detail,
                       double & value) const;

@@ -458,6 +458,7 @@ namespace pkm
     fill(out.q, k, nvs);
     fill(out.qdot, k, nvs);
     fill(out.qddot, k, nvs);
+    fill(out.xddot, k, nts);
     fill(out.gamma, k, nvs);
     fill(out.G, k, nvs * nts);
     fill(out.J, k, nts * nts);
@@ -493,6 +494,51 @@ namespace pkm
   }
 
   // One state: solve_state + kinematics + inverse + reduced (+ term split).
+  // The right-hand side of the inverse dynamics at the state's qddot: the RNEA with
+  // gravity by linearity, C qdot + g + M qddot (b0raw), minus the external wrench and the
+  // extra generalised forces, plus the joint springs' and dampers' -tau_p (b0).
+  void Core::rnea_rhs(Work & w, const Options & o, size_t k) const
+  {
+    w.b0 = w.nle;
+    if (o.gravity)
+      w.b0 += w.gq;
+    mul_M(w.M, w.qddot.data(), w.b0.data(), true);
+    w.b0raw = w.b0;
+    if (w.has_wk)
+      w.b0 -= w.Jref.transpose().lazyProduct(w.wk);
+    if (o.tau_extra)
+      w.b0 -= CMapVec(o.tau_extra + k * (size_t)nv, nv);
+    for (size_t j = 0; j < o.spring_k.size(); ++j) // joint springs and dampers, forces of the state
+      w.b0[(int)j] += o.spring_k[j] * (w.q[(int)j] - o.spring_ref[j]) + o.damping[j] * w.qdot[(int)j];
+  }
+
+  // Idle DOFs (pinmodel.idle.solve_idle): the last n_idle task coordinates s are also the
+  // last n_idle actuated joints, and their generalised force F_s must vanish. F is affine
+  // in xddot, F = B xddot + F(xddot = 0) with B = J^-T G^T M G (the rows of A^-1 for F are
+  // (G J^-1)^T), so with sddot = 0 first, sddot solves B_ss sddot = -F_s by least squares
+  // (an SVD cut at eps * n_idle of the largest singular value, numpy's lstsq rule: a
+  // massless idle DOF gets the minimum-norm acceleration, which no force depends on).
+  // xddot and qddot are then those of the dynamics. Friction is not modelled on idle DOFs:
+  // the solve is at the friction-free forces.
+  void Core::idle_accelerations(Work & w, const Options & o, size_t k) const
+  {
+    const int ni = o.n_idle, s0 = nt - ni, a0 = na - ni;
+    w.xdd.tail(ni).setZero();
+    w.qddot = w.gamma;
+    mul(w.G, w.xdd, w.qddot, true);
+    rnea_rhs(w, o, k);
+    w.Fs.noalias() = w.Ainv.middleRows(a0, ni) * w.b0;
+    w.MGs.resize(nv, ni);
+    for (int t = 0; t < ni; ++t)
+      mul_M(w.M, w.G.col(s0 + t).data(), w.MGs.col(t).data(), false);
+    w.Bss.noalias() = w.Ainv.middleRows(a0, ni) * w.MGs;
+    Eigen::JacobiSVD<Mat> svd(w.Bss, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    svd.setThreshold(std::numeric_limits<double>::epsilon() * ni);
+    w.sdd = -svd.solve(w.Fs);
+    w.xdd.tail(ni) = w.sdd;
+    w.qddot.noalias() += w.G.rightCols(ni) * w.sdd;
+  }
+
   int32_t Core::solve_one(Work & w, const double * xp, const double * xdp, const double * xddp,
                           const Options & o, const Out & out, size_t k, int32_t & detail, double & value) const
   {
@@ -746,18 +792,9 @@ namespace pkm
       value = condA;
       return SINGULAR_A;
     }
-    // the RNEA at qddot and with gravity by linearity: C qdot + g + M qddot
-    w.b0 = w.nle;
-    if (o.gravity)
-      w.b0 += w.gq;
-    mul_M(w.M, w.qddot.data(), w.b0.data(), true);
-    w.b0raw = w.b0;
-    if (w.has_wk)
-      w.b0 -= w.Jref.transpose().lazyProduct(w.wk);
-    if (o.tau_extra)
-      w.b0 -= CMapVec(o.tau_extra + k * (size_t)nv, nv);
-    for (size_t j = 0; j < o.spring_k.size(); ++j) // joint springs and dampers, forces of the state
-      w.b0[(int)j] += o.spring_k[j] * (w.q[(int)j] - o.spring_ref[j]) + o.damping[j] * w.qdot[(int)j];
+    if (o.n_idle > 0)
+      idle_accelerations(w, o, k);
+    rnea_rhs(w, o, k);
     tree_wrenches(w, o.gravity);
     mul(w.Ainv, w.b0, w.sol);
     if (out.sol_nof)
@@ -841,6 +878,8 @@ namespace pkm
     }
 
     // ---- outputs
+    if (out.xddot)
+      MapVec(out.xddot + k * nts, nt) = w.xdd;
     MapVec(out.q + k * nvs, nv) = w.q;
     MapVec(out.qdot + k * nvs, nv) = w.qdot;
     MapVec(out.qddot + k * nvs, nv) = w.qddot;

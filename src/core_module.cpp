@@ -109,6 +109,13 @@ namespace pkm
       if ((int)o.spring_k.size() != nv || (int)o.spring_ref.size() != nv || (int)o.damping.size() != nv)
         throw std::invalid_argument("spring_k, spring_ref, damping: expected nv numbers each");
     }
+    if (opts.contains("n_idle"))
+    {
+      o.n_idle = opts["n_idle"].cast<int>();
+      if (o.n_idle < 0 || o.n_idle > nt || o.n_idle > na || na != nt)
+        throw std::invalid_argument("n_idle: expected 0..nt idle coordinates (the last ones, also the last "
+                                    "actuated joints; nt = na)");
+    }
     if (opts.contains("warm"))
       o.warm = opts["warm"].cast<int>();
     if (opts.contains("predictor"))
@@ -198,6 +205,8 @@ namespace pkm
       d("lam_ci", {t}, out.lam_ci);
       d("MCI", {t}, out.MCI);
     }
+    if (o.n_idle > 0)
+      d("xddot", {t}, out.xddot);
     if (o.kinematics)
     {
       d("angular_J", {(py::ssize_t)o.ang_frames.size(), 3, t}, out.ang_J);
@@ -242,7 +251,7 @@ PYBIND11_MODULE(_core, m)
   m.doc() = "pkm-xval compiled reference core: the closed-loop pipeline of pinmodel on Pinocchio";
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
   // options this build reads (pinmodel.compiled refuses to pass one to a core without it)
-  m.attr("FEATURES") = py::make_tuple("wrenches", "tau_extra", "passive");
+  m.attr("FEATURES") = py::make_tuple("wrenches", "tau_extra", "passive", "idle");
   m.attr("EIGEN_VERSION") = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "."
                             + std::to_string(EIGEN_MINOR_VERSION);
   py::class_<pkm::Core>(m, "Core")

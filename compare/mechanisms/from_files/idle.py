@@ -1,19 +1,24 @@
-"""Robots with idle DOFs (rods spinning between two ball joints) through the batch commands.
+"""The terms of a robot from files with idle DOFs (rods spinning between two ball joints).
 
-The reference of such a robot is :func:`pinmodel.idle.solve_idle`: the idle rates are
-zero (the state files carry the description's coordinates only), the idle accelerations
-follow from the dynamics with no generalised force along the idle DOFs. Terms (SI, the
-coordinates are the actuated joints):
+:class:`pinmodel.redundancy.RedundantModel` adds one joint per idle DOF to the
+coordinates and the actuated joints of its model, whose task vector is then [x; s]
+(s: the idle joints' coordinates); :mod:`pinmodel.idle` solves the idle accelerations
+from the dynamics with no generalised force along the idle DOFs. The state: x, xdot,
+xddot (the description's coordinates, the actuated joints), the idle rates sdot (zero
+by default; ``<idle joint>_dot`` columns of a states file), the idle positions at the
+assembled home (F does not depend on them). Terms (SI, world frame):
 
-- ``q``: the tree's joint coordinates (the branch); ``idle_accel``: the idle joints'
-  accelerations from the dynamics;
+- ``q``: the tree's joint coordinates (the branch); ``idle_accel``: sddot of the dynamics;
+- per link with mass ``J_w_<link>`` / ``J_C_<link>`` (3, na + ni): angular velocity and
+  centre-of-mass velocity = J [xdot; sdot], coordinates then idle joints;
+  ``Jdot_w_v_<link>`` / ``Jdot_C_v_<link>``: their accelerations at [xddot; sddot] = 0;
 - ``F``: the driving forces; ``M_CI``: dF/dxddot with the idle DOFs free (the Schur
-  complement eliminating the idle accelerations, :class:`pinmodel.idle.IdleSolution`),
-  ``M_red`` the same (J = I), ``lambda`` and ``MCI`` of it (Eq. 33).
+  complement eliminating the idle accelerations, :func:`pinmodel.idle.free_idle_inertia`),
+  ``M_red`` the same (J = I), ``lambda`` and ``MCI`` of it (Eq. 33);
+- the closure forces of :func:`compare.mechanisms.from_files.mechanism.closure_terms`.
 
-Python backend only: the compiled core does not solve idle accelerations, so a batch
-asked of the compiled backend is evaluated by the Python reference and says so in its
-diagnostics (:data:`PYTHON_NOTE`).
+Both backends: the Python reference (:func:`pinmodel.idle.solve_idle` state by state)
+and the compiled core (``CompiledModel.evaluate(..., idle=ni)``), equal to rounding.
 """
 
 from __future__ import annotations
@@ -24,58 +29,97 @@ from compare.models import Batch
 from compare.registry import Term
 
 
+def _free_inertia(s, na: int) -> np.ndarray:
+    from pinmodel.idle import free_idle_inertia
+
+    red = s.reduced()
+    return free_idle_inertia(np.linalg.solve(red.J.T, red.M_red), na)
+
+
+def _coupling(s, na: int, which: int) -> np.ndarray:
+    from pinmodel.dynamics import coupling_index
+
+    return coupling_index(_free_inertia(s, na))[which]
+
+
 def idle_terms(mech) -> tuple[Term, ...]:
+    from compare.mechanisms.from_files.mechanism import _ident, closure_terms, link_terms
+
     force, inertia = mech._si("N*m", "N"), mech._si("kg*m^2", "kg")
     rm = mech.redundant
-    return (
-        Term("q", "q", f"tree joint coordinates ({', '.join(mech.joint_names)}), the assembly branch",
-             "pinmodel.kinematics", unit="rad or m"),
-        Term("idle_accel", "idle_accel", f"accelerations of the idle joints ({', '.join(rm.idle_joints)}) from "
-             "the dynamics, idle rates zero", "pinmodel.idle", unit="rad/s^2"),
+    na, idle = rm.na, ", ".join(rm.idle_joints)
+    links = sorted(rm.model.com_points)
+    jw = tuple(f"J_{a}_{_ident(k)}" for a in ("w", "C") for k in links)
+    out = [Term("q", "q", f"tree joint coordinates ({', '.join(mech.joint_names)}), the assembly branch",
+                "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q),
+           Term("idle_accel", "idle_accel", f"accelerations of the idle joints ({idle}) from the dynamics",
+                "pinmodel.idle", unit="rad/s^2", depends=jw, ref=lambda s: s.st.xddot[na:])]
+    out += link_terms(links, f"[xdot; sdot] (coordinates, then the idle joints {idle})")
+    out += [
         Term("M_red", "M_red", "dF/dxddot with the idle DOFs free (coordinates = actuated joints)", "pinmodel.idle",
-             unit=inertia),
+             unit=inertia, depends=jw, ref=lambda s: _free_inertia(s, na)),
         Term("F", "F", "driving forces of the actuated joints (no force along the idle DOFs)", "pinmodel.idle",
-             unit=force, depends=("M_red",)),
+             unit=force, depends=("M_red", "idle_accel"), ref=lambda s: s.actuator_forces()[:na]),
         Term("M_CI", "M_CI", "joint-space inertia of the actuators with the idle DOFs free", "Eq. 32",
-             unit=inertia, depends=("M_red",)),
-        Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",)),
-        Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", unit="1", depends=("lambda",)),
-    )
+             unit=inertia, depends=("M_red",), ref=lambda s: _free_inertia(s, na)),
+        Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",),
+             ref=lambda s: _coupling(s, na, 0)),
+        Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", unit="1", depends=("lambda",),
+             ref=lambda s: _coupling(s, na, 1)),
+    ]
+    return tuple(out) + closure_terms(mech)
 
 
-PYTHON_NOTE = "{n} idle DOFs: evaluated by the Python reference (not by the compiled core)"  # fits 80 columns
+def _python_views(mech, X, XD, XDD, SD):
+    """StateTerms at each row, solve_idle from the row before (the continuation's path)."""
+    from pinmodel.idle import solve_idle
+    from pinmodel.terms import StateTerms
+
+    rm, dyn, prev = mech.redundant, mech.dynamics(), None
+    for k in range(len(X)):
+        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=SD[k], dyn=dyn, previous=prev)
+        s = StateTerms.at(dyn, prev.state)
+        s._inv = prev.inverse
+        yield s
 
 
-def backend_note(mech, backend: str) -> list[str]:
-    """The diagnostics of a batch asked of ``backend`` (validated)."""
+def _compiled_views(mech, X, XD, XDD, SD):
+    """The compiled core's views (pinmodel.terms.CompiledTerms with ``idle``): the task
+    vector [x; s] with the idle positions of the assembled home."""
+    from pinmodel.terms import CompiledTerms
+
+    rm, dyn = mech.redundant, mech.dynamics()
+    s0 = np.array([rm.spec.home[j] for j in rm.idle_joints])
+    n, ni = len(X), len(rm.idle_joints)
+    ct = CompiledTerms(dyn, np.hstack([X, np.tile(s0, (n, 1))]), np.hstack([XD, SD]),
+                       np.hstack([XDD, np.zeros((n, ni))]), idle=ni)
+    return (ct.at(k) for k in range(n))
+
+
+def idle_batch(mech, X, XD, XDD, SD, backend: str) -> Batch:
+    """Every idle term at the rows (X, XD, XDD: (N, na); SD: (N, ni) idle rates)."""
     from pinmodel.compiled import check_backend
 
-    if check_backend(backend) == "python":
-        return []
-    return [PYTHON_NOTE.format(n=len(mech.redundant.idle_joints))]
+    views = (_compiled_views if check_backend(backend) == "compiled" else _python_views)(mech, X, XD, XDD, SD)
+    keys = {t.key: t.ref for t in mech.terms if t.ref is not None}
+    out: dict[str, list] = {k: [] for k in keys}
+    for s in views:
+        for key, build in keys.items():
+            out[key].append(np.asarray(build(s), dtype=float))
+    return Batch("reference", X, XD, XDD, {k: np.array(v) for k, v in out.items()})
 
 
-def solutions(mech, X, XD, XDD):
+def solutions(mech, X, XD, XDD, SD=None):
     """solve_idle along the rows (each from the one before: the continuation's path)."""
     from pinmodel.idle import solve_idle
 
     rm, prev, out = mech.redundant, None, []
     dyn = mech.dynamics()
     for k in range(len(X)):
-        prev = solve_idle(rm, X[k], XD[k], XDD[k], dyn=dyn, previous=prev)
+        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=None if SD is None else SD[k], dyn=dyn,
+                          previous=prev)
         out.append(prev)
     return out
-
-
-def idle_batch(mech, X, XD, XDD, diagnostics=()) -> Batch:
-    from pinmodel.dynamics import coupling_index
-
-    sols = solutions(mech, X, XD, XDD)
-    M = np.array([s.M_CI for s in sols])
-    lam, mci = coupling_index(M)
-    values = {"q": np.array([s.state.q for s in sols]), "idle_accel": np.array([s.idle_accel for s in sols]),
-              "F": np.array([s.F for s in sols]), "M_red": M, "M_CI": M.copy(), "lam_ci": lam, "MCI": mci}
-    return Batch("reference", X, XD, XDD, values, diagnostics=list(diagnostics))
 
 
 def in_workspace(mech, x) -> np.ndarray:

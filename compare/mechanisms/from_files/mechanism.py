@@ -57,6 +57,64 @@ def _ident(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_]+", "_", name)
 
 
+def link_terms(links, rates: str = "xdot") -> list[Term]:
+    """``J_w_<link>``, ``Jdot_w_v_<link>``, ``J_C_<link>``, ``Jdot_C_v_<link>`` per link
+    (world frame; ``rates``: what the Jacobians multiply)."""
+    out = []
+    zero = "xddot = 0" if rates == "xdot" else "zero accelerations of " + rates
+    for link in links:
+        k = _ident(link)
+        out += [
+            Term(f"J_w_{k}", f"J_w_{k}", f"angular velocity of {link} = J_w {rates}, world", "pinmodel.terms",
+                 unit="rad/s per x/s", ref=lambda s, link=link: s.angular_jacobian(link)[0]),
+            Term(f"Jdot_w_v_{k}", f"Jdot_w_v_{k}", f"angular acceleration of {link} at {zero}, world",
+                 "pinmodel.terms", unit="rad/s^2", depends=(f"J_w_{k}",),
+                 ref=lambda s, link=link: s.angular_jacobian(link)[1]),
+            Term(f"J_C_{k}", f"J_C_{k}", f"velocity of the centre of mass of {link} = J_C {rates}, world",
+                 "pinmodel.terms", unit="m/s per x/s", ref=lambda s, link=link: s.centroid_jacobian(link)[0]),
+            Term(f"Jdot_C_v_{k}", f"Jdot_C_v_{k}", f"acceleration of the centre of mass of {link} at {zero}, "
+                 "world", "pinmodel.terms", unit="m/s^2", depends=(f"J_C_{k}",),
+                 ref=lambda s, link=link: s.centroid_jacobian(link)[1]),
+        ]
+    return out
+
+
+#: the words that open the meaning of a term whose values are not unique (least-norm choices)
+NOT_UNIQUE = "NOT UNIQUE (least-norm choice among equivalent forces)"
+
+
+def closure_terms(mech) -> tuple[Term, ...]:
+    """``lam_<closure>``: the closure forces on the independent rows (unique); where rows
+    are redundant also ``lam_ln_<closure>``: the least-norm forces over every row of the
+    closure as the file declares it (:meth:`pinmodel.redundancy.RedundantModel.reactions`),
+    flagged :data:`NOT_UNIQUE` in their meaning and ``unique: false`` in the JSON."""
+    rm = mech.redundant
+    out = []
+    for c, *_ in rm.model.closure_frames:
+        k = _ident(c.name)
+        out.append(Term(f"lam_{k}", f"lam_{k}", f"closure forces of {c.name} on {c.link1} (independent rows "
+                        f"{[int(a) for a in c.axes]}), world", "pinmodel.dynamics", unit="N or N*m",
+                        depends=("F",), ref=lambda s, name=c.name: s.closure_force(name)))
+    if not rm.redundant:
+        return tuple(out)
+    for c, _, _, axes in rm.full.closure_frames:
+        k = _ident(c.name)
+        rows = [i for i, (name, _) in enumerate(rm.rows.names) if name == c.name]
+        out.append(Term(f"lam_ln_{k}", f"lam_ln_{k}", f"{NOT_UNIQUE}: closure forces of {c.name} on {c.link1}, "
+                        f"every row {[int(a) for a in axes]}, world; the file's rows are redundant, only J_c^T "
+                        "lam is determined", "pinmodel.redundancy", unit="N or N*m", depends=("F",),
+                        ref=lambda s, rows=rows: _least_norm(s, rm)[rows]))
+    return tuple(out)
+
+
+def _least_norm(s, rm) -> np.ndarray:
+    """Least-norm closure forces over all rows at a view ``s`` (cached on it)."""
+    lam = getattr(s, "_least_norm", None)
+    if lam is None:
+        lam = s._least_norm = rm.reactions(s.st.q, s.inverse().lam).lam
+    return lam
+
+
 class RobotMechanism(Mechanism):
     """A robot from its own description files (see the module docstring)."""
 
@@ -131,20 +189,7 @@ class RobotMechanism(Mechanism):
                     ref=lambda s: s.actuator_jacobian()),
                Term("Jdot_v", "Jdot_v", "actuated joint accelerations at xddot = 0", "pinmodel.terms",
                     unit=self._si("rad/s^2", "m/s^2"), depends=("J",), ref=lambda s: s.actuator_drift())]
-        for link in links:
-            k = _ident(link)
-            out += [
-                Term(f"J_w_{k}", f"J_w_{k}", f"angular velocity of {link} = J_w xdot, world", "pinmodel.terms",
-                     unit="rad/s per x/s", ref=lambda s, link=link: s.angular_jacobian(link)[0]),
-                Term(f"Jdot_w_v_{k}", f"Jdot_w_v_{k}", f"angular acceleration of {link} at xddot = 0, world",
-                     "pinmodel.terms", unit="rad/s^2", depends=(f"J_w_{k}",),
-                     ref=lambda s, link=link: s.angular_jacobian(link)[1]),
-                Term(f"J_C_{k}", f"J_C_{k}", f"velocity of the centre of mass of {link} = J_C xdot, world",
-                     "pinmodel.terms", unit="m/s per x/s", ref=lambda s, link=link: s.centroid_jacobian(link)[0]),
-                Term(f"Jdot_C_v_{k}", f"Jdot_C_v_{k}", f"acceleration of the centre of mass of {link} at "
-                     "xddot = 0, world", "pinmodel.terms", unit="m/s^2", depends=(f"J_C_{k}",),
-                     ref=lambda s, link=link: s.centroid_jacobian(link)[1]),
-            ]
+        out += link_terms(links)
         force, inertia = self._si("N*m", "N"), self._si("kg*m^2", "kg")
         passive = bool(self.desc.springs or self.desc.dampers)
         jw = tuple(f"J_w_{_ident(k)}" for k in links) + tuple(f"J_C_{_ident(k)}" for k in links)
@@ -173,12 +218,7 @@ class RobotMechanism(Mechanism):
             Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", unit="1", depends=("lambda",),
                  ref=lambda s: s.reduced().MCI),
         ]
-        for c, *_ in m.closure_frames:
-            k = _ident(c.name)
-            out.append(Term(f"lam_{k}", f"lam_{k}", f"closure forces of {c.name} on {c.link1} (independent rows "
-                            f"{[int(a) for a in c.axes]}), world", "pinmodel.dynamics", unit="N or N*m",
-                            depends=("F",), ref=lambda s, name=c.name: s.closure_force(name)))
-        return tuple(out)
+        return tuple(out) + closure_terms(self)
 
     # ------------------------------------------------------------ Mechanism
     @cached_property
@@ -252,21 +292,68 @@ class RobotMechanism(Mechanism):
             return np.array([AMPLITUDE[c.unit] for c in self.coordinates])
         return np.full(self.nt, 0.01 * self.redundant.rows.length)
 
+    @property
+    def idle_rate_columns(self) -> tuple[tuple[str, str, str], ...]:
+        """(column, unit, meaning) of the idle rates in states files: ``<idle joint>_dot``
+        (all or none; none: zero rates)."""
+        return tuple((f"{j}_dot", f"{self._unit(j)}/s", f"rate of idle joint {j} (idle DOF; default 0)")
+                     for j in self.redundant.idle_joints)
+
+    def split_idle_rates(self, xdot, idle_rates=None):
+        """(xdot, idle rates (N, ni)): rates given as the last ni columns of xdot (a states
+        file's ``<idle joint>_dot`` columns, :mod:`compare.own_terms`) are split off."""
+        ni = len(self.redundant.idle_joints)
+        if xdot is not None and ni:
+            xd = np.asarray(xdot, dtype=float)
+            if xd.ndim == 2 and xd.shape[1] == self.nt + ni:
+                if idle_rates is not None:
+                    raise PkmXvalError("idle rates given twice: as columns of xdot and as idle_rates")
+                return xd[:, : self.nt], xd[:, self.nt:]
+        return xdot, idle_rates
+
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction=False, ref=None, progress=None,
-                        backend: str = "compiled"):
+                        backend: str = "compiled", idle_rates=None):
         """The generated terms at N states, reached by continuation from the assembled home
-        (see the module docstring); the batch holds the requested states only."""
+        (see the module docstring); the batch holds the requested states only.
+        ``idle_rates`` (N, ni): the idle joints' rates (default 0), or as the last ni
+        columns of ``xdot``."""
+        xdot, idle_rates = self.split_idle_rates(xdot, idle_rates)
         x, xd, xdd = self.as_states(x, xdot, xddot)
         X, XD, XDD, keep = self._continuation(x, xd, xdd)
         if self.idle:
             from compare.mechanisms.from_files import idle
 
-            b = idle.idle_batch(self, X, XD, XDD, idle.backend_note(self, backend))
+            b = idle.idle_batch(self, X, XD, XDD, self._idle_rows(idle_rates, len(x), len(X), keep), backend)
         else:
             b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend)
         if progress is not None:
             progress(len(x))
         return b.take(keep) if len(X) != len(x) else b
+
+    def _idle_rows(self, idle_rates, n: int, rows: int, keep) -> np.ndarray:
+        """Idle rates (n, ni) of the states, validated, on the continuation's rows (zero
+        on the intermediate poses, which are at rest)."""
+        from urdf.errors import InputShapeError
+
+        ni = len(self.redundant.idle_joints)
+        SD = np.zeros((rows, ni))
+        if idle_rates is not None:
+            r = np.asarray(idle_rates, dtype=float)
+            r = r[None] if r.ndim == 1 and n == 1 else r
+            if r.shape != (n, ni) or not np.all(np.isfinite(r)):
+                raise InputShapeError(f"idle_rates: expected ({n}, {ni}) finite numbers (rates of "
+                                      f"{', '.join(self.redundant.idle_joints)}), got shape {r.shape}")
+            SD[keep] = r
+        return SD
+
+    def describe(self) -> dict:
+        """As :meth:`Mechanism.describe`, each term with ``unique`` (False: a least-norm
+        choice, :func:`closure_terms`) and the idle-rate state columns."""
+        d = super().describe()
+        for t in d["terms"]:
+            t["unique"] = not t["meaning"].startswith(NOT_UNIQUE)
+        d["idle_rates"] = [{"name": n, "unit": u, "meaning": m} for n, u, m in self.idle_rate_columns]
+        return d
 
     def in_workspace(self, params, x, ref=None, backend: str = "compiled") -> np.ndarray:
         if self.idle:
@@ -275,18 +362,20 @@ class RobotMechanism(Mechanism):
             return in_workspace(self, x)
         return super().in_workspace(params, x, ref, backend)
 
-    def open_tree_state(self, params, x, xdot=None, xddot=None) -> dict:
+    def open_tree_state(self, params, x, xdot=None, xddot=None, idle_rates=None) -> dict:
         """The assembled open tree at one state, reached by the continuation of
         :meth:`reference_batch` (the home's branch): joint name -> q, v, a (SI)."""
         from pinmodel import solve_state
 
+        xdot, idle_rates = self.split_idle_rates(xdot, idle_rates)
         x, xd, xdd = self.as_states(x, xdot, xddot)
-        X, XD, XDD, _ = self._continuation(x[:1], xd[:1], xdd[:1])
+        X, XD, XDD, keep = self._continuation(x[:1], xd[:1], xdd[:1])
         m, st = self.redundant.model, None
         if self.idle:
             from compare.mechanisms.from_files.idle import solutions
 
-            st = solutions(self, X, XD, XDD)[-1].state
+            rates = None if idle_rates is None else np.asarray(idle_rates, dtype=float).reshape(len(x), -1)[:1]
+            st = solutions(self, X, XD, XDD, self._idle_rows(rates, 1, len(X), keep))[-1].state
         else:
             for k in range(len(X)):
                 st = solve_state(m, X[k], XD[k], XDD[k], previous=st)

@@ -180,6 +180,19 @@ def independent_spec(spec: ClosureSpec, full: ClosedLoopModel, rows: Rows) -> Cl
     return dataclasses.replace(spec, closures=tuple(closures), home=home)
 
 
+def task_rank(full: ClosedLoopModel, rows: Rows) -> int:
+    """Rank of [J_c; J_t] at the assembled home: the independent closure rows and the task
+    point's rows (world axes), translation rows divided by the mechanism's size."""
+    _, J, lin = _rows(full, rows.q_home)
+    Js = (J * np.where(lin, 1.0 / rows.length, 1.0)[:, None])[list(rows.independent)]
+    pin.computeJointJacobians(full.model, full.data, rows.q_home)
+    pin.updateFramePlacements(full.model, full.data)
+    Jt = pin.getFrameJacobian(full.model, full.data, full.ref.frame_id, LWA)[:3][full.ref_axes] / rows.length
+    A = np.vstack([Js, Jt])
+    sv = np.linalg.svd(A, compute_uv=False)
+    return int(np.sum(sv > rows.tol * sv[0]))
+
+
 def actuation_rank(m: ClosedLoopModel, q: np.ndarray) -> tuple[int, int]:
     """(rank of [S^T J_c^T], nv) at q, on the model's (independent) rows."""
     _, J, _ = _rows(m, q)
@@ -269,8 +282,9 @@ class RedundantModel:
                     "determine the non-idle motion (mobility must be coordinates + idle, one actuator each)")
             if tuple(spec.coordinate_joints) != tuple(spec.actuated_joints):
                 raise DescriptionError(
-                    f"{numbers}, {ni} idle: idle DOFs are supported with the actuated joints as coordinates "
-                    "(the default), not with a task point")
+                    f"{numbers}, {ni} idle, {nt} task coordinates: rank [J_c; J_t] = {task_rank(self.full, r)} "
+                    f"< tree DOF {r.nv}, the idle DOFs would have to be coordinates beside the point; supported "
+                    "with the actuated joints as coordinates (omit --task)")
             self.idle_joints, self.idle_motions = _idle_joints(self.full, self.idle_motions)
         elif r.mobility < nt:
             raise DescriptionError(f"{numbers} < {nt} coordinates: the coordinates are not independent")

@@ -120,19 +120,76 @@ def test_terms_spec_and_lowest_differing_term(tmp_path, mech):
     assert doc["lowest_differing"][doc["variant"]] == [key]
 
 
+def compiled_available() -> bool:
+    from pinmodel import compiled
+
+    return compiled.available()
+
+
+def _same_terms(mech, b, c) -> None:
+    """Every term of two idle batches equal to 1e-12 relative, the idle accelerations to
+    their rounding bound: they solve B_ss sddot = -F_s, F_s a sum of terms of the size of
+    F, so they carry eps |F| / sigma_min(B_ss) (B_ss: the rods' axial inertia, ~5e-6 kg m^2)."""
+    for key in b.values:
+        if key != "idle_accel":
+            np.testing.assert_allclose(c[key], b[key], rtol=1e-12, atol=1e-12 * np.abs(b[key]).max(), err_msg=key)
+    np.testing.assert_allclose(c["idle_accel"], b["idle_accel"], rtol=0,
+                               atol=64 * np.finfo(float).eps * np.abs(b["F"]).max() / 4e-6)
+
+
+def test_idle_rates_in_states_files(tmp_path):
+    """``<idle joint>_dot`` columns of a states file are the idle rates (F changes with
+    them: gyroscopic terms), on both backends; a partial set is refused naming the file
+    and the expected columns."""
+    from compare.commands.own_terms import run_own_check
+    from compare.own_terms import OwnTermsError, read_states, write_states, write_terms
+    from compare.tables import read_table, write_table
+
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
+    spec = mech.terms_spec()
+    assert [n for n, _, _ in spec.idle_rates] == ["spherical1_dot", "spherical2_dot", "spherical3_dot"]
+    st = mech.random_states(None, 3, 5)
+    path = write_states(tmp_path / "s.csv", spec, mech.default_params(), st.x, st.xdot, st.xddot)
+    t = read_table(path)
+    assert np.all(t.columns["spherical2_dot"] == 0.0)  # written as zero, for the user to edit
+    rates = np.array([[5.0, -3.0, 4.0], [0.0, 2.0, 0.0], [-6.0, 1.0, 1.0]])
+    cols = dict(t.columns)
+    for j, name in enumerate(("spherical1_dot", "spherical2_dot", "spherical3_dot")):
+        cols[name] = rates[:, j]
+    spun = write_table(tmp_path / "spun.csv", cols, t.metadata, t.units, struct_name="states")
+    s = read_states(spun, spec)
+    np.testing.assert_array_equal(s.qd[:, 3:], rates)
+    ref = spec.reference(mech.default_params(), s.q, s.qd, s.qdd)
+    still = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python")
+    spin = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python", idle_rates=rates)
+    np.testing.assert_allclose(ref["F"], spin["F"], rtol=1e-12)
+    assert np.abs(spin["F"] - still["F"]).max() > 1e-7 * np.abs(still["F"]).max()
+    if compiled_available():
+        _same_terms(mech, spin, mech.reference_batch(None, st.x, st.xdot, st.xddot, idle_rates=rates))
+    doc = run_own_check(spec, write_terms(tmp_path / "t.csv", spin, spec, terms=["F", "idle_accel"]),
+                        states_path=spun)
+    assert {t["term"]: t["verdict"] for t in doc["terms"]} == {"F": "agrees", "idle_accel": "agrees"}
+    del cols["spherical3_dot"]
+    part = write_table(tmp_path / "part.csv", cols, t.metadata, t.units, struct_name="states")
+    with pytest.raises(OwnTermsError, match=r"part.csv: 2 of the 3 idle-rate columns \(spherical1_dot, "
+                       r"spherical2_dot\); give all of spherical1_dot, spherical2_dot, spherical3_dot, or none"):
+        read_states(part, spec)
+
+
 def test_idle_robot_through_the_batch_road(tmp_path):
     """The Delta-like robot (3 idle rod spins): the batch is pinmodel.idle's solution
-    (constrained forward dynamics under F alone reproduces it), asked of the compiled
-    backend it is the Python reference's and says so, and the own-terms round trip works."""
+    (constrained forward dynamics under F alone reproduces it), the compiled backend gives
+    the Python reference's terms, and the own-terms round trip works."""
     from pinmodel import Dynamics
     from pinmodel.idle import solve_idle
 
     mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
     st = mech.trajectory(4)
     b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python")
-    c = mech.reference_batch(None, st.x, st.xdot, st.xddot)
-    assert not b.diagnostics and "evaluated by the Python reference" in c.diagnostics[0]
-    np.testing.assert_array_equal(b["F"], c["F"])
+    if compiled_available():
+        c = mech.reference_batch(None, st.x, st.xdot, st.xddot)
+        assert not b.diagnostics and not c.diagnostics
+        _same_terms(mech, b, c)
     dyn = Dynamics(mech.redundant.model)
     for k in range(4):
         sol = solve_idle(mech.redundant, st.x[k], st.xdot[k], st.xddot[k])
@@ -167,3 +224,27 @@ def test_continuation_keeps_the_assembly_branch():
         assert mode(q) * home > 0, backend
         r, _, _ = _rows(mech.redundant.full, q)
         assert np.abs(r).max() < 1e-11
+
+
+def test_least_norm_closure_forces_are_terms_flagged_not_unique():
+    """The five-bar closed in 6D (6 rows, rank 3): ``lam_ln_<closure>`` holds the forces over
+    every row; they give the same generalised force J_c^T lam as the independent rows'
+    unique forces (J_c of all rows from pinmodel.redundancy._rows), with no larger a norm,
+    and are flagged not unique in the meaning and the JSON."""
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_fivebar"))
+    rm = mech.redundant
+    terms = {t["name"]: t for t in mech.describe()["terms"]}
+    ln = next(k for k in terms if k.startswith("lam_ln_"))
+    assert not terms[ln]["unique"] and terms[ln]["meaning"].startswith("NOT UNIQUE")
+    assert all(t["unique"] for k, t in terms.items() if not k.startswith("lam_ln_"))
+    st = mech.random_states(None, 4, 2)
+    for backend in ("python", "compiled") if compiled_available() else ("python",):
+        b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend=backend)
+        sel = next(k for k in b.values if k.startswith("lam_") and not k.startswith("lam_ln_") and k != "lam_ci")
+        for k in range(len(st.x)):
+            _, J, _ = _rows(rm.full, b["q"][k])
+            lam_ln, lam_ind = b[ln][k], b[sel][k]
+            assert lam_ln.shape == (6,) and lam_ind.shape == (3,)
+            tau_ind = J[list(rm.rows.independent)].T @ lam_ind
+            np.testing.assert_allclose(J.T @ lam_ln, tau_ind, rtol=0, atol=1e-10 * np.abs(tau_ind).max())
+            assert np.linalg.norm(lam_ln) <= np.linalg.norm(lam_ind) * (1 + 1e-12)

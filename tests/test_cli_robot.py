@@ -119,4 +119,43 @@ def test_inverse_of_a_robot_with_idle_dofs(capsys):
     np.testing.assert_allclose(out["F"], sol.F, rtol=1e-10)
     assert out["actuators"] == ["mot1", "mot2", "mot3"]
     assert out["q"]["spherical2__ry"] == pytest.approx(sol.state.q[6], abs=1e-12)
-    assert any("evaluated by the Python reference" in d for d in out["diagnostics"])
+    assert not any("Python reference" in d for d in out["diagnostics"])  # the compiled core solves idle DOFs
+
+
+def test_idle_rates_through_states_and_check(tmp_path, capsys):
+    """``states --robot`` writes the idle-rate columns (zero); a user sets them, and ``check
+    --terms`` evaluates the reference at those rates; a file with some of them only is
+    exit 2 in one line naming the file and the expected columns."""
+    from compare.tables import read_table, write_table
+
+    delta = str(ROBOTS / "gepetto_delta")
+    st = tmp_path / "st.csv"
+    assert main(["states", "--robot", delta, "--random", "3", "--out", str(st)]) == 0
+    t = read_table(st)
+    cols = dict(t.columns)
+    cols["spherical1_dot"] = np.array([4.0, -2.0, 3.0])
+    spun = write_table(tmp_path / "spun.csv", cols, t.metadata, t.units, struct_name="states")
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
+    q = np.column_stack([t.columns[f"mot{i}"] for i in (1, 2, 3)])
+    qd = np.column_stack([t.columns[f"mot{i}_dot"] for i in (1, 2, 3)])
+    qdd = np.column_stack([t.columns[f"mot{i}_ddot"] for i in (1, 2, 3)])
+    rates = np.column_stack([cols["spherical1_dot"], np.zeros(3), np.zeros(3)])
+    ref = mech.reference_batch(None, q, qd, qdd, backend="python", idle_rates=rates)
+    terms = tmp_path / "mine.csv"
+    write_table(terms, {"state_id": t.columns["state_id"], **{f"F_{i + 1}": ref["F"][:, i] for i in range(3)}})
+    capsys.readouterr()
+    assert main(["check", "--robot", delta, "--terms", str(terms), "--states", str(spun),
+                 "--out", str(tmp_path / "rep")]) == 0
+    assert "1 agree, 0 differ" in capsys.readouterr().out
+    # F at zero idle rates differs (gyroscopic terms of the spinning rod, ~1e-6 relative)
+    still = mech.reference_batch(None, q, qd, qdd, backend="python")
+    write_table(terms, {"state_id": t.columns["state_id"], **{f"F_{i + 1}": still["F"][:, i] for i in range(3)}})
+    assert main(["check", "--robot", delta, "--terms", str(terms), "--states", str(spun),
+                 "--out", str(tmp_path / "rep2")]) == 1
+    assert "0 agree, 1 differ" in capsys.readouterr().out
+    del cols["spherical3_dot"]
+    part = write_table(tmp_path / "part.csv", cols, t.metadata, t.units, struct_name="states")
+    assert main(["check", "--robot", delta, "--terms", str(terms), "--states", str(part)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "part.csv: 2 of the 3 idle-rate columns (spherical1_dot, spherical2_dot); give all of spherical1_dot, " \
+           "spherical2_dot, spherical3_dot, or none" in line

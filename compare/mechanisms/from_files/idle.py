@@ -54,7 +54,7 @@ def idle_terms(mech) -> tuple[Term, ...]:
                 "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q),
            Term("idle_accel", "idle_accel", f"accelerations of the idle joints ({idle}) from the dynamics",
                 "pinmodel.idle", unit="rad/s^2", depends=jw, ref=lambda s: s.st.xddot[na:])]
-    out += link_terms(links, f"[xdot; sdot] (coordinates, then the idle joints {idle})")
+    out += link_terms(links, "[xdot; sdot]")  # sdot: the idle rates, columns after the coordinates
     out += [
         Term("M_red", "M_red", "dF/dxddot with the idle DOFs free (coordinates = actuated joints)", "pinmodel.idle",
              unit=inertia, depends=jw, ref=lambda s: _free_inertia(s, na)),

@@ -61,7 +61,7 @@ def link_terms(links, rates: str = "xdot") -> list[Term]:
     """``J_w_<link>``, ``Jdot_w_v_<link>``, ``J_C_<link>``, ``Jdot_C_v_<link>`` per link
     (world frame; ``rates``: what the Jacobians multiply)."""
     out = []
-    zero = "xddot = 0" if rates == "xdot" else "zero accelerations of " + rates
+    zero = "xddot = 0" if rates == "xdot" else "xddot = sddot = 0"
     for link in links:
         k = _ident(link)
         out += [

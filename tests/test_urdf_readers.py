@@ -124,8 +124,8 @@ def test_gepetto_delta_idle_spins():
     t = read_robot(ROBOTS / "gepetto_delta" / "robot.yaml", task=("platform", (0.0, 0.0, 0.0)))
     assert t.spec.reference_link == "platform" and t.spec.coordinate_joints == ()
     with pytest.raises(DescriptionError, match=r"^mobility 6 \(tree DOF 15 - 9 independent closure rows, rank "
-                       r"tolerance 1e-09\), 3 idle, 3 task coordinates: rank \[J_c; J_t\] = 12 < tree DOF 15, the idle DOFs "
-                       r"would have to be coordinates beside the point"):
+                       r"tolerance 1e-09\), 3 idle, 3 task coordinates: rank \[J_c; J_t\] = 12 < tree DOF 15, "
+                       r"the idle DOFs would have to be coordinates beside the point"):
         RedundantModel(t.urdf, t.spec)
     from pinmodel.redundancy import closure_rows
 

@@ -96,3 +96,83 @@ def free_idle_inertia(B: np.ndarray, na: int) -> np.ndarray:
     B = np.asarray(B, dtype=float)
     M = B[..., :na, :na] - B[..., :na, na:] @ np.linalg.pinv(B[..., na:, na:]) @ B[..., na:, :na]
     return 0.5 * (M + np.swapaxes(M, -1, -2))
+
+
+@dataclass(frozen=True)
+class TaskState:
+    """A state given in the world position of a task point, on the model's joint coordinates.
+
+    Attributes
+    ----------
+    xa, xad, xadd : (na,) the actuated joints' coordinates, rates and accelerations
+        (the model's first na coordinates; the idle ones: positions of the home, the
+        given rates, accelerations from the dynamics, :func:`solve_idle`).
+    Jx : (na, na) dxa/dx = (dp/dxa)^-1: the actuated joint rates of unit task rates.
+    xadd0 : (na,) the actuated joints' accelerations at zero task and idle accelerations.
+    state : the model's state at (xa, xad, xadd) with zero idle accelerations.
+    """
+
+    xa: np.ndarray
+    xad: np.ndarray
+    xadd: np.ndarray
+    Jx: np.ndarray
+    xadd0: np.ndarray
+    state: ClosedLoopState
+
+
+def _point(m, st: ClosedLoopState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p, dp/d[xa; s], classical acceleration at zero coordinate accelerations) of the
+    model's reference point, its task axes, world frame."""
+    import pinocchio as pin
+
+    from pinmodel.model import LWA
+
+    pin.computeJointJacobians(m.model, m.data, st.q)
+    pin.forwardKinematics(m.model, m.data, st.q, st.qdot, st.gamma)
+    pin.updateFramePlacements(m.model, m.data)
+    f, ax = m.ref.frame_id, m.ref_axes
+    Jp = pin.getFrameJacobian(m.model, m.data, f, LWA)[:3][ax] @ st.G
+    acc = pin.getFrameClassicalAcceleration(m.model, m.data, f, LWA).linear[ax]
+    return m.data.oMf[f].translation[ax].copy(), Jp, acc
+
+
+def task_state(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_rates=None,
+               previous: TaskState | None = None) -> TaskState:
+    """Map a state of the task point (``rm.task``: the description's coordinates are the
+    world position of its reference point, m) onto the model's joint coordinates [xa; s].
+
+    Newton on p(xa) = x (each step a closed-loop solve with the idle joints at the
+    home's positions, to the model's position tolerance plus one step), then
+    xad = Jp_a^-1 (xdot - Jp_s sdot) and xadd = Jp_a^-1 (xddot - pdot_0), pdot_0 the
+    point's acceleration at zero coordinate accelerations. The idle motions do not move
+    the point (Jp_s sddot = 0: the rank test of :class:`RedundantModel`), so the idle
+    accelerations the dynamics then choose leave xddot as given.
+    """
+    from urdf.errors import AssemblyError
+
+    m, na, ni = rm.model, rm.na, len(rm.idle_joints)
+    x, xdot, xddot = _as_vec("x", x, na, required=True), _as_vec("xdot", xdot, na), _as_vec("xddot", xddot, na)
+    sd = _as_vec("idle_rates", idle_rates, ni)
+    s0 = np.array([rm.spec.home[j] for j in rm.idle_joints])
+    xa = (np.array([rm.spec.home[j] for j in rm.spec.actuated_joints[:na]]) if previous is None
+          else previous.xa.copy())
+    st, done = None if previous is None else previous.state, False
+    for _ in range(60):
+        st = solve_state(m, np.concatenate([xa, s0]), previous=st)
+        p, Jp, _ = _point(m, st)
+        r = p - x
+        converged = np.abs(r).max() < m.position_tol
+        xa = xa - np.linalg.solve(Jp[:, :na], r)
+        if done:
+            break
+        done = converged
+    else:
+        raise AssemblyError(f"task point at x = {x.tolist()} cannot be reached: residual {np.abs(r).max():.3g} m "
+                            f"after 60 Newton steps on the actuated joints (tolerance {m.position_tol:g} m)")
+    st = solve_state(m, np.concatenate([xa, s0]), previous=st)
+    _, Jp, _ = _point(m, st)
+    Jx = np.linalg.inv(Jp[:, :na])
+    xad = Jx @ (xdot - Jp[:, na:] @ sd)
+    st = solve_state(m, np.concatenate([xa, s0]), np.concatenate([xad, sd]), previous=st)
+    _, _, acc0 = _point(m, st)
+    return TaskState(xa=xa, xad=xad, xadd=Jx @ (xddot - acc0), Jx=Jx, xadd0=-Jx @ acc0, state=st)

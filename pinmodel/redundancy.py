@@ -180,15 +180,20 @@ def independent_spec(spec: ClosureSpec, full: ClosedLoopModel, rows: Rows) -> Cl
     return dataclasses.replace(spec, closures=tuple(closures), home=home)
 
 
-def task_rank(full: ClosedLoopModel, rows: Rows) -> int:
-    """Rank of [J_c; J_t] at the assembled home: the independent closure rows and the task
-    point's rows (world axes), translation rows divided by the mechanism's size."""
+def task_rank(full: ClosedLoopModel, rows: Rows, actuated: bool = False) -> int:
+    """Rank of [J_c; J_t] (``actuated``: [J_c; J_t; S], S the actuated joints' selector)
+    at the assembled home: the independent closure rows and the task point's rows (world
+    axes), translation rows divided by the mechanism's size."""
     _, J, lin = _rows(full, rows.q_home)
     Js = (J * np.where(lin, 1.0 / rows.length, 1.0)[:, None])[list(rows.independent)]
     pin.computeJointJacobians(full.model, full.data, rows.q_home)
     pin.updateFramePlacements(full.model, full.data)
     Jt = pin.getFrameJacobian(full.model, full.data, full.ref.frame_id, LWA)[:3][full.ref_axes] / rows.length
     A = np.vstack([Js, Jt])
+    if actuated:
+        S = np.zeros((len(full.act_v), full.model.nv))
+        S[np.arange(len(full.act_v)), full.act_v] = 1.0
+        A = np.vstack([A, S])
     sv = np.linalg.svd(A, compute_uv=False)
     return int(np.sum(sv > rows.tol * sv[0]))
 
@@ -258,6 +263,9 @@ class RedundantModel:
         actuated joints are the description's followed by ``idle_joints`` (see
         :mod:`pinmodel.idle`).
     idle_joints : one joint per idle DOF (empty when there is none).
+    task : True when the description's coordinates are a task point and it has idle DOFs:
+        the model's coordinates are then the actuated and idle joints all the same, and
+        :func:`pinmodel.idle.task_state` maps the point's states onto them.
     idle_motions : the idle DOFs as joint -> rate component at the assembled home.
     na : the description's actuated joints.
     full : the model with all rows (for :meth:`reactions`).
@@ -270,6 +278,7 @@ class RedundantModel:
         na = len(spec.actuated_joints)
         self.idle_joints: tuple[str, ...] = ()
         self.idle_motions: list[dict[str, float]] = []
+        self.task = False  # idle DOFs with a task point as coordinates (pinmodel.idle.task_state)
         numbers = (f"mobility {r.mobility} (tree DOF {r.nv} - {r.rank} independent closure rows, rank tolerance "
                    f"{r.tol:g})")
         if r.mobility > nt:
@@ -281,10 +290,15 @@ class RedundantModel:
                     f"{numbers}, {ni} idle, {nt} coordinates, {na} actuated joints: the coordinates do not "
                     "determine the non-idle motion (mobility must be coordinates + idle, one actuator each)")
             if tuple(spec.coordinate_joints) != tuple(spec.actuated_joints):
-                raise DescriptionError(
-                    f"{numbers}, {ni} idle, {nt} task coordinates: rank [J_c; J_t] = {task_rank(self.full, r)} "
-                    f"< tree DOF {r.nv}, the idle DOFs would have to be coordinates beside the point; supported "
-                    "with the actuated joints as coordinates (omit --task)")
+                # a task point: it must see the idle DOFs as the actuators do (the idle motions
+                # move neither), so that the point determines the non-idle motion
+                kt, kta = task_rank(self.full, r), task_rank(self.full, r, actuated=True)
+                if not kt == kta == r.nv - ni:
+                    raise DescriptionError(
+                        f"{numbers}, {ni} idle, {nt} task coordinates: rank [J_c; J_t] = {kt}, rank [J_c; J_t; "
+                        f"S] = {kta}, both must be tree DOF - idle = {r.nv - ni}: the task point does not "
+                        "determine the non-idle motion (the idle motions move it, or it misses a DOF)")
+                self.task = True
             self.idle_joints, self.idle_motions = _idle_joints(self.full, self.idle_motions)
         elif r.mobility < nt:
             raise DescriptionError(f"{numbers} < {nt} coordinates: the coordinates are not independent")

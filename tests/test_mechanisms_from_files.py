@@ -24,7 +24,9 @@ CASES = {
     "gepetto five-bar": (ROBOTS / "gepetto_fivebar", {}),
     "onshape four-bar": (ROBOTS / "onshape_fourbar" / "robot.urdf", {"actuated": ["crank_joint"]}),
     "mjcf four-bar": (ROBOTS / "mjcf_fourbar" / "fourbar.xml", {}),
-    "gepetto delta as a point": None,  # idle DOFs: see test_idle_robot_is_refused_by_the_batch_road
+    # idle DOFs (the Delta, also as a point): test_idle_robot_through_the_batch_road,
+    # test_idle_robot_with_a_task_point, tests/test_pinmodel_idle.py
+    "gepetto delta as a point": None,
 }
 
 
@@ -130,9 +132,13 @@ def _same_terms(mech, b, c) -> None:
     """Every term of two idle batches equal to 1e-12 relative, the idle accelerations to
     their rounding bound: they solve B_ss sddot = -F_s, F_s a sum of terms of the size of
     F, so they carry eps |F| / sigma_min(B_ss) (B_ss: the rods' axial inertia, ~5e-6 kg m^2)."""
+    acc = max(np.abs(b[k]).max() for k in b.values if k.startswith("Jdot_"))
     for key in b.values:
+        # accelerations that are zero to rounding (a link at the task point) on the scale of
+        # the others; lambda and MCI are ratios to the diagonal of M_CI (scale 1)
+        scale = acc if key.startswith("Jdot_") else 1.0 if key in ("lam_ci", "MCI") else np.abs(b[key]).max()
         if key != "idle_accel":
-            np.testing.assert_allclose(c[key], b[key], rtol=1e-12, atol=1e-12 * np.abs(b[key]).max(), err_msg=key)
+            np.testing.assert_allclose(c[key], b[key], rtol=1e-12, atol=1e-12 * scale, err_msg=key)
     np.testing.assert_allclose(c["idle_accel"], b["idle_accel"], rtol=0,
                                atol=64 * np.finfo(float).eps * np.abs(b["F"]).max() / 4e-6)
 
@@ -248,3 +254,58 @@ def test_least_norm_closure_forces_are_terms_flagged_not_unique():
             tau_ind = J[list(rm.rows.independent)].T @ lam_ind
             np.testing.assert_allclose(J.T @ lam_ln, tau_ind, rtol=0, atol=1e-10 * np.abs(tau_ind).max())
             assert np.linalg.norm(lam_ln) <= np.linalg.norm(lam_ind) * (1 + 1e-12)
+
+
+def test_idle_robot_with_a_task_point():
+    """The Delta-like robot with the platform's position as coordinates (--task platform)
+    and spinning rods: the point's states are mapped onto the actuated joints
+    (pinmodel.idle.task_state). Independent checks: the open tree's platform position,
+    velocity and acceleration (Pinocchio's forward kinematics of the q, v, a the command
+    returns) are the requested x, xdot, xddot; the platform's centre of mass (at the task
+    point) has J_C = [I, 0] and zero drift; F and M_CI equal the joint road's at the same
+    physical state; M_red = J^T dF/dxddot by exact differences (F is affine in xddot);
+    both backends agree."""
+    import pinocchio as pin
+
+    from compare.mechanisms.from_files.idle import task_states
+
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta", task=("platform", (0.0, 0.0, 0.0))))
+    assert mech.redundant.task and [c.name for c in mech.coordinates] == ["platform_x", "platform_y", "platform_z"]
+    st = mech.random_states(None, 3, 1)
+    rates = np.array([[5.0, -3.0, 4.0], [0.0, 2.0, 0.0], [-6.0, 1.0, 1.0]])
+    b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python", idle_rates=rates)
+    if compiled_available():
+        _same_terms(mech, b, mech.reference_batch(None, st.x, st.xdot, st.xddot, idle_rates=rates))
+    acc = max(np.abs(b[k]).max() for k in b.values if k.startswith("Jdot_"))
+    np.testing.assert_allclose(b["J_C_platform"][:, :, :3], np.broadcast_to(np.eye(3), (3, 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(b["J_C_platform"][:, :, 3:], 0.0, atol=1e-12)
+    assert np.abs(b["Jdot_C_v_platform"]).max() < 1e-12 * acc
+    full = mech.redundant.full
+    model, data = full.model, full.data
+    fid = model.getFrameId("platform")
+    for k in range(3):
+        tree = mech.open_tree_state(None, st.x[k], st.xdot[k], st.xddot[k], idle_rates=rates[k])
+        q, v, a = (np.array([tree[key][n] for n in model.names[1:]]) for key in ("q", "v", "a"))
+        pin.forwardKinematics(model, data, q, v, a)
+        pin.updateFramePlacements(model, data)
+        np.testing.assert_allclose(data.oMf[fid].translation, st.x[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear,
+                                   st.xdot[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear,
+                                   st.xddot[k], rtol=0, atol=1e-10)
+    joint = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
+    ts = task_states(mech, st.x, st.xdot, st.xddot, rates)
+    j = joint.reference_batch(None, *(np.array([getattr(t, a) for t in ts]) for a in ("xa", "xad", "xadd")),
+                              backend="python", idle_rates=rates)
+    np.testing.assert_allclose(b["F"], j["F"], rtol=1e-10)
+    np.testing.assert_allclose(b["M_CI"], j["M_CI"], rtol=1e-10, atol=1e-12)
+    for k in range(3):
+        cols = []
+        for i in range(3):
+            e = np.zeros(3)
+            e[i] = 1.0
+            bk = mech.reference_batch(None, st.x[k:k + 1], st.xdot[k:k + 1], st.xddot[k:k + 1] + e,
+                                      backend="python", idle_rates=rates[k:k + 1])
+            cols.append(bk["F"][0] - b["F"][k])
+        dF = np.array(cols).T  # dF/dxddot
+        np.testing.assert_allclose(b["J"][k].T @ dF, b["M_red"][k], rtol=1e-8, atol=1e-10)

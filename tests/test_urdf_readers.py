@@ -123,10 +123,13 @@ def test_gepetto_delta_idle_spins():
     assert RedundantModel(d.urdf, d.spec).idle_joints == ("spherical1", "spherical2", "spherical3")
     t = read_robot(ROBOTS / "gepetto_delta" / "robot.yaml", task=("platform", (0.0, 0.0, 0.0)))
     assert t.spec.reference_link == "platform" and t.spec.coordinate_joints == ()
+    assert RedundantModel(t.urdf, t.spec).task  # the platform's point sees the idle spins as the motors do
+    # a point off a rod's axis is moved by the rod's spin: it does not determine the non-idle motion
+    off = read_robot(ROBOTS / "gepetto_delta" / "robot.yaml", task=("rod1", (0.0, 0.02, 0.0)))
     with pytest.raises(DescriptionError, match=r"^mobility 6 \(tree DOF 15 - 9 independent closure rows, rank "
-                       r"tolerance 1e-09\), 3 idle, 3 task coordinates: rank \[J_c; J_t\] = 12 < tree DOF 15, "
-                       r"the idle DOFs would have to be coordinates beside the point"):
-        RedundantModel(t.urdf, t.spec)
+                       r"tolerance 1e-09\), 3 idle, 3 task coordinates: rank \[J_c; J_t\] = 11, rank \[J_c; J_t; "
+                       r"S\] = 13, both must be tree DOF - idle = 12"):
+        RedundantModel(off.urdf, off.spec)
     from pinmodel.redundancy import closure_rows
 
     rows, full = closure_rows(d.urdf, d.spec)

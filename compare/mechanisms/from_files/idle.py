@@ -29,6 +29,14 @@ from compare.models import Batch
 from compare.registry import Term
 
 
+def _reduced_inertia(s, na: int) -> np.ndarray:
+    """M_red: the free-idle inertia, in the task coordinates Jx^T M_CI Jx (J^T F = M_red
+    xddot + ...) when the coordinates are a point (:class:`_TaskView`)."""
+    M = _free_inertia(s, na)
+    Jx = getattr(s, "Jx", None)
+    return M if Jx is None else Jx.T @ M @ Jx
+
+
 def _free_inertia(s, na: int) -> np.ndarray:
     from pinmodel.idle import free_idle_inertia
 
@@ -45,7 +53,8 @@ def _coupling(s, na: int, which: int) -> np.ndarray:
 def idle_terms(mech) -> tuple[Term, ...]:
     from compare.mechanisms.from_files.mechanism import _ident, closure_terms, link_terms
 
-    force, inertia = mech._si("N*m", "N"), mech._si("kg*m^2", "kg")
+    force, act_inertia = mech._si("N*m", "N", actuators=True), mech._si("kg*m^2", "kg", actuators=True)
+    inertia = mech._si("kg*m^2", "kg")  # M_red: per coordinate
     rm = mech.redundant
     na, idle = rm.na, ", ".join(rm.idle_joints)
     links = sorted(rm.model.com_points)
@@ -54,14 +63,18 @@ def idle_terms(mech) -> tuple[Term, ...]:
                 "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q),
            Term("idle_accel", "idle_accel", f"accelerations of the idle joints ({idle}) from the dynamics",
                 "pinmodel.idle", unit="rad/s^2", depends=jw, ref=lambda s: s.st.xddot[na:])]
+    if rm.task:
+        out.append(Term("J", "J", "actuated joint rates = J xdot (the idle motions move no actuator)",
+                        "pinmodel.idle", unit="rad/s per m/s", ref=lambda s: s.Jx))
     out += link_terms(links, "[xdot; sdot]")  # sdot: the idle rates, columns after the coordinates
     out += [
-        Term("M_red", "M_red", "dF/dxddot with the idle DOFs free (coordinates = actuated joints)", "pinmodel.idle",
-             unit=inertia, depends=jw, ref=lambda s: _free_inertia(s, na)),
+        Term("M_red", "M_red", "J^T (dF/dxddot) with the idle DOFs free, in the coordinates" if rm.task else
+             "dF/dxddot with the idle DOFs free (coordinates = actuated joints)", "pinmodel.idle",
+             unit=inertia, depends=jw, ref=lambda s: _reduced_inertia(s, na)),
         Term("F", "F", "driving forces of the actuated joints (no force along the idle DOFs)", "pinmodel.idle",
              unit=force, depends=("M_red", "idle_accel"), ref=lambda s: s.actuator_forces()[:na]),
         Term("M_CI", "M_CI", "joint-space inertia of the actuators with the idle DOFs free", "Eq. 32",
-             unit=inertia, depends=("M_red",), ref=lambda s: _free_inertia(s, na)),
+             unit=act_inertia, depends=("M_red",), ref=lambda s: _free_inertia(s, na)),
         Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",),
              ref=lambda s: _coupling(s, na, 0)),
         Term("MCI", "MCI", "coupling indices ln(1 + lambda_i)", "Eq. 33", unit="1", depends=("lambda",),
@@ -96,11 +109,50 @@ def _compiled_views(mech, X, XD, XDD, SD):
     return (ct.at(k) for k in range(n))
 
 
+class _TaskView:
+    """A joint-coordinate view (StateTerms or its compiled twin) seen in the task
+    coordinates of :func:`pinmodel.idle.task_state`: link Jacobians J [xdot_a; sdot] become
+    [J_a Jx, J_s] and their drifts gain J_a xadd0."""
+
+    def __init__(self, s, ts):
+        self._s, self.Jx, self._xadd0 = s, ts.Jx, ts.xadd0
+
+    def __getattr__(self, name):
+        return getattr(self._s, name)
+
+    def _task(self, J, acc):
+        na = len(self.Jx)
+        return np.hstack([J[:, :na] @ self.Jx, J[:, na:]]), acc + J[:, :na] @ self._xadd0
+
+    def angular_jacobian(self, link):
+        return self._task(*self._s.angular_jacobian(link))
+
+    def centroid_jacobian(self, link):
+        return self._task(*self._s.centroid_jacobian(link))
+
+
+def task_states(mech, X, XD, XDD, SD):
+    """pinmodel.idle.task_state along the rows (each from the one before)."""
+    from pinmodel.idle import task_state
+
+    prev, out = None, []
+    for k in range(len(X)):
+        prev = task_state(mech.redundant, X[k], XD[k], XDD[k], idle_rates=SD[k], previous=prev)
+        out.append(prev)
+    return out
+
+
 def idle_batch(mech, X, XD, XDD, SD, backend: str) -> Batch:
     """Every idle term at the rows (X, XD, XDD: (N, na); SD: (N, ni) idle rates)."""
     from pinmodel.compiled import check_backend
 
-    views = (_compiled_views if check_backend(backend) == "compiled" else _python_views)(mech, X, XD, XDD, SD)
+    build = _compiled_views if check_backend(backend) == "compiled" else _python_views
+    if mech.redundant.task:  # the point's states on the joint coordinates, then the terms in the point's
+        ts = task_states(mech, X, XD, XDD, SD)
+        joint = build(mech, *(np.array([getattr(t, a) for t in ts]) for a in ("xa", "xad", "xadd")), SD)
+        views = (_TaskView(s, t) for s, t in zip(joint, ts, strict=True))
+    else:
+        views = build(mech, X, XD, XDD, SD)
     keys = {t.key: t.ref for t in mech.terms if t.ref is not None}
     out: dict[str, list] = {k: [] for k in keys}
     for s in views:
@@ -115,21 +167,27 @@ def solutions(mech, X, XD, XDD, SD=None):
 
     rm, prev, out = mech.redundant, None, []
     dyn = mech.dynamics()
+    SD = np.zeros((len(X), len(rm.idle_joints))) if SD is None else SD
+    if rm.task:
+        ts = task_states(mech, X, XD, XDD, SD)
+        X, XD, XDD = (np.array([getattr(t, a) for t in ts]) for a in ("xa", "xad", "xadd"))
     for k in range(len(X)):
-        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=None if SD is None else SD[k], dyn=dyn,
-                          previous=prev)
+        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=SD[k], dyn=dyn, previous=prev)
         out.append(prev)
     return out
 
 
 def in_workspace(mech, x) -> np.ndarray:
-    from pinmodel.idle import solve_idle
+    from pinmodel.idle import solve_idle, task_state
     from urdf.errors import PoseError
 
     ok = np.zeros(len(x), bool)
     for k, xk in enumerate(np.asarray(x, float).reshape(-1, mech.nt)):
         try:
-            solve_idle(mech.redundant, xk, dyn=mech.dynamics())
+            if mech.redundant.task:
+                task_state(mech.redundant, xk)
+            else:
+                solve_idle(mech.redundant, xk, dyn=mech.dynamics())
         except PoseError:
             continue
         ok[k] = True

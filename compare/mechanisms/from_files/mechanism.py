@@ -166,8 +166,11 @@ class RobotMechanism(Mechanism):
         j = model.joints[model.getJointId(joint)]
         return "m" if "P" in j.shortname().replace("JointModel", "")[:1] else "rad"
 
-    def _si(self, per_rad: str, per_m: str) -> str:
-        units = {c.unit for c in self.coordinates}
+    def _si(self, per_rad: str, per_m: str, actuators: bool = False) -> str:
+        """The unit of a quantity per coordinate (``actuators``: per actuated joint, as
+        F and M_CI are) in rad or m."""
+        units = ({self._unit(j) for j in self.desc.spec.actuated_joints} if actuators
+                 else {c.unit for c in self.coordinates})
         return per_rad if units == {"rad"} else per_m if units == {"m"} else f"{per_rad} or {per_m}"
 
     @property
@@ -191,6 +194,7 @@ class RobotMechanism(Mechanism):
                     unit=self._si("rad/s^2", "m/s^2"), depends=("J",), ref=lambda s: s.actuator_drift())]
         out += link_terms(links)
         force, inertia = self._si("N*m", "N"), self._si("kg*m^2", "kg")
+        drive, act_inertia = self._si("N*m", "N", actuators=True), self._si("kg*m^2", "kg", actuators=True)
         passive = bool(self.desc.springs or self.desc.dampers)
         jw = tuple(f"J_w_{_ident(k)}" for k in links) + tuple(f"J_C_{_ident(k)}" for k in links)
         jd = tuple(f"Jdot_w_v_{_ident(k)}" for k in links) + tuple(f"Jdot_C_v_{_ident(k)}" for k in links)
@@ -208,10 +212,10 @@ class RobotMechanism(Mechanism):
                             unit=force, ref=lambda s: s.st.G.T @ s.dyn.passive.forces(s.st.q, s.st.qdot)))
         out += [
             Term("F", "F", "driving forces of the actuated joints" + (" (the files' joint springs and dampers "
-                 "included)" if passive else ""), "pinmodel.dynamics", unit=force,
+                 "included)" if passive else ""), "pinmodel.dynamics", unit=drive,
                  depends=("M_red", "h", "g", "J") + (("Q_passive",) if passive else ()),
                  ref=lambda s: s.actuator_forces()),
-            Term("M_CI", "M_CI", "J^-T M_red J^-1: joint-space inertia of the actuators", "Eq. 32", unit=inertia,
+            Term("M_CI", "M_CI", "J^-T M_red J^-1: joint-space inertia of the actuators", "Eq. 32", unit=act_inertia,
                  depends=("M_red", "J"), ref=lambda s: s.reduced().M_CI),
             Term("lambda", "lam_ci", "coupling ratios lambda_i", "Eq. 33", unit="1", depends=("M_CI",),
                  ref=lambda s: s.reduced().lam),
@@ -279,7 +283,7 @@ class RobotMechanism(Mechanism):
 
     def _home_x(self) -> np.ndarray:
         m = self.redundant.model
-        if len(m.coord_v):  # with idle DOFs the model's coordinates end with the idle joints
+        if self.desc.spec.coordinate_joints:  # with idle DOFs the model's coordinates end with the idle joints
             return self.redundant.rows.q_home[m.coord_v[: self.nt]].copy()
         import pinocchio as pin
 

@@ -36,6 +36,24 @@ def test_json_keys(capsys, argv, mobility, idle, actuators):
 
 
 @pytest.mark.parametrize("argv", [c[0] for c in CASES])
+def test_closure_force_terms_are_the_mechanisms_and_flagged(capsys, argv):
+    """The JSON's ``closure_forces`` names the terms ``mechanisms --terms --robot`` declares,
+    with ``unique`` as the mechanism's JSON flags them: least-norm ones where rows are
+    redundant (the five-bar closed in 6D, the onshape hinge), none otherwise."""
+    import argparse
+
+    from compare.mechanisms.from_files.inputs import mechanism_of
+
+    assert main(["describe", *argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    ns = argparse.Namespace(robot=argv[0], mechanism=None, closures=None, fastened="", task=None, home=None,
+                            actuated=argv[2] if len(argv) > 2 else "")
+    terms = {t["name"]: t["unique"] for t in mechanism_of(ns).describe()["terms"] if t["name"].startswith("lam_")}
+    assert {c["term"]: c["unique"] for c in d["closure_forces"]} == terms
+    assert any(not u for u in terms.values()) == bool(d["redundant_rows"])
+
+
+@pytest.mark.parametrize("argv", [c[0] for c in CASES])
 def test_text_fits_80_columns(capsys, argv):
     assert main(["describe", *argv]) == 0
     lines = capsys.readouterr().out.splitlines()

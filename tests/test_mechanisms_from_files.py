@@ -309,3 +309,31 @@ def test_idle_robot_with_a_task_point():
             cols.append(bk["F"][0] - b["F"][k])
         dF = np.array(cols).T  # dF/dxddot
         np.testing.assert_allclose(b["J"][k].T @ dF, b["M_red"][k], rtol=1e-8, atol=1e-10)
+
+
+def test_link_jacobians_of_an_idle_robot_see_the_spins():
+    """Per-link terms of the Delta-like robot in [xdot; sdot]: idle DOF k spins rod k about
+    its own axis (the line through its two ball centres, from Pinocchio's placements) and
+    moves nothing else: the arms' and the platform's idle columns vanish, the rods' centres
+    of mass (on the axis) do not move with it either."""
+    import pinocchio as pin
+
+    mech = RobotMechanism(read_robot(ROBOTS / "gepetto_delta"))
+    st = mech.random_states(None, 3, 4)
+    b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python")
+    m = mech.redundant.model
+    for k in range(3):
+        pin.forwardKinematics(m.model, m.data, b["q"][k])
+        pin.updateFramePlacements(m.model, m.data)
+        for i in (1, 2, 3):
+            p = {n: m.data.oMf[m.model.getFrameId(n)].translation for n in (f"rod{i}", f"closedloop{i}_A")}
+            axis = p[f"closedloop{i}_A"] - p[f"rod{i}"]
+            spin = b[f"J_w_rod{i}"][k][:, 2 + i]
+            assert np.linalg.norm(spin) > 0.5
+            np.testing.assert_allclose(np.cross(spin, axis), 0.0, atol=1e-12)
+            others = [c for c in (3, 4, 5) if c != 2 + i]
+            np.testing.assert_allclose(b[f"J_w_rod{i}"][k][:, others], 0.0, atol=1e-12)
+            np.testing.assert_allclose(b[f"J_C_rod{i}"][k][:, 3:], 0.0, atol=1e-12)
+            for link in (f"arm{i}", "platform"):
+                np.testing.assert_allclose(b[f"J_w_{link}"][k][:, 3:], 0.0, atol=1e-12)
+                np.testing.assert_allclose(b[f"J_C_{link}"][k][:, 3:], 0.0, atol=1e-12)

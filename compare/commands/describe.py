@@ -56,11 +56,13 @@ def describe_lines(f) -> list[str]:
                      f"divided by the size {_num(f.length)} m)")
         if f.redundant_rows:
             out += _wrap("  redundant: ", ", ".join(f.redundant_rows))
+            out += _wrap("  closure forces: ", "unique on the independent rows (terms lam_<closure>); over every "
+                         "row least-norm, NOT unique (terms lam_ln_<closure>; only J_c^T lam is determined)")
         out += _wrap("mobility: ", f"{f.mobility} (tree DOF {len(f.joints)} - {f.independent} independent rows)")
     out += _wrap("actuated joints: ", ", ".join(f.actuators))
     if f.idle:
         out += _wrap("idle DOFs: ", f"{len(f.idle)}, coordinates {', '.join(f.idle_joints)} (rates part of the "
-                     "state, zero by default; accelerations from the dynamics)")
+                     "state, zero by default, states-file columns <joint>_dot; accelerations from the dynamics)")
         for k, m in enumerate(f.idle):
             out += _wrap(f"  idle {k + 1}: ", ", ".join(f"{j} {_num(v)}" for j, v in m["joints"].items()))
     elif f.mobility >= 0 and not f.error:
@@ -88,6 +90,23 @@ def describe_lines(f) -> list[str]:
         out += _wrap("note: ", f"{e}: {w}")
     for e, w in f.not_represented:
         out += _wrap("not represented: ", f"{e}: {w}")
+    return out
+
+
+def closure_force_terms(f) -> list[dict]:
+    """The closure-force terms of ``mechanisms --terms --robot``: per closure ``lam_<closure>``
+    (independent rows, unique) and, where rows are redundant, ``lam_ln_<closure>`` (every
+    row, least-norm: ``unique`` false)."""
+    from compare.mechanisms.from_files.mechanism import _ident
+
+    dropped = {c["name"] for c in f.closures
+               if sum(r.rsplit(".", 1)[0] == c["name"] for r in f.redundant_rows) == c["rows"]}
+    out = [{"term": f"lam_{_ident(c['name'])}", "closure": c["name"], "rows": "independent", "unique": True}
+           for c in f.closures if c["name"] not in dropped]
+    if f.redundant_rows:
+        out += [{"term": f"lam_ln_{_ident(c['name'])}", "closure": c["name"], "rows": "all", "unique": False,
+                 "note": "least-norm choice among equivalent forces; only J_c^T lam is determined"}
+                for c in f.closures]
     return out
 
 
@@ -128,6 +147,7 @@ def run_describe(args) -> int:
         paths = write_new_files([(out / f"{stem}.urdf", urdf), (out / f"{stem}.closures.json", closures)], "--write")
     if args.json:
         d = _finite(facts.to_dict())
+        d["closure_forces"] = closure_force_terms(facts)
         d["written"] = [str(p) for p in paths]
         print(json.dumps(d))
     else:

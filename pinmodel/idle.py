@@ -18,6 +18,11 @@ vector is ``[x; s]`` (s: the idle joints' coordinates) and its force vector
 linear in sddot, so ``sddot`` solves ``B_ss sddot = -F_s(sddot = 0)`` with ``B = J^-T
 M_red``. State: the idle positions (default: the assembled home's) and rates (default
 0) are inputs, the idle accelerations outputs. Friction is not modelled on idle DOFs.
+
+The compiled core solves the same equations in its per-state loop
+(:meth:`pinmodel.compiled.CompiledModel.evaluate` with ``idle``). :func:`task_state` maps
+states of a task point onto the model's joint coordinates when the point's position is
+the description's coordinates.
 """
 
 from __future__ import annotations

@@ -18,7 +18,12 @@ that ``check --terms`` names the lowest differing one):
   + h + g); ``F`` the driving forces; ``M_CI`` = J^-T M_red J^-1 (Eq. 32), ``lambda``
   and ``MCI`` (Eq. 33);
 - ``lam_<closure>``: the closure forces on the independent rows of each closure (force
-  on link1, world frame; not unique where rows are redundant: see ``describe``).
+  on link1, world frame); where rows are redundant also ``lam_ln_<closure>``, the
+  least-norm forces over every row, flagged not unique (:func:`closure_terms`).
+
+With idle DOFs the terms are :mod:`compare.mechanisms.from_files.idle`'s, and the idle
+rates are part of the state (``idle_rates``, or ``<idle joint>_dot`` columns of a states
+file appended to xdot).
 
 Branch: the reference reaches each requested state from the assembled home (the
 description's home closed with every joint free, :mod:`pinmodel.redundancy`) along a

@@ -97,7 +97,7 @@ def closure_force_terms(f) -> list[dict]:
     """The closure-force terms of ``mechanisms --terms --robot``: per closure ``lam_<closure>``
     (independent rows, unique) and, where rows are redundant, ``lam_ln_<closure>`` (every
     row, least-norm: ``unique`` false)."""
-    from compare.mechanisms.from_files.mechanism import _ident
+    from compare.mechanisms.from_files.terms import _ident
 
     dropped = {c["name"] for c in f.closures
                if sum(r.rsplit(".", 1)[0] == c["name"] for r in f.redundant_rows) == c["rows"]}

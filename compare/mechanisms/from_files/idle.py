@@ -15,7 +15,7 @@ assembled home (F does not depend on them). Terms (SI, world frame):
 - ``F``: the driving forces; ``M_CI``: dF/dxddot with the idle DOFs free (the Schur
   complement eliminating the idle accelerations, :func:`pinmodel.idle.free_idle_inertia`),
   ``M_red`` the same (J = I), ``lambda`` and ``MCI`` of it (Eq. 33);
-- the closure forces of :func:`compare.mechanisms.from_files.mechanism.closure_terms`.
+- the closure forces of :func:`compare.mechanisms.from_files.terms.closure_terms`.
 
 Both backends: the Python reference (:func:`pinmodel.idle.solve_idle` state by state)
 and the compiled core (``CompiledModel.evaluate(..., idle=ni)``), equal to rounding.
@@ -51,7 +51,7 @@ def _coupling(s, na: int, which: int) -> np.ndarray:
 
 
 def idle_terms(mech) -> tuple[Term, ...]:
-    from compare.mechanisms.from_files.mechanism import _ident, closure_terms, link_terms
+    from compare.mechanisms.from_files.terms import _ident, closure_terms, link_terms
 
     force, act_inertia = mech._si("N*m", "N", actuators=True), mech._si("kg*m^2", "kg", actuators=True)
     inertia = mech._si("kg*m^2", "kg")  # M_red: per coordinate

@@ -337,3 +337,39 @@ def test_link_jacobians_of_an_idle_robot_see_the_spins():
             for link in (f"arm{i}", "platform"):
                 np.testing.assert_allclose(b[f"J_w_{link}"][k][:, 3:], 0.0, atol=1e-12)
                 np.testing.assert_allclose(b[f"J_C_{link}"][k][:, 3:], 0.0, atol=1e-12)
+
+
+def test_mjcf_rssr_with_its_coupler_spinning():
+    """The MJCF RSSR linkage (a ball joint and a connect constraint at the coupler's ends,
+    a damper on the crank): its one idle DOF is the coupler's spin about its own axis
+    (J_w_coupler's idle column along the line through the two ball centres, the crank's and
+    rocker's idle columns zero); both backends give the same terms at non-zero spin rates.
+    The spin's gyroscopic forces do no work (the rod's axial kinetic energy is constant:
+    ball joints exert no axial moment), so with one motor F cannot change with the spin
+    rate (F xdot = dE/dt is the same); the closure forces do change (1e-5 relative)."""
+    import pinocchio as pin
+
+    mech = RobotMechanism(read_robot(ROBOTS / "mjcf_rssr" / "rssr.xml"))
+    assert mech.redundant.idle_joints == ("coupler_ball__rz",) and mech.desc.dampers
+    st = mech.random_states(None, 4, 3)
+    rates = np.array([[20.0], [-15.0], [0.0], [30.0]])
+    b = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python", idle_rates=rates)
+    if compiled_available():
+        _same_terms(mech, b, mech.reference_batch(None, st.x, st.xdot, st.xddot, idle_rates=rates))
+    still = mech.reference_batch(None, st.x, st.xdot, st.xddot, backend="python")
+    np.testing.assert_allclose(b["F"], still["F"], rtol=1e-12)
+    lam = "lam_ball2"
+    assert np.abs(b[lam] - still[lam]).max() > 1e-6 * np.abs(still[lam]).max()
+    np.testing.assert_allclose(b[lam][2], still[lam][2], rtol=1e-12)  # the state without spin
+    m = mech.redundant.model
+    for k in range(4):
+        pin.forwardKinematics(m.model, m.data, b["q"][k])
+        pin.updateFramePlacements(m.model, m.data)
+        ends = [m.data.oMf[f.frame_id].translation for f in m.closure_frames[0][1:3]]
+        axis = ends[0] - m.data.oMf[m.model.getFrameId("coupler")].translation
+        spin = b["J_w_coupler"][k][:, 1]
+        assert np.linalg.norm(spin) > 0.5
+        np.testing.assert_allclose(np.cross(spin, axis), 0.0, atol=1e-12)
+        np.testing.assert_allclose(ends[0], ends[1], atol=1e-12)  # the loop is closed
+        for link in ("crank", "rocker"):
+            np.testing.assert_allclose(b[f"J_w_{link}"][k][:, 1], 0.0, atol=1e-12)

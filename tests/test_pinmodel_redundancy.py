@@ -229,6 +229,9 @@ def test_driving_forces_depend_on_idle_rates_not_angles(delta):
     base = solve_idle(delta, X, XD, XDD).F
     spinning = solve_idle(delta, X, XD, XDD, idle_rates=[5.0, -3.0, 4.0]).F
     assert np.abs(spinning - base).max() > 1e-7 * np.abs(base).max()  # gyroscopic terms of the spinning rods
+    # the gyroscopic forces do no work (ball joints exert no axial moment on the rods): they
+    # redistribute F among the three motors at the same power F . xdot
+    assert abs((spinning - base) @ XD) < 1e-12 * np.abs(base).max() * np.abs(XD).max()
 
 
 # ------------------------------------------------------------------ closure solver tolerance

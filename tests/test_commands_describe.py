@@ -23,6 +23,7 @@ CASES = [
     ([str(ROBOTS / "gepetto_delta")], 6, ["spherical1", "spherical2", "spherical3"], ["mot1", "mot2", "mot3"]),
     ([str(ROBOTS / "onshape_fourbar" / "robot.urdf"), "--actuated", "crank_joint"], 1, [], ["crank_joint"]),
     ([str(ROBOTS / "mjcf_fourbar" / "fourbar.xml")], 1, [], ["crank_joint"]),
+    ([str(ROBOTS / "mjcf_rssr" / "rssr.xml")], 2, ["coupler_ball__rz"], ["crank_joint"]),
 ]
 
 

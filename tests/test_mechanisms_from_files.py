@@ -373,3 +373,27 @@ def test_mjcf_rssr_with_its_coupler_spinning():
         np.testing.assert_allclose(ends[0], ends[1], atol=1e-12)  # the loop is closed
         for link in ("crank", "rocker"):
             np.testing.assert_allclose(b[f"J_w_{link}"][k][:, 1], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("path", [ROBOTS / "mjcf_rssr" / "rssr.xml", ROBOTS / "gepetto_delta"])
+def test_idle_robot_own_terms_name_the_lowest_differing_term(tmp_path, path):
+    """Every generated term of an idle robot round-trips through a terms file (0 differ,
+    idle rates set in the states file), and a centre-of-mass Jacobian off by 1e-3 is the
+    lowest differing term."""
+    from compare.commands.own_terms import run_own_check
+    from compare.own_terms import write_states, write_terms
+
+    mech = RobotMechanism(read_robot(path))
+    spec = mech.terms_spec()
+    st = mech.random_states(None, 4, 8)
+    rates = np.linspace(-3.0, 3.0, 4 * len(mech.redundant.idle_joints)).reshape(4, -1)
+    xd = np.hstack([st.xdot, rates])
+    states = write_states(tmp_path / "states.csv", spec, mech.default_params(), st.x, xd, st.xddot)
+    ref = mech.reference_batch(None, st.x, xd, st.xddot, backend="python")
+    doc = run_own_check(spec, write_terms(tmp_path / "good.csv", ref, spec), states_path=states)
+    assert doc["summary"][doc["variant"]]["differs"] == 0
+    link = "coupler" if "rssr" in str(path) else "rod2"
+    ref.values[f"J_C_{link}"] = ref.values[f"J_C_{link}"] * (1 + 1e-3)
+    doc = run_own_check(spec, write_terms(tmp_path / "bad.csv", ref, spec, terms=[f"J_C_{link}", "M_CI", "F"]),
+                        states_path=states)
+    assert doc["lowest_differing"][doc["variant"]] == [f"J_C_{link}"]

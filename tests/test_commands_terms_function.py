@@ -77,3 +77,35 @@ def test_a_function_needs_states(tmp_path, capsys):
     f.write_text("def terms(x, xd, xdd, p):\n    return {}\n")
     assert main(["check", "--robot", FIVEBAR, "--terms", str(f), "--out", str(tmp_path / "r")]) == 2
     assert "needs --states FILE" in capsys.readouterr().err
+
+
+def test_idle_rates_reach_the_function_as_the_last_columns_of_xdot(tmp_path):
+    """A robot with an idle DOF (the MJCF RSSR): the function gets xdot (N, nt + ni) with
+    the states file's idle rates last, and the check evaluates the reference at them."""
+    import numpy as np
+
+    from compare.mechanisms.from_files.mechanism import RobotMechanism
+    from compare.tables import read_table, write_table
+    from urdf.readers.read import read_robot
+
+    rssr = ROOT / "tests" / "data" / "robots" / "mjcf_rssr" / "rssr.xml"
+    st = tmp_path / "st.csv"
+    assert main(["states", "--robot", str(rssr), "--random", "4", "--out", str(st)]) == 0
+    t = read_table(st)
+    cols = dict(t.columns)
+    cols["coupler_ball__rz_dot"] = np.array([10.0, -5.0, 0.0, 25.0])
+    spun = write_table(tmp_path / "spun.csv", cols, t.metadata, t.units, struct_name="states")
+    mech = RobotMechanism(read_robot(rssr))
+    q, qd, qdd = (np.column_stack([t.columns["crank_joint" + s]]) for s in ("", "_dot", "_ddot"))
+    ref = mech.reference_batch(None, q, qd, qdd, backend="python", idle_rates=cols["coupler_ball__rz_dot"][:, None])
+    np.save(tmp_path / "lam.npy", ref["lam_ball2"])
+    fn = tmp_path / "mine.py"
+    fn.write_text("import numpy as np\n"
+                  "def terms(x, xdot, xddot, params):\n"
+                  f"    np.save({str(tmp_path / 'xdot.npy')!r}, xdot)\n"
+                  f"    return {{'lam_ball2': np.load({str(tmp_path / 'lam.npy')!r})}}\n")
+    rc = main(["check", "--robot", str(rssr), "--terms", str(fn), "--states", str(spun),
+               "--out", str(tmp_path / "rep")])
+    xdot = np.load(tmp_path / "xdot.npy")
+    np.testing.assert_array_equal(xdot, np.column_stack([qd[:, 0], cols["coupler_ball__rz_dot"]]))
+    assert rc == 0  # the spin changes the closure forces: they agree only at the file's idle rates

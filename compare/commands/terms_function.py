@@ -2,7 +2,8 @@
 
 The route of a SymPy derivation (``sympy.physics.mechanics`` + ``lambdify``) or any
 Python model: ``function(x, xdot, xddot, params) -> {term: array}`` is called once
-with the states of ``--states FILE`` (arrays (N, nt), SI; ``params`` the mechanism's
+with the states of ``--states FILE`` (arrays (N, nt), SI; a robot with idle DOFs has its
+idle rates as the last columns of xdot, (N, nt + ni); ``params`` the mechanism's
 parameters as a dict) and returns, per term name of ``pkm-xval mechanisms --terms``,
 an array of shape (N, *term shape), checked as the values of a terms file would be.
 ``function`` defaults to ``terms``.

@@ -23,6 +23,7 @@ CASES = [
     ([str(ROBOTS / "gepetto_delta")], 6, ["spherical1", "spherical2", "spherical3"], ["mot1", "mot2", "mot3"]),
     ([str(ROBOTS / "onshape_fourbar" / "robot.urdf"), "--actuated", "crank_joint"], 1, [], ["crank_joint"]),
     ([str(ROBOTS / "mjcf_fourbar" / "fourbar.xml")], 1, [], ["crank_joint"]),
+    ([str(ROBOTS / "mjcf_rssr" / "rssr.xml")], 2, ["coupler_ball__rz"], ["crank_joint"]),
 ]
 
 
@@ -33,6 +34,24 @@ def test_json_keys(capsys, argv, mobility, idle, actuators):
     assert d["mobility"] == mobility and d["actuators"] == actuators
     assert [j for m in d["idle"] for j in m["joints"]] == idle
     assert d["forces_exist"] and d["forces_unique"]
+
+
+@pytest.mark.parametrize("argv", [c[0] for c in CASES])
+def test_closure_force_terms_are_the_mechanisms_and_flagged(capsys, argv):
+    """The JSON's ``closure_forces`` names the terms ``mechanisms --terms --robot`` declares,
+    with ``unique`` as the mechanism's JSON flags them: least-norm ones where rows are
+    redundant (the five-bar closed in 6D, the onshape hinge), none otherwise."""
+    import argparse
+
+    from compare.mechanisms.from_files.inputs import mechanism_of
+
+    assert main(["describe", *argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    ns = argparse.Namespace(robot=argv[0], mechanism=None, closures=None, fastened="", task=None, home=None,
+                            actuated=argv[2] if len(argv) > 2 else "")
+    terms = {t["name"]: t["unique"] for t in mechanism_of(ns).describe()["terms"] if t["name"].startswith("lam_")}
+    assert {c["term"]: c["unique"] for c in d["closure_forces"]} == terms
+    assert any(not u for u in terms.values()) == bool(d["redundant_rows"])
 
 
 @pytest.mark.parametrize("argv", [c[0] for c in CASES])

@@ -146,6 +146,9 @@ class Mechanism(abc.ABC):
     former_ids: ClassVar[tuple[str, ...]] = ()
     #: the name ``--trajectory`` gives the mechanism's trajectory (``default`` is always accepted)
     trajectory_name: ClassVar[str] = "default"
+    #: rate-only state columns (name, unit, meaning): the rates of idle DOFs (a robot from files
+    #: whose mobility exceeds its motors); none for a mechanism without idle DOFs
+    idle_rate_columns: ClassVar[tuple[tuple[str, str, str], ...]] = ()
 
     # ------------------------------------------------------------ to implement
     @abc.abstractmethod

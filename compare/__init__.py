@@ -6,11 +6,13 @@ Layers, lowest first (docs/architecture.md; enforced by ``lint-imports``):
   verdicts, root causes, input attribution), ``rootcause`` (the one rule),
   ``own_terms`` (the terms-file contract), ``tables``, ``terminal``, ``inputs``,
   ``plots``, ``provenance``, ``dataset_errors``; no mechanism;
-- ``mechanisms``: the ``Mechanism`` interface (``base``), its extension point
-  ``study``, the registry, one subpackage per mechanism (``pkm_3ups_up``: the paper's
-  study, claims, attribution, figures; ``stewart``);
-- documents and files: ``report``, ``dataset`` (package), ``dataset_mechanism``,
-  ``generic_sensitivity``;
+- ``mechanisms``: the ``Mechanism`` interface (``base``), its extension points
+  ``study`` and ``sensitivity`` (what ``pkm-xval sensitivity`` evaluates), the registry,
+  one subpackage per mechanism (``pkm_3ups_up``: the paper's study, claims, attribution,
+  figures; ``stewart``);
+- documents and files: ``report``, ``dataset`` (package), ``dataset_mechanism``;
+- ``sensitivity`` (package: one implementation of ``pkm-xval sensitivity`` for every
+  mechanism, from parameters and routes to its documents and command);
 - commands: ``cli`` (dispatch), ``check``, ``commands`` (``check --terms``, ``states``),
-  ``sensitivity``, ``entry`` (the console script).
+  ``entry`` (the console script).
 """

@@ -231,17 +231,20 @@ def test_stewart_inverse_takes_six_numbers(capsys):
 
 
 def test_stewart_sensitivity_regressor_matches_rebuilt_models():
-    from compare import generic_sensitivity as gs
+    from compare.mechanisms.sensitivity import generic_states
+    from compare.sensitivity import param_value, with_param
+    from compare.sensitivity.evaluate import outputs
+    from compare.sensitivity.routes import inertial_direction
 
     mech = mechanisms.get("stewart")
     p = mech.default_params()
     dyn = mech.dynamics(p)
-    traj, pts = mech.trajectory(4, p), mech.random_states(p, 2, 0).x
-    d_pi = gs.inertial_direction(mech, p, "m_rod", dyn)
+    st = generic_states(mech, p, {"workspace_states": 2}, dyn, 4, "python")
+    d_pi = inertial_direction(mech, p, "m_rod", dyn)
     assert d_pi is not None
-    y0, dy = gs._outputs(mech, dyn, traj, pts, d_pi[0][:, None], d_pi[1][:, None])
-    h = 1e-4 * p.m_rod
-    yp, _ = gs._outputs(mech, mech.dynamics(gs.with_param(p, "m_rod", p.m_rod + h)), traj, pts)
-    ym, _ = gs._outputs(mech, mech.dynamics(gs.with_param(p, "m_rod", p.m_rod - h)), traj, pts)
+    y0, dy, _ = outputs(dyn, st, dpi=d_pi[0][:, None], darm=d_pi[1][:, None])
+    h = 1e-4 * param_value(p, "m_rod")
+    yp = outputs(mech.dynamics(with_param(p, "m_rod", p.m_rod + h)), st)[0]
+    ym = outputs(mech.dynamics(with_param(p, "m_rod", p.m_rod - h)), st)[0]
     np.testing.assert_allclose(dy[:, 0], (yp - ym) / (2 * h), rtol=1e-6, atol=1e-8 * np.abs(y0).max())
-    assert gs.inertial_direction(mech, p, "rod_com", dyn) is None  # a centroid offset is not linear in pi
+    assert inertial_direction(mech, p, "rod_com", dyn) is None  # a centroid offset is not linear in pi

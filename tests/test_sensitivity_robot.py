@@ -9,6 +9,7 @@ import csv
 from pathlib import Path
 
 from compare.cli import main
+from compare.sensitivity.routes import regressor_route
 
 ROBOTS = Path(__file__).parent / "data" / "robots"
 
@@ -22,7 +23,7 @@ def test_sensitivity_of_a_robot_from_files(tmp_path, capsys):
     assert {"m__coupler", "c__coupler_x", "I__coupler_yy", "armature__rocker_joint"} <= params
     for r in rows:
         if r["parameter"].startswith(("m__", "I__", "armature__")):
-            assert r["route"] == "regressor", r
+            assert r["route"] == regressor_route(r["output"]), r
             if r["check_diff"]:
                 assert float(r["check_diff"]) < 1e-6, r
         if r["parameter"].startswith("c__"):

@@ -69,8 +69,8 @@ from mutations import MUTATIONS, M  # noqa: E402
 
 PACKAGES = ("urdf", "pinmodel", "explicit", "compare")
 # whole-pipeline tests: run after the module-mirroring ones
-END_TO_END = ("test_studies.py", "test_claims.py", "test_sensitivity.py", "test_dataset.py", "test_cli.py",
-              "test_check.py")
+END_TO_END = ("test_studies.py", "test_claims.py", "test_sensitivity_table.py", "test_sensitivity_command.py",
+              "test_dataset.py", "test_cli.py", "test_check.py")
 IGNORE = (".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", ".ruff_cache", "build", "out",
           "report", "*.tmp")
 DEFAULT_TIMEOUT = 1800.0  # s per mutation (the unmutated suite takes 45-150 s on the shared machine)

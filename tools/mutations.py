@@ -189,7 +189,7 @@ MUTATIONS: tuple[M, ...] = (
     M("compare/dataset/__init__.py", "return [(c, s, min(s + self.chunk_size, n)) for c, s in",
       "return [(c, s, min(s + self.chunk_size, n - 1)) for c, s in",
       "[off-by-one] dataset chunks drop the last sample"),
-    M("compare/generic_sensitivity.py", "return d / (2 * h), route", "return d / h, route",
+    M("compare/sensitivity/routes.py", "return d / (2 * h), route", "return d / h, route",
       "[constant] central difference without the 1/2"),
     M("compare/check.py", 'return 0 if checked.get("differs", 0) == 0 else 1', "return 0",
       "[dropped] check exits 0 even when the check variant (the paper's exact one) disagrees"),

@@ -116,10 +116,6 @@ class Mechanism(abc.ABC):
     dataset_terms: ClassVar[tuple[str, ...]] = ("tau", "M_CI", "MCI")
     studies: ClassVar[tuple] = ()
     conventions: ClassVar[tuple[Convention, ...]] = ()
-    #: options of ``pkm-xval sensitivity`` this mechanism's sensitivity takes beyond the generic ones
-    #: (argument names; the paper's state, grid plane and friction select the regressor routes of
-    #: compare.sensitivity); none: the generic finite-difference sensitivity
-    sensitivity_options: ClassVar[tuple[str, ...]] = ()
     #: the declared terms ``inverse`` reports as F (driving forces or torques), M_red, M_CI, MCI
     inverse_terms: ClassVar[dict[str, str]] = {"F": "tau", "M_red": "M_red", "M_CI": "M_CI", "MCI": "MCI"}
 
@@ -299,6 +295,16 @@ class Mechanism(abc.ABC):
             if progress is not None:
                 progress(1)
         return Batch("reference", x, xd, xdd, {k: np.array(v) for k, v in out.items()})
+
+    # ------------------------------------------------------------ sensitivity (issue 21 item 5)
+    def sensitivity_setup(self):
+        """What ``pkm-xval sensitivity`` takes and evaluates for this mechanism
+        (:class:`compare.mechanisms.sensitivity.SensitivitySetup`: its options, states,
+        parameter groups); default: the generic declaration (trajectory, random workspace
+        states, every numeric parameter)."""
+        from compare.mechanisms.sensitivity import GENERIC
+
+        return GENERIC
 
     # ------------------------------------------------------------ inverse
     def actuators(self, params) -> tuple[str, ...]:

@@ -10,7 +10,7 @@ one frozen dataclass per robot (``source`` and ``kind`` say where it came from):
 - ``armature__<joint>`` (kg*m^2 or kg) for every moving joint.
 
 :func:`urdf_with` writes them back into the URDF (inertial origins without rotation,
-full inertia tensors), so the generic sensitivity machinery (``compare.generic_sensitivity``)
+full inertia tensors), so ``pkm-xval sensitivity`` (``compare.sensitivity.routes``)
 finds them inertial and takes the exact regressor route.
 """
 

@@ -49,7 +49,6 @@ class Pkm3UpsUp(Mechanism):
                                "(parameter spherical_friction_frame); F_fi of Eq. 24, never defined, is zero"),
         Convention("l_m", "the UP leg's front end to A (the text's reading; Table 1's wording says centroid to A)"),
     )
-    sensitivity_options = ("pose", "vel", "acc", "plane_z", "grid_step", "grid_extent", "friction")
 
     def default_params(self):
         from urdf.pkm_3ups_up.params import default_params
@@ -124,6 +123,14 @@ class Pkm3UpsUp(Mechanism):
         r, v, a = random_states(params, n, seed)
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
 
+
+    # ------------------------------------------------------------ sensitivity (issue 21 item 5)
+    def sensitivity_setup(self):
+        """The circle, the grid plane, the pose, friction, the parameter groups
+        (:mod:`compare.mechanisms.pkm_3ups_up.sensitivity`)."""
+        from compare.mechanisms.pkm_3ups_up.sensitivity import SETUP
+
+        return SETUP
 
     def figure_files(self) -> tuple[str, ...]:
         """The paper's Figs. 6-11 (``compare.check.run`` writes them)."""

@@ -45,7 +45,7 @@ class SensitivityOption:
     nargs: int = 1
     positive: bool = False
     default: Any = None
-    metavar: tuple[str, ...] | None = None
+    metavar: tuple[str, ...] | str | None = None
 
     @property
     def flag(self) -> str:
@@ -85,7 +85,8 @@ def generic_states(mech, params, values: dict[str, Any], dyn, samples: int, back
     path), 20 random workspace states of seed 0 (each from home; ``values`` may set
     ``workspace_states`` and ``seed``, through the Python API only) and the trajectory's
     first state (no limit check)."""
-    n, seed = int(values.get("workspace_states") or 20), int(values.get("seed") or 0)
+    n = 20 if values.get("workspace_states") is None else int(values["workspace_states"])
+    seed = 0 if values.get("seed") is None else int(values["seed"])
     traj = mech.trajectory(samples, params)
     mean = mech.random_states(params, n, seed, dyn)
     return SensitivityStates(traj, mean, first_state(traj), f"{n} random workspace states (seed {seed})",

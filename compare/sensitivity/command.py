@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -78,14 +79,15 @@ def build_sensitivity_parser(parser: argparse.ArgumentParser) -> argparse.Argume
     parser.add_argument("--quiet", action="store_true", help="no progress messages")
     add_backend_option(parser)
     # None: not given, so that a mechanism that does not declare an option refuses it
+    declared = parser.add_argument_group("options a mechanism declares (Mechanism.sensitivity_setup)")
     for flag, (o, who) in _declared().items():
         only = f"{', '.join(who)} only"
         if o is None:
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
+            declared.add_argument(flag, action=argparse.BooleanOptionalAction, default=None,
                                 help=f"friction on (then every parameter by differences; default off; {only})")
             continue
         default = o.default if isinstance(o.default, str) else f"{o.default:g} {o.unit}"
-        parser.add_argument(flag, type=float, default=None, dest=o.name, nargs=None if o.nargs == 1 else o.nargs,
+        declared.add_argument(flag, type=float, default=None, dest=o.name, nargs=None if o.nargs == 1 else o.nargs,
                             metavar=o.metavar, help=f"{o.help}, {o.unit} (default {default}; {only})")
     return parser
 
@@ -227,6 +229,7 @@ def _emit(args: argparse.Namespace, result: dict, fmt: str) -> None:
 
 def run_sensitivity(args: argparse.Namespace) -> int:
     """Run ``pkm-xval sensitivity`` with parsed arguments; 0 on success, 2 on an input error."""
+    t0 = time.perf_counter()
     try:
         from compare.mechanisms.from_files.inputs import mechanism_of
 
@@ -258,6 +261,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         result = sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples, friction=friction,
                                    rel_steps=tuple(args.rel_steps), step_tol=args.step_tol, check=args.check,
                                    progress=_progress(args), backend=backend, states=st)
+        result["seconds"] = time.perf_counter() - t0  # the declared states' computation included
         _emit(args, result, fmt)
         return 0
     except PkmXvalError as exc:

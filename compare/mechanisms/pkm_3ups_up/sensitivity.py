@@ -74,9 +74,10 @@ def states(mech, params, values: dict, dyn, samples: int, backend: str) -> Sensi
     """The circle, the workspace points of the grid plane, the pose (see the module docstring)."""
     from compare.inputs import plane_hint
 
-    z = values.get("plane_z") or PLANE_Z
-    step = values.get("grid_step") or GRID_STEP
-    extent = values.get("grid_extent") or GRID_EXTENT
+    def given(name, default):
+        return default if values.get(name) is None else float(values[name])
+
+    z, step, extent = given("plane_z", PLANE_Z), given("grid_step", GRID_STEP), given("grid_extent", GRID_EXTENT)
     traj = circle(samples)
     pts = workspace_points(dyn, grid(z, step, extent), backend)
     if len(pts) == 0:
@@ -105,10 +106,11 @@ SETUP = SensitivitySetup(
                           metavar=("VX", "VY", "VZ")),
         SensitivityOption("acc", "acceleration vdot_A at the pose", "m/s^2", nargs=3, default="the circle at t = 0",
                           metavar=("AX", "AY", "AZ")),
-        SensitivityOption("plane_z", "plane Z for the mean MCI", "m", positive=True, default=PLANE_Z),
-        SensitivityOption("grid_step", "grid spacing of the plane", "m", positive=True, default=GRID_STEP),
+        SensitivityOption("plane_z", "plane Z for the mean MCI", "m", positive=True, default=PLANE_Z, metavar="Z"),
+        SensitivityOption("grid_step", "grid spacing of the plane", "m", positive=True, default=GRID_STEP,
+                          metavar="STEP"),
         SensitivityOption("grid_extent", "the grid covers abs(X), abs(Y) <= E", "m", positive=True,
-                          default=GRID_EXTENT),
+                          default=GRID_EXTENT, metavar="E"),
     ),
     friction=True,
     groups=(("inertial", INERTIAL_PARAMS), ("geometric", GEOMETRIC_PARAMS)),

@@ -39,6 +39,8 @@ def test_cli_writes_table_and_plot(tmp_path, capsys):
     (["--pose", "0", "0", "3", "--only", "m"], "--pose"),
     (["--circle-samples", "0"], "--circle-samples"),
     (["--grid-step", "-1"], "--grid-step"),
+    (["--grid-step", "1e-9", "--only", "m"], "2e+09 x 2e+09 grid points, at most 1000000"),
+    (["--grid-extent", "1e300", "--only", "m"], "at most 1000000"),
     (["--format", "xml"], "invalid choice"),
     (["--params", "/nonexistent/p.toml"], "cannot read"),
 ])

@@ -32,6 +32,7 @@ GEOMETRIC_PARAMS = ("a", "b", "l_r1", "l_u2", "l_c1", "l_m", "p")
 ALL_PARAMS = INERTIAL_PARAMS + GEOMETRIC_PARAMS
 
 PLANE_Z, GRID_STEP, GRID_EXTENT = 1.3, 0.1, 1.0  # m
+MAX_GRID_POINTS = 1_000_000  # of the plane before the workspace test (the default has 441)
 
 
 def circle(n: int) -> States:
@@ -43,8 +44,13 @@ def circle(n: int) -> States:
 
 
 def grid(plane_z: float, step: float, extent: float) -> np.ndarray:
-    """(n^2, 3) points of the plane Z = plane_z, X, Y = -extent + step k (rows: y, x fastest)."""
-    n = int(math.floor(2 * extent / step + 1e-9)) + 1
+    """(n^2, 3) points of the plane Z = plane_z, X, Y = -extent + step k (rows: y, x fastest);
+    at most :data:`MAX_GRID_POINTS` (PoseError naming the options otherwise)."""
+    per_axis = math.floor(2 * extent / step + 1e-9) + 1  # a float: no int of 1e300
+    if per_axis * per_axis > MAX_GRID_POINTS:
+        raise PoseError(f"--grid-step {step:g} m with --grid-extent {extent:g} m: {per_axis:.6g} x {per_axis:.6g} "
+                        f"grid points, at most {MAX_GRID_POINTS} (a larger step or a smaller extent)")
+    n = int(per_axis)
     xs = -extent + step * np.arange(n)
     X, Y = np.meshgrid(xs, xs)
     return np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, plane_z)])

@@ -93,6 +93,7 @@ def test_stewart_refuses_options_only_3ups_up_implements(extra, option, capsys):
     (["--step-tol", "-1"], "--step-tol -1: must be > 0"),
     (["--top", "0"], "--top 0: must be >= 1"),
     (["--circle-samples", "0"], "--circle-samples 0: must be >= 1"),
+    (["--circle-samples", "1000001"], "--circle-samples 1000001: at most 1000000"),
 ])
 @pytest.mark.parametrize("mechanism", [["--mechanism", "stewart"], []])
 def test_shared_options_are_validated_alike_for_every_mechanism(mechanism, extra, fragment, capsys):

@@ -30,6 +30,7 @@ from urdf.errors import PkmXvalError, PoseError
 from urdf.files import refuse_existing, write_new
 
 _PROG = "pkm-xval sensitivity"
+MAX_SAMPLES = 1_000_000  # trajectory samples: each is solved and evaluated about 4 times per parameter
 GENERIC_OPTIONS = ("--params", "--only", "--circle-samples", "--rel-steps", "--step-tol", "--check", "--format",
                    "--out", "--plot", "--top", "--quiet", "--backend")
 
@@ -239,6 +240,8 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         _check_targets(args)  # before the minutes of computing
         if args.circle_samples < 1:
             raise SensitivityError(f"--circle-samples {args.circle_samples}: must be >= 1")
+        if args.circle_samples > MAX_SAMPLES:
+            raise SensitivityError(f"--circle-samples {args.circle_samples}: at most {MAX_SAMPLES}")
         if not (math.isfinite(args.step_tol) and args.step_tol > 0):
             raise SensitivityError(f"--step-tol {args.step_tol:g}: must be > 0")
         if args.top < 1:

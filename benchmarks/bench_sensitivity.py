@@ -22,7 +22,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     names = args.mechanisms.split(",") if args.mechanisms else sorted(mechanisms.available())
-    print("| mechanism | backend | rows | seconds (best of %d) |" % args.repeat)
+    print(f"| mechanism | backend | rows | seconds (best of {args.repeat}) |")
     print("|---|---|---|---|")
     for name in names:
         mech = mechanisms.get(name)

@@ -53,7 +53,6 @@ class Pkm3UpsUp(Mechanism):
     term_axes = AXES
     former_ids = ("3ups-up",)  # the mechanism_id of states and terms files before the one road
     trajectory_name = "circle"
-    sensitivity_options = ("pose", "vel", "acc", "plane_z", "grid_step", "grid_extent", "friction")
 
     def default_params(self):
         from urdf.pkm_3ups_up.params import default_params
@@ -134,6 +133,15 @@ class Pkm3UpsUp(Mechanism):
 
         r, v, a = random_states(params, n, seed)
         return States(r, v, a, np.full(n, np.nan), f"{n} random workspace states (seed {seed})")
+
+
+    # ------------------------------------------------------------ sensitivity (issue 21 item 5)
+    def sensitivity_setup(self):
+        """The circle, the grid plane, the pose, friction, the parameter groups
+        (:mod:`compare.mechanisms.pkm_3ups_up.sensitivity`)."""
+        from compare.mechanisms.pkm_3ups_up.sensitivity import SETUP
+
+        return SETUP
 
     def figure_files(self) -> tuple[str, ...]:
         """The paper's Figs. 6-11 (``compare.check.run`` writes them)."""

@@ -259,3 +259,17 @@ def test_one_document_form_for_every_mechanism(tmp_path, capsys):
     assert set(a) == set(b) and set(a["setup"]) == set(b["setup"])
     assert set(a["rows"][0]) == set(b["rows"][0]) and set(a["outputs"][0]) == set(b["outputs"][0])
     assert a["mechanism"] == "3ups_up" and b["outputs"][0]["unit"] == "N"
+
+
+def test_a_robot_with_idle_dofs_is_refused_in_one_line_naming_them(capsys):
+    """The routes solve the square [S^T J_c^T] [F; lambda] = tau; an idle spin makes it
+    rectangular, so the command says so instead of failing on a shape (it did)."""
+    from pathlib import Path
+
+    rssr = Path(__file__).parent / "data" / "robots" / "mjcf_rssr" / "rssr.xml"
+    from compare.cli import main
+
+    assert main(["sensitivity", "--robot", str(rssr)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "1 idle DOF (rates coupler_ball__rz_dot)" in err and "not supported yet" in err

@@ -25,7 +25,7 @@ from compare.models import add_backend_option
 from compare.sensitivity.output import format_table, print_table, tornado_plot
 from compare.sensitivity.parameters import SensitivityError, parameter_names
 from compare.sensitivity.table import check_rel_steps, sensitivity_table
-from compare.terminal import say
+from compare.terminal import plural, say
 from urdf.errors import PkmXvalError, PoseError
 from urdf.files import refuse_existing, write_new
 
@@ -235,6 +235,13 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         from compare.mechanisms.from_files.inputs import mechanism_of
 
         mech = mechanism_of(args)  # --mechanism NAME or --robot PATH
+        if mech.idle_rate_columns:  # the routes solve [S^T J_c^T] [F; lambda] = tau: square only without idle DOFs
+            cols = mech.idle_rate_columns
+            idle = ", ".join(n for n, _, _ in cols)
+            raise SensitivityError(f"{mech.name}: {plural(len(cols), 'idle DOF')} (rates {idle}); the "
+                                   "sensitivity routes need every DOF driven or closed, so robots with idle DOFs "
+                                   "are not supported yet (describe, inverse, states, check --terms and dataset "
+                                   "are)")
         if args.out == "-":  # the usual name of standard output
             args.out = None
         _check_targets(args)  # before the minutes of computing

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from compare.inputs import MM_PER_M, mechanism_metres_hint
+from compare.inputs import MM_PER_M
 from urdf.pkm_3ups_up.params import MechanismParams
 
 __all__ = ["metres_hint", "plane_hint"]
@@ -24,10 +24,12 @@ def _reaches(params: MechanismParams, r_A) -> bool:
 
 
 def metres_hint(params: MechanismParams, r_A) -> str:
-    """The hint for a pose r_A (m, {B}) that misses Eq. (34) but not at r_A / 1000; else ``""``."""
-    from compare.mechanisms.pkm_3ups_up.mechanism import MECHANISM
-
-    return mechanism_metres_hint(MECHANISM, params, np.asarray(r_A, dtype=float).reshape(3))
+    """The hint for a pose r_A (m, {B}) that misses Eq. (34) but not at r_A / 1000; else ``""``
+    (the rule of :func:`compare.inputs.mechanism_metres_hint`, on the closed-form workspace)."""
+    r = np.asarray(r_A, dtype=float).reshape(3)
+    if not np.all(np.isfinite(r)) or _reaches(params, r) or not _reaches(params, r / MM_PER_M):
+        return ""
+    return "; inputs are in metres (SI): did you mean " + " ".join(f"{v:g}" for v in r / MM_PER_M) + "?"
 
 
 def plane_hint(params: MechanismParams, z: float) -> str:

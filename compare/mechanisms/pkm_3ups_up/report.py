@@ -26,6 +26,9 @@ from compare.document import (
 )
 from compare.mechanisms.pkm_3ups_up.report_summary import claims_table, paper_values, plain_summary
 
+#: the generic study's sections this report gives in its own sections (Conventions; Ablations of
+#: the reference): the study's ``covers``
+COVERS = ("conventions", "reference_ablations")
 MODEL_NAME = {"reference": "reference", "exact": "exact variant", "published": "printed model"}
 VERDICT = {True: "holds", False: "fails", None: "not testable"}
 #: what each correction of ``explicit.pkm_3ups_up.exact.CORRECTIONS`` changes (docs/exact_corrections.md)
@@ -579,7 +582,5 @@ def build(doc: dict, figures: list[Path]) -> list:
                    "patched); the reference is the multibody model of `pinmodel` (Pinocchio); the exact variant "
                    "is `explicit/pkm_3ups_up/exact.py`. Mechanism, frames and conventions: `docs/mechanism.md`."])]
     from compare.mechanisms.generic_study import STUDY
-    from compare.mechanisms.pkm_3ups_up.study import PaperStudy
-
     return head + _summary(D) + _conventions(D) + _terms(D) + _attributions(D) + _claims(D) + _figures(D, figures) \
-        + STUDY.report_blocks(D, PaperStudy.covers) + _tail(D)
+        + STUDY.report_blocks(D, COVERS) + _tail(D)

@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from compare.mechanisms.pkm_3ups_up.report import COVERS as REPORT_COVERS
 from compare.mechanisms.study import CheckContext, Study, StudyOption, StudyResult
 
 GRID_STEP = StudyOption("grid_step", 0.05, 0.005, 0.2, "m",
@@ -89,7 +90,7 @@ class PaperStudy(Study):
     """The claims, structure, attributions, ablations and Figs. 6-11 of [Guo2022]."""
 
     name = "guo2022"
-    covers = ("conventions", "reference_ablations")  # its Conventions and Ablations sections
+    covers = REPORT_COVERS  # its Conventions and Ablations sections
     sections = ("published_structure", "parameter_findings", "attribution", "ablations", "attribution_F", "claims",
                 "figure_facts")
     options = (GRID_STEP,)

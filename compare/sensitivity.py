@@ -66,8 +66,9 @@ from typing import Any
 
 import numpy as np
 
-from compare.dataset import _ArgumentError, _error, _Parser, _unexpected, circle
+from compare.dataset import _ArgumentError, _error, _Parser, _unexpected
 from compare.inputs import metres_hint, nonfinite_keys, overflow_error, plane_hint, quiet_numerics
+from compare.mechanisms.pkm_3ups_up.dataset import circle
 from compare.models import add_backend_option
 from compare.terminal import say
 from urdf.errors import PkmXvalError, PoseError

@@ -1,5 +1,6 @@
-"""The content checksum of a dataset file and its verification (``pkm-xval dataset --verify``):
-the format names, the checksum definition, reading the file metadata back."""
+"""The content checksum of a dataset file: the format name, the checksum definitions (one per
+algorithm, so that files of an earlier version still verify), reading the metadata back.
+Verification: :mod:`compare.dataset.verify`."""
 
 from __future__ import annotations
 
@@ -14,8 +15,11 @@ import numpy as np
 from compare.dataset_errors import DatasetError
 
 FORMAT = "pkm-xval-dataset/1"
-CHECKSUM_ALGORITHM = "sha256-columns-v2"
-CHECKSUM_METADATA_KEYS = ("parameters", "run", "conventions")  # metadata covered by the checksum
+CHECKSUM_ALGORITHM = "sha256-columns-v3"
+CHECKSUM_METADATA_KEYS = ("schema_version", "parameters", "run", "conventions")  # metadata covered by it
+#: metadata keys each algorithm covers: v2 (files before the schema version, 2026-12-22) lacks schema_version
+ALGORITHM_KEYS = {"sha256-columns-v2": ("parameters", "run", "conventions"),
+                  "sha256-columns-v3": CHECKSUM_METADATA_KEYS}
 _CANONICAL_NAN = np.frombuffer(np.array([0x7FF8000000000000], dtype="<u8").tobytes(), dtype="<f8")[0]
 
 
@@ -39,7 +43,7 @@ def canonical_json(value: Any) -> bytes:
 CHECKSUM_DEFINITION = (
     "rows in file order (sample ascending); per column, d_c = sha256 of its values as little-endian "
     "int64 (sample) or float64 (all others; null and every NaN encoded as 0x7FF8000000000000); per "
-    "metadata key k in (parameters, run, conventions), m_k = sha256 of canonical_json(value of "
+    "metadata key k in (schema_version, parameters, run, conventions), m_k = sha256 of canonical_json(value of "
     "pkm_xval:k) = json.dumps(value, sort_keys=True, separators=(',', ':'), ensure_ascii=True) as ASCII "
     "(a missing key hashes as null); checksum = hex sha256 over, for each column in file order, "
     "utf8(name) + 0x00 + utf8(unit field metadata, empty if missing) + 0x00 + d_c (32 bytes), then for "
@@ -47,16 +51,20 @@ CHECKSUM_DEFINITION = (
 
 
 class _Checksum:
-    """Streaming :data:`CHECKSUM_DEFINITION` (:data:`CHECKSUM_ALGORITHM`).
+    """Streaming :data:`CHECKSUM_DEFINITION` (:data:`CHECKSUM_ALGORITHM`, or ``algorithm``).
 
     ``units``: unit of each column (same order as ``names``); ``metadata``: the pkm-xval
-    metadata values (keys without prefix); only :data:`CHECKSUM_METADATA_KEYS` are used.
+    metadata values (keys without prefix); only the keys of the algorithm
+    (:data:`ALGORITHM_KEYS`) are used. The columns are whatever the file holds: the
+    definition does not depend on how they are named.
     """
 
-    def __init__(self, names: list[str], units: list[str], metadata: dict[str, Any]):
+    def __init__(self, names: list[str], units: list[str], metadata: dict[str, Any],
+                 algorithm: str = CHECKSUM_ALGORITHM):
         self.names = list(names)
         self.units = list(units)
-        self.meta = {k: metadata.get(k) for k in CHECKSUM_METADATA_KEYS}
+        self.keys = ALGORITHM_KEYS[algorithm]
+        self.meta = {k: metadata.get(k) for k in self.keys}
         self.h = {n: hashlib.sha256() for n in self.names}
 
     def update(self, table) -> None:
@@ -69,7 +77,7 @@ class _Checksum:
         total = hashlib.sha256()
         for n, u in zip(self.names, self.units, strict=True):
             total.update(n.encode("utf-8") + b"\0" + u.encode("utf-8") + b"\0" + self.h[n].digest())
-        for k in CHECKSUM_METADATA_KEYS:
+        for k in self.keys:
             total.update(f"pkm_xval:{k}".encode() + b"\0" + hashlib.sha256(canonical_json(self.meta[k])).digest())
         return total.hexdigest()
 
@@ -116,41 +124,3 @@ def _read_schema(path: str | Path):
 def read_metadata(path: str | Path) -> dict[str, Any]:
     """The pkm-xval metadata of a dataset file (keys without the ``pkm_xval:`` prefix)."""
     return _pkm_metadata(_read_schema(path).metadata, str(path))
-
-
-def verify_file(path: str | Path) -> tuple[bool, str, str]:
-    """Recompute the checksum of ``path`` (streaming, by row group) and compare it with the
-    stored one; also checks that ``sample`` strictly increases. Returns (ok, stored, computed).
-    DatasetError if the file is not a readable pkm-xval dataset or uses another algorithm."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    p = str(path)
-    schema = _read_schema(path)
-    md = _pkm_metadata(schema.metadata, p)
-    if "sample" not in schema.names:
-        raise DatasetError(f"--verify {p!r}: no 'sample' column; not a pkm-xval dataset file")
-    ck = md.get("checksum")
-    stored = ck.get("value", "") if isinstance(ck, dict) else ""
-    stored = stored if isinstance(stored, str) else ""
-    algorithm = ck.get("algorithm") if isinstance(ck, dict) else None
-    if ck is not None and algorithm != CHECKSUM_ALGORITHM:
-        raise DatasetError(f"--verify {p!r}: checksum algorithm {algorithm!r} is not {CHECKSUM_ALGORITHM!r}, "
-                           "the only one this version verifies")
-    c = _Checksum(schema.names, _units(schema), md)
-    last = -1
-    monotone = True
-    try:
-        pf = pq.ParquetFile(path)
-        for rg in range(pf.num_row_groups):
-            t = pf.read_row_group(rg)
-            s = t.column("sample").to_numpy(zero_copy_only=False)
-            if len(s):
-                monotone &= bool(s[0] > last and np.all(np.diff(s) > 0))
-                last = s[-1]
-            c.update(t)
-    except (OSError, ValueError, pa.ArrowException) as exc:
-        raise DatasetError(f"--verify {p!r}: cannot read the rows ({type(exc).__name__}: {exc})") from exc
-    computed = c.hexdigest()
-    return (computed == stored and monotone), stored, computed
-

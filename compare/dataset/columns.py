@@ -1,78 +1,118 @@
-"""The columns of the paper's dataset files: names, SI units, descriptions, in file order
-(``docs/datasets.md``); any other mechanism's: :mod:`compare.dataset_mechanism`."""
+"""The columns of a dataset file, derived from what the mechanism declares, by one rule.
+
+In file order (``docs/datasets.md``):
+
+- ``sample`` (int64, unique, increasing), ``t`` (timed samplings: a trajectory);
+- the task coordinates ``c`` (:attr:`Mechanism.coordinates`), then ``c_dot``, then ``c_ddot``;
+- for ``ref`` (the reference), then each of ``--models`` (the mechanism's variants), every
+  entry of each term of :attr:`Mechanism.dataset_terms`: ``<model>_<term>_<i>_<j>...``
+  (1-based indices in C order; a scalar term has none: the naming rule of
+  ``docs/own-terms.md``), in the term's SI unit (:attr:`Mechanism.variant_units` where a
+  variant's value has another).
+
+Each field carries its ``unit`` and ``description`` as Arrow field metadata.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import threading
+from typing import Any
 
-KNOWN_MODELS = ("exact", "published")
+import numpy as np
 
+from compare.dataset_errors import DatasetError
 
-LEG_IDX = (1, 2, 3)
-_XYZ = ("x", "y", "z")
-
-
-def _output_columns(prefix: str) -> list[tuple[str, str, str]]:
-    """(name, unit, description) of the model outputs, one model prefix."""
-    who = {"ref": "reference (Pinocchio loop-closure model)", "exact": "explicit exact model",
-           "published": "explicit published model (as printed)"}[prefix]
-    cols = [(f"{prefix}_F{i}", "N", f"driving force F_{i} along e_{i}, {who}") for i in LEG_IDX]
-    mci_unit = "kg*m" if prefix == "published" else "kg"
-    cols += [(f"{prefix}_Mci_{r}{c}", mci_unit, f"M_CI({r},{c}) = (J^-T M J^-1)({r},{c}), {who}")
-             for r in LEG_IDX for c in LEG_IDX]
-    cols += [(f"{prefix}_MCI{i}", "1", f"coupling index MCI_{i} = ln(1 + lambda_{i}) (Eq. 33), {who}")
-             for i in LEG_IDX]
-    for key, what in (("Fa", "force of leg {i} on the moving platform at A_{i} (spherical joint)"),
-                      ("Fb", "force of the base on leg {i} through its universal joint at B_{i}"),
-                      ("Fn", "force of the cylinder on the rod of leg {i}, part normal to e_{i}")):
-        cols += [(f"{prefix}_{key}{i}_{ax}", "N", what.format(i=i) + f", {ax} component in {{B}}, {who}")
-                 for i in LEG_IDX for ax in _XYZ]
-    return cols
+SCHEMA_VERSION = 2  # 1: the files before 2026-12-22 (the 3UPS/UP's own column names)
+REFERENCE = "reference (Pinocchio loop-closure model)"
+_SHAPES = threading.local()
 
 
-def _input_columns(trajectory: bool) -> list[tuple[str, str, str]]:
-    cols = [("sample", "1", "sample index (trajectory instant, grid point or random draw); unique")]
-    if trajectory:
-        cols.append(("t", "s", "time on the Eq. (31) circle"))
-    cols += [(ax, "m", f"platform point A, {ax} in {{B}}") for ax in _XYZ]
-    cols += [(f"v{ax}", "m/s", f"velocity of A, {ax} in {{B}}") for ax in _XYZ]
-    cols += [(f"a{ax}", "m/s^2", f"acceleration of A, {ax} in {{B}}") for ax in _XYZ]
-    cols += [(f"l{i}", "m", f"length l_{i} of UPS leg {i} (B_{i} to A_{i})") for i in LEG_IDX]
-    cols += [(f"l{i}_dot", "m/s", f"leg rate dl_{i}/dt") for i in LEG_IDX]
-    cols += [(f"l{i}_ddot", "m/s^2", f"leg acceleration d2l_{i}/dt2") for i in LEG_IDX]
-    return cols
+def dataset_terms(mech) -> list:
+    """The :class:`compare.registry.Term` of each of ``mech.dataset_terms``, in order."""
+    by = {t.name: t for t in (*mech.terms, *mech.dataset_only_terms)}
+    missing = [n for n in mech.dataset_terms if n not in by]
+    if missing:
+        raise DatasetError(f"{mech.name}: dataset_terms {missing} are not declared terms")
+    return [by[n] for n in mech.dataset_terms]
 
 
-def column_docs(trajectory: bool, models: Iterable[str] = ()) -> list[tuple[str, str, str]]:
+def entry_names(name: str, shape: tuple[int, ...]) -> list[str]:
+    """``name`` and the 1-based indices of every entry of an array of ``shape``, C order."""
+    if not shape:
+        return [name]
+    idx = np.indices(shape).reshape(len(shape), -1).T + 1
+    return [name + "_" + "_".join(str(i) for i in row) for row in idx]
+
+
+def term_shapes(mech, params=None) -> dict[str, tuple[int, ...]]:
+    """Per-state shape of each dataset term (term key -> shape), from the mechanism's reference
+    at the first state of its trajectory (computed once per process and mechanism)."""
+    cache = getattr(_SHAPES, "cache", None)
+    if cache is None:
+        cache = _SHAPES.cache = {}
+    key = (id(mech), mech.name)
+    if key not in cache:
+        p = params if params is not None else mech.default_params()
+        st = mech.trajectory(2, p)
+        vals, ok, errors = mech.dataset_reference(p, st.x[:1], st.xdot[:1], st.xddot[:1])
+        if not ok[0]:
+            raise DatasetError(f"{mech.name}: the reference cannot evaluate the first trajectory state "
+                               f"({errors[0]}), which gives the shapes of the dataset terms")
+        cache[key] = {t.key: tuple(np.shape(vals[t.key])[1:]) for t in dataset_terms(mech)}
+    return cache[key]
+
+
+def column_docs(mech, timed: bool, models=(), params=None) -> list[tuple[str, str, str]]:
     """(name, unit, description) of every column, file order."""
-    cols = _input_columns(trajectory) + _output_columns("ref")
-    for m in models:
-        cols += _output_columns(m)
+    cols = [("sample", "1", "sample index (trajectory instant, grid point or random draw); unique")]
+    if timed:
+        cols.append(("t", "s", f"time on the {mech.name} trajectory"))
+    for c in mech.coordinates:
+        cols.append((c.name, c.unit, c.meaning))
+    for c in mech.coordinates:
+        cols.append((f"{c.name}_dot", c.rate_units()[0], f"rate of {c.name}"))
+    for c in mech.coordinates:
+        cols.append((f"{c.name}_ddot", c.rate_units()[1], f"acceleration of {c.name}"))
+    shapes = term_shapes(mech, params)
+    for prefix in ("ref", *models):
+        who = REFERENCE if prefix == "ref" else f"explicit variant {prefix}"
+        for t in dataset_terms(mech):
+            unit = mech.variant_units.get((prefix, t.name), t.unit or "1")
+            eq = f" ({t.eq})" if t.eq else ""
+            cols += [(f"{prefix}_{c}", unit, f"{t.meaning}{eq}, {who}") for c in entry_names(t.name, shapes[t.key])]
     return cols
 
 
-def column_names(trajectory: bool, models: Iterable[str] = ()) -> list[str]:
-    """Column names in file order."""
-    return [c[0] for c in column_docs(trajectory, models)]
+def column_names(mech, timed: bool, models=(), params=None) -> list[str]:
+    return [c[0] for c in column_docs(mech, timed, models, params)]
 
 
-#: documentation of all columns a file can have (trajectory, both explicit models)
-COLUMN_DOCS = column_docs(True, KNOWN_MODELS)
-
-
-def _schema(trajectory: bool, models: Iterable[str], mech=None):
+def schema(mech, timed: bool, models=(), params=None):
+    """The Arrow schema: ``sample`` int64, every other column float64 (null: undefined)."""
     import pyarrow as pa
 
-    if mech is not None:
-        from compare.dataset_mechanism import column_docs as generic_docs
-
-        docs = generic_docs(mech, trajectory, tuple(models))
-    else:
-        docs = column_docs(trajectory, models)
     fields = []
-    for name, unit, desc in docs:
+    for name, unit, desc in column_docs(mech, timed, models, params):
         typ = pa.int64() if name == "sample" else pa.float64()
-        fields.append(pa.field(name, typ, nullable=name != "sample",
-                               metadata={"unit": unit, "description": desc}))
+        fields.append(pa.field(name, typ, nullable=name != "sample", metadata={"unit": unit, "description": desc}))
     return pa.schema(fields)
 
+
+def conventions(mech, sampling, plan: dict[str, Any]) -> dict[str, str]:
+    """The file's ``conventions``: the column rule, nulls, skipping, the sampling, and the
+    mechanism's own conventions (:attr:`Mechanism.conventions`, by topic)."""
+    out = {
+        "mechanism": f"{mech.name}: {mech.title}",
+        "state": "task coordinates " + ", ".join(f"{c.name} [{c.unit}] ({c.meaning})" for c in mech.coordinates)
+                 + "; *_dot, *_ddot their time derivatives",
+        "columns": "<model>_<term>_<i>_<j>...: term entries, 1-based indices in C order (docs/own-terms.md); "
+                   "model ref = the reference",
+        "null": "undefined output of a variant; reference outputs are never null",
+        "skipping": "states the reference cannot evaluate (workspace, assembly, singular, friction fixed point) "
+                    "or whose outputs are not all finite are omitted (gaps in `sample`) or, for a redrawn "
+                    "sampling, redrawn; counted by reason in stats.skipped",
+        "sampling": sampling.convention(plan),
+    }
+    for c in mech.conventions:
+        out.setdefault(c.topic, c.text)
+    return out

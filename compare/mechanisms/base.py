@@ -392,6 +392,75 @@ class Mechanism(abc.ABC):
                        "depends": list(t.depends)} for t in self.terms],
         }
 
+    # ------------------------------------------------------------ dataset (``pkm-xval dataset``, compare.dataset)
+    # Columns: ``sample``, ``t`` (timed samplings), the coordinates and their rates, then per
+    # model (``ref`` and each of ``--models``) every entry of the :attr:`dataset_terms`
+    # (``docs/datasets.md``). What a mechanism adds: samplings, terms written but not
+    # compared, units of a variant that differ from the term's, a faster reference.
+
+    #: terms ``dataset`` writes beyond :attr:`terms` (not compared by ``check``); name them in
+    #: :attr:`dataset_terms` to write them
+    dataset_only_terms: ClassVar[tuple[Term, ...]] = ()
+    #: (variant, term name) -> unit of that variant's value where it is not the term's (a printed
+    #: model whose formula has another dimension)
+    variant_units: ClassVar[dict[tuple[str, str], str]] = {}
+
+    def dataset_samplings(self) -> tuple:
+        """The samplings ``dataset`` offers (:class:`compare.mechanisms.sampling.Sampling`):
+        by default the trajectory and the random workspace states."""
+        from compare.mechanisms.sampling import GENERIC_SAMPLINGS
+
+        return GENERIC_SAMPLINGS
+
+    def dataset_reference(self, params, x, xdot, xddot, *, ref=None, friction: bool = False,
+                          backend: str = "compiled", path: bool = False) -> tuple[dict, np.ndarray, list[str]]:
+        """The reference values of the dataset terms at N states, states the reference cannot
+        evaluate left out: (term key -> (N, ...) array, NaN where not evaluated; (N,) ok
+        mask; the error class name of each state, "" where ok).
+
+        Default: :meth:`reference_batch` on the whole batch; a batch with a rejected state is
+        halved until the rejected states stand alone (O(bad log n) batches). ``path``: the
+        states follow a path (a mechanism's faster override may warm-start along it).
+        """
+        from pinmodel.dynamics import FrictionDivergedError
+
+        by = {t.name: t for t in (*self.terms, *self.dataset_only_terms)}
+        keys = [by[n].key for n in self.dataset_terms]
+        n = len(x)
+        ok = np.zeros(n, bool)
+        errors = [""] * n
+        pieces: list[tuple[int, Batch]] = []
+        extra = {"decompose": False} if "decompose" in _parameters(self.reference_batch) else {}
+
+        def evaluate(lo: int, hi: int) -> None:
+            try:
+                pieces.append((lo, self.reference_batch(params, x[lo:hi], xdot[lo:hi], xddot[lo:hi], ref=ref,
+                                                        friction=friction, backend=backend, **extra)))
+            except (PoseError, FrictionDivergedError) as exc:
+                if hi - lo == 1:
+                    errors[lo] = type(exc).__name__
+                    return
+                evaluate(lo, (lo + hi) // 2)
+                evaluate((lo + hi) // 2, hi)
+
+        if n:
+            evaluate(0, n)
+        values: dict[str, np.ndarray] = {}
+        for lo, b in pieces:
+            ok[lo:lo + b.n] = True
+            for k in keys:
+                v = np.asarray(b[k], float)
+                if k not in values:
+                    values[k] = np.full((n, *v.shape[1:]), np.nan)
+                values[k][lo:lo + b.n] = v
+        return values, ok, errors
+
+
+def _parameters(fn) -> tuple[str, ...]:
+    import inspect
+
+    return tuple(inspect.signature(fn).parameters)
+
 
 def _python_states(dyn, x, xd, xdd, friction):
     """The Python reference's StateTerms at each state, solved in order: each Newton solve

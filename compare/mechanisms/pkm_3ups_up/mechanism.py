@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.mechanisms.base import Convention, Coordinate, Mechanism, States
+from compare.mechanisms.pkm_3ups_up import dataset as _dataset
 from compare.mechanisms.pkm_3ups_up.study import STUDY
 from compare.models import Batch
 from compare.registry import TERMS
@@ -135,6 +136,19 @@ class Pkm3UpsUp(Mechanism):
         from compare.mechanisms.pkm_3ups_up.terms import SPEC
 
         return SPEC
+
+    # ------------------------------------------------------------ dataset (compare.mechanisms.pkm_3ups_up.dataset)
+    dataset_terms = _dataset.DATASET_TERMS
+    dataset_only_terms = _dataset.LEG_RATES
+    variant_units = _dataset.VARIANT_UNITS
+
+    def dataset_samplings(self):
+        return _dataset.SAMPLINGS
+
+    def dataset_reference(self, params, x, xdot, xddot, *, ref=None, friction=False, backend="compiled",
+                          path=False):
+        return _dataset.dataset_reference(ref if ref is not None else self.reference(params), x, xdot, xddot,
+                                          friction=friction, backend=backend, path=path)
 
 
 MECHANISM = Pkm3UpsUp()

@@ -26,6 +26,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from compare import dataset as ds
+from compare.dataset import chunk, executors, final
+from compare.dataset import run as ds_run
+from compare.mechanisms import get
+from compare.mechanisms.pkm_3ups_up import dataset as pkm_dataset
 from pinmodel import ReferenceModel
 
 LEGS = (1, 2, 3)
@@ -41,19 +45,22 @@ def _cfg(*argv):
 
 
 def _expected_columns(trajectory: bool, prefixes=("ref",)) -> list[str]:
-    cols = ["sample"] + (["t"] if trajectory else []) + ["x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"]
-    cols += [f"l{i}" for i in LEGS] + [f"l{i}_dot" for i in LEGS] + [f"l{i}_ddot" for i in LEGS]
+    """The column rule of docs/datasets.md, written out for the 3UPS/UP (schema_version 2)."""
+    cols = ["sample"] + (["t"] if trajectory else []) + ["x", "y", "z"]
+    cols += [f"{c}_dot" for c in "xyz"] + [f"{c}_ddot" for c in "xyz"]
     for p in prefixes:
-        cols += [f"{p}_F{i}" for i in LEGS]
-        cols += [f"{p}_Mci_{r}{c}" for r in LEGS for c in LEGS]
-        cols += [f"{p}_MCI{i}" for i in LEGS]
-        for key in ("Fa", "Fb", "Fn"):
-            cols += [f"{p}_{key}{i}_{ax}" for i in LEGS for ax in "xyz"]
+        for key in ("L", "Ldot", "Lddot", "tau"):
+            cols += [f"{p}_{key}_{i}" for i in LEGS]
+        cols += [f"{p}_M_CI_{r}_{c}" for r in LEGS for c in LEGS]
+        cols += [f"{p}_MCI_{i}" for i in LEGS]
+        for key in ("F_a", "F_b", "F_n"):
+            cols += [f"{p}_{key}_{i}_{c}" for i in LEGS for c in (1, 2, 3)]
     return cols
 
 
 def _independent_checksum(path) -> str:
-    """The checksum exactly as docs/datasets.md defines it (sha256-columns-v2), written independently."""
+    """The checksum exactly as docs/datasets.md defines it (sha256-columns-v3, and v2 of the files
+    before the schema version), written independently."""
     table = pq.read_table(path)
     total = hashlib.sha256()
     for field in table.schema:
@@ -68,7 +75,10 @@ def _independent_checksum(path) -> str:
         unit = field.metadata[b"unit"]
         total.update(field.name.encode() + b"\0" + unit + b"\0" + hashlib.sha256(data).digest())
     md = table.schema.metadata
-    for key in (b"pkm_xval:parameters", b"pkm_xval:run", b"pkm_xval:conventions"):
+    keys = (b"pkm_xval:parameters", b"pkm_xval:run", b"pkm_xval:conventions")
+    if json.loads(md[b"pkm_xval:checksum"])["algorithm"] == "sha256-columns-v3":
+        keys = (b"pkm_xval:schema_version", *keys)
+    for key in keys:
         canon = json.dumps(json.loads(md[key]), sort_keys=True, separators=(",", ":")).encode()
         total.update(key + b"\0" + hashlib.sha256(canon).digest())
     return total.hexdigest()
@@ -122,25 +132,25 @@ def test_rows_follow_eq31_and_the_reference(circle_file, ref):
     w = 0.4 * math.pi
     assert np.allclose(t["x"], 0.3 * np.cos(w * tt), atol=1e-15)
     assert np.allclose(t["y"], 0.3 * np.sin(w * tt), atol=1e-15)
-    assert np.allclose(t["z"], 1.3) and np.allclose(t["vz"], 0) and np.allclose(t["az"], 0)
-    assert np.allclose(t["vx"], -0.3 * w * np.sin(w * tt), atol=1e-15)
-    assert np.allclose(t["ay"], -0.3 * w * w * np.sin(w * tt), atol=1e-15)
+    assert np.allclose(t["z"], 1.3) and np.allclose(t["z_dot"], 0) and np.allclose(t["z_ddot"], 0)
+    assert np.allclose(t["x_dot"], -0.3 * w * np.sin(w * tt), atol=1e-15)
+    assert np.allclose(t["y_ddot"], -0.3 * w * w * np.sin(w * tt), atol=1e-15)
     # one row against a direct call of the reference model
     k = 7
-    st = ref.state([t["x"][k], t["y"][k], t["z"][k]], [t["vx"][k], t["vy"][k], t["vz"][k]],
-                   [t["ax"][k], t["ay"][k], t["az"][k]])
+    st = ref.state([t["x"][k], t["y"][k], t["z"][k]], [t["x_dot"][k], t["y_dot"][k], t["z_dot"][k]],
+                   [t["x_ddot"][k], t["y_ddot"][k], t["z_ddot"][k]])
     out = ref.inverse_dynamics(st)
-    assert np.allclose([t[f"ref_F{i}"][k] for i in LEGS], out.F, rtol=1e-9)
-    assert np.allclose([t[f"l{i}"][k] for i in LEGS], st.L, rtol=1e-12)
-    assert np.allclose([t[f"ref_Fa{i}_{ax}"][k] for i in LEGS for ax in "xyz"], out.F_a.ravel(), rtol=1e-8,
+    assert np.allclose([t[f"ref_tau_{i}"][k] for i in LEGS], out.F, rtol=1e-9)
+    assert np.allclose([t[f"ref_L_{i}"][k] for i in LEGS], st.L, rtol=1e-12)
+    assert np.allclose([t[f"ref_F_a_{i}_{c}"][k] for i in LEGS for c in LEGS], out.F_a.ravel(), rtol=1e-8,
                        atol=1e-6)
     # Eq. (33) recomputed from the stored M_CI columns
     for row in range(n):
-        M = np.array([[t[f"ref_Mci_{r}{c}"][row] for c in LEGS] for r in LEGS])
+        M = np.array([[t[f"ref_M_CI_{r}_{c}"][row] for c in LEGS] for r in LEGS])
         assert np.allclose(M, M.T, rtol=1e-12)
         A = np.abs(M)
         lam = (A.sum(axis=1) - np.diag(A)) / (2 * np.diag(A))
-        assert np.allclose([t[f"ref_MCI{i}"][row] for i in LEGS], np.log(1 + lam), rtol=1e-12)
+        assert np.allclose([t[f"ref_MCI_{i}"][row] for i in LEGS], np.log(1 + lam), rtol=1e-12)
 
 
 def test_metadata(circle_file, params):
@@ -155,9 +165,10 @@ def test_metadata(circle_file, params):
 
     assert md["versions"]["pinocchio"] == pinocchio.__version__
     assert md["versions"]["numpy"] == np.__version__ and md["versions"]["pyarrow"] == pyarrow.__version__
-    assert "frame" in md["conventions"]
+    assert "{B}" in md["conventions"]["frames"] and md["conventions"]["mechanism"].startswith("3ups_up")
+    assert md["schema_version"] == ds.SCHEMA_VERSION == 2
     assert md["stats"]["rows"] == 16
-    assert md["checksum"]["algorithm"] == "sha256-columns-v2"
+    assert md["checksum"]["algorithm"] == "sha256-columns-v3"
     # the stored checksum follows the documented definition
     assert md["checksum"]["value"] == _independent_checksum(circle_file)
     assert ds.verify_file(circle_file)[0]
@@ -174,7 +185,7 @@ def test_late_metadata_reaches_every_reader(circle_file):
     for schema in (pq.read_schema(circle_file), pq.read_table(circle_file).schema):
         got = {k.decode(): json.loads(v) for k, v in schema.metadata.items() if k.startswith(b"pkm_xval:")}
         assert got == {f"pkm_xval:{k}": v for k, v in md.items()}
-        assert schema.field("ref_F1").metadata[b"unit"] == b"N" and schema.field("x").metadata[b"unit"] == b"m"
+        assert schema.field("ref_tau_1").metadata[b"unit"] == b"N" and schema.field("x").metadata[b"unit"] == b"m"
     kv = pq.read_metadata(circle_file).metadata
     assert json.loads(kv[b"pkm_xval:stats"]) == md["stats"] and b"pkm_xval:checksum" in kv
     assert pq.read_table(circle_file).num_rows == md["stats"]["rows"]
@@ -182,11 +193,11 @@ def test_late_metadata_reaches_every_reader(circle_file):
 
 def test_checksum_detects_a_changed_value(circle_file, tmp_path):
     t = pq.read_table(circle_file)
-    col = t.column("ref_F2").to_numpy().copy()
+    col = t.column("ref_tau_2").to_numpy().copy()
     col[3] += 1e-9
     import pyarrow as pa
 
-    t2 = t.set_column(t.schema.get_field_index("ref_F2"), t.schema.field("ref_F2"), pa.array(col))
+    t2 = t.set_column(t.schema.get_field_index("ref_tau_2"), t.schema.field("ref_tau_2"), pa.array(col))
     bad = tmp_path / "bad.parquet"
     pq.write_table(t2.replace_schema_metadata(t.schema.metadata), bad)
     ok, stored, computed = ds.verify_file(bad)
@@ -201,7 +212,7 @@ def _edit(md, key, change):
     return {**md, key: json.dumps(doc).encode()}
 
 
-@pytest.mark.parametrize("what", ["parameters", "run", "conventions", "unit", "none"])
+@pytest.mark.parametrize("what", ["parameters", "run", "conventions", "schema_version", "unit", "none"])
 def test_checksum_covers_parameters_run_conventions_and_units(circle_file, tmp_path, what):
     t = pq.read_table(circle_file)
     md = dict(t.schema.metadata)
@@ -211,9 +222,11 @@ def test_checksum_covers_parameters_run_conventions_and_units(circle_file, tmp_p
     elif what == "run":
         md = _edit(md, b"pkm_xval:run", lambda d: d.update(friction=True))
     elif what == "conventions":
-        md = _edit(md, b"pkm_xval:conventions", lambda d: d.update(frame="some other frame"))
+        md = _edit(md, b"pkm_xval:conventions", lambda d: d.update(frames="some other frame"))
+    elif what == "schema_version":
+        md = {**md, b"pkm_xval:schema_version": b"1"}
     elif what == "unit":
-        i = schema.get_field_index("ref_F1")
+        i = schema.get_field_index("ref_tau_1")
         schema = schema.set(i, schema.field(i).with_metadata({"unit": "kN", "description": "edited"}))
     else:  # rewritten with the same content: still verifies (the check is not on the bytes)
         md = _edit(md, b"pkm_xval:run", lambda d: None)
@@ -273,7 +286,7 @@ def test_grid_rows_are_the_workspace_points(tmp_path):
     assert t["sample"] == [e[0] for e in expected]
     assert np.allclose(t["x"], [e[1] for e in expected]) and np.allclose(t["y"], [e[2] for e in expected])
     assert np.allclose(t["z"], [e[3] for e in expected])
-    assert np.allclose(t["vx"], 0) and np.allclose(t["ax"], 0)
+    assert np.allclose(t["x_dot"], 0) and np.allclose(t["x_ddot"], 0)
     md = ds.read_metadata(out)
     assert md["stats"]["skipped"]["WorkspaceError"] == 60 - len(expected)
 
@@ -291,12 +304,12 @@ def test_same_seed_same_file_and_workers_do_not_matter(tmp_path):
     assert ds.read_metadata(a)["checksum"]["value"] != ds.read_metadata(d)["checksum"]["value"]
     t = pq.read_table(a).to_pydict()
     assert t["sample"] == list(range(24))
-    box = ds.DEFAULT_BOX
+    box = pkm_dataset.DEFAULT_BOX
     for k, ax in enumerate("xyz"):
         assert all(box[2 * k] <= v <= box[2 * k + 1] for v in t[ax])
     for ax in "xyz":
-        assert all(ds.DEFAULT_V_RANGE[0] <= v <= ds.DEFAULT_V_RANGE[1] for v in t["v" + ax])
-        assert all(ds.DEFAULT_A_RANGE[0] <= v <= ds.DEFAULT_A_RANGE[1] for v in t["a" + ax])
+        assert all(pkm_dataset.DEFAULT_V_RANGE[0] <= v <= pkm_dataset.DEFAULT_V_RANGE[1] for v in t[f"{ax}_dot"])
+        assert all(pkm_dataset.DEFAULT_A_RANGE[0] <= v <= pkm_dataset.DEFAULT_A_RANGE[1] for v in t[f"{ax}_ddot"])
 
 
 # ------------------------------------------------------------------ kill and resume
@@ -352,9 +365,10 @@ def test_resume_with_different_arguments_is_refused(tmp_path, capsys):
     assert pq.read_table(out).column("sample").to_pylist() == list(range(12))
 
 
-def test_trajectory_resume_with_another_seed_box_and_step_is_accepted(tmp_path):
-    """--seed, --box and --step do not change a trajectory's rows, so they are not part of its
-    resume identity: the resumed file is the clean run's, byte for byte."""
+def test_trajectory_resume_with_another_seed_is_accepted(tmp_path, capsys):
+    """--seed does not change a trajectory's rows, so it is not part of its resume identity:
+    the resumed file is the clean run's, byte for byte. --box and --step, which belong to
+    the grid and the random sampling, are refused for a trajectory (they were ignored)."""
     argv = ["--trajectory", "circle", "--samples", "10", "--chunk-size", "3", "--quiet"]
     clean = tmp_path / "clean.parquet"
     assert ds.dataset_main(argv + ["--out", str(clean)]) == 0
@@ -362,8 +376,10 @@ def test_trajectory_resume_with_another_seed_box_and_step_is_accepted(tmp_path):
     with pytest.raises(_Killed):
         ds.generate(_cfg(*argv, "--seed", "7", "--out", str(out)), after_chunk=_kill_after(2))
     calls = []
-    ds.generate(_cfg(*argv, "--seed", "8", "--step", "0.05", "--box", "-1", "1", "-1", "1", "1", "2",
-                     "--out", str(out)), after_chunk=calls.append)
+    for extra in (["--step", "0.05"], ["--box", "-1", "1", "-1", "1", "1", "2"]):
+        code = ds.dataset_main([*argv, *extra, "--out", str(out)])
+        _one_line_error(capsys, code, f"{extra[0]}: applies to --grid", "of 3ups_up, not to --trajectory")
+    ds.generate(_cfg(*argv, "--seed", "8", "--out", str(out)), after_chunk=calls.append)
     assert len(calls) == 4 - 2  # the two finished chunks were kept
     assert out.read_bytes() == clean.read_bytes()
 
@@ -497,7 +513,7 @@ def test_a_dead_worker_process_is_one_line(monkeypatch, tmp_path, capsys):
             fut.set_exception(BrokenProcessPool("A process in the process pool was terminated abruptly"))
             return fut
 
-    monkeypatch.setattr(ds, "ProcessPoolExecutor", DeadPool)
+    monkeypatch.setattr(executors, "ProcessPoolExecutor", DeadPool)
     out = tmp_path / "x.parquet"
     code = ds.dataset_main(["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--workers", "2",
                             "--out", str(out), "--quiet"])
@@ -521,14 +537,16 @@ def test_unexpected_error_of_an_explicit_model_is_one_line(monkeypatch, tmp_path
 
 def test_explicit_output_of_unexpected_shape_is_an_error_not_null(monkeypatch, tmp_path, capsys):
     pytest.importorskip("explicit.pkm_3ups_up.exact")
-    real = ds.evaluate_batch
+    from compare.mechanisms.pkm_3ups_up import models
+
+    real = models.evaluate_batch
 
     def two_legs(model, *args, **kwargs):
         b = real(model, *args, **kwargs)
         b.values["F"] = b["F"][:, :2]
         return b
 
-    monkeypatch.setattr(ds, "evaluate_batch", two_legs)
+    monkeypatch.setattr(models, "evaluate_batch", two_legs)
     code = ds.dataset_main(["--trajectory", "circle", "--samples", "4", "--models", "exact",
                             "--out", str(tmp_path / "x.parquet"), "--quiet"])
     _one_line_error(capsys, code, "--models exact", "output F has shape (4, 2)", "expected (4, 3)")
@@ -542,7 +560,7 @@ def test_any_other_exception_is_one_line_and_the_run_resumes(monkeypatch, tmp_pa
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(ds, "_assemble", boom)
+    monkeypatch.setattr(ds_run, "_assemble", boom)
     _one_line_error(capsys, ds.dataset_main(argv), "RuntimeError", "disk on fire", "resume")
     monkeypatch.undo()
     assert len(list(ds.work_dir(out).glob("part-*.parquet"))) == 3  # nothing lost
@@ -553,7 +571,7 @@ def test_keyboard_interrupt_exits_130_and_resumes(monkeypatch, tmp_path, capsys)
     out, clean = tmp_path / "x.parquet", tmp_path / "clean.parquet"
     argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--quiet"]
     assert ds.dataset_main(argv + ["--out", str(clean)]) == 0
-    real = ds._write_part
+    real = ds_run._write_part
     written = []
 
     def interrupted(*args):
@@ -562,7 +580,7 @@ def test_keyboard_interrupt_exits_130_and_resumes(monkeypatch, tmp_path, capsys)
         real(*args)
         written.append(1)
 
-    monkeypatch.setattr(ds, "_write_part", interrupted)
+    monkeypatch.setattr(ds_run, "_write_part", interrupted)
     assert ds.dataset_main(argv + ["--out", str(out)]) == 130
     err = capsys.readouterr().err
     assert "resume" in err and "Traceback" not in err
@@ -627,11 +645,11 @@ def test_friction_option(tmp_path, ref):
     assert ds.read_metadata(on)["run"]["friction"] is True
     t_on, t_off = pq.read_table(on).to_pydict(), pq.read_table(off).to_pydict()
     k = 1
-    st = ref.state([t_on["x"][k], t_on["y"][k], t_on["z"][k]], [t_on["vx"][k], t_on["vy"][k], t_on["vz"][k]],
-                   [t_on["ax"][k], t_on["ay"][k], t_on["az"][k]])
+    st = ref.state([t_on["x"][k], t_on["y"][k], t_on["z"][k]], [t_on["x_dot"][k], t_on["y_dot"][k], t_on["z_dot"][k]],
+                   [t_on["x_ddot"][k], t_on["y_ddot"][k], t_on["z_ddot"][k]])
     F = ref.inverse_dynamics(st, friction=True).F
-    assert np.allclose([t_on[f"ref_F{i}"][k] for i in LEGS], F, rtol=1e-9)
-    assert not np.allclose([t_on[f"ref_F{i}"][k] for i in LEGS], [t_off[f"ref_F{i}"][k] for i in LEGS],
+    assert np.allclose([t_on[f"ref_tau_{i}"][k] for i in LEGS], F, rtol=1e-9)
+    assert not np.allclose([t_on[f"ref_tau_{i}"][k] for i in LEGS], [t_off[f"ref_tau_{i}"][k] for i in LEGS],
                            rtol=1e-6, atol=0)
 
 
@@ -645,8 +663,8 @@ def test_grid_with_velocity_range_and_stale_temp_output(tmp_path):
     t = pq.read_table(out).to_pydict()
     assert len(t["sample"]) == 9
     for ax in "xyz":
-        assert all(-0.1 <= v <= 0.3 for v in t["v" + ax]) and len(set(t["v" + ax])) == 9
-        assert all(v == 0.0 for v in t["a" + ax])
+        assert all(-0.1 <= v <= 0.3 for v in t[f"{ax}_dot"]) and len(set(t[f"{ax}_dot"])) == 9
+        assert all(v == 0.0 for v in t[f"{ax}_ddot"])
     run = ds.read_metadata(out)["run"]["sampling"]
     assert run["mode"] == "grid" and run["v_range"] == [-0.1, 0.3] and run["planes"] == [1.3]
 
@@ -663,14 +681,15 @@ def test_explicit_model_columns(tmp_path):
     d = t.to_pydict()
     # the exact explicit model agrees with the reference (to round-off)
     for i in LEGS:
-        assert np.allclose(d[f"exact_F{i}"], d[f"ref_F{i}"], rtol=1e-8)
+        assert np.allclose(d[f"exact_tau_{i}"], d[f"ref_tau_{i}"], rtol=1e-8)
     # published: null exactly where the model itself says F is undefined
     r = np.column_stack([d["x"], d["y"], d["z"]])
-    v = np.column_stack([d["vx"], d["vy"], d["vz"]])
-    a = np.column_stack([d["ax"], d["ay"], d["az"]])
-    res = published.evaluate_published(ds.params_from_dict(ds.read_metadata(out)["parameters"]), r, v, a)
-    assert t.column("published_F1").null_count == int((~np.asarray(res.F_defined)).sum())
-    assert np.allclose(np.array(d["published_MCI2"], dtype=float), res.MCI[:, 1], equal_nan=True)
+    v = np.column_stack([d["x_dot"], d["y_dot"], d["z_dot"]])
+    a = np.column_stack([d["x_ddot"], d["y_ddot"], d["z_ddot"]])
+    params = ds.params_from_dict(get("3ups_up"), ds.read_metadata(out)["parameters"])
+    res = published.evaluate_published(params, r, v, a)
+    assert t.column("published_tau_1").null_count == int((~np.asarray(res.F_defined)).sum())
+    assert np.allclose(np.array(d["published_MCI_2"], dtype=float), res.MCI[:, 1], equal_nan=True)
 
 
 def test_missing_model_module_is_a_clear_error(monkeypatch, tmp_path, capsys):
@@ -688,7 +707,7 @@ def test_missing_model_module_is_a_clear_error(monkeypatch, tmp_path, capsys):
     (["--trajectory", "circle", "--samples", "0", "--out", "{d}/x.parquet"], "--samples 0"),
     (["--trajectory", "circle", "--random", "5", "--out", "{d}/x.parquet"], "exactly one sampling"),
     (["--random", "5"], "--out"),
-    (["--random", "5", "--models", "exact,magic", "--out", "{d}/x.parquet"], "unknown model"),
+    (["--random", "5", "--models", "exact,magic", "--out", "{d}/x.parquet"], "unknown variant 'magic' of 3ups_up"),
     (["--random", "5", "--out", "{d}/no/such/dir/x.parquet"], "does not exist"),
     (["--random", "5", "--out", "{d}"], "directory"),
     (["--trajectory", "spiral", "--out", "{d}/x.parquet"], "circle"),
@@ -737,19 +756,21 @@ def test_random_box_outside_the_workspace_is_reported(tmp_path, capsys):
 
 def test_reference_cache_per_parameters_and_thread(params):
     """compute_chunk's model cache: built once per thread, rebuilt when the parameters change."""
-    pj = json.dumps(params.to_dict(), sort_keys=True)
-    first, p1 = ds._reference(pj)
-    again, _ = ds._reference(pj)
+    def job(p):
+        return {"mechanism": "3ups_up", "params_json": json.dumps(p.to_dict(), sort_keys=True)}
+
+    _, p1, first = chunk._reference(job(params))
+    again = chunk._reference(job(params))[2]
     assert isinstance(first, ReferenceModel) and again is first and p1 == params
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the documented Table 3 I_u violation
         heavier = params.replace(m=params.m * 1.5)
-    other, p2 = ds._reference(json.dumps(heavier.to_dict(), sort_keys=True))
+    _, p2, other = chunk._reference(job(heavier))
     assert other is not first and p2.m == other.params.m == pytest.approx(1.5 * params.m)
     box = []
-    th = threading.Thread(target=lambda: box.append(ds._reference(pj)[0]))
+    th = threading.Thread(target=lambda: box.append(chunk._reference(job(params))[2]))
     th.start()
     th.join()
     assert box[0] is not first and box[0] is not other and box[0].params.m == params.m
@@ -760,7 +781,7 @@ def test_the_final_file_is_synced_while_it_streams(tmp_path, monkeypatch):
     written (the final fsync then waits for the last part only); the file is unchanged."""
     calls = []
     real = getattr(os, "fdatasync", os.fsync)
-    monkeypatch.setattr(ds, "SYNC_BYTES", 1)
+    monkeypatch.setattr(final, "SYNC_BYTES", 1)
     monkeypatch.setattr(os, "fdatasync" if hasattr(os, "fdatasync") else "fsync",
                         lambda fd: (calls.append(fd), real(fd))[1])
     out = tmp_path / "s.parquet"
@@ -797,9 +818,9 @@ def test_ranges_at_their_bounds_give_finite_rows(tmp_path):
                             "--out", str(out), "--quiet"]) == 0
     t = pq.read_table(out)
     assert t.num_rows == 6
-    v = np.column_stack([t.column(c).to_numpy() for c in ("vx", "vy", "vz")])
+    v = np.column_stack([t.column(c).to_numpy() for c in ("x_dot", "y_dot", "z_dot")])
     assert np.abs(v).max() <= 1000 and np.abs(v).max() > 10  # drawn from the whole range
-    for name in ("ref_F1", "ref_Fa1_x", "ref_Mci_12"):
+    for name in ("ref_tau_1", "ref_F_a_1_1", "ref_M_CI_1_2"):
         assert np.all(np.isfinite(t.column(name).to_numpy())), name
 
 
@@ -819,7 +840,7 @@ def test_an_unexpected_error_before_any_chunk_has_no_resume_hint(monkeypatch, tm
     def boom(job):
         raise RuntimeError("no chunk today")
 
-    monkeypatch.setattr(ds, "compute_chunk", boom)
+    monkeypatch.setattr(executors, "compute_chunk", boom)
     out = tmp_path / "u.parquet"
     err = _one_line_error(capsys, ds.dataset_main(["--random", "4", "--out", str(out), "--quiet"]), "no chunk today")
     assert "finished chunks are kept" not in err and not ds.work_dir(out).exists()
@@ -828,7 +849,7 @@ def test_an_unexpected_error_before_any_chunk_has_no_resume_hint(monkeypatch, tm
 def test_finished_chunks_and_interrupted_runs_keep_their_work_directory(monkeypatch, tmp_path, capsys):
     """The cleanup of a refused run stops where a resume has something to offer: a finished
     chunk, a Ctrl-C, or a work directory an earlier run created."""
-    real = ds.compute_chunk
+    real = executors.compute_chunk
 
     def argv(name):
         return ["--random", "6", "--chunk-size", "2", "--out", str(tmp_path / name), "--quiet"]
@@ -838,14 +859,14 @@ def test_finished_chunks_and_interrupted_runs_keep_their_work_directory(monkeypa
             raise ds.DatasetError("chunk 1 refused")
         return real(job)
 
-    monkeypatch.setattr(ds, "compute_chunk", fail_on_chunk_1)
+    monkeypatch.setattr(executors, "compute_chunk", fail_on_chunk_1)
     _one_line_error(capsys, ds.dataset_main(argv("a.parquet")), "chunk 1 refused")
     assert [p.name for p in ds.work_dir(tmp_path / "a.parquet").glob("part-*")] == ["part-000000.parquet"]
 
     def interrupted(job):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ds, "compute_chunk", interrupted)  # Ctrl-C before any chunk finished
+    monkeypatch.setattr(executors, "compute_chunk", interrupted)  # Ctrl-C before any chunk finished
     assert ds.dataset_main(argv("b.parquet")) == 130
     capsys.readouterr()
     manifest = ds.work_dir(tmp_path / "b.parquet") / "manifest.json"
@@ -854,7 +875,7 @@ def test_finished_chunks_and_interrupted_runs_keep_their_work_directory(monkeypa
     def refused(job):
         raise ds.DatasetError("refused")
 
-    monkeypatch.setattr(ds, "compute_chunk", refused)  # the directory is the interrupted run's
+    monkeypatch.setattr(executors, "compute_chunk", refused)  # the directory is the interrupted run's
     _one_line_error(capsys, ds.dataset_main(argv("b.parquet")), "refused")
     assert manifest.exists()
     monkeypatch.undo()

@@ -3,8 +3,6 @@ rows (sample indices, skip counts, candidates, values to 1e-12), the same errors
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -34,22 +32,36 @@ def test_same_rows_both_backends(tmp_path, argv):
     assert mp["stats"]["skipped"] == mc["stats"]["skipped"]
     assert mp["stats"]["candidates"] == mc["stats"]["candidates"]
     assert (mp["run"]["reference_backend"], mc["run"]["reference_backend"]) == ("python", "compiled")
-    inputs = {"sample", "t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"}
+    inputs = {"sample", "t", "x", "y", "z", "x_dot", "y_dot", "z_dot", "x_ddot", "y_ddot", "z_ddot"}
     for name in tp.column_names:
         a, b = tp.column(name).to_numpy(), tc.column(name).to_numpy()
         if name in inputs:
             np.testing.assert_array_equal(a, b, err_msg=name)  # bit for bit
-        else:  # reference outputs (l_i, ref_*): Newton stops at 1e-13, the rest is rounding
+        else:  # reference outputs (ref_*): Newton stops at 1e-13, the rest is rounding
             assert np.abs(a - b).max() <= 1e-12 * max(np.abs(a).max(), 1e-300), name
 
 
 def test_random_block_is_the_candidate_stream():
-    s = ds.Sampling(mode="random", n_random=10, seed=5, v_range=(-0.3, 0.4), a_range=(-1.0, 2.0))
-    want = list(itertools.islice(ds._candidates(s, 2, 0, 10), 150))
-    rng = ds._rng(5, 2)
-    got = [ds._random_block(s, rng, n) for n in (64, 86)]
+    """The paper's random candidates, drawn in blocks of any size, are the documented stream:
+    chunk c's Generator(PCG64(SeedSequence(seed, spawn_key=(c,)))), 9 uniforms per candidate
+    (position in the box, velocity in v_range, acceleration in a_range), one after another."""
+    from compare.mechanisms import get
+    from compare.mechanisms.pkm_3ups_up.dataset import BoxRandomSampling
+
+    s = BoxRandomSampling()
+    plan = {"mode": "random", "n_random": 10, "seed": 5, "box": [-1.0, 1.0, -1.0, 1.0, 0.9, 1.8],
+            "v_range": [-0.3, 0.4], "a_range": [-1.0, 2.0]}
+    mech = get("3ups_up")
+    rng = s.rng(plan, 2)
+    got = [s.draw(mech, None, plan, rng, n) for n in (64, 86)]
+    one = np.random.Generator(np.random.PCG64(np.random.SeedSequence(5, spawn_key=(2,))))
+    lo, hi = np.array([-1.0, -1.0, 0.9]), np.array([1.0, 1.0, 1.8])
+    want = []
+    for _ in range(150):
+        u = one.random(9)
+        want.append((lo + (hi - lo) * u[:3], -0.3 + 0.7 * u[3:6], -1.0 + 3.0 * u[6:]))
     for j in range(3):
-        np.testing.assert_array_equal(np.vstack([g[j] for g in got]), np.array([w[j + 1] for w in want]))
+        np.testing.assert_array_equal(np.vstack([g[j] for g in got]), np.array([w[j] for w in want]))
 
 
 def test_hopeless_box_same_error(tmp_path, capsys):

@@ -69,7 +69,7 @@ def test_random_states_same_file_for_one_and_two_workers_and_after_an_interrupti
 @pytest.mark.parametrize("argv, fragment", [
     (["--grid"], "declares no grid"),
     (["--random", "3", "--models", "published"], "unknown variant 'published' of stewart"),
-    (["--random", "3", "--box", "-1", "1", "-1", "1", "0", "1"], "--box: applies to the 3ups_up mechanism only"),
+    (["--random", "3", "--box", "-1", "1", "-1", "1", "0", "1"], "--box: stewart declares no --box"),
     (["--trajectory", "circle"], "has one trajectory, 'default'"),
 ])
 def test_what_is_not_generic_is_one_line(tmp_path, capsys, argv, fragment):
@@ -91,7 +91,7 @@ def test_rejected_states_are_skipped_by_halving_the_batch(monkeypatch):
     values of the whole batch, and far fewer batches run than one per state."""
     import json
 
-    from compare.dataset_mechanism import compute_chunk
+    from compare.dataset.chunk import compute_chunk
     from urdf.errors import PoseError
 
     mech = get("stewart")
@@ -169,11 +169,11 @@ def test_a_first_chunk_error_of_the_mechanism_leaves_no_work_directory(monkeypat
 
 @pytest.mark.parametrize("option", [["--v-range", "-1e200", "1e200"], ["--a-range", "-1", "1"],
                                     ["--box", "-1e308", "1e308", "-1", "1", "0", "1"]])
-def test_the_3ups_up_ranges_are_refused_for_stewart_up_front(option, tmp_path, capsys):
+def test_options_stewart_does_not_declare_are_refused_up_front(option, tmp_path, capsys):
     out = tmp_path / "r.parquet"
     assert ds.dataset_main(["--mechanism", "stewart", "--random", "3", *option, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"{option[0]}: applies to the 3ups_up mechanism only" in err[0], err
+    assert len(err) == 1 and f"{option[0]}: stewart declares no {option[0]}" in err[0], err
     assert not ds.work_dir(out).exists()
 
 
@@ -203,7 +203,7 @@ def test_random_chunks_are_seeded_by_their_chunk_number(fourbar_registered):
     """Chunk c of ``--random`` holds the mechanism's random states of seed
     SeedSequence(seed, spawn_key=(c,)).generate_state(1)[0] (the documented rule, computed
     here with numpy), numbered from the chunk's start: two chunks, two sets of states."""
-    from compare.dataset_mechanism import compute_chunk
+    from compare.dataset.chunk import compute_chunk
 
     mech = fourbar_registered
     p = mech.default_params()
@@ -224,7 +224,7 @@ def test_the_reference_gets_the_friction_the_variants_get(fourbar_registered):
     of tests/generic_cases.py (sum mu_v r^2 qdot_j^2 / thetadot) over the frictionless ones."""
     from generic_cases import friction_torque, joint_rates
 
-    from compare.dataset_mechanism import compute_chunk
+    from compare.dataset.chunk import compute_chunk
 
     mech = fourbar_registered
     p = mech.default_params()

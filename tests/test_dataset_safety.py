@@ -17,6 +17,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from compare import dataset as ds
+from compare.dataset import executors
+from compare.dataset import run as ds_run
+from compare.dataset.storage import WORK_MARKER
 
 SMALL = ["--trajectory", "circle", "--samples", "4", "--chunk-size", "2", "--quiet"]
 
@@ -90,7 +93,7 @@ def test_a_file_named_like_our_old_temp_files_beside_the_output_survives(tmp_pat
 def test_an_output_that_is_a_device_is_refused(tmp_path, capsys):
     # the real /dev/full only through the validation (which writes nothing, even if it regressed)
     with pytest.raises(ds.DatasetError, match="not a regular file"):
-        ds._check_out(Path("/dev/full"))
+        ds.check_out(Path("/dev/full"))
     # a whole run against a device node of our own (the same device as /dev/full)
     node = tmp_path / "full.parquet"
     try:
@@ -185,13 +188,13 @@ def test_a_scheduler_without_workers_fails_fast_keeping_finished_chunks(schedule
                                                                         monkeypatch, capsys):
     out = tmp_path / "x.parquet"
     argv = ["--trajectory", "circle", "--samples", "6", "--chunk-size", "2", "--quiet", "--out", str(out)]
-    real = ds._write_part
+    real = ds_run._write_part
 
     def stop_after_one(*args):  # a first run that finished one chunk, then was interrupted
         real(*args)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ds, "_write_part", stop_after_one)
+    monkeypatch.setattr(ds_run, "_write_part", stop_after_one)
     assert ds.dataset_main(argv) == 130
     monkeypatch.undo()
     capsys.readouterr()
@@ -231,10 +234,10 @@ def test_a_refused_first_chunk_removes_only_what_the_run_created(monkeypatch, tm
 
     def refused(job):
         inside.update(_victims(wd, 1))  # e.g. a user's file dropped into the directory
-        assert (wd / ds.WORK_MARKER).exists() and (wd / "manifest.json").exists()
+        assert (wd / WORK_MARKER).exists() and (wd / "manifest.json").exists()
         raise ds.DatasetError("--box hardly intersects (simulated)")
 
-    monkeypatch.setattr(ds, "compute_chunk", refused)
+    monkeypatch.setattr(executors, "compute_chunk", refused)
     _one_line_error(capsys, ds.dataset_main(SMALL + ["--out", str(out)]), "simulated")
     assert _intact(inside) and _intact(beside)
     assert sorted(p.name for p in wd.iterdir()) == sorted(p.name for p in inside)  # ours gone: marker, manifest, lock

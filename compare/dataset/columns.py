@@ -22,7 +22,7 @@ import numpy as np
 
 from compare.dataset_errors import DatasetError
 
-SCHEMA_VERSION = 2  # 1: the files before 2026-12-22 (the 3UPS/UP's own column names)
+SCHEMA_VERSION = 2  # 1: the files before 2026-12-22 (the paper's mechanism had column names of its own)
 REFERENCE = "reference (Pinocchio loop-closure model)"
 _SHAPES = threading.local()
 

@@ -14,6 +14,7 @@ from compare.dataset.run import generate
 from compare.dataset.storage import work_dir
 from compare.dataset.verify import verify_file
 from compare.dataset_errors import DatasetError
+from compare.mechanisms.sampling import GENERIC_SAMPLINGS
 from compare.models import add_backend_option
 from compare.terminal import plural, say
 from urdf.errors import PkmXvalError, did_you_mean
@@ -70,8 +71,11 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     add_robot_option(parser)
     modes, options = declared()
     g = parser.add_argument_group("sampling (choose one)")
+    generic = {s.mode: s.mode_option for s in GENERIC_SAMPLINGS}
     for mode, (o, mechs) in modes.items():
-        g.add_argument(o.flag, dest=mode, default=None, **{**o.kwargs, "help": _declared_help(o, mechs, modes)})
+        o = generic.get(mode, o)  # a mode every mechanism has: its generic help
+        g.add_argument(o.flag, dest=mode, default=None, **{**o.kwargs, "help": _declared_help(o, mechs, modes)
+                                                           + _trajectory_names(mode)})
     for dest, (o, mechs) in options.items():
         g.add_argument(o.flag, dest=dest, default=None, **{**o.kwargs, "help": _declared_help(o, mechs, modes)})
     g.add_argument("--seed", type=_int, default=0, help="random seed (default 0; where the rows are random)")
@@ -96,6 +100,21 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     x.add_argument("--quiet", action="store_true", help="no progress bar")
     add_backend_option(x)
     return parser
+
+
+def _trajectory_names(mode: str) -> str:
+    """``; NAME: default, circle [3ups_up]``: the trajectory names and who declares them."""
+    if mode != "trajectory":
+        return ""
+    from compare.mechanisms import available
+
+    names: dict[str, list[str]] = {}
+    for mech in available().values():
+        for s in mech.dataset_samplings():
+            for n in getattr(s, "names", ()):
+                names.setdefault(n, []).append(mech.name)
+    every = set(available())
+    return "; NAME: " + ", ".join(n + ("" if set(m) >= every else f" [{', '.join(m)}]") for n, m in names.items())
 
 
 def _declared_help(o, mechs: list[str], modes: dict) -> str:

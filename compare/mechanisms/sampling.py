@@ -149,7 +149,7 @@ class TrajectorySampling(Sampling):
     """The mechanism's trajectory (:meth:`Mechanism.trajectory`) at ``--samples`` instants."""
 
     mode = "trajectory"
-    mode_option = SamplingOption("--trajectory", {"metavar": "NAME", "help": "trajectory sampling"})
+    mode_option = SamplingOption("--trajectory", {"metavar": "NAME", "help": "the mechanism's trajectory"})
     options = (SAMPLES,)
     path = True
     timed = True
@@ -195,7 +195,7 @@ class RandomStatesSampling(Sampling):
     chunk c drawn with seed ``SeedSequence(seed, spawn_key=(c,)).generate_state(1)[0]``."""
 
     mode = "random"
-    mode_option = SamplingOption("--random", {"type": int, "metavar": "N", "help": "N random states"})
+    mode_option = SamplingOption("--random", {"type": int, "metavar": "N", "help": "N random workspace states"})
 
     def usage(self) -> str:
         return "--random N [--seed S]"

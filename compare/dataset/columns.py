@@ -45,20 +45,15 @@ def entry_names(name: str, shape: tuple[int, ...]) -> list[str]:
 
 
 def term_shapes(mech, params=None) -> dict[str, tuple[int, ...]]:
-    """Per-state shape of each dataset term (term key -> shape), from the mechanism's reference
-    at the first state of its trajectory (computed once per process and mechanism)."""
+    """Per-state shape of each dataset term (term key -> shape): :meth:`Mechanism.dataset_shapes`,
+    once per process and mechanism."""
     cache = getattr(_SHAPES, "cache", None)
     if cache is None:
         cache = _SHAPES.cache = {}
     key = (id(mech), mech.name)
     if key not in cache:
-        p = params if params is not None else mech.default_params()
-        st = mech.trajectory(2, p)
-        vals, ok, errors = mech.dataset_reference(p, st.x[:1], st.xdot[:1], st.xddot[:1])
-        if not ok[0]:
-            raise DatasetError(f"{mech.name}: the reference cannot evaluate the first trajectory state "
-                               f"({errors[0]}), which gives the shapes of the dataset terms")
-        cache[key] = {t.key: tuple(np.shape(vals[t.key])[1:]) for t in dataset_terms(mech)}
+        shapes = mech.dataset_shapes(params if params is not None else mech.default_params())
+        cache[key] = {t.key: tuple(shapes[t.name]) for t in dataset_terms(mech)}
     return cache[key]
 
 

@@ -43,9 +43,14 @@ class DatasetConfig:
     robot: tuple = ()  # --robot PATH and its options (compare.mechanisms.from_files.inputs.robot_options)
 
     def mech(self):
-        from compare.mechanisms.from_files.inputs import mechanism_from_options
+        """The mechanism (built once per configuration: a robot's files are read once)."""
+        cached = self.__dict__.get("_mech")
+        if cached is None:
+            from compare.mechanisms.from_files.inputs import mechanism_from_options
 
-        return mechanism_from_options(None if self.robot else self.mechanism, self.robot)
+            cached = mechanism_from_options(None if self.robot else self.mechanism, self.robot)
+            object.__setattr__(self, "_mech", cached)  # frozen: a cache, not a field
+        return cached
 
     def sampler(self):
         return sampling_of(self.mech(), self.sampling["mode"])

@@ -412,6 +412,18 @@ class Mechanism(abc.ABC):
 
         return GENERIC_SAMPLINGS
 
+    def dataset_shapes(self, params) -> dict[str, tuple[int, ...]]:
+        """Per-state shape of each dataset term (term name -> shape), which names its columns
+        before any chunk is computed. Default: the reference at the first trajectory state;
+        a mechanism that knows them declares them (no reference to build)."""
+        st = self.trajectory(2, params)
+        by = {t.name: t for t in (*self.terms, *self.dataset_only_terms)}
+        vals, ok, errors = self.dataset_reference(params, st.x[:1], st.xdot[:1], st.xddot[:1])
+        if not ok[0]:
+            raise PkmXvalError(f"{self.name}: the reference cannot evaluate the first trajectory state "
+                               f"({errors[0]}), which gives the shapes of the dataset terms")
+        return {n: tuple(np.shape(vals[by[n].key])[1:]) for n in self.dataset_terms}
+
     def dataset_reference(self, params, x, xdot, xddot, *, ref=None, friction: bool = False,
                           backend: str = "compiled", path: bool = False) -> tuple[dict, np.ndarray, list[str]]:
         """The reference values of the dataset terms at N states, states the reference cannot

@@ -51,6 +51,9 @@ LEG_RATES = (
 )
 DATASET_TERMS = ("L", "Ldot", "Lddot", "tau", "M_CI", "MCI", "F_a", "F_b", "F_n")
 VARIANT_UNITS = {("published", "M_CI"): "kg*m"}
+#: per leg i = 1..3: scalars, or vectors in {B}; M_CI 3 x 3
+SHAPES = {"L": (3,), "Ldot": (3,), "Lddot": (3,), "tau": (3,), "M_CI": (3, 3), "MCI": (3,), "F_a": (3, 3),
+          "F_b": (3, 3), "F_n": (3, 3)}
 NON_FINITE = "NonFiniteReference"
 
 _LOCAL = threading.local()

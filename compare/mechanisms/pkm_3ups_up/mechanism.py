@@ -145,6 +145,9 @@ class Pkm3UpsUp(Mechanism):
     def dataset_samplings(self):
         return _dataset.SAMPLINGS
 
+    def dataset_shapes(self, params):
+        return dict(_dataset.SHAPES)
+
     def dataset_reference(self, params, x, xdot, xddot, *, ref=None, friction=False, backend="compiled",
                           path=False):
         return _dataset.dataset_reference(ref if ref is not None else self.reference(params), x, xdot, xddot,

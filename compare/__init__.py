@@ -6,11 +6,11 @@ Layers, lowest first (docs/architecture.md; enforced by ``lint-imports``):
   verdicts, root causes, input attribution), ``rootcause`` (the one rule),
   ``own_terms`` (the terms-file contract), ``tables``, ``terminal``, ``inputs``,
   ``plots``, ``provenance``, ``dataset_errors``; no mechanism;
-- ``mechanisms``: the ``Mechanism`` interface (``base``), its extension point
-  ``study``, the registry, one subpackage per mechanism (``pkm_3ups_up``: the paper's
+- ``mechanisms``: the ``Mechanism`` interface (``base``), its extension points
+  ``study`` and ``sampling``, the registry, one subpackage per mechanism (``pkm_3ups_up``: the paper's
   study, claims, attribution, figures; ``stewart``);
-- documents and files: ``report``, ``dataset`` (package), ``dataset_mechanism``,
-  ``generic_sensitivity``;
+- documents and files: ``report``, ``dataset`` (package: one implementation for every
+  mechanism), ``generic_sensitivity``;
 - commands: ``cli`` (dispatch), ``check``, ``commands`` (``check --terms``, ``states``),
   ``sensitivity``, ``entry`` (the console script).
 """

@@ -1,7 +1,6 @@
-"""Errors and argument rules shared by the dataset implementations (the paper's columns in
-:mod:`compare.dataset`, any mechanism's in :mod:`compare.dataset_mechanism`).
-
-A module of its own so that neither implementation imports the other for them.
+"""Errors and argument rules of ``pkm-xval dataset`` (:mod:`compare.dataset`), in the engine
+layer so that the samplings a mechanism declares (:mod:`compare.mechanisms.sampling`)
+can raise them too.
 """
 
 from __future__ import annotations

@@ -359,4 +359,14 @@ MUTATIONS: tuple[M, ...] = (
     M("compare/own_terms.py", "return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)",
       "return mech.reference_batch(params, q, qd, qdd, progress=progress)",
       "[dropped] check --terms of a generic mechanism: the reference without --friction"),
+    # ---------------------------------------------------------- issue 21: one dataset implementation
+    M("compare/dataset/checksum.py", 'ALGORITHM_KEYS = {"sha256-columns-v2": ("parameters", "run", "conventions"),',
+      'ALGORITHM_KEYS = {"sha256-columns-v2": ("schema_version", "parameters", "run", "conventions"),',
+      "[dropped] files written before the schema version verified with the new metadata keys"),
+    M("compare/dataset/plan.py", "        if not _given(args, dest) or dest in takes:",
+      "        if not _given(args, dest) or True:",
+      "[dropped] a sampling option the chosen sampling does not declare is ignored, not refused"),
+    M("compare/dataset/chunk.py", "hit = np.flatnonzero(accept & (before == want - accepted - 1))",
+      "hit = np.flatnonzero(accept & (before == want - accepted))",
+      "[off-by-one] a redrawn chunk takes one accepted candidate too many"),
 )

@@ -7,10 +7,12 @@ Layers, lowest first (docs/architecture.md; enforced by ``lint-imports``):
   ``own_terms`` (the terms-file contract), ``tables``, ``terminal``, ``inputs``,
   ``plots``, ``provenance``, ``dataset_errors``; no mechanism;
 - ``mechanisms``: the ``Mechanism`` interface (``base``), its extension points
-  ``study`` and ``sensitivity`` (what ``pkm-xval sensitivity`` evaluates), the registry,
-  one subpackage per mechanism (``pkm_3ups_up``: the paper's study, claims, attribution,
-  figures; ``stewart``);
-- documents and files: ``report``, ``dataset`` (package), ``dataset_mechanism``;
+  ``study``, ``sensitivity`` (what ``pkm-xval sensitivity`` evaluates) and ``sampling``
+  (what ``dataset`` samples), the registry, one subpackage per mechanism (``pkm_3ups_up``:
+  the paper's study, claims, attribution, figures, samplings; ``stewart``; ``delta``;
+  ``from_files``: any robot from its own files);
+- documents and files: ``report``, ``dataset`` (package: one implementation for every
+  mechanism);
 - ``sensitivity`` (package: one implementation of ``pkm-xval sensitivity`` for every
   mechanism, from parameters and routes to its documents and command);
 - commands: ``cli`` (dispatch), ``check``, ``commands`` (``check --terms``, ``states``),

@@ -13,17 +13,17 @@ The commands (``check --terms``, ``states``: arguments, reports, terminal) are
 
 This module is mechanism-generic: it works on a :class:`TermsSpec` (coordinates, the
 declared terms with their per-state shape, unit and dependencies, a reference
-evaluator, a state sampler), which :func:`mechanism_spec` makes of every mechanism the
-same way from what it declares (``Mechanism.coordinates``, ``terms``, ``term_axes``,
+evaluator, a state sampler), which :func:`compare.mechanisms.terms_spec.mechanism_spec`
+makes of every mechanism the same way from what it declares (``Mechanism.coordinates``, ``terms``, ``term_axes``,
 ``grid_states``, ...).
 
-Naming rule (:func:`column_names`): a term ``NAME`` of per-state shape ``s`` is
-flattened into the columns ``NAME_i_j_k`` with one 1-based index per axis of ``s``,
-in C order (the last index runs fastest); a scalar term is the single column
-``NAME``. Example: ``M_CI`` of shape (3, 3) is ``M_CI_1_1, M_CI_1_2, ..., M_CI_3_3``
-(row, column). On input, the compact spelling without separators between the
-indices (``M_CI_12``, ``J_Cri_123``) is accepted as well when every axis has at most
-9 entries.
+Naming rule (:mod:`compare.naming`, the rule of datasets too): a term ``NAME`` of
+per-state shape ``s`` is flattened into the columns ``NAME_i_j_k`` with one 1-based index
+per axis of ``s``, in C order (the last index runs fastest); a scalar term is the single
+column ``NAME``. Example: ``M_CI`` of shape (3, 3) is ``M_CI_1_1, M_CI_1_2, ...,
+M_CI_3_3`` (row, column). On input, the compact spelling without separators between the
+indices (``M_CI_12``, ``J_Cri_123``) is accepted as well when every axis has at most 9
+entries.
 
 Values and validation (:func:`read_terms`): every row carries a ``state_id``; the
 state columns (task coordinates, rates, accelerations) may be repeated and must then
@@ -46,10 +46,11 @@ import numpy as np
 
 from compare import rootcause
 from compare.models import Batch
+from compare.naming import compact_names, entry_names
 from compare.registry import Term, TermResult, compare_term
 from compare.rootcause import RootCause
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
-from urdf.errors import PkmXvalError, PoseError
+from urdf.errors import PkmXvalError
 
 STATES_FORMAT = "pkm-xval-states/1"
 TERMS_FORMAT = "pkm-xval-terms/1"
@@ -62,7 +63,7 @@ STATE_MATCH_ATOL = 1e-12
 
 __all__ = [
     "Coordinate", "OwnTerms", "OwnTermsError", "RootCause", "StatesFile", "TermInfo", "TermsSpec",
-    "batch_columns", "check_terms", "column_names", "describe_columns", "lowest_differing", "mechanism_spec",
+    "batch_columns", "check_terms", "column_names", "describe_columns", "lowest_differing",
     "read_states", "read_terms", "resolve_params", "write_states", "write_terms",
 ]
 
@@ -147,23 +148,15 @@ class TermsSpec:
 
 # =============================================================== naming rule
 def column_names(info: TermInfo) -> list[str]:
-    """Columns of one term: ``NAME_i_j_k``, 1-based indices, C order (see the module docstring)."""
-    if not info.shape:
-        return [info.name]
-    return [info.name + "".join(f"_{i + 1}" for i in idx) for idx in np.ndindex(*info.shape)]
-
-
-def _compact_names(info: TermInfo) -> list[str] | None:
-    if len(info.shape) < 2 or max(info.shape) > 9:
-        return None
-    return [f"{info.name}_" + "".join(str(i + 1) for i in idx) for idx in np.ndindex(*info.shape)]
+    """Columns of one term: ``NAME_i_j_k``, 1-based indices, C order (:mod:`compare.naming`)."""
+    return entry_names(info.name, info.shape)
 
 
 def _column_index(spec: TermsSpec) -> dict[str, tuple[str, int]]:
     """Every accepted column name -> (term name, flat position)."""
     out: dict[str, tuple[str, int]] = {}
     for info in spec.terms:
-        for names in (column_names(info), _compact_names(info) or []):
+        for names in (column_names(info), compact_names(info.name, info.shape) or []):
             for k, c in enumerate(names):
                 if c in out and out[c] != (info.name, k):
                     raise ValueError(f"column name {c!r} is claimed by {out[c][0]} and {info.name}")
@@ -547,73 +540,3 @@ def resolve_params(spec: TermsSpec, given, sources: Sequence[tuple[object, Mappi
                                 f"({_first_difference(p.to_dict(), params.to_dict())}); the values were computed "
                                 "for another mechanism")
     return params if params is not None else spec.default_params()
-
-
-def mechanism_spec(mech) -> TermsSpec:
-    """The :class:`TermsSpec` of any :class:`compare.mechanisms.Mechanism`, the paper's included.
-
-    Coordinates ``c`` get the rate and acceleration columns the mechanism declares
-    (``Coordinate.rate_column``, default ``c_dot``, ``c_ddot``); each term's per-state shape is
-    read off a reference evaluation at the first trajectory state, its axes named by
-    ``Mechanism.term_axes`` (``index`` where undeclared); units and dependencies are the
-    terms' own. Sampling: ``trajectory`` (the mechanism's: ``--trajectory default`` or its
-    declared name), ``random`` and, where the mechanism declares one, ``grid``
-    (:meth:`Mechanism.grid_states`).
-    """
-    coords = tuple(Coordinate(c.name, c.unit, c.rate_column, c.rate_units()[0], c.accel_column,
-                              c.rate_units()[1], c.meaning) for c in mech.coordinates)
-    params0 = mech.default_params()
-    first = mech.trajectory(2, params0)
-    probe = mech.reference_batch(params0, first.x[:1], first.xdot[:1], first.xddot[:1])
-
-    def axes(t) -> tuple[tuple[str, int], ...]:
-        shape = probe[t.key].shape[1:]
-        named = mech.term_axes.get(t.name)
-        if named is not None and tuple(n for _, n in named) == shape:
-            return tuple(named)
-        return tuple(("index", n) for n in shape)
-
-    terms = tuple(TermInfo(t, axes(t), t.unit, t.depends) for t in mech.terms if t.key in probe.values)
-
-    def reference(params, q, qd, qdd, *, friction=False, keys=None, progress=None):
-        q = np.asarray(q, float)
-        try:
-            return mech.reference_batch(params, q, qd, qdd, friction=friction, progress=progress)
-        except PoseError as exc:  # name the row
-            bad = np.flatnonzero(~np.asarray(mech.in_workspace(params, q), bool))
-            if not bad.size:
-                raise
-            k = int(bad[0])
-            names = ", ".join(c.name for c in mech.coordinates)
-            from compare.inputs import mechanism_metres_hint
-
-            hint = mechanism_metres_hint(mech, params, q[k])
-            raise OwnTermsError(f"state in row {k + 1} ({names} = {q[k].tolist()}) is outside "
-                                f"the workspace of {mech.name} ({exc}); the reference cannot be evaluated "
-                                f"there{hint}") from exc
-
-    trajectories = tuple(dict.fromkeys(("default", mech.trajectory_name)))
-
-    def sample(params, mode, **opt):
-        if mode == "trajectory":
-            if opt["trajectory"] not in (*trajectories, mech.name):
-                raise OwnTermsError(f"--trajectory {opt['trajectory']!r}: {mech.name} declares one trajectory, "
-                                    + " or ".join(repr(n) for n in trajectories))
-            if not 2 <= opt["samples"] <= MAX_STATES:
-                raise OwnTermsError(f"--samples {opt['samples']}: must be in 2..{MAX_STATES}")
-            st = mech.trajectory(opt["samples"], params)
-        elif mode == "random":
-            if not 1 <= opt["n"] <= MAX_STATES:
-                raise OwnTermsError(f"--random {opt['n']}: must be in 1..{MAX_STATES}")
-            if opt["seed"] < 0:
-                raise OwnTermsError(f"--seed {opt['seed']}: must be >= 0")
-            st = mech.random_states(params, opt["n"], opt["seed"])
-        elif mode == "grid":
-            st = mech.grid_states(params, tuple(opt.get("planes") or ()), float(opt["step"]))
-        else:
-            raise OwnTermsError(f"sampling {mode!r}: must be trajectory, grid or random")
-        return st.x, st.xdot, st.xddot, st.description
-
-    return TermsSpec(name=mech.name, mechanism=mech.title, coordinates=coords, terms=terms, reference=reference,
-                     sample=sample, params_from_dict=mech.params_from_dict, default_params=mech.default_params,
-                     former_ids=tuple(mech.former_ids), idle_rates=tuple(mech.idle_rate_columns))

@@ -47,7 +47,7 @@ def _cfg(*argv):
 def _expected_columns(trajectory: bool, prefixes=("ref",)) -> list[str]:
     """The column rule of docs/datasets.md, written out for the 3UPS/UP (schema_version 2)."""
     cols = ["sample"] + (["t"] if trajectory else []) + ["x", "y", "z"]
-    cols += [f"{c}_dot" for c in "xyz"] + [f"{c}_ddot" for c in "xyz"]
+    cols += [f"v{c}" for c in "xyz"] + [f"a{c}" for c in "xyz"]  # the rate names its coordinates declare
     for p in prefixes:
         for key in ("L", "Ldot", "Lddot", "tau"):
             cols += [f"{p}_{key}_{i}" for i in LEGS]
@@ -132,13 +132,13 @@ def test_rows_follow_eq31_and_the_reference(circle_file, ref):
     w = 0.4 * math.pi
     assert np.allclose(t["x"], 0.3 * np.cos(w * tt), atol=1e-15)
     assert np.allclose(t["y"], 0.3 * np.sin(w * tt), atol=1e-15)
-    assert np.allclose(t["z"], 1.3) and np.allclose(t["z_dot"], 0) and np.allclose(t["z_ddot"], 0)
-    assert np.allclose(t["x_dot"], -0.3 * w * np.sin(w * tt), atol=1e-15)
-    assert np.allclose(t["y_ddot"], -0.3 * w * w * np.sin(w * tt), atol=1e-15)
+    assert np.allclose(t["z"], 1.3) and np.allclose(t["vz"], 0) and np.allclose(t["az"], 0)
+    assert np.allclose(t["vx"], -0.3 * w * np.sin(w * tt), atol=1e-15)
+    assert np.allclose(t["ay"], -0.3 * w * w * np.sin(w * tt), atol=1e-15)
     # one row against a direct call of the reference model
     k = 7
-    st = ref.state([t["x"][k], t["y"][k], t["z"][k]], [t["x_dot"][k], t["y_dot"][k], t["z_dot"][k]],
-                   [t["x_ddot"][k], t["y_ddot"][k], t["z_ddot"][k]])
+    st = ref.state([t["x"][k], t["y"][k], t["z"][k]], [t["vx"][k], t["vy"][k], t["vz"][k]],
+                   [t["ax"][k], t["ay"][k], t["az"][k]])
     out = ref.inverse_dynamics(st)
     assert np.allclose([t[f"ref_tau_{i}"][k] for i in LEGS], out.F, rtol=1e-9)
     assert np.allclose([t[f"ref_L_{i}"][k] for i in LEGS], st.L, rtol=1e-12)
@@ -286,7 +286,7 @@ def test_grid_rows_are_the_workspace_points(tmp_path):
     assert t["sample"] == [e[0] for e in expected]
     assert np.allclose(t["x"], [e[1] for e in expected]) and np.allclose(t["y"], [e[2] for e in expected])
     assert np.allclose(t["z"], [e[3] for e in expected])
-    assert np.allclose(t["x_dot"], 0) and np.allclose(t["x_ddot"], 0)
+    assert np.allclose(t["vx"], 0) and np.allclose(t["ax"], 0)
     md = ds.read_metadata(out)
     assert md["stats"]["skipped"]["WorkspaceError"] == 60 - len(expected)
 
@@ -308,8 +308,8 @@ def test_same_seed_same_file_and_workers_do_not_matter(tmp_path):
     for k, ax in enumerate("xyz"):
         assert all(box[2 * k] <= v <= box[2 * k + 1] for v in t[ax])
     for ax in "xyz":
-        assert all(pkm_dataset.DEFAULT_V_RANGE[0] <= v <= pkm_dataset.DEFAULT_V_RANGE[1] for v in t[f"{ax}_dot"])
-        assert all(pkm_dataset.DEFAULT_A_RANGE[0] <= v <= pkm_dataset.DEFAULT_A_RANGE[1] for v in t[f"{ax}_ddot"])
+        assert all(pkm_dataset.DEFAULT_V_RANGE[0] <= v <= pkm_dataset.DEFAULT_V_RANGE[1] for v in t[f"v{ax}"])
+        assert all(pkm_dataset.DEFAULT_A_RANGE[0] <= v <= pkm_dataset.DEFAULT_A_RANGE[1] for v in t[f"a{ax}"])
 
 
 # ------------------------------------------------------------------ kill and resume
@@ -645,8 +645,8 @@ def test_friction_option(tmp_path, ref):
     assert ds.read_metadata(on)["run"]["friction"] is True
     t_on, t_off = pq.read_table(on).to_pydict(), pq.read_table(off).to_pydict()
     k = 1
-    st = ref.state([t_on["x"][k], t_on["y"][k], t_on["z"][k]], [t_on["x_dot"][k], t_on["y_dot"][k], t_on["z_dot"][k]],
-                   [t_on["x_ddot"][k], t_on["y_ddot"][k], t_on["z_ddot"][k]])
+    st = ref.state([t_on["x"][k], t_on["y"][k], t_on["z"][k]], [t_on["vx"][k], t_on["vy"][k], t_on["vz"][k]],
+                   [t_on["ax"][k], t_on["ay"][k], t_on["az"][k]])
     F = ref.inverse_dynamics(st, friction=True).F
     assert np.allclose([t_on[f"ref_tau_{i}"][k] for i in LEGS], F, rtol=1e-9)
     assert not np.allclose([t_on[f"ref_tau_{i}"][k] for i in LEGS], [t_off[f"ref_tau_{i}"][k] for i in LEGS],
@@ -663,8 +663,8 @@ def test_grid_with_velocity_range_and_stale_temp_output(tmp_path):
     t = pq.read_table(out).to_pydict()
     assert len(t["sample"]) == 9
     for ax in "xyz":
-        assert all(-0.1 <= v <= 0.3 for v in t[f"{ax}_dot"]) and len(set(t[f"{ax}_dot"])) == 9
-        assert all(v == 0.0 for v in t[f"{ax}_ddot"])
+        assert all(-0.1 <= v <= 0.3 for v in t[f"v{ax}"]) and len(set(t[f"v{ax}"])) == 9
+        assert all(v == 0.0 for v in t[f"a{ax}"])
     run = ds.read_metadata(out)["run"]["sampling"]
     assert run["mode"] == "grid" and run["v_range"] == [-0.1, 0.3] and run["planes"] == [1.3]
 
@@ -684,8 +684,8 @@ def test_explicit_model_columns(tmp_path):
         assert np.allclose(d[f"exact_tau_{i}"], d[f"ref_tau_{i}"], rtol=1e-8)
     # published: null exactly where the model itself says F is undefined
     r = np.column_stack([d["x"], d["y"], d["z"]])
-    v = np.column_stack([d["x_dot"], d["y_dot"], d["z_dot"]])
-    a = np.column_stack([d["x_ddot"], d["y_ddot"], d["z_ddot"]])
+    v = np.column_stack([d["vx"], d["vy"], d["vz"]])
+    a = np.column_stack([d["ax"], d["ay"], d["az"]])
     params = ds.params_from_dict(get("3ups_up"), ds.read_metadata(out)["parameters"])
     res = published.evaluate_published(params, r, v, a)
     assert t.column("published_tau_1").null_count == int((~np.asarray(res.F_defined)).sum())
@@ -818,7 +818,7 @@ def test_ranges_at_their_bounds_give_finite_rows(tmp_path):
                             "--out", str(out), "--quiet"]) == 0
     t = pq.read_table(out)
     assert t.num_rows == 6
-    v = np.column_stack([t.column(c).to_numpy() for c in ("x_dot", "y_dot", "z_dot")])
+    v = np.column_stack([t.column(c).to_numpy() for c in ("vx", "vy", "vz")])
     assert np.abs(v).max() <= 1000 and np.abs(v).max() > 10  # drawn from the whole range
     for name in ("ref_tau_1", "ref_F_a_1_1", "ref_M_CI_1_2"):
         assert np.all(np.isfinite(t.column(name).to_numpy())), name

@@ -32,7 +32,7 @@ def test_same_rows_both_backends(tmp_path, argv):
     assert mp["stats"]["skipped"] == mc["stats"]["skipped"]
     assert mp["stats"]["candidates"] == mc["stats"]["candidates"]
     assert (mp["run"]["reference_backend"], mc["run"]["reference_backend"]) == ("python", "compiled")
-    inputs = {"sample", "t", "x", "y", "z", "x_dot", "y_dot", "z_dot", "x_ddot", "y_ddot", "z_ddot"}
+    inputs = {"sample", "t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"}
     for name in tp.column_names:
         a, b = tp.column(name).to_numpy(), tc.column(name).to_numpy()
         if name in inputs:

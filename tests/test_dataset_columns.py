@@ -22,7 +22,9 @@ def test_columns_follow_the_declarations(name):
     by = {t.name: t for t in (*mech.terms, *mech.dataset_only_terms)}
     models = mech.variants[:2]
     want = ["sample", "t"] + [c.name for c in mech.coordinates]
-    want += [f"{c.name}_dot" for c in mech.coordinates] + [f"{c.name}_ddot" for c in mech.coordinates]
+    # the rate and acceleration names a coordinate declares, else <name>_dot, <name>_ddot
+    want += [c.rate_name or f"{c.name}_dot" for c in mech.coordinates]
+    want += [c.accel_name or f"{c.name}_ddot" for c in mech.coordinates]
     for prefix in ("ref", *models):
         for n in mech.dataset_terms:
             shape = np.shape(ref[by[n].key])[1:]
@@ -31,7 +33,10 @@ def test_columns_follow_the_declarations(name):
     docs = column_docs(mech, True, models, p)
     assert [d[0] for d in docs] == want
     units = dict((d[0], d[1]) for d in docs)
-    assert units["t"] == "s" and units[f"{mech.coordinates[0].name}_ddot"] == f"{mech.coordinates[0].unit}/s^2"
+    c0 = mech.coordinates[0]
+    assert units["t"] == "s" and units[c0.accel_name or f"{c0.name}_ddot"] == f"{c0.unit}/s^2"
+    if name == "3ups_up":  # its files have always named the rates as its states files do
+        assert want[5:11] == ["vx", "vy", "vz", "ax", "ay", "az"]
     for n in mech.dataset_terms:
         first = next(c for c in want if c.startswith(f"ref_{n}"))
         assert units[first] == (by[n].unit or "1"), first

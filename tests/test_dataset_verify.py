@@ -91,9 +91,8 @@ def _renamed(old: str) -> str:
     """The documented renaming of a paper column of schema 1, written out as rules."""
     if old in ("sample", "t", "x", "y", "z"):
         return old
-    m = re.fullmatch(r"([va])([xyz])", old)
-    if m:
-        return f"{m[2]}_{'dot' if m[1] == 'v' else 'ddot'}"
+    if re.fullmatch(r"[va][xyz]", old):  # the paper's declared rate and acceleration names
+        return old
     m = re.fullmatch(r"l(\d)(_dot|_ddot)?", old)
     if m:
         return f"ref_L{(m[2] or '').replace('_', '')}_{m[1]}"
@@ -132,8 +131,8 @@ def test_the_paper_columns_of_schema_1_are_renamed_as_documented(tmp_path):
     assert sorted(set(new.column_names) - set(mapped.values())) == sorted(
         f"published_{k}_{i}" for k in ("L", "Ldot", "Lddot") for i in (1, 2, 3))
     doc = DOC.read_text()
-    for row in ("`vx`, `vy`, `vz`", "`l{i}_dot`", "`{m}_F{i}`", "`{m}_Mci_{r}{c}`", "`{m}_MCI{i}`",
-                "`{m}_Fa{i}_{ax}`", "`{m}_M_CI_{r}_{c}`", "`{m}_F_a_{i}_{k}`", "`ref_Lddot_{i}`"):
+    for row in ("`sample`, `t`, `x`, `y`, `z`, `vx` ... `az`", "`l{i}_dot`", "`{m}_F{i}`", "`{m}_Mci_{r}{c}`",
+                "`{m}_MCI{i}`", "`{m}_Fa{i}_{ax}`", "`{m}_M_CI_{r}_{c}`", "`{m}_F_a_{i}_{k}`", "`ref_Lddot_{i}`"):
         assert row in doc, row
 
 

@@ -114,7 +114,8 @@ def test_overflowing_rates_are_named_not_printed_as_nan(delta, capsys, model, ex
 
 
 def test_states_then_check_terms_with_the_lumped_model_as_ones_own(delta, tmp_path, capsys):
-    from compare.own_terms import mechanism_spec, read_states, write_terms
+    from compare.mechanisms.terms_spec import mechanism_spec
+    from compare.own_terms import read_states, write_terms
 
     spec = mechanism_spec(delta)
     states = tmp_path / "states.csv"

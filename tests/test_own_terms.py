@@ -301,7 +301,7 @@ def test_a_generic_mechanisms_columns_carry_the_si_units_of_its_coordinates_and_
     c_dot in unit/s, c_ddot in unit/s^2; each term in its declared unit, named by the rule."""
     from generic_cases import MECHANISM
 
-    from compare.own_terms import mechanism_spec
+    from compare.mechanisms.terms_spec import mechanism_spec
 
     spec = mechanism_spec(MECHANISM)
     assert [(n, u) for n, u, _ in spec.state_columns] == [("theta", "rad"), ("theta_dot", "rad/s"),
@@ -318,7 +318,7 @@ def test_a_generic_mechanisms_reference_gets_the_friction_option():
     the pair's torque, the closed form of tests/generic_cases.py."""
     from generic_cases import MECHANISM, friction_torque, joint_rates
 
-    from compare.own_terms import mechanism_spec
+    from compare.mechanisms.terms_spec import mechanism_spec
 
     spec = mechanism_spec(MECHANISM)
     p = MECHANISM.default_params()
@@ -489,7 +489,7 @@ def test_check_terms_end_to_end_on_the_stewart_platform(tmp_path, capsys):
     """The second mechanism through the same workflow: its states file (parameters recorded
     in the metadata), its reference's values as the user's, then one term negated."""
     from compare.mechanisms import get
-    from compare.own_terms import mechanism_spec
+    from compare.mechanisms.terms_spec import mechanism_spec
 
     mech = get("stewart")
     spec = mechanism_spec(mech)

@@ -88,9 +88,18 @@ def _assert_rows(golden: dict, new: dict, generic: bool, check_fields: bool = Tr
             assert _close(g["dy_dp"], n["dy_dp"], atol=TOL * group), where
 
 
+def _here(parameters: dict) -> dict:
+    """The parameters with a robot's ``source`` path relative to the repository: the golden
+    files were written in another checkout (the path is where it ran, not a finding)."""
+    out = dict(parameters)
+    if isinstance(out.get("source"), str) and "/tests/data/" in out["source"]:
+        out["source"] = "tests/data/" + out["source"].split("/tests/data/", 1)[1]
+    return out
+
+
 def _assert_common(golden: dict, new: dict) -> None:
     assert new["rel_steps"] == golden["rel_steps"] and new["step_tol"] == golden["step_tol"]
-    assert new["s_floor"] == golden["s_floor"] and new["parameters"] == golden["parameters"]
+    assert new["s_floor"] == golden["s_floor"] and _here(new["parameters"]) == _here(golden["parameters"])
     names = [o["name"] for o in new["outputs"]]
     for o in golden["outputs"]:
         n = new["outputs"][names.index(o["name"])]

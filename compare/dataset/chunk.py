@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from compare.dataset.columns import dataset_terms, entry_names, term_shapes
+from compare.dataset.columns import dataset_terms, term_shapes
 from compare.dataset_errors import DatasetError
+from compare.naming import entry_names
 from urdf.errors import PkmXvalError
 
 NON_FINITE = "NonFiniteReference"  # skip reason: the reference returned NaN or inf
@@ -114,7 +115,7 @@ def compute_chunk(job: dict[str, Any]) -> dict[str, Any]:
     if sampling.timed:
         cols["t"] = np.asarray(t, float)
     for j, c in enumerate(mech.coordinates):
-        cols[c.name], cols[f"{c.name}_dot"], cols[f"{c.name}_ddot"] = x[:, j], xd[:, j], xdd[:, j]
+        cols[c.name], cols[c.rate_column], cols[c.accel_column] = x[:, j], xd[:, j], xdd[:, j]
     shapes = {}
     for term in terms:
         v = vals.get(term.key)

@@ -3,7 +3,10 @@
 In file order (``docs/datasets.md``):
 
 - ``sample`` (int64, unique, increasing), ``t`` (timed samplings: a trajectory);
-- the task coordinates ``c`` (:attr:`Mechanism.coordinates`), then ``c_dot``, then ``c_ddot``;
+- the task coordinates ``c`` (:attr:`Mechanism.coordinates`), then their rates and
+  accelerations under the names the coordinates declare (``Coordinate.rate_column``,
+  ``accel_column``: ``c_dot``, ``c_ddot`` unless declared; the paper's ``vx``, ``ax``, the
+  names of its states files too);
 - for ``ref`` (the reference), then each of ``--models`` (the mechanism's variants), every
   entry of each term of :attr:`Mechanism.dataset_terms`: ``<model>_<term>_<i>_<j>...``
   (1-based indices in C order; a scalar term has none: the naming rule of
@@ -18,9 +21,8 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-import numpy as np
-
 from compare.dataset_errors import DatasetError
+from compare.naming import entry_names
 
 SCHEMA_VERSION = 2  # 1: the files before 2026-12-22 (the paper's mechanism had column names of its own)
 REFERENCE = "reference (Pinocchio loop-closure model)"
@@ -34,14 +36,6 @@ def dataset_terms(mech) -> list:
     if missing:
         raise DatasetError(f"{mech.name}: dataset_terms {missing} are not declared terms")
     return [by[n] for n in mech.dataset_terms]
-
-
-def entry_names(name: str, shape: tuple[int, ...]) -> list[str]:
-    """``name`` and the 1-based indices of every entry of an array of ``shape``, C order."""
-    if not shape:
-        return [name]
-    idx = np.indices(shape).reshape(len(shape), -1).T + 1
-    return [name + "_" + "_".join(str(i) for i in row) for row in idx]
 
 
 def term_shapes(mech, params=None) -> dict[str, tuple[int, ...]]:
@@ -65,9 +59,9 @@ def column_docs(mech, timed: bool, models=(), params=None) -> list[tuple[str, st
     for c in mech.coordinates:
         cols.append((c.name, c.unit, c.meaning))
     for c in mech.coordinates:
-        cols.append((f"{c.name}_dot", c.rate_units()[0], f"rate of {c.name}"))
+        cols.append((c.rate_column, c.rate_units()[0], f"rate of {c.name}"))
     for c in mech.coordinates:
-        cols.append((f"{c.name}_ddot", c.rate_units()[1], f"acceleration of {c.name}"))
+        cols.append((c.accel_column, c.rate_units()[1], f"acceleration of {c.name}"))
     shapes = term_shapes(mech, params)
     for prefix in ("ref", *models):
         who = REFERENCE if prefix == "ref" else f"explicit variant {prefix}"

@@ -134,7 +134,7 @@ class Mechanism(abc.ABC):
     #: the declared terms ``inverse`` reports as F (driving forces or torques), M_red, M_CI, MCI
     inverse_terms: ClassVar[dict[str, str]] = {"F": "tau", "M_red": "M_red", "M_CI": "M_CI", "MCI": "MCI"}
 
-    # own terms (``states``, ``check --terms``: compare.own_terms.mechanism_spec)
+    # own terms (``states``, ``check --terms``: compare.mechanisms.terms_spec.mechanism_spec)
     #: what each axis of a term's per-state shape numbers, (meaning, length) in C order, by term
     #: name, for the column listing; undeclared axes are called ``index``
     term_axes: ClassVar[dict[str, tuple[tuple[str, int], ...]]] = {}
@@ -419,7 +419,7 @@ class Mechanism(abc.ABC):
 
     def terms_spec(self):
         """The declarations of :mod:`compare.own_terms` (states and terms files of one's own model)."""
-        from compare.own_terms import mechanism_spec
+        from compare.mechanisms.terms_spec import mechanism_spec
 
         return mechanism_spec(self)
 

@@ -3,7 +3,7 @@
 What :class:`compare.mechanisms.pkm_3ups_up.mechanism.Pkm3UpsUp` declares for ``states`` and
 ``check --terms`` beyond its coordinates and terms: each term's axes (which index is the
 leg, the row, the column: ``Mechanism.term_axes``) and its grid of workspace planes
-(``Mechanism.grid_states``). The generic :func:`compare.own_terms.mechanism_spec` does the
+(``Mechanism.grid_states``). The generic :func:`compare.mechanisms.terms_spec.mechanism_spec` does the
 rest, as for every mechanism.
 
 Coordinates: the platform point A in the base frame {B}: ``x, y, z`` [m], rates

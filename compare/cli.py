@@ -28,9 +28,6 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-from compare.commands.inverse import _jsonable, _lists  # noqa: E402,F401 - their old home
-
-
 def _mechanism(args):
     from compare.mechanisms.from_files.inputs import mechanism_of
 

@@ -15,8 +15,28 @@ A block is a tuple: ("h", level, text, anchor), ("p", inlines), ("ul", [inlines]
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import dataclass
+
+import numpy as np
+
+
+def json_ready(x):
+    """``x`` as plain JSON values: arrays and tuples as lists, numpy scalars as Python ones,
+    dict keys as strings, and a non-finite float as ``None`` (JSON has no NaN: the documents
+    say "undefined" with null)."""
+    if isinstance(x, dict):
+        return {str(k): json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [json_ready(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
 
 
 # ------------------------------------------------------------------ document access

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from compare.document import json_ready
 from compare.inputs import mechanism_metres_hint, nonfinite_keys, overflow_error
 from compare.models import backend_of
 from urdf.errors import InputShapeError, PkmXvalError, PoseError, did_you_mean
@@ -38,22 +39,8 @@ SCHEMA_VERSION = 2
 HEADLINE = ("F", "MCI")  # the terminal's lines; --json has every value
 
 
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (float, np.floating)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
-
 def _lists(x):
-    """``x`` with arrays as lists and NaN/inf kept (unlike :func:`_jsonable`)."""
+    """``x`` with arrays as lists and NaN/inf kept (unlike :func:`compare.document.json_ready`)."""
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, dict):
@@ -165,7 +152,7 @@ def run_inverse(args, mech) -> int:
     if bad:  # an overflow is bad input, not a result: name the input that causes it
         raise overflow_error(lambda v, a: _lists(_flat(evaluate(v, a))), vel, acc, bad)
     x, xd, xdd = (np.asarray(a, float) for a in (args.pose, vel, acc))
-    doc = _jsonable(document(mech, args.model, params, x, xd, xdd, vals))
+    doc = json_ready(document(mech, args.model, params, x, xd, xdd, vals))
     if args.json:
         print(json.dumps(doc))
         return 0

@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from compare.document import json_ready
 from compare.mechanisms.pkm_3ups_up.statistics import pearson, sinusoid_r2, spearman
 from compare.models import Batch
 from urdf.errors import PkmXvalError
@@ -92,26 +93,12 @@ class Claim:
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        d["data"] = _plain(d["data"])
+        d["data"] = json_ready(d["data"])
         if isinstance(d["measured"], (np.floating, np.integer)):
             d["measured"] = float(d["measured"])
         if d["holds"] is not None:
             d["holds"] = bool(d["holds"])
         return d
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_plain(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
-    if isinstance(x, (np.bool_, bool)):
-        return bool(x)
-    if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
 
 
 def _f(x, nd=4) -> str:

@@ -36,18 +36,27 @@ def _fmt(v: Sequence[float]) -> str:
 def mechanism_metres_hint(mech, params, x) -> str:
     """``"; inputs are in metres (SI): did you mean ...?"`` when the state ``x`` misses the
     mechanism's workspace but reaches it with its length coordinates (unit m) divided by 1000
-    (angles kept): a state typed in millimetres; else ``""``."""
+    (a state typed in millimetres); likewise ``radians`` with its angle coordinates (unit rad)
+    of magnitude over 2 pi taken as degrees, or both; else ``""``."""
     x = np.asarray(x, dtype=float)
-    lengths = np.array([c.unit == "m" for c in mech.coordinates])
-    if x.shape != lengths.shape or not lengths.any() or not np.all(np.isfinite(x)):
+    units = [c.unit for c in mech.coordinates]
+    if x.shape != (len(units),) or not np.all(np.isfinite(x)):
         return ""
-    scaled = np.where(lengths, x / MM_PER_M, x)
+    lengths = np.array([u == "m" for u in units])
+    angles = np.array([u == "rad" for u in units]) & (np.abs(x) > 2 * np.pi)
+    mm = np.where(lengths, x / MM_PER_M, x)
+    deg = np.where(angles, np.radians(x), x)
+    tries = [(lengths.any(), mm, "metres"), (angles.any(), deg, "radians"),
+             (lengths.any() and angles.any(), np.where(angles, np.radians(x), mm), "metres and radians")]
     try:
-        if bool(mech.in_workspace(params, x[None])[0]) or not bool(mech.in_workspace(params, scaled[None])[0]):
+        if bool(mech.in_workspace(params, x[None])[0]):
             return ""
+        for ok, scaled, what in tries:
+            if ok and bool(mech.in_workspace(params, scaled[None])[0]):
+                return f"; inputs are in {what} (SI): did you mean {_fmt(scaled)}?"
     except Exception:  # noqa: BLE001 - a hint never replaces the error it decorates
         return ""
-    return f"; inputs are in metres (SI): did you mean {_fmt(scaled)}?"
+    return ""
 
 
 def nonfinite_keys(out: dict) -> list[str]:

@@ -50,6 +50,7 @@ from compare.naming import compact_names, entry_names
 from compare.registry import Term, TermResult, compare_term
 from compare.rootcause import RootCause
 from compare.tables import FORMATS, Table, TableError, read_table, same_unit, table_format, write_table
+from compare.terminal import plural
 from urdf.errors import PkmXvalError
 
 STATES_FORMAT = "pkm-xval-states/1"
@@ -265,6 +266,18 @@ def _closest(name: str, known: Iterable[str]) -> str:
     return f" (did you mean {lower[m[0]]!r}?)" if m else ""
 
 
+def _index_hint(col: str, spec: TermsSpec) -> str:
+    """For ``TERM_<indices>`` of a declared term with indices out of its shape: its columns."""
+    for info in sorted(spec.terms, key=lambda t: -len(t.name)):  # J_C_link before J
+        rest = col[len(info.name):]
+        if col.startswith(info.name + "_") and rest[1:].replace("_", "").isdigit():
+            names = column_names(info)
+            shown = names[0] if len(names) == 1 else f"{names[0]} ... {names[-1]}"
+            shape = " x ".join(str(n) for n in info.shape) or "scalar"
+            return f" ({info.name} has {plural(len(names), 'column')}, {shown}: per-state shape {shape})"
+    return ""
+
+
 def _state_ids(table: Table) -> np.ndarray:
     if STATE_ID not in table.columns:
         raise OwnTermsError(f"{table.path}: missing column {STATE_ID!r} (one identifier per row, copied from "
@@ -284,7 +297,7 @@ def _state_ids(table: Table) -> np.ndarray:
     return ids
 
 
-def _state_block(table: Table, spec: TermsSpec, required: bool) -> dict[str, np.ndarray]:
+def _state_block(table: Table, spec: TermsSpec, required: bool, states_file: bool = False) -> dict[str, np.ndarray]:
     idle = [r[0] for r in spec.idle_rates]
     given = [n for n in idle if n in table.columns]
     if given and len(given) != len(idle):
@@ -304,8 +317,10 @@ def _state_block(table: Table, spec: TermsSpec, required: bool) -> dict[str, np.
                                     f"({STATE_ID} {int(table.columns[STATE_ID][k])}); a value is required")
             present[name] = col
         elif required:
-            raise OwnTermsError(f"{table.path}: missing state column {name!r} (give the states in the file, or "
-                                "the states file with --states)")
+            need = ", ".join(n for n, _, _ in spec.state_columns)
+            raise OwnTermsError(f"{table.path}: missing state column {name!r}" + (
+                f" (a states file has {STATE_ID} and every one of {need})" if states_file else
+                " (give the states in the file, or the states file with --states)"))
     return present
 
 
@@ -318,9 +333,13 @@ def _stack(block: Mapping[str, np.ndarray], spec: TermsSpec) -> tuple[np.ndarray
 def _check_mechanism(table: Table, spec: TermsSpec) -> None:
     """A file written for another mechanism (its metadata's ``mechanism_id``) is named as such,
     not reported column by column."""
-    mid = table.metadata.get("mechanism_id") if isinstance(table.metadata, dict) else None
+    meta = table.metadata if isinstance(table.metadata, dict) else {}
+    mid = meta.get("mechanism_id")
     if isinstance(mid, str) and mid not in (spec.name, *spec.former_ids):
-        raise OwnTermsError(f"{table.path}: written for mechanism {mid!r}, not {spec.name!r}: use --mechanism {mid}")
+        params = meta.get("parameters")
+        source = params.get("source") if isinstance(params, dict) else None
+        use = f"--robot {source}" if isinstance(source, str) else f"--mechanism {mid}"  # a robot from its files
+        raise OwnTermsError(f"{table.path}: written for mechanism {mid!r}, not {spec.name!r}: use {use}")
 
 
 def read_states(path: str | Path, spec: TermsSpec) -> StatesFile:
@@ -333,7 +352,7 @@ def read_states(path: str | Path, spec: TermsSpec) -> StatesFile:
     for name in table.columns:
         if name not in known:
             raise OwnTermsError(f"{table.path}: unknown column {name!r} in a states file{_closest(name, known)}")
-    q, qd, qdd = _stack(_state_block(table, spec, required=True), spec)
+    q, qd, qdd = _stack(_state_block(table, spec, required=True, states_file=True), spec)
     return StatesFile(table.path, ids, q, qd, qdd, dict(table.metadata))
 
 
@@ -370,7 +389,8 @@ def read_terms(path: str | Path, spec: TermsSpec, *, states: StatesFile | str | 
     ids = _state_ids(table)
     for col in table.columns:
         if col not in known:
-            raise OwnTermsError(f"{table.path}: unknown column {col!r}{_closest(col, known)}; "
+            hint = _index_hint(col, spec) or _closest(col, known)
+            raise OwnTermsError(f"{table.path}: unknown column {col!r}{hint}; "
                                 "columns are state_id, the state columns and NAME_i_j_k of declared terms")
     units = _state_units(spec)
     for col in table.columns:

@@ -36,7 +36,10 @@ class Term:
     names of the terms this one is computed from (the root-cause analysis of
     :mod:`compare.rootcause` walks them). ``cause``: the known cause of the printed
     model's disagreement in this term itself (empty when it only inherits one), as
-    measured in ``docs/findings.md``.
+    measured in ``docs/findings.md``. ``periods``: per entry of the per-state value (C order),
+    the period of an angle (2 pi for a revolute joint's coordinate, 0 for none); the error of
+    such an entry is taken modulo its period, so the same pose written as -pi/2 or 3 pi/2
+    agrees. Empty: no entry is periodic.
     """
 
     name: str
@@ -49,6 +52,7 @@ class Term:
     cause: str = ""
     ref: Callable[[Any], Any] | None = None
     formula: Callable[[dict, Any], Any] | None = None
+    periods: tuple[float, ...] = ()
 
 
 _ZERO_SPIN = "zero-spin assumption of Eq. 4"
@@ -160,7 +164,12 @@ def compare_term(term: Term, variant: Batch, ref: Batch, *, states: np.ndarray |
             variant.diagnostics[:1]) or "no state where the variant defines it"
         return TermResult(term.name, name, "undefined", None, None, None, term.rtol,
                           f"not computable at any of {len(x)} states: {why}")
-    diff = np.abs(x[mask] - y[mask]).reshape(mask.sum(), -1).max(axis=1)
+    d = (x[mask] - y[mask]).reshape(mask.sum(), -1)
+    if term.periods:  # angles: the error modulo the period (the same pose)
+        per = np.asarray(term.periods, float)
+        wrap = per > 0
+        d[:, wrap] -= per[wrap] * np.round(d[:, wrap] / per[wrap])
+    diff = np.abs(d).max(axis=1)
     scale = float(np.abs(y[mask]).max())
     k = int(np.argmax(diff))
     peak = int(np.flatnonzero(mask)[k]) if states is None else int(states[np.flatnonzero(mask)[k]])

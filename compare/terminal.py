@@ -62,6 +62,27 @@ def say(text: str, stream: TextIO | None = None) -> None:
     print(fit(text, terminal_columns(stream)), file=stream)
 
 
+def say_command(command: str, stream: TextIO | None = None, indent: int = 2) -> None:
+    """Print a shell command for the user to copy, indented; wider than the terminal it is
+    folded at spaces with `` \\`` line continuations, so that a copy of all its lines still
+    runs as one command."""
+    stream = sys.stdout if stream is None else stream
+    columns = terminal_columns(stream)
+    pad = " " * indent
+    if columns is None or columns < MIN_COLUMNS or len(pad) + len(command) <= columns:
+        print(pad + command, file=stream)
+        return
+    lines, cur = [], pad
+    for word in command.split(" "):
+        if cur.strip() and len(cur) + 1 + len(word) + 2 > columns:
+            lines.append(cur + " \\")
+            cur = pad + "    " + word
+        else:
+            cur = f"{cur} {word}" if cur.strip() else cur + word
+    lines.append(cur)
+    print("\n".join(lines), file=stream)
+
+
 def round_err(x: float) -> str:
     """The one number format of the terminal summaries (``check``, ``check --terms``): two
     significant digits, in exponent form below 0.01."""

@@ -276,7 +276,7 @@ def _exception(m: ClosedLoopModel, code: int, detail: int, value: float, x: np.n
     if code == URDF_LIMIT:
         model = m.model
         jname = next(n for j, n in zip(model.joints, model.names, strict=True) if j.idx_q == detail)
-        return WorkspaceError(f"joint {jname}", "URDF joint limit", value, (m.q_lower[detail], m.q_upper[detail]),
+        return WorkspaceError(f"joint {jname} (URDF limits)", "position", value, (m.q_lower[detail], m.q_upper[detail]),
                               unit=coordinate_unit(model, detail, velocity=False))
     if code == SINGULAR_K:
         return SingularPoseError(

@@ -29,6 +29,9 @@ from urdf.readers.description import RobotDescription
 from urdf.validate import summarize_urdf
 
 MASS_RATIO = 1e4
+#: m: a robot larger than this (its size: the scale of its closure translation rows) is taken
+#: as written in millimetres; the largest industrial robots reach a few metres
+SIZE_MAX = 20.0
 FRAME_MASS = 1e-8  # kg: exporters give frame links placeholder masses (onshape-to-robot: 1e-9)
 TRIANGLE_TOL = 1e-9  # relative: I1 + I2 >= I3 (1 - TRIANGLE_TOL)
 
@@ -69,8 +72,17 @@ class RobotFacts:
     dampers: dict = field(default_factory=dict)
     error: str = ""
 
+    @property
+    def size_problems(self) -> tuple[str, ...]:
+        """The size when no robot is that large (a file written in millimetres)."""
+        if np.isfinite(self.length) and self.length > SIZE_MAX:
+            return (f"{self.length:.4g} m across, larger than any robot (> {SIZE_MAX:g} m): the file's lengths are "
+                    "read as metres (SI); were they written in millimetres?",)
+        return ()
+
     def to_dict(self) -> dict:
         d = dict(self.__dict__)
+        d["size_problems"] = list(self.size_problems)
         d["notes"] = [{"element": e, "what": w} for e, w in self.notes]
         d["not_represented"] = [{"element": e, "why": w} for e, w in self.not_represented]
         d["springs"] = {j: {"stiffness": k, "reference": r} for j, (k, r) in self.springs.items()}

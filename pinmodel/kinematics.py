@@ -223,7 +223,7 @@ def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = F
     if len(bad):
         k = int(bad[0])
         jname = next(n for j, n in zip(model.joints, model.names, strict=True) if j.idx_q == k)
-        raise WorkspaceError(f"joint {jname}", "URDF joint limit", q[k], (lo[k], hi[k]),
+        raise WorkspaceError(f"joint {jname} (URDF limits)", "position", q[k], (lo[k], hi[k]),
                              unit=coordinate_unit(model, k, velocity=False))
 
 

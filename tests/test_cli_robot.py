@@ -159,3 +159,78 @@ def test_idle_rates_through_states_and_check(tmp_path, capsys):
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "part.csv: 2 of the 3 idle-rate columns (spherical1_dot, spherical2_dot); give all of spherical1_dot, " \
            "spherical2_dot, spherical3_dot, or none" in line
+
+
+# ------------------------------------------------------------------ what a new user tripped on
+def test_a_robots_states_file_read_without_its_robot_names_the_robot_option(tmp_path, capsys):
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", FIVEBAR, "--random", "3", "--out", str(states)]) == 0
+    (tmp_path / "t.csv").write_text("state_id,F_1\n0,1\n")
+    capsys.readouterr()
+    assert main(["check", "--terms", str(tmp_path / "t.csv"), "--states", str(states), "--out",
+                 str(tmp_path / "r")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert f"written for mechanism 'five_bar', not '3ups_up': use --robot {FIVEBAR}" in line
+
+
+def test_a_states_file_missing_a_column_says_what_a_states_file_has(tmp_path, capsys):
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", FIVEBAR, "--random", "3", "--out", str(states)]) == 0
+    lines = states.read_text().splitlines()
+    header = lines[1].split(",")
+    k = header.index("mot1_dot")
+    cut = [",".join(c for i, c in enumerate(row.split(",")) if i != k) for row in lines[1:]]
+    states.write_text("\n".join([lines[0], *cut]) + "\n")
+    (tmp_path / "t.csv").write_text("state_id,F_1\n0,1\n")
+    capsys.readouterr()
+    assert main(["check", "--robot", FIVEBAR, "--terms", str(tmp_path / "t.csv"), "--states", str(states),
+                 "--out", str(tmp_path / "r")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "missing state column 'mot1_dot' (a states file has state_id and every one of mot1, mot2, mot1_dot" in line
+    assert "--states" not in line.split("missing state column")[1]
+
+
+def test_a_terms_column_past_a_terms_shape_names_the_terms_columns(tmp_path, capsys):
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", FIVEBAR, "--random", "2", "--out", str(states)]) == 0
+    (tmp_path / "t.csv").write_text("state_id,F_3\n0,1\n1,1\n")
+    capsys.readouterr()
+    assert main(["check", "--robot", FIVEBAR, "--terms", str(tmp_path / "t.csv"), "--states", str(states),
+                 "--out", str(tmp_path / "r")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "unknown column 'F_3' (F has 2 columns, F_1 ... F_2: per-state shape 2)" in line
+
+
+def test_random_states_of_a_robot_say_their_box(tmp_path, capsys):
+    assert main(["states", "--robot", FIVEBAR, "--random", "3", "--out", str(tmp_path / "st.csv")]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "3 random workspace states (seed 0), within +-(0.1 rad, 0.1 rad) of home" in out
+
+
+def test_a_pose_in_degrees_gets_the_radians_hint(capsys):
+    assert main(["inverse", "--robot", FIVEBAR, "--pose", "60", "20"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--pose 60 20:" in line and "inputs are in radians (SI): did you mean 1.0472 0.349066?" in line
+
+
+def test_joint_angles_one_turn_away_are_the_same_pose(tmp_path, capsys):
+    """A MATLAB atan2 gives a passive angle in (-pi, pi]; the continuation may have reached it
+    as that plus 2 pi: the same pose, so q agrees; an angle off by 1e-3 rad still differs."""
+    from compare.own_terms import read_states, write_terms
+
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", FIVEBAR, "--random", "4", "--out", str(states)]) == 0
+    mech = RobotMechanism(read_robot(FIVEBAR))
+    spec = mech.terms_spec()
+    st = read_states(states, spec)
+    ref = mech.reference_batch(None, st.q, st.qd, st.qdd, backend="python")
+    k = mech.joint_names.index("passive1")
+    for shift, verdict in ((2 * np.pi, "agrees"), (-4 * np.pi, "agrees"), (1e-3, "differs")):
+        ref.values["q"] = ref.values["q"].copy()
+        ref.values["q"][:, k] += shift
+        write_terms(tmp_path / "mine.csv", ref, spec, terms=["q"])
+        ref.values["q"][:, k] -= shift
+        main(["check", "--robot", FIVEBAR, "--terms", str(tmp_path / "mine.csv"), "--states", str(states),
+              "--out", str(tmp_path / "rep"), "--json", str(tmp_path / "rep.json")])
+        doc = json.loads((tmp_path / "rep.json").read_text())
+        assert doc["terms"][0]["verdict"] == verdict, (shift, doc["terms"][0])

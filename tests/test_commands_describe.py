@@ -115,3 +115,26 @@ def test_bad_input_one_line_exit_2(capsys, argv, pattern):
     assert main(argv) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("pkm-xval describe: error: ") and pattern in line
+
+
+def test_a_robot_written_in_millimetres_is_flagged_by_its_size(tmp_path, capsys):
+    """Every length of the five-bar times 1000 (a CAD export in mm): the dynamics still solve,
+    so only its size can tell; describe says so, in the text and the JSON."""
+    import re
+
+    src = ROBOTS / "gepetto_fivebar"
+
+    def mm(m: re.Match) -> str:
+        return f'{m.group(1)}="' + " ".join(f"{1000 * float(v):g}" for v in m.group(2).split()) + '"'
+
+    urdf = re.sub(r'(xyz)="([^"]*)"', mm, (src / "robot.urdf").read_text())
+    (tmp_path / "robot.urdf").write_text(urdf)
+    (tmp_path / "robot.yaml").write_text((src / "robot.yaml").read_text())
+    assert main(["describe", str(tmp_path)]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "size: " in out and "larger than any robot (> 20 m)" in out and "written in millimetres?" in out
+    assert main(["describe", str(tmp_path), "--json"]) == 0
+    (msg,) = json.loads(capsys.readouterr().out)["size_problems"]
+    assert "m across" in msg
+    assert main(["describe", str(src), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["size_problems"] == []

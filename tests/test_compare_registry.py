@@ -166,3 +166,24 @@ def test_only_states_defined_in_both_are_compared():
     t = compare_term(TERM_BY_NAME["tau"], var, ref)
     assert t.max_rel_err == pytest.approx(0.5) and t.peak_state == 1
     assert "compared at 2 of 3 states" in t.note
+
+
+def test_a_periodic_entry_is_compared_modulo_its_period():
+    """An angle written one turn away is the same pose; any other offset is still an error,
+    and an entry without a period is compared as it is."""
+    from compare.registry import Term
+
+    x = np.zeros((2, 2))
+
+    def batch(model, q):
+        return Batch(model, x, x, x, {"q": np.asarray(q, float)})
+
+    ref = batch("reference", [[0.5, 0.2], [-3.0, 0.4]])
+    term = Term("q", "q", "joint coordinates", "-", unit="rad or m", periods=(2 * np.pi, 0.0))
+    turned = batch("mine", ref["q"] + [[2 * np.pi, 0.0], [-4 * np.pi, 0.0]])
+    r = compare_term(term, turned, ref)
+    assert r.verdict == "agrees" and r.max_abs_err < 1e-14
+    off = batch("mine", ref["q"] + [[2 * np.pi + 1e-3, 0.0], [0.0, 0.0]])
+    assert compare_term(term, off, ref).max_abs_err == pytest.approx(1e-3, rel=1e-9)
+    not_angle = batch("mine", ref["q"] + [[0.0, 2 * np.pi], [0.0, 0.0]])
+    assert compare_term(term, not_angle, ref).max_abs_err == pytest.approx(2 * np.pi)

@@ -118,3 +118,12 @@ def test_a_mechanism_declares_a_sampling_of_its_own(sweeping, tmp_path, capsys):
              "--sweep: stewart declares no sweep sampling; its samplings: --trajectory default")
     _refused(capsys, ["--mechanism", sweeping.name, "--random", "4", "--gain", "2", "--out",
                       str(tmp_path / "x.parquet")], f"--gain: applies to --sweep of {sweeping.name}, not to --random")
+
+
+def test_no_progress_is_the_quiet_of_check(tmp_path, capsys):
+    """`--no-progress` (check's name) is accepted as `--quiet`."""
+    from compare.cli import main
+
+    out = tmp_path / "s.parquet"
+    assert main(["dataset", "--mechanism", "stewart", "--random", "3", "--out", str(out), "--no-progress"]) == 0
+    assert out.exists() and "Traceback" not in capsys.readouterr().err

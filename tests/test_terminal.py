@@ -63,3 +63,22 @@ def test_terminal_columns_of_a_pty():
     finally:
         os.close(master)
         os.close(slave)
+
+
+@pytest.mark.parametrize("cols", [40, 60, 80, 200])
+def test_a_command_to_copy_folds_with_continuations_that_the_shell_joins(monkeypatch, cols):
+    import shlex
+
+    import compare.terminal as T
+
+    cmd = ("pkm-xval check --robot robots/my_slider/slider.xml --terms YOURS.mat --states "
+           "/tmp/a/rather/long/states.mat")
+    monkeypatch.setattr(T, "terminal_columns", lambda stream=None: cols)
+    buf = io.StringIO()
+    T.say_command(cmd, buf)
+    lines = buf.getvalue().rstrip("\n").split("\n")
+    assert all(len(x) <= cols for x in lines), lines
+    assert all(x.endswith(" \\") for x in lines[:-1]) and not lines[-1].endswith("\\")
+    # what a shell makes of the copied lines: backslash-newline joins them into the one command
+    assert shlex.split(buf.getvalue().replace("\\\n", " ")) == shlex.split(cmd)
+    assert (len(lines) == 1) == (len(cmd) + 2 <= cols)

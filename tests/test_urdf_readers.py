@@ -235,3 +235,36 @@ def test_oversized_and_special_files_refused(tmp_path):
     with pytest.raises(DescriptionError, match=r"suffix '.txt' is not a robot file"):
         (tmp_path / "r.txt").write_text("x")
         read_robot(tmp_path / "r.txt")
+
+
+def _fivebar_with_yaml(tmp_path, edit) -> Path:
+    src = ROBOTS / "gepetto_fivebar"
+    (tmp_path / "robot.urdf").write_text((src / "robot.urdf").read_text())
+    (tmp_path / "robot.yaml").write_text(edit((src / "robot.yaml").read_text()))
+    return tmp_path
+
+
+def test_a_misspelt_gepetto_key_is_named(tmp_path):
+    d = _fivebar_with_yaml(tmp_path, lambda t: t.replace("closed_loop:", "closed_loops:"))
+    with pytest.raises(DescriptionError, match=r"robot.yaml: key 'closed_loop' missing; 'closed_loops' is not a key "
+                                               r"of this convention \(did you mean 'closed_loop'\?\)"):
+        read_robot(d)
+
+
+def test_a_missing_gepetto_key_lists_the_conventions_keys(tmp_path):
+    def drop(text: str) -> str:
+        return "\n".join(line for line in text.splitlines() if not line.startswith("name_mot"))
+
+    with pytest.raises(DescriptionError, match="robot.yaml: key 'name_mot' missing; the keys of this convention "
+                                               "are closed_loop, type, name_mot, joint_name, joint_type"):
+        read_robot(_fivebar_with_yaml(tmp_path, drop))
+
+
+def test_an_mjcf_without_actuators_says_how_to_name_them(tmp_path):
+    import re
+
+    text = (ROBOTS / "mjcf_fourbar" / "fourbar.xml").read_text()
+    (tmp_path / "f.xml").write_text(re.sub(r"<actuator>.*?</actuator>", "", text, flags=re.S))
+    with pytest.raises(DescriptionError, match=r"<actuator>: no actuated joint given \(add <actuator> elements, or "
+                                               r"give --actuated J1,J2,...\)"):
+        read_robot(tmp_path / "f.xml")

@@ -78,6 +78,8 @@ def describe_lines(f) -> list[str]:
         out += _wrap("inertia: ", p + " (no rigid body has it; kept as given)")
     for p in f.mass_problems:
         out += _wrap("mass: ", p)
+    for p in f.size_problems:
+        out += _wrap("size: ", p)
     if f.missing_meshes:
         out += _wrap("meshes: ", f"{_n(len(f.missing_meshes), 'mesh file')} not found (e.g. {f.missing_meshes[0]}); "
                      "meshes do not enter the dynamics")

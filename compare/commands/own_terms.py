@@ -31,7 +31,7 @@ from compare.provenance import version as _version
 from compare.provenance import versions
 from compare.registry import DEFAULT_RTOL
 from compare.tables import FORMATS, table_format
-from compare.terminal import round_err, say
+from compare.terminal import round_err, say, say_command
 from urdf.files import missing_or_irregular
 
 
@@ -259,5 +259,5 @@ def run_states(args, spec: TermsSpec | None = None) -> int:
     for opt in ("actuated", "fastened"):
         if getattr(args, opt, ""):
             src += f"--{opt} {getattr(args, opt)} "
-    print(f"  pkm-xval check {src}--terms YOURS{Path(path).suffix} --states {path}")  # one line, to copy whole
+    say_command(f"pkm-xval check {src}--terms YOURS{Path(path).suffix} --states {path}")
     return 0

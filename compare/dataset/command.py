@@ -97,7 +97,8 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
                         "are unpickled; connect only to your own)")
     x.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
                    help="--scheduler: give up after S seconds without a worker (default 60)")
-    x.add_argument("--quiet", action="store_true", help="no progress bar")
+    x.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true",
+                   help="no progress bar (--no-progress: the name check uses)")
     add_backend_option(x)
     return parser
 

@@ -58,7 +58,9 @@ def check_actuated(actuated: Sequence[str], source: str, key: str) -> tuple[str,
     """The actuated joints as a tuple; refused if empty or a joint is named twice."""
     act = tuple(actuated)
     if not act:
-        raise DescriptionError(f"{source}: {key}: no actuated joint given (name the motors' joints)")
+        how = {"<actuator>": "add <actuator> elements, or give --actuated J1,J2,...",
+               "--actuated": "give --actuated J1,J2,... in actuator order"}.get(key, "name the motors' joints")
+        raise DescriptionError(f"{source}: {key}: no actuated joint given ({how})")
     dup = sorted({j for j in act if act.count(j) > 1})
     if dup:
         raise DescriptionError(f"{source}: {key}: joints {dup} are named twice")

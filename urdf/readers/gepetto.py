@@ -17,6 +17,7 @@ rank 3: the reference picks the independent rows (:mod:`pinmodel.redundancy`).
 
 from __future__ import annotations
 
+import difflib
 from pathlib import Path
 
 from urdf.errors import DescriptionError
@@ -32,6 +33,12 @@ def _list(data: dict, key: str, source: str, required: bool = True) -> list:
     v = data.get(key)
     if v is None and not required:
         return []
+    if key not in data:  # a misspelt key is the usual cause: name it
+        others = [str(k) for k in data if k not in KNOWN_KEYS]
+        close = difflib.get_close_matches(key, others, n=1, cutoff=0.6)
+        raise DescriptionError(f"{source}: key {key!r} missing" + (
+            f"; {close[0]!r} is not a key of this convention (did you mean {key!r}?)" if close else
+            f"; the keys of this convention are {', '.join(KNOWN_KEYS)}"))
     if not isinstance(v, list) or (required and not v):
         raise DescriptionError(f"{source}: {key} = {v!r} must be a non-empty list")
     for k, x in enumerate(v):

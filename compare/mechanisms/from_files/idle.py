@@ -60,7 +60,7 @@ def idle_terms(mech) -> tuple[Term, ...]:
     links = sorted(rm.model.com_points)
     jw = tuple(f"J_{a}_{_ident(k)}" for a in ("w", "C") for k in links)
     out = [Term("q", "q", f"tree joint coordinates ({', '.join(mech.joint_names)}), the assembly branch",
-                "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q),
+                "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q, periods=mech.q_periods),
            Term("idle_accel", "idle_accel", f"accelerations of the idle joints ({idle}) from the dynamics",
                 "pinmodel.idle", unit="rad/s^2", depends=jw, ref=lambda s: s.st.xddot[na:])]
     if rm.task:

@@ -58,6 +58,10 @@ AMPLITUDE = {"rad": 0.05, "m": 0.02}
 CONTINUATION_STEP = 0.04
 
 
+def _fmt_num(v: float) -> str:
+    return f"{v:.3g}"
+
+
 class RobotMechanism(Mechanism):
     """A robot from its own description files (see the module docstring)."""
 
@@ -122,6 +126,17 @@ class RobotMechanism(Mechanism):
         return list(self.redundant.model.model.names[1:])
 
     @cached_property
+    def q_periods(self) -> tuple[float, ...]:
+        """Per entry of the tree configuration q: 2 pi for a revolute joint's angle (compared
+        modulo 2 pi: the same pose), 0 for a prismatic one or a quaternion / (cos, sin) entry."""
+        model = self.redundant.model.model
+        out = [0.0] * model.nq
+        for j in model.joints[1:]:
+            if j.nq == 1 and j.shortname().startswith(("JointModelR", "JointModelRevoluteUnaligned")):
+                out[j.idx_q] = 2 * math.pi
+        return tuple(out)
+
+    @cached_property
     def terms(self) -> tuple[Term, ...]:  # type: ignore[override]
         if self.idle:
             from compare.mechanisms.from_files.idle import idle_terms
@@ -130,7 +145,7 @@ class RobotMechanism(Mechanism):
         m = self.redundant.model
         links = sorted(m.com_points)
         out = [Term("q", "q", f"tree joint coordinates ({', '.join(self.joint_names)}), the assembly branch",
-                    "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q),
+                    "pinmodel.kinematics", unit="rad or m", ref=lambda s: s.st.q, periods=self.q_periods),
                Term("J", "J", "actuated joint rates = J xdot", "pinmodel.terms", unit="1",
                     ref=lambda s: s.actuator_jacobian()),
                Term("Jdot_v", "Jdot_v", "actuated joint accelerations at xddot = 0", "pinmodel.terms",
@@ -359,3 +374,12 @@ class RobotMechanism(Mechanism):
     def random_box(self, params):
         h, a = self._home_x(), self._amplitudes()
         return h - 2 * a, h + 2 * a, 0.5, 2.0
+
+    def random_states(self, params, n: int, seed: int, ref=None) -> States:
+        """The generic random states, said with their box: near home, not the whole workspace
+        (a robot's files declare no workspace to sample)."""
+        st = super().random_states(params, n, seed, ref)
+        lo, hi, vmax, amax = self.random_box(params)
+        half = ", ".join(f"{_fmt_num((b - a) / 2)} {c.unit}" for a, b, c in zip(lo, hi, self.coordinates, strict=True))
+        return States(st.x, st.xdot, st.xddot, st.t, f"{st.description}, within +-({half}) of home, rates within "
+                      f"+-{vmax:g}, accelerations within +-{amax:g} per coordinate (SI)")

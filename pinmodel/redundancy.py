@@ -133,9 +133,15 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndar
     names = _row_names(m)
     unit = "m" if lin[k] else "rad"
     c = next(c for c, *_ in m.closure_frames if c.name == names[k][0])
+    also = ""
+    if not lin[k] and lin.any():  # the translation gap too: a length in mm shows there
+        t = int(np.flatnonzero(lin)[np.argmax(np.abs(r[lin]))])
+        also = (f", largest translation gap {abs(r[t]):.3g} m (row {names[t][1]} of {names[t][0]!r}; the robot is "
+                f"{length:.3g} m across)")
     raise AssemblyError(f"the loops cannot be closed from home: largest closure gap {abs(r[k]):.3g} {unit} "
-                        f"(row {names[k][1]}) in closure {c.name!r} ({c.link1} - {c.link2}) after {ASSEMBLY_MAX} "
-                        "Gauss-Newton iterations with every joint free; give a home closer to an assembly")
+                        f"(row {names[k][1]}) in closure {c.name!r} ({c.link1} - {c.link2}){also} after "
+                        f"{ASSEMBLY_MAX} Gauss-Newton iterations with every joint free; give a home closer to an "
+                        "assembly, or check the file's lengths (metres)")
 
 
 _LABELS = ("x", "y", "z", "rx", "ry", "rz")

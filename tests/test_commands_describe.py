@@ -138,3 +138,16 @@ def test_a_robot_written_in_millimetres_is_flagged_by_its_size(tmp_path, capsys)
     assert "m across" in msg
     assert main(["describe", str(src), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["size_problems"] == []
+
+
+def test_one_length_in_millimetres_shows_in_the_translation_gap(tmp_path, capsys):
+    """One joint origin written in mm (-100 for -0.1 m): the loop cannot close, and the one
+    line gives the translation gap in metres beside the largest (angular) gap."""
+    src = ROBOTS / "gepetto_fivebar"
+    urdf = (src / "robot.urdf").read_text()
+    assert urdf.count('<origin xyz="-0.1 0 0"') == 1
+    (tmp_path / "robot.urdf").write_text(urdf.replace('<origin xyz="-0.1 0 0"', '<origin xyz="-100 0 0"'))
+    (tmp_path / "robot.yaml").write_text((src / "robot.yaml").read_text())
+    assert main(["describe", str(tmp_path)]) == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "largest translation gap 99.4 m (row x" in line and "check the file's lengths (metres)" in line

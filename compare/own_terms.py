@@ -389,7 +389,7 @@ def read_terms(path: str | Path, spec: TermsSpec, *, states: StatesFile | str | 
     ids = _state_ids(table)
     for col in table.columns:
         if col not in known:
-            hint = _index_hint(col, spec) or _closest(col, known)
+            hint = _closest(col, known) + _index_hint(col, spec)
             raise OwnTermsError(f"{table.path}: unknown column {col!r}{hint}; "
                                 "columns are state_id, the state columns and NAME_i_j_k of declared terms")
     units = _state_units(spec)

@@ -6,17 +6,25 @@
 to its place in the document of the one road (schema 2) and must be equal there: exactly
 for verdicts, names, counts, booleans, states and parameters; to 1e-9 relative for
 floating-point results (the same computation, so equal up to summation order); round-off
-errors of agreeing terms (|err| < 1e-9 relative, backend-dependent) only by verdict.
+errors of agreeing terms (|err| < 1e-9 relative, backend-dependent) only by verdict, and
+every other number at rounding level (below 1e-12: an attribution's error, the asymmetry
+of M_CI, a figure's difference between two routes; above 1e15: the condition number of
+a matrix singular to rounding) only by being at rounding level still, in numbers and in
+texts (its digits differ between machines: AVX-512 or not).
 
 Changed on purpose since (issue 24, :func:`issue24`): the diagnostics say "rank 2 of 3"
 (was "rank [2] of 3"); Fig. 7 draws every curve friction off, so its old friction-on
-numbers are gone and the printed curve's error is the old frictionless one.
+numbers are gone and the printed curve's error is the old frictionless one. The claim
+``y_trend``'s Spearman rho of MCI_1, an even function of y, is 0 (ties within rounding
+share their rank since 2026-12-22; before, rounding broke them and the value differed
+between machines).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -52,6 +60,11 @@ def issue24(path: tuple, g):
             return ("figure_facts", "fig7", "rel_err_printed_repaired", *path[3:]), g
         if path[2] in FIG7_FRICTION_ON:
             return None
+    if path[-1] == "mci1_spearman":
+        # MCI_1 is even in y to rounding: its mirrored pairs are ties since the ranks take
+        # values equal to 1e-12 as one (the old value, -2e-3 or -1e-4, was the machine's
+        # rounding deciding the ties); the rank correlation of an even function is 0
+        return path, 0.0
     if isinstance(g, str):
         g = g.replace("rank [2] of 3", "rank 2 of 3")
     elif isinstance(g, list) and all(isinstance(e, str) for e in g):
@@ -92,6 +105,34 @@ def _roundoff(gold: dict, path: tuple) -> bool:
     return gold["terms"][path[1]]["verdict"] == "agrees"
 
 
+#: below this a number of the document is a rounding error: a difference, an asymmetry or
+#: an error size of two computations that agree (the document holds no physical quantity
+#: this small; the list is in the test below)
+ROUNDING = 1e-12
+
+
+#: above this a number of the document is the inverse of a rounding error (the condition
+#: number of a matrix singular to rounding, S of Eq. 27)
+SINGULAR = 1e15
+
+
+def _rounding_error_size(path: tuple, g) -> bool:
+    """A float of the old document at rounding level (not a term's, those go by verdict)."""
+    return isinstance(g, float) and (0 < abs(g) < ROUNDING or abs(g) > SINGULAR)
+
+
+#: a number below 1e-12, or above 1e15 or inf (the condition number of a matrix singular
+#: to rounding), printed in a text
+_ROUNDING_IN_TEXT = re.compile(r"\b(\d(\.\d+)?e(-(1[3-9]|[2-9]\d|\d{3})|\+(1[5-9]|[2-9]\d|\d{3}))|inf)\b")
+
+
+def _rounding_digits(text):
+    """``text`` (or a list of texts) with each rounding-level number in it as ``<rounding>``."""
+    if isinstance(text, list):
+        return [_rounding_digits(t) for t in text]
+    return _ROUNDING_IN_TEXT.sub("<rounding>", text) if isinstance(text, str) else text
+
+
 def test_every_value_of_the_old_document_is_in_the_new_one(docs):
     gold, now = docs
     assert now["schema_version"] == 2 and "schema_version" not in gold
@@ -107,10 +148,17 @@ def test_every_value_of_the_old_document_is_in_the_new_one(docs):
         if path == ("mechanism",):  # a label: the registry's title (Mechanism.title + citation) now
             assert "3UPS/UP parallel manipulator" in v and "Guo, Cheng, Pang" in v and "104509" in v
             continue
-        if isinstance(g, float) and isinstance(v, (int, float)) and not isinstance(v, bool):
+        if _rounding_error_size(path, g):
+            # its digits are the machine's rounding (they differ between CPUs with and
+            # without AVX-512); that it is at rounding level is the finding
+            assert isinstance(v, (int, float)), (path, v)
+            assert abs(v) < ROUNDING if abs(g) < ROUNDING else abs(v) > SINGULAR, (path, v)
+        elif isinstance(g, float) and isinstance(v, (int, float)) and not isinstance(v, bool):
             assert v == pytest.approx(g, rel=1e-9, abs=1e-300) or (math.isnan(g) and math.isnan(v)), path
         elif isinstance(g, list) and g and all(isinstance(e, float) for e in g):
             assert v == pytest.approx(g, rel=1e-9), path
+        elif isinstance(g, (str, list)) and isinstance(v, type(g)):
+            assert _rounding_digits(v) == _rounding_digits(g), path
         else:
             assert v == g, path
         n += 1
@@ -152,3 +200,13 @@ def test_the_generic_ablations_reproduce_the_paper_s(docs):
     principal = next(d for d in now["inertia_physicality"]["links"] if d["link"] == "L1_cylinder")["principal"]
     # the URDF link's inertia is the parameter I_u: the same principal moments as parameter_findings
     assert principal == pytest.approx(gold["parameter_findings"][0]["principal"], rel=1e-9)
+
+
+def test_the_numbers_at_rounding_level_are_differences_of_agreeing_routes():
+    # the rule above would hide a physical quantity this small: there is none
+    gold = json.loads(GOLDEN.read_text())
+    small = {tuple(k for k in p if isinstance(k, str)) for p, g in leaves(gold)
+             if not _roundoff(gold, p) and _rounding_error_size(p, g)}
+    names = {k[-1] for k in small}
+    assert names <= {"max_rel_err", "measured", "max_abs_diff", "mci1_asymmetry", "rhs_e4_max",
+                     "rel_err_exact", "S_cond_min", "S_cond_max"} | {n for n in names if "max_diff" in n}, names

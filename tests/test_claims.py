@@ -222,6 +222,12 @@ def test_statistics_helpers():
     x = np.linspace(0, 1, 50)
     assert spearman(x, np.exp(5 * x)) == pytest.approx(1.0)
     assert spearman(x, -(x**3)) == pytest.approx(-1.0)
+    # a symmetric sample: its mirrored pairs are ties, whether exact or off by rounding
+    y = np.linspace(-1, 1, 21)
+    even = 5.0 + y**2
+    rounded = even * (1 + 2.2e-16 * np.sign(y))
+    assert spearman(y, rounded) == spearman(y, even) == pytest.approx(0.0, abs=1e-15)
+    assert spearman(y, even + 1e-9 * y) > 0.0  # a real (if small) trend is not a tie
     t = np.linspace(0, 5, 200, endpoint=False)
     assert sinusoid_r2(t, 2 + 3 * np.sin(W * t + 0.4), W) == pytest.approx(1.0)
     assert sinusoid_r2(t, np.sin(3 * W * t), W) < 0.05

@@ -198,7 +198,8 @@ def test_a_terms_column_past_a_terms_shape_names_the_terms_columns(tmp_path, cap
     assert main(["check", "--robot", FIVEBAR, "--terms", str(tmp_path / "t.csv"), "--states", str(states),
                  "--out", str(tmp_path / "r")]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert "unknown column 'F_3' (F has 2 columns, F_1 ... F_2: per-state shape 2)" in line
+    assert "unknown column 'F_3' (did you mean " in line
+    assert "(F has 2 columns, F_1 ... F_2: per-state shape 2)" in line
 
 
 def test_random_states_of_a_robot_say_their_box(tmp_path, capsys):

@@ -112,8 +112,9 @@ def _renamed(old: str) -> str:
 
 def test_the_paper_columns_of_schema_1_are_renamed_as_documented(tmp_path):
     """The same arguments today give every column of the old file under its documented new
-    name, with the same unit and the same values (bit for bit: the same reference), and the
-    documentation's table names each rule."""
+    name, with the same unit and the same values (the same reference: equal to rounding, 1e-12
+    of the column's largest value, as the file was written on another machine, whose
+    rounding may differ: AVX-512 or not), and the documentation's table names each rule."""
     out = tmp_path / "new.parquet"
     assert ds.dataset_main(["--grid", "--planes", "1.3", "--box", "0.6", "1.0", "-0.1", "0.1", "1", "1", "--step",
                             "0.1", "--models", "published", "--out", str(out), "--quiet"]) == 0
@@ -126,7 +127,8 @@ def test_the_paper_columns_of_schema_1_are_renamed_as_documented(tmp_path):
         assert old.schema.field(o).metadata[b"unit"] == new.schema.field(n).metadata[b"unit"], (o, n)
         a = old.column(o).to_numpy(zero_copy_only=False).astype(float)
         b = new.column(n).to_numpy(zero_copy_only=False).astype(float)
-        np.testing.assert_array_equal(a, b, err_msg=f"{o} -> {n}")
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * max(np.max(np.abs(a)), 1e-300),
+                                   err_msg=f"{o} -> {n}")
     # what is new: the published model's own leg kinematics, by the same rule
     assert sorted(set(new.column_names) - set(mapped.values())) == sorted(
         f"published_{k}_{i}" for k in ("L", "Ldot", "Lddot") for i in (1, 2, 3))
@@ -146,4 +148,8 @@ def test_the_stewart_columns_are_unchanged(tmp_path):
     assert old.column_names == new.column_names
     for c in old.column_names:
         assert old.schema.field(c).metadata[b"unit"] == new.schema.field(c).metadata[b"unit"], c
-        np.testing.assert_array_equal(old.column(c).to_numpy(), new.column(c).to_numpy(), err_msg=c)
+        a, b = old.column(c).to_numpy(), new.column(c).to_numpy()
+        if a.dtype.kind == "f":  # written on another machine: equal to its rounding
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * max(np.max(np.abs(a)), 1e-300), err_msg=c)
+        else:
+            np.testing.assert_array_equal(a, b, err_msg=c)

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from pinmodel import ClosedLoopModel
+from tests.descriptions import assert_same_description, assert_same_spec
 from urdf.closure import load_closure_spec, parse_closure_spec
 from urdf.delta import (
     DELTA_CLOSURE_NAME,
@@ -20,10 +21,10 @@ from urdf.delta import (
 from urdf.validate import link_inertials, load_urdf_checked
 
 
-def test_committed_files_are_byte_identical_to_regeneration(tmp_path):
+def test_committed_files_are_their_regeneration(tmp_path):
     write_delta_description(default_delta_params(), tmp_path)
     for name in (DELTA_URDF_NAME, DELTA_CLOSURE_NAME):
-        assert (tmp_path / name).read_bytes() == (DELTA_DEFAULT_DIR / name).read_bytes(), name
+        assert_same_description(tmp_path / name, DELTA_DEFAULT_DIR / name)
 
 
 def test_urdf_tree_21_dof_masses_and_thin_rods():
@@ -42,7 +43,7 @@ def test_closure_file_and_assembled_home():
     p = default_delta_params()
     spec = make_delta_closure_spec(p)
     assert parse_closure_spec(json.loads(spec.dumps())) == spec
-    assert load_closure_spec(DELTA_DEFAULT_DIR / DELTA_CLOSURE_NAME) == spec
+    assert_same_spec(load_closure_spec(DELTA_DEFAULT_DIR / DELTA_CLOSURE_NAME), spec)
     m = ClosedLoopModel(make_delta_urdf(p), spec)
     assert (m.model.nv, m.nc, m.nt) == (21, 18, 3)
     assert m.model.armature[m.act_v] == pytest.approx(np.full(3, p.I_motor))

@@ -19,6 +19,7 @@ import compare.mechanisms as mechanisms
 from compare.cli import main
 from compare.mechanisms.base import Mechanism
 from tests.conftest import install_fake_distribution
+from tests.descriptions import assert_same_description
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,7 @@ def test_urdf_command_writes_the_committed_description(delta, tmp_path):
 
     assert main(["urdf", "--mechanism", "delta", "--out", str(tmp_path)]) == 0
     for name in (DELTA_URDF_NAME, DELTA_CLOSURE_NAME):
-        assert (tmp_path / name).read_bytes() == (DELTA_DEFAULT_DIR / name).read_bytes()
+        assert_same_description(tmp_path / name, DELTA_DEFAULT_DIR / name)
     assert main(["urdf", "--mechanism", "delta", "--out", str(tmp_path)]) == 2  # never overwrites
 
 

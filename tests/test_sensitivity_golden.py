@@ -11,9 +11,10 @@ today's document and asserts it is equal:
 - to 1e-12 where the two implementations compute the same quantity by different
   rounding (the paper's regressor route had an analytic dpi/dphi; it is now the model's
   difference over a linear stencil; its outputs y came from the Python route, now from
-  the compiled core): y and S relative (S absolute below 1), dy_dp in S's scale
-  (dy_dp p / y), the ratios step_diff and check_diff absolute (they are compared with
-  tolerances of 1e-3).
+  the compiled core): y relative; the difference quotients S (absolute below 1), dy_dp
+  (in S's scale, dy_dp p / y) and the ratios step_diff and check_diff (they are compared
+  with tolerances of 1e-3) to the resolution a difference quotient has between machines
+  (``Y_REPRODUCIBLE``).
 
 The one new output, ``mean_MCI`` (the mean of the n mean_MCI_i; the paper's document
 had it already), is checked against the mean_MCI_i rows of the same document.
@@ -34,6 +35,15 @@ from compare.sensitivity.routes import regressor_route
 GOLDEN = Path(__file__).parent / "data" / "sensitivity_golden"
 FOURBAR = Path(__file__).parent / "data" / "robots" / "mjcf_fourbar" / "fourbar.xml"
 TOL = 1e-12
+#: a model output y is the same between machines to about 1e-13 relative (the closure
+#: solver stops within rounding of the mechanism's size, and numpy's kernels round
+#: differently with and without AVX-512); a central difference with relative step h
+#: magnifies that by 1/h. On the machine the golden files were written on, S agreed to
+#: 1e-12; on another one (AVX-512) it differs by up to 9e-10 at h = 1e-4. So the
+#: difference quotients (S, S_h1, check_S, dy_dp in S's scale) compare to
+#: Y_REPRODUCIBLE / h, the ratios step_diff, check_diff to twice that over their
+#: denominator max(|S|, s_floor): still five orders below the step_tol they are judged by.
+Y_REPRODUCIBLE = 1e-12
 
 
 def _run(tmp_path_factory, argv) -> dict:
@@ -77,15 +87,17 @@ def _assert_rows(golden: dict, new: dict, generic: bool, check_fields: bool = Tr
         if "unit" in g:
             assert n["unit"] == g["unit"], where
         assert _close(g["y"], n["y"]), where
+        fd = max(TOL, Y_REPRODUCIBLE / min(golden["rel_steps"]))  # a difference quotient's resolution
         for k in ("S", "S_h1") + (("check_S",) if check_fields else ()):
-            assert _close(g[k], n[k], atol=TOL), (k, where)
+            assert _close(g[k], n[k], atol=fd), (k, where)
+        denominator = max(abs(g["S"] or 0.0), golden["s_floor"])
         for k in ("step_diff",) + (("check_diff",) if check_fields else ()):
-            assert _close(g[k], n[k], rtol=0.0, atol=TOL), (k, where)
+            assert _close(g[k], n[k], rtol=0.0, atol=2 * fd / denominator), (k, where)
         if g["y"] != 0 and g["p"] != 0:  # dy_dp in the scale of S
-            assert _close(g["dy_dp"], n["dy_dp"], atol=TOL * abs(g["y"] / g["p"])), where
+            assert _close(g["dy_dp"], n["dy_dp"], atol=fd * abs(g["y"] / g["p"])), where
         else:
             group = max(abs(r["dy_dp"]) for r in golden["rows"] if r["output"] == g["output"])
-            assert _close(g["dy_dp"], n["dy_dp"], atol=TOL * group), where
+            assert _close(g["dy_dp"], n["dy_dp"], atol=fd * group), where
 
 
 def _here(parameters: dict) -> dict:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from pinmodel import ClosedLoopModel
+from tests.descriptions import assert_same_description, assert_same_spec
 from urdf.closure import load_closure_spec, parse_closure_spec
 from urdf.stewart import (
     STEWART_CLOSURE_NAME,
@@ -20,10 +21,10 @@ from urdf.stewart import (
 from urdf.validate import link_inertials, load_urdf_checked
 
 
-def test_committed_files_are_byte_identical_to_regeneration(tmp_path):
+def test_committed_files_are_their_regeneration(tmp_path):
     write_stewart_description(default_stewart_params(), tmp_path)
     for name in (STEWART_URDF_NAME, STEWART_CLOSURE_NAME):
-        assert (tmp_path / name).read_bytes() == (STEWART_DEFAULT_DIR / name).read_bytes(), name
+        assert_same_description(tmp_path / name, STEWART_DEFAULT_DIR / name)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([STEWART_URDF_NAME, STEWART_CLOSURE_NAME])
 
 
@@ -43,7 +44,7 @@ def test_closure_file_round_trip_and_dimensions():
     p = default_stewart_params()
     spec = make_stewart_closure_spec(p)
     assert parse_closure_spec(json.loads(spec.dumps())) == spec
-    assert load_closure_spec(STEWART_DEFAULT_DIR / STEWART_CLOSURE_NAME) == spec
+    assert_same_spec(load_closure_spec(STEWART_DEFAULT_DIR / STEWART_CLOSURE_NAME), spec)
     assert len(spec.closures) == 6 and all(c.type == "point" for c in spec.closures)
     assert spec.coordinate_joints == TASK_JOINTS
     m = ClosedLoopModel(make_stewart_urdf(p), spec)

@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from tests.descriptions import assert_same_description, assert_same_spec
 from urdf.closure import load_closure_spec, parse_closure_spec
 from urdf.errors import DescriptionError
 from urdf.pkm_3ups_up.generate import (
@@ -19,10 +20,10 @@ from urdf.pkm_3ups_up.params import default_params
 from urdf.validate import load_urdf_checked
 
 
-def test_committed_default_files_are_byte_identical_to_regeneration(tmp_path):
+def test_committed_default_files_are_their_regeneration(tmp_path):
     write_description(default_params(), tmp_path)
     for name in (URDF_NAME, CLOSURE_NAME):
-        assert (tmp_path / name).read_bytes() == (DEFAULT_DIR / name).read_bytes(), name
+        assert_same_description(tmp_path / name, DEFAULT_DIR / name)
 
 
 def test_generated_urdf_is_valid_for_yourdfpy_and_has_12_dof():
@@ -34,7 +35,7 @@ def test_generated_urdf_is_valid_for_yourdfpy_and_has_12_dof():
 def test_closure_file_round_trip():
     spec = make_closure_spec(default_params())
     assert parse_closure_spec(json.loads(spec.dumps())) == spec
-    assert load_closure_spec(DEFAULT_DIR / CLOSURE_NAME) == spec
+    assert_same_spec(load_closure_spec(DEFAULT_DIR / CLOSURE_NAME), spec)
     assert len(spec.closures) == 3 and spec.actuated_joints == ("L1_prismatic", "L2_prismatic", "L3_prismatic")
 
 

@@ -1,5 +1,6 @@
 """Statistics of the claims' rules (:mod:`compare.mechanisms.pkm_3ups_up.claims`): Pearson's
-correlation, Spearman's rank correlation (ties at their mean rank) and the R^2 of a sinusoid fit at a known frequency.
+correlation, Spearman's rank correlation (ties, equal
+to rounding, at their mean rank) and the R^2 of a sinusoid fit at a known frequency.
 
 Written out here because the project depends on numpy only (no scipy); the test compares
 them with closed forms on samples with known answers.
@@ -12,17 +13,24 @@ import numpy as np
 __all__ = ["pearson", "sinusoid_r2", "spearman"]
 
 
+#: values this close (relative to the sample's largest magnitude) are one value: a rank
+#: order decided by rounding would differ between machines (MCI_1 on the line x = 0 is
+#: symmetric in y to 2e-16, and its pairs are ties)
+TIE_RTOL = 1e-12
+
+
 def _ranks(x: np.ndarray) -> np.ndarray:
-    """Average ranks (ties share their mean rank)."""
+    """Average ranks; ties (equal to ``TIE_RTOL`` of the largest magnitude) share their mean rank."""
     x = np.asarray(x, float)
     order = np.argsort(x, kind="mergesort")
     r = np.empty(x.size)
     r[order] = np.arange(x.size, dtype=float)
     xs = x[order]
+    tol = TIE_RTOL * float(np.max(np.abs(x))) if x.size else 0.0
     i = 0
     while i < x.size:
         j = i
-        while j + 1 < x.size and xs[j + 1] == xs[i]:
+        while j + 1 < x.size and xs[j + 1] - xs[j] <= tol:
             j += 1
         if j > i:
             r[order[i:j + 1]] = 0.5 * (i + j)

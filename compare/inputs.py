@@ -37,7 +37,9 @@ def mechanism_metres_hint(mech, params, x) -> str:
     """``"; inputs are in metres (SI): did you mean ...?"`` when the state ``x`` misses the
     mechanism's workspace but reaches it with its length coordinates (unit m) divided by 1000
     (a state typed in millimetres); likewise ``radians`` with its angle coordinates (unit rad)
-    of magnitude over 2 pi taken as degrees, or both; else ``""``."""
+    of magnitude over 2 pi taken as degrees, or both; else, if the mechanism declares a
+    random-state box whose centre assembles, where that box is (a pose given as an offset
+    from home); else ``""``."""
     x = np.asarray(x, dtype=float)
     units = [c.unit for c in mech.coordinates]
     if x.shape != (len(units),) or not np.all(np.isfinite(x)):
@@ -54,9 +56,23 @@ def mechanism_metres_hint(mech, params, x) -> str:
         for ok, scaled, what in tries:
             if ok and bool(mech.in_workspace(params, scaled[None])[0]):
                 return f"; inputs are in {what} (SI): did you mean {_fmt(scaled)}?"
+        return _absolute_hint(mech, params)
     except Exception:  # noqa: BLE001 - a hint never replaces the error it decorates
         return ""
-    return ""
+
+
+def _absolute_hint(mech, params) -> str:
+    """Where the workspace is, for a pose far from it: the centre of the random-state box
+    (a robot's home; a pose read as an offset from home lands here)."""
+    try:
+        lo, hi, _, _ = mech.random_box(params)
+    except PkmXvalError:
+        return ""
+    centre = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
+    if not bool(mech.in_workspace(params, centre[None])[0]):
+        return ""
+    return (f"; the pose is absolute (not from home): {mech.name}'s random states lie in "
+            f"{_fmt(lo)} .. {_fmt(hi)}, around {_fmt(centre)}")
 
 
 def nonfinite_keys(out: dict) -> list[str]:

@@ -10,6 +10,7 @@ columns in. A word longer than the width (a path, a checksum) stays whole.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
@@ -93,3 +94,19 @@ def plural(n: int, word: str, many: str | None = None) -> str:
     """``n`` and ``word``, in the plural unless n is 1: "1 chunk", "3 chunks", "1 term agrees"
     is the caller's (``many`` for an irregular plural)."""
     return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+@contextlib.contextmanager
+def progress_bar(enabled: bool, description: str, total: int):
+    """A transient bar on stderr (erased when done, as every command's): yields
+    ``advance(k=1)``, or None when not ``enabled`` (``--quiet``, stderr not a terminal)."""
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress(description, BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda k=1: bar.advance(task, k)

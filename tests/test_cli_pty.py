@@ -113,7 +113,7 @@ def _own_terms(tmp: Path) -> Path:
 
 
 #: what shows that long work is progressing, on stderr
-PROGRESS = {"check": ("reference (Pinocchio", "studies"), "dataset": ("samples",), "sensitivity": ("done m_l",),
+PROGRESS = {"check": ("reference (Pinocchio", "studies"), "dataset": ("samples",), "sensitivity": ("parameters",),
             "check-stewart": ("reference (Pinocchio",)}
 
 

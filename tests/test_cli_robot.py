@@ -208,6 +208,16 @@ def test_random_states_of_a_robot_say_their_box(tmp_path, capsys):
     assert "3 random workspace states (seed 0), within +-(0.1 rad, 0.1 rad) of home" in out
 
 
+def test_a_pose_far_from_home_says_where_the_workspace_is(capsys):
+    # the five-bar's home is mot1 = 1.0032, mot2 = -0.2658: a pose typed as an offset from it
+    assert main(["inverse", "--robot", FIVEBAR, "--pose", "0.05", "-0.05"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "outside the valid range" in line
+    assert "the pose is absolute (not from home): five_bar's random states lie in" in line
+    assert "around 1.0032 -0.265842" in line
+    assert main(["inverse", "--robot", FIVEBAR, "--pose", "1.0032", "-0.265842"]) == 0
+
+
 def test_a_pose_in_degrees_gets_the_radians_hint(capsys):
     assert main(["inverse", "--robot", FIVEBAR, "--pose", "60", "20"]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()

@@ -151,3 +151,23 @@ def test_one_length_in_millimetres_shows_in_the_translation_gap(tmp_path, capsys
     assert main(["describe", str(tmp_path)]) == 2
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert "largest translation gap 99.4 m (row x" in line and "check the file's lengths (metres)" in line
+
+
+def test_describe_takes_the_robot_as_every_command_does(capsys):
+    """``describe --robot PATH`` (the option of every other command) is ``describe PATH``."""
+    path = str(ROBOTS / "gepetto_delta")
+    assert main(["describe", path, "--json"]) == 0
+    positional = json.loads(capsys.readouterr().out)
+    assert main(["describe", "--robot", path, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == positional
+    assert main(["describe"]) == 2
+    assert "one of the arguments PATH --robot is required" in capsys.readouterr().err
+    assert main(["describe", path, "--robot", path]) == 2
+    assert "not allowed with" in capsys.readouterr().err
+
+
+def test_each_idle_dof_says_the_joint_rates_of_its_motion(capsys):
+    assert main(["describe", str(ROBOTS / "gepetto_delta")]) == 0
+    out = capsys.readouterr().out
+    for k in (1, 2, 3):
+        assert f"  idle {k}, the joint rates of its motion: spherical{k} 1\n" in out

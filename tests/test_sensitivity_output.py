@@ -62,6 +62,25 @@ def test_terminal_table_keeps_every_number_on_one_line(columns, monkeypatch):
     assert "FLAG" in text and "central" in text and "regressor" in text
 
 
+def test_terminal_table_gives_empty_columns_width_to_the_names(monkeypatch):
+    """A robot's parameter names are long (I__link_xx, armature__closedloop1_B): with every S
+    from the regressor and none flagged, step_diff and flag are empty in every row, so the
+    table leaves them out and the names keep their line at 80 columns."""
+    import io
+
+    monkeypatch.setenv("COLUMNS", "80")
+    rows = [{"output": out, "unit": "N*m", "parameter": name, "y": 0.0134, "S": 0.25, "step_diff": math.nan,
+             "route": "regressor", "flag": False}
+            for out in ("peak_abs_F1", "mean_MCI") for name in ("c__base_link_x", "I__link3_zz")]
+    buf = io.StringIO()
+    print_table({"mechanism": "five_bar", "rows": rows, "step_tol": 1e-3}, file=buf)
+    lines = buf.getvalue().splitlines()
+    header = next(ln for ln in lines if ln.lstrip().startswith("output"))
+    assert "step_diff" not in header and "flag" not in header, header
+    assert sum("c__base_link_x" in ln for ln in lines) == 2 and sum("I__link3_zz" in ln for ln in lines) == 2
+    assert "step_diff: none (every S from the regressor" in " ".join(lines)
+
+
 
 
 @pytest.mark.parametrize("columns", [80, 50])

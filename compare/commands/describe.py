@@ -23,8 +23,11 @@ WIDTH = 80
 
 
 def build_describe_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("path", metavar="PATH", help="robot files: URDF (+ closure JSON or robot.yaml), MJCF, SDF, "
-                   "or a directory holding them")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("path", metavar="PATH", nargs="?", help="robot files: URDF (+ closure JSON or robot.yaml), "
+                       "MJCF, SDF, or a directory holding them")
+    # every other command takes a robot as --robot PATH: describe takes it so too
+    where.add_argument("--robot", metavar="PATH", dest="robot_path", help="the same as PATH")
     add_robot_file_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--write", metavar="DIR", help="write the translation (URDF + closure JSON) into DIR")
@@ -64,7 +67,8 @@ def describe_lines(f) -> list[str]:
         out += _wrap("idle DOFs: ", f"{len(f.idle)}, coordinates {', '.join(f.idle_joints)} (rates part of the "
                      "state, zero by default, states-file columns <joint>_dot; accelerations from the dynamics)")
         for k, m in enumerate(f.idle):
-            out += _wrap(f"  idle {k + 1}: ", ", ".join(f"{j} {_num(v)}" for j, v in m["joints"].items()))
+            out += _wrap(f"  idle {k + 1}, the joint rates of its motion: ",
+                         ", ".join(f"{j} {_num(v)}" for j, v in m["joints"].items()))
     elif f.mobility >= 0 and not f.error:
         out.append("idle DOFs: none")
     if f.actuation_rank >= 0:
@@ -138,7 +142,7 @@ def run_describe(args) -> int:
     from pinmodel.describe import describe
     from urdf.files import require_directory, write_new_files
 
-    desc = read_robot_args(args.path, args)
+    desc = read_robot_args(args.path if args.path is not None else args.robot_path, args)
     facts = describe(desc)
     paths = []
     if args.write is not None and not facts.error:

@@ -8,7 +8,6 @@ module reads the arguments, runs it, writes the reports and prints the summary.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 import time
 import warnings
@@ -31,22 +30,8 @@ from compare.provenance import version as _version
 from compare.provenance import versions
 from compare.registry import DEFAULT_RTOL
 from compare.tables import FORMATS, table_format
-from compare.terminal import round_err, say, say_command
+from compare.terminal import progress_bar, round_err, say, say_command
 from urdf.files import missing_or_irregular
-
-
-@contextlib.contextmanager
-def _progress_bar(enabled: bool, description: str, total: int):
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
-    with Progress(description, BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                  console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda k=1: bar.advance(task, k)
 
 
 def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | None = None, params=None,
@@ -66,7 +51,7 @@ def run_own_check(spec: TermsSpec, terms_path, *, states_path=None, name: str | 
     params = resolve_params(spec, params, sources)
     keys = tuple(spec.term(n).term.key for n in own.supplied)
     st = own.states
-    with _progress_bar(progress, "reference (Pinocchio)", st.n) as step:
+    with progress_bar(progress, "reference (Pinocchio)", st.n) as step:
         ref = spec.reference(params, st.q, st.qd, st.qdd, friction=friction, keys=keys, progress=step)
     results = check_terms(own, ref, spec)
     roots = lowest_differing(results, {t.name: t.depends for t in spec.terms})

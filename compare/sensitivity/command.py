@@ -25,7 +25,7 @@ from compare.models import add_backend_option
 from compare.sensitivity.output import format_table, print_table, tornado_plot
 from compare.sensitivity.parameters import SensitivityError, parameter_names
 from compare.sensitivity.table import check_rel_steps, sensitivity_table
-from compare.terminal import plural, say
+from compare.terminal import plural, progress_bar, say
 from urdf.errors import PkmXvalError, PoseError
 from urdf.files import refuse_existing, write_new
 
@@ -140,13 +140,6 @@ def _names(only: str | None) -> tuple[str, ...] | None:
     return names
 
 
-def _progress(args: argparse.Namespace):
-    if args.quiet or not sys.stderr.isatty():
-        return None
-
-    def progress(name):
-        print(f"  done {name}", file=sys.stderr)
-    return progress
 
 
 def _format(args: argparse.Namespace) -> str:
@@ -264,13 +257,15 @@ def run_sensitivity(args: argparse.Namespace) -> int:
         params = mech.load_params(args.params)
         from compare.sensitivity.parameters import selected
 
-        selected(mech, parameter_names(params, setup)[0], names)  # before any work
+        total = len(selected(mech, parameter_names(params, setup)[0], names))  # before any work
         fmt = _format(args)
         st = setup.states(mech, params, values, mech.dynamics(params), args.circle_samples, backend)
         check_point_state(mech, params, st, friction, backend)
-        result = sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples, friction=friction,
-                                   rel_steps=tuple(args.rel_steps), step_tol=args.step_tol, check=args.check,
-                                   progress=_progress(args), backend=backend, states=st)
+        with progress_bar(not args.quiet and sys.stderr.isatty(), "parameters", total) as advance:
+            result = sensitivity_table(mech, params, names=names, circle_samples=args.circle_samples,
+                                       friction=friction, rel_steps=tuple(args.rel_steps), step_tol=args.step_tol,
+                                       check=args.check, backend=backend, states=st,
+                                       progress=None if advance is None else lambda _name: advance())
         result["seconds"] = time.perf_counter() - t0  # the declared states' computation included
         _emit(args, result, fmt)
         return 0

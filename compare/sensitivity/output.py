@@ -108,6 +108,13 @@ def print_table(result: dict[str, Any], file=None) -> None:
     # line (3 significant digits, the route's first word) and the names fold instead
     cells = [[cell(r.get(c), 3) if c != "route" else re.split("[-+]", str(r.get(c)))[0] for c in cols]
              for r in result["rows"]]
+    # a column empty in every row (no step_diff when every S is the regressor's, no flag
+    # when none is flagged: the closing line counts them) gives its width to the names
+    dropped = [c for i, c in enumerate(cols) if c in ("step_diff", "flag") and not any(row[i] for row in cells)]
+    keep = [i for i, c in enumerate(cols) if c not in dropped]
+    cols, cells = [cols[i] for i in keep], [[row[i] for i in keep] for row in cells]
+    if "step_diff" in dropped:
+        tol = "step_diff: none (every S from the regressor, exact: no difference quotient)"
     fold = ("output", "parameter")
     console = Console(file=file)
     widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(cols)]

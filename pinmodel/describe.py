@@ -70,7 +70,16 @@ class RobotFacts:
     not_represented: tuple[tuple[str, str], ...]
     springs: dict = field(default_factory=dict)
     dampers: dict = field(default_factory=dict)
+    #: SI unit of the coordinate of each joint with a spring or damper ("rad" or "m")
+    coordinate_units: dict = field(default_factory=dict)
     error: str = ""
+
+    def spring_units(self, joint: str) -> tuple[str, str, str]:
+        """(stiffness, reference, damping) units of ``joint``'s spring and damper, SI."""
+        u = self.coordinate_units.get(joint, "")
+        force = "N*m" if u == "rad" else "N" if u == "m" else "N or N*m"
+        per = f"/{u}" if u else " per unit"
+        return f"{force}{per}", u, f"{force}*s{per}"
 
     @property
     def size_problems(self) -> tuple[str, ...]:
@@ -85,7 +94,9 @@ class RobotFacts:
         d["size_problems"] = list(self.size_problems)
         d["notes"] = [{"element": e, "what": w} for e, w in self.notes]
         d["not_represented"] = [{"element": e, "why": w} for e, w in self.not_represented]
-        d["springs"] = {j: {"stiffness": k, "reference": r} for j, (k, r) in self.springs.items()}
+        d["springs"] = {j: {"stiffness": k, "reference": r, "stiffness_unit": self.spring_units(j)[0],
+                            "reference_unit": self.spring_units(j)[1]} for j, (k, r) in self.springs.items()}
+        d["damper_units"] = {j: self.spring_units(j)[2] for j in self.dampers}
         for k, v in d.items():
             if isinstance(v, tuple):
                 d[k] = list(v)
@@ -141,10 +152,12 @@ def describe(desc: RobotDescription, rank_tol: float = RANK_TOL) -> RobotFacts:
             from pinmodel.model import ClosedLoopModel
 
             full = ClosedLoopModel(desc.urdf, spec, check_dof=False)
+            base["coordinate_units"] = _units(full.model, desc)
             return RobotFacts(**base, joints=tuple(full.model.names[1:]), independent=0, redundant_rows=(),
                               mobility=-1, idle=(), idle_joints=(), actuation_rank=-1, forces_exist=False,
                               forces_unique=False, home={}, gap=float("nan"), length=float("nan"), error=str(exc))
         k, nv = actuation_rank(full, rows.q_home)
+        base["coordinate_units"] = _units(full.model, desc)
         return RobotFacts(**base, joints=tuple(full.model.names[1:]), independent=rows.rank,
                           redundant_rows=tuple(f"{c}.{a}" for c, a in (rows.names[i] for i in rows.redundant)),
                           mobility=rows.mobility, idle=(), idle_joints=(), actuation_rank=-1, forces_exist=False,
@@ -153,11 +166,23 @@ def describe(desc: RobotDescription, rank_tol: float = RANK_TOL) -> RobotFacts:
     r = rm.rows
     k, nv = actuation_rank(rm.model, r.q_home)
     n_unknown = len(rm.model.act_v) + rm.model.nc  # idle joints count as (zero-force) actuators
+    base["coordinate_units"] = _units(rm.full.model, desc)
     return RobotFacts(**base, joints=tuple(rm.full.model.names[1:]), independent=r.rank,
                       redundant_rows=tuple(f"{c}.{a}" for c, a in (r.names[i] for i in r.redundant)),
                       mobility=r.mobility, idle=tuple({"joints": m} for m in rm.idle_motions),
                       idle_joints=rm.idle_joints, actuation_rank=k, forces_exist=k == nv,
                       forces_unique=k == n_unknown, home=_home(rm.full, r.q_home), gap=r.gap, length=r.length)
+
+
+def _units(model, desc) -> dict:
+    """The coordinate unit of each joint with a spring or damper (see :func:`coordinate_unit`)."""
+    from pinmodel.kinematics import coordinate_unit
+
+    out = {}
+    for j in {*desc.springs, *desc.dampers}:
+        if model.existJointName(j):
+            out[j] = coordinate_unit(model, model.joints[model.getJointId(j)].idx_v)
+    return out
 
 
 def _home(full, q) -> dict:

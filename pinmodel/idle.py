@@ -62,7 +62,7 @@ class IdleSolution:
 
 def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=None, idle_rates=None,
                gravity: bool = True, dyn: Dynamics | None = None,
-               previous: IdleSolution | None = None) -> IdleSolution:
+               previous: IdleSolution | None = None, check: bool = True) -> IdleSolution:
     """Closed-loop state and driving forces with the idle accelerations from the dynamics.
 
     Parameters
@@ -71,6 +71,7 @@ def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=N
     idle_positions : (ni,) idle joint coordinates (default: the assembled home).
     idle_rates : (ni,) idle joint rates (default 0).
     previous : a nearby solution (a path, a continuation): Newton starts from it.
+    check : the limit checks of :func:`pinmodel.kinematics.check_limits` at the solution.
     """
     m = rm.model
     na, ni = rm.na, len(rm.idle_joints)
@@ -80,7 +81,7 @@ def solve_idle(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_positions=N
          else _as_vec("idle_positions", idle_positions, ni))
     sd = _as_vec("idle_rates", idle_rates, ni)
     st0 = solve_state(m, np.concatenate([x, s]), np.concatenate([xdot, sd]), np.concatenate([xddot, np.zeros(ni)]),
-                      previous=None if previous is None else previous.state)
+                      previous=None if previous is None else previous.state, check=check)
     res0 = dyn.inverse(st0, gravity=gravity)
     red = dyn.reduced(st0)
     B = np.linalg.solve(red.J.T, red.M_red)
@@ -142,7 +143,7 @@ def _point(m, st: ClosedLoopState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def task_state(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_rates=None,
-               previous: TaskState | None = None) -> TaskState:
+               previous: TaskState | None = None, check: bool = True) -> TaskState:
     """Map a state of the task point (``rm.task``: the description's coordinates are the
     world position of its reference point, m) onto the model's joint coordinates [xa; s].
 
@@ -162,8 +163,8 @@ def task_state(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_rates=None,
     xa = (np.array([rm.spec.home[j] for j in rm.spec.actuated_joints[:na]]) if previous is None
           else previous.xa.copy())
     st, done = None if previous is None else previous.state, False
-    for _ in range(60):
-        st = solve_state(m, np.concatenate([xa, s0]), previous=st)
+    for _ in range(60):  # Newton's iterates are not states of the robot: limits at the solution only
+        st = solve_state(m, np.concatenate([xa, s0]), previous=st, check=False)
         p, Jp, _ = _point(m, st)
         r = p - x
         converged = np.abs(r).max() < m.position_tol
@@ -174,10 +175,10 @@ def task_state(rm: RedundantModel, x, xdot=None, xddot=None, *, idle_rates=None,
     else:
         raise AssemblyError(f"task point at x = {x.tolist()} cannot be reached: residual {np.abs(r).max():.3g} m "
                             f"after 60 Newton steps on the actuated joints (tolerance {m.position_tol:g} m)")
-    st = solve_state(m, np.concatenate([xa, s0]), previous=st)
+    st = solve_state(m, np.concatenate([xa, s0]), previous=st, check=check)
     _, Jp, _ = _point(m, st)
     Jx = np.linalg.inv(Jp[:, :na])
     xad = Jx @ (xdot - Jp[:, na:] @ sd)
-    st = solve_state(m, np.concatenate([xa, s0]), np.concatenate([xad, sd]), previous=st)
+    st = solve_state(m, np.concatenate([xa, s0]), np.concatenate([xad, sd]), previous=st, check=check)
     _, _, acc0 = _point(m, st)
     return TaskState(xa=xa, xad=xad, xadd=Jx @ (xddot - acc0), Jx=Jx, xadd0=-Jx @ acc0, state=st)

@@ -11,6 +11,11 @@ points (6 rows of rank 5), Delta-like robots with 18 rows of rank 9. The referen
    more step (the last step halves the rounding of the stopping test). ``L`` is the
    mechanism's size: the largest distance of a joint or closure frame from the world
    origin at home (so that a centimetre mechanism converges to its own rounding).
+   Actuated joints the home names (``--home``, the closure file's ``home``) are first
+   held at their values, the loops closed by the other joints: a user's motor angles
+   stay as given (least-norm steps over every joint would move them too, e.g. Cassie's
+   hip roll by 0.4 rad for a knee loop); if the loops cannot close so, every joint is
+   free.
 2. **Rank** of J_c at the assembled configuration, rows scaled to one unit (translation
    rows divided by L): the singular values above ``RANK_TOL * sigma_max`` count
    (``RANK_TOL`` = 1e-9). The independent rows are the first ``rank`` pivots of a
@@ -98,8 +103,10 @@ def _rows(m: ClosedLoopModel, q: np.ndarray):
     return np.concatenate(r), np.vstack(J), np.concatenate(lin)
 
 
-def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndarray, float, int]:
-    """Close every loop from ``q0`` with all joints free (module docstring, step 1).
+def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float,
+             held: tuple[int, ...] = ()) -> tuple[np.ndarray, float, int]:
+    """Close every loop from ``q0`` with all joints free but the velocity indices ``held``
+    (module docstring, step 1).
 
     Raises
     ------
@@ -109,8 +116,11 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndar
     q = q0.copy()
     converged_once = False
     best = np.inf
+    free = np.ones(m.model.nv)
+    free[list(held)] = 0.0
     for it in range(1, ASSEMBLY_MAX + 1):
         r, J, lin = _rows(m, q)
+        J = J * free
         scale = np.where(lin, 1.0 / length, 1.0)
         rs = r * scale
         err = np.abs(rs).max()
@@ -123,7 +133,7 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndar
             # (J_c loses rank there, e.g. a four-bar's links collinear at zero): a small
             # deterministic nudge off that set lets it continue
             if err > 0.5 * best:
-                q = pin.integrate(m.model, q, NUDGE * np.cos(np.arange(m.model.nv) * 2.4 + it))
+                q = pin.integrate(m.model, q, free * NUDGE * np.cos(np.arange(m.model.nv) * 2.4 + it))
             best = min(best, err)
         dq = np.linalg.lstsq(J * scale[:, None], rs, rcond=None)[0]
         step = np.abs(dq).max()
@@ -138,9 +148,10 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float) -> tuple[np.ndar
         t = int(np.flatnonzero(lin)[np.argmax(np.abs(r[lin]))])
         also = (f", largest translation gap {abs(r[t]):.3g} m (row {names[t][1]} of {names[t][0]!r}; the robot is "
                 f"{length:.3g} m across)")
+    how = "every joint free" if not held else f"{len(held)} actuated joints held at home"
     raise AssemblyError(f"the loops cannot be closed from home: largest closure gap {abs(r[k]):.3g} {unit} "
                         f"(row {names[k][1]}) in closure {c.name!r} ({c.link1} - {c.link2}){also} after "
-                        f"{ASSEMBLY_MAX} Gauss-Newton iterations with every joint free; give a home closer to an "
+                        f"{ASSEMBLY_MAX} Gauss-Newton iterations with {how}; give a home closer to an "
                         "assembly, or check the file's lengths (metres)")
 
 
@@ -158,7 +169,13 @@ def closure_rows(urdf_text: str, spec: ClosureSpec, rank_tol: float = RANK_TOL) 
     """
     full = ClosedLoopModel(urdf_text, spec, check_dof=False)
     length = mechanism_size(full, full.q_home)
-    q, gap, its = assemble(full, full.q_home, length)
+    held = tuple(full.v_index(j, "home") for j in spec.actuated_joints if j in spec.home)
+    try:
+        q, gap, its = assemble(full, full.q_home, length, held) if held else assemble(full, full.q_home, length)
+    except AssemblyError:
+        if not held:
+            raise
+        q, gap, its = assemble(full, full.q_home, length)
     _, J, lin = _rows(full, q)
     Js = J * np.where(lin, 1.0 / length, 1.0)[:, None]
     sv = np.linalg.svd(Js, compute_uv=False)

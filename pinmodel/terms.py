@@ -162,7 +162,7 @@ class CompiledTerms:
     """
 
     def __init__(self, dyn: Dynamics, x, xdot, xddot, *, friction: bool = False, wrench=None,
-                 gravity: bool = True, core=None, idle: int = 0):
+                 gravity: bool = True, core=None, idle: int = 0, check: bool = True):
         from pinmodel.compiled import compiled_of
 
         m = dyn.m
@@ -173,7 +173,7 @@ class CompiledTerms:
         self.point = {fid: k for k, fid in enumerate(points)}
         core = core if core is not None else compiled_of(dyn, m, dyn)
         self.batch = core.evaluate(x, xdot, xddot, friction=friction, wrench=wrench, gravity=gravity,
-                                   angular_frames=links, point_frames=points, idle=idle)
+                                   angular_frames=links, point_frames=points, idle=idle, check=check)
         self.n = self.batch.n
         self.x, self.xdot, self.xddot = (np.asarray(v, dtype=float).reshape(self.n, -1) for v in (x, xdot, xddot))
         if idle:  # the idle accelerations are the dynamics' (CompiledModel.evaluate)

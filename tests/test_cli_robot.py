@@ -245,3 +245,97 @@ def test_joint_angles_one_turn_away_are_the_same_pose(tmp_path, capsys):
               "--out", str(tmp_path / "rep"), "--json", str(tmp_path / "rep.json")])
         doc = json.loads((tmp_path / "rep.json").read_text())
         assert doc["terms"][0]["verdict"] == verdict, (shift, doc["terms"][0])
+
+
+def _fivebar_with_mot1_limits(tmp_path: Path, lower: float, upper: float) -> str:
+    """The Gepetto five-bar with mot1 limited to [lower, upper] rad: its assembled home
+    (mot1 = 1.0032) then lies outside."""
+    import shutil
+
+    d = tmp_path / "fivebar"
+    shutil.copytree(ROBOTS / "gepetto_fivebar", d)
+    text = (d / "robot.urdf").read_text()
+    head, rest = text.split('<joint name="mot1"', 1)
+    rest = rest.replace('lower="-3.14" upper="3.14"', f'lower="{lower}" upper="{upper}"', 1)
+    (d / "robot.urdf").write_text(head + '<joint name="mot1"' + rest)
+    return str(d)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "python"])
+def test_limits_hold_at_the_requested_states_not_on_the_way_there(tmp_path, capsys, backend):
+    """The continuation from home to a state passes poses nobody asked for: a home outside
+    the joint limits (a file's zero, a far --home) is no error when the state is inside,
+    and a state outside is named by its own value, not by one of the path's."""
+    robot = _fivebar_with_mot1_limits(tmp_path, -0.5, 0.5)
+    assert main(["inverse", "--robot", robot, "--pose", "0.4", "-0.3", "--json", "--backend", backend]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["q"]["mot1"] == pytest.approx(0.4, abs=1e-12)
+    assert main(["inverse", "--robot", robot, "--pose", "0.7", "-0.3", "--backend", backend]) == 2
+    err = capsys.readouterr().err
+    assert "joint mot1 (URDF limits): position = 0.7 rad outside the valid range [-0.5, 0.5] rad" in " ".join(
+        err.split())
+
+
+def test_limits_on_the_way_were_the_error_before(tmp_path):
+    # the path from home (mot1 = 1.0032) to mot1 = 0.4 crosses mot1 = 0.5..1.0, outside
+    # [-0.5, 0.5]: solved with the limits checked at every pose, it fails there
+    from pinmodel import solve_state
+
+    mech = RobotMechanism(read_robot(_fivebar_with_mot1_limits(tmp_path, -0.5, 0.5)))
+    X, _, _, keep = mech._continuation(np.array([[0.4, -0.3]]), np.zeros((1, 2)), np.zeros((1, 2)))
+    assert len(X) > 1 and X[0, 0] > 0.5
+    from urdf.errors import WorkspaceError
+
+    with pytest.raises(WorkspaceError):
+        solve_state(mech.redundant.model, X[0])
+
+
+def test_cassie_from_its_sdf_with_a_home_and_hyphenated_joint_names(tmp_path, capsys):
+    """example-robot-data's Cassie from its SDF, no Python: its motors and knee springs as
+    coordinates, the stance (SRDF) and the branch of its passive joints as --home. The
+    motors stay where the home puts them (the loops close on the passive joints), and its
+    hyphenated joint names give identifier columns (left-knee-op -> left_knee_op)."""
+    from urdf.cassie import _GUESS, CASSIE_SDF, SIDES, coordinate_joints, robot_data_file, stance
+
+    sdf = str(robot_data_file(f"robots/cassie_description/robots/{CASSIE_SDF}"))
+    home = {f"{s}-{j}": v for s in SIDES for j, v in _GUESS.items()} | dict(zip(coordinate_joints(), stance(),
+                                                                                 strict=True))
+    args = ["--robot", sdf, "--actuated", ",".join(coordinate_joints()),
+            "--home", ",".join(f"{j}={v!r}" for j, v in home.items())]
+    assert main(["describe", *args, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["mobility"] == 12 and d["idle"] == [] and d["forces_unique"]
+    for j, v in zip(coordinate_joints(), stance(), strict=True):
+        assert d["home"][j] == pytest.approx(v, abs=1e-12), j
+    states = tmp_path / "st.csv"
+    assert main(["states", *args, "--random", "3", "--out", str(states)]) == 0
+    header = next(ln for ln in states.read_text().splitlines() if not ln.startswith("#"))
+    assert header.startswith("state_id,left_roll_op,left_yaw_op,left_pitch_op,")
+    capsys.readouterr()
+    assert main(["inverse", *args, "--pose", *(repr(v) for v in stance()), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [c["name"] for c in doc["coordinates"]][:2] == ["left_roll_op", "left_yaw_op"]
+    assert doc["q"]["left-foot-op"] == pytest.approx(stance()[4], abs=1e-12)  # q: by the file's joint names
+
+
+def test_a_home_the_motors_cannot_hold_falls_back_to_every_joint_free(capsys):
+    # mot1 = 3, mot2 = -3 rad puts the five-bar's elbows out of reach: held there the loop
+    # cannot close; with every joint free it does, as without the home
+    assert main(["describe", FIVEBAR, "--home", "mot1=3,mot2=-3", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["gap"] < 1e-12 and not d["error"]
+    assert d["home"]["mot1"] != pytest.approx(3.0, abs=1e-3)
+
+
+def test_two_joints_that_give_one_column_are_refused_by_name(tmp_path, capsys):
+    import shutil
+
+    d = tmp_path / "fivebar"
+    shutil.copytree(ROBOTS / "gepetto_fivebar", d)
+    text = (d / "robot.urdf").read_text().replace('"mot1"', '"m-1"').replace('"mot2"', '"m_1"')
+    (d / "robot.urdf").write_text(text)
+    (d / "robot.yaml").write_text((d / "robot.yaml").read_text().replace('"mot1", "mot2"', '"m-1", "m_1"'))
+    assert main(["states", "--robot", str(d), "--random", "2", "--out", str(tmp_path / "st.csv")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "joints 'm-1' and 'm_1' both give the states-file column 'm_1'" in err
+    assert not (tmp_path / "st.csv").exists()

@@ -171,3 +171,23 @@ def test_each_idle_dof_says_the_joint_rates_of_its_motion(capsys):
     out = capsys.readouterr().out
     for k in (1, 2, 3):
         assert f"  idle {k}, the joint rates of its motion: spherical{k} 1\n" in out
+
+
+def test_springs_and_dampers_carry_their_units_and_hyphenated_names_fold_whole(capsys):
+    """Cassie (example-robot-data's SDF): its leg springs in N*m/rad, its dampers in
+    N*m*s/rad, and its joint names (left-knee-op) never split at their hyphens."""
+    from urdf.cassie import CASSIE_SDF, robot_data_file
+
+    sdf = robot_data_file(f"robots/cassie_description/robots/{CASSIE_SDF}")
+    motors = ",".join(f"{s}-{j}-op" for s in ("left", "right") for j in ("roll", "yaw", "pitch", "knee", "foot"))
+    assert main(["describe", "--robot", str(sdf), "--actuated", motors]) == 0
+    out = capsys.readouterr().out
+    flat = " ".join(out.split())
+    assert "spring: left-knee-shin-joint: stiffness 1500 N*m/rad, reference 0 rad" in flat
+    assert "damper: left-roll-op: 1 N*m*s/rad" in flat
+    assert not [ln for ln in out.splitlines() if ln.rstrip().endswith("-")], "a name split at a hyphen"
+    assert main(["describe", "--robot", str(sdf), "--actuated", motors, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["springs"]["left-tarsus-spring-joint"] == {"stiffness": 1250.0, "reference": 0.0,
+                                                        "stiffness_unit": "N*m/rad", "reference_unit": "rad"}
+    assert d["damper_units"]["left-roll-op"] == "N*m*s/rad"

@@ -108,3 +108,13 @@ def test_unknown_warm_start_is_refused(fivebar_installed):
     st = generic_states(mech, p, {}, mech.dynamics(p), 3, "compiled")
     with pytest.raises(ValueError, match="warm start 'hot'"):
         SensitivityStates(st.trajectory, st.mean, st.point, "x", mean_warm="hot")
+
+
+def test_mci_output_names_are_unambiguous_from_ten_actuators():
+    from compare.sensitivity.evaluate import output_names
+
+    three = [n for n, _, _ in output_names(3, "N", "kg") if n.startswith("Mci")]
+    assert three == ["Mci_11", "Mci_12", "Mci_13", "Mci_22", "Mci_23", "Mci_33"]  # the paper's, as before
+    twelve = [n for n, _, _ in output_names(12, "N*m", "kg*m^2") if n.startswith("Mci")]
+    assert len(twelve) == len(set(twelve)) == 12 * 13 // 2
+    assert "Mci_11_12" in twelve and "Mci_1_12" in twelve and "Mci_1112" not in twelve

@@ -34,7 +34,9 @@ def build_describe_parser(p: argparse.ArgumentParser) -> None:
 
 
 def _wrap(head: str, text: str) -> list[str]:
-    return textwrap.wrap(text, WIDTH, initial_indent=head, subsequent_indent=" " * min(len(head), 4)) or [head]
+    # joint names carry hyphens (Cassie's left-knee-op): a name folds whole, never at them
+    return textwrap.wrap(text, WIDTH, initial_indent=head, subsequent_indent=" " * min(len(head), 4),
+                         break_on_hyphens=False, break_long_words=False) or [head]
 
 
 def _num(v: float) -> str:
@@ -88,10 +90,11 @@ def describe_lines(f) -> list[str]:
         out += _wrap("meshes: ", f"{_n(len(f.missing_meshes), 'mesh file')} not found (e.g. {f.missing_meshes[0]}); "
                      "meshes do not enter the dynamics")
     for j, (k, r) in f.springs.items():
-        out += _wrap("spring: ", f"{j}: stiffness {_num(k)}, reference {_num(r)} (a force of the state; its "
-                     "generalised force is the term Q_passive)")
+        ku, ru, _ = f.spring_units(j)
+        out += _wrap("spring: ", f"{j}: stiffness {_num(k)} {ku}, reference {_num(r)} {ru} (a force of the state; "
+                     "its generalised force is the term Q_passive)")
     for j, d in f.dampers.items():
-        out += _wrap("damper: ", f"{j}: {_num(d)} (a force of the state; term Q_passive)")
+        out += _wrap("damper: ", f"{j}: {_num(d)} {f.spring_units(j)[2]} (a force of the state; term Q_passive)")
     for e, w in f.notes:
         out += _wrap("note: ", f"{e}: {w}")
     for e, w in f.not_represented:

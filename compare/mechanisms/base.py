@@ -304,14 +304,17 @@ class Mechanism(abc.ABC):
 
     # ------------------------------------------------------------ reference
     def reference_batch(self, params, x, xdot=None, xddot=None, *, friction: bool = False, ref=None,
-                        progress: Callable[[int], None] | None = None, backend: str = "compiled") -> Batch:
+                        progress: Callable[[int], None] | None = None, backend: str = "compiled",
+                        check: bool = True) -> Batch:
         """The reference value of every declared term at N states (generic builders).
 
         ``backend``: ``"compiled"`` (default) solves all states in the compiled core
         (:class:`pinmodel.terms.CompiledTerms`) and runs the builders on its outputs;
         ``"python"`` solves them in order with the Python reference (the oracle), each
         Newton solve started from the previous state's first-order prediction when it is
-        near (paths), from the home pose otherwise.
+        near (paths), from the home pose otherwise. ``check=False``: no limit checks (the
+        caller checks the states it keeps: a continuation's intermediate poses are not the
+        user's).
         """
         from pinmodel.compiled import check_backend
         from pinmodel.terms import CompiledTerms
@@ -321,10 +324,10 @@ class Mechanism(abc.ABC):
         keys = {t.key: t.ref for t in self.terms if t.ref is not None}
         out: dict[str, list] = {k: [] for k in keys}
         if check_backend(backend) == "compiled":
-            ct = CompiledTerms(dyn, x, xd, xdd, friction=friction)
+            ct = CompiledTerms(dyn, x, xd, xdd, friction=friction, check=check)
             views = (ct.at(k) for k in range(len(x)))
         else:
-            views = _python_states(dyn, x, xd, xdd, friction)
+            views = _python_states(dyn, x, xd, xdd, friction, check)
         for s in views:
             for key, build in keys.items():
                 out[key].append(np.asarray(build(s), dtype=float))
@@ -516,7 +519,7 @@ def _parameters(fn) -> tuple[str, ...]:
     return tuple(inspect.signature(fn).parameters)
 
 
-def _python_states(dyn, x, xd, xdd, friction):
+def _python_states(dyn, x, xd, xdd, friction, check: bool = True):
     """The Python reference's StateTerms at each state, solved in order: each Newton solve
     from the previous state's first-order prediction when it is near (paths), from the
     home pose otherwise."""
@@ -526,5 +529,5 @@ def _python_states(dyn, x, xd, xdd, friction):
     prev = None
     for k in range(len(x)):
         near = prev is not None and np.abs(x[k] - prev.x).max() < 0.05
-        prev = solve_state(dyn.m, x[k], xd[k], xdd[k], previous=prev if near else None)
+        prev = solve_state(dyn.m, x[k], xd[k], xdd[k], previous=prev if near else None, check=check)
         yield StateTerms.at(dyn, prev, friction=friction)

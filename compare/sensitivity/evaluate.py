@@ -31,7 +31,13 @@ def output_names(na: int, force_unit: str, mci_unit: str) -> list[tuple[str, str
             + [(f"mean_MCI{i + 1}", "1", f"mean MCI_{i + 1} over the mean states") for i in range(na)]
             + [("mean_MCI", "1", f"mean of MCI_1..{na} over the mean states")]
             + [(f"F{i + 1}", force_unit, f"driving force F_{i + 1} at the point state") for i in range(na)]
-            + [(f"Mci_{r + 1}{c + 1}", mci_unit, f"M_CI({r + 1},{c + 1}) at the point state") for r, c in pairs(na)])
+            + [(_mci_name(r, c, na), mci_unit, f"M_CI({r + 1},{c + 1}) at the point state") for r, c in pairs(na)])
+
+
+def _mci_name(r: int, c: int, na: int) -> str:
+    """``Mci_<row><col>`` (1-based); from 10 actuators on ``Mci_<row>_<col>``, as
+    ``Mci_1112`` would be (11, 12) or (1, 112)."""
+    return f"Mci_{r + 1}{c + 1}" if na < 10 else f"Mci_{r + 1}_{c + 1}"
 
 
 def values(Fs, mcis, F0, M0) -> tuple[np.ndarray, list[int]]:

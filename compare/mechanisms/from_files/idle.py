@@ -83,20 +83,20 @@ def idle_terms(mech) -> tuple[Term, ...]:
     return tuple(out) + closure_terms(mech)
 
 
-def _python_views(mech, X, XD, XDD, SD):
+def _python_views(mech, X, XD, XDD, SD, check: bool = True):
     """StateTerms at each row, solve_idle from the row before (the continuation's path)."""
     from pinmodel.idle import solve_idle
     from pinmodel.terms import StateTerms
 
     rm, dyn, prev = mech.redundant, mech.dynamics(), None
     for k in range(len(X)):
-        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=SD[k], dyn=dyn, previous=prev)
+        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=SD[k], dyn=dyn, previous=prev, check=check)
         s = StateTerms.at(dyn, prev.state)
         s._inv = prev.inverse
         yield s
 
 
-def _compiled_views(mech, X, XD, XDD, SD):
+def _compiled_views(mech, X, XD, XDD, SD, check: bool = True):
     """The compiled core's views (pinmodel.terms.CompiledTerms with ``idle``): the task
     vector [x; s] with the idle positions of the assembled home."""
     from pinmodel.terms import CompiledTerms
@@ -105,7 +105,7 @@ def _compiled_views(mech, X, XD, XDD, SD):
     s0 = np.array([rm.spec.home[j] for j in rm.idle_joints])
     n, ni = len(X), len(rm.idle_joints)
     ct = CompiledTerms(dyn, np.hstack([X, np.tile(s0, (n, 1))]), np.hstack([XD, SD]),
-                       np.hstack([XDD, np.zeros((n, ni))]), idle=ni)
+                       np.hstack([XDD, np.zeros((n, ni))]), idle=ni, check=check)
     return (ct.at(k) for k in range(n))
 
 
@@ -131,28 +131,29 @@ class _TaskView:
         return self._task(*self._s.centroid_jacobian(link))
 
 
-def task_states(mech, X, XD, XDD, SD):
+def task_states(mech, X, XD, XDD, SD, check: bool = True):
     """pinmodel.idle.task_state along the rows (each from the one before)."""
     from pinmodel.idle import task_state
 
     prev, out = None, []
     for k in range(len(X)):
-        prev = task_state(mech.redundant, X[k], XD[k], XDD[k], idle_rates=SD[k], previous=prev)
+        prev = task_state(mech.redundant, X[k], XD[k], XDD[k], idle_rates=SD[k], previous=prev, check=check)
         out.append(prev)
     return out
 
 
-def idle_batch(mech, X, XD, XDD, SD, backend: str) -> Batch:
-    """Every idle term at the rows (X, XD, XDD: (N, na); SD: (N, ni) idle rates)."""
+def idle_batch(mech, X, XD, XDD, SD, backend: str, check: bool = True) -> Batch:
+    """Every idle term at the rows (X, XD, XDD: (N, na); SD: (N, ni) idle rates);
+    ``check=False``: no limit checks (the caller checks the rows it keeps)."""
     from pinmodel.compiled import check_backend
 
     build = _compiled_views if check_backend(backend) == "compiled" else _python_views
     if mech.redundant.task:  # the point's states on the joint coordinates, then the terms in the point's
-        ts = task_states(mech, X, XD, XDD, SD)
-        joint = build(mech, *(np.array([getattr(t, a) for t in ts]) for a in ("xa", "xad", "xadd")), SD)
+        ts = task_states(mech, X, XD, XDD, SD, check)
+        joint = build(mech, *(np.array([getattr(t, a) for t in ts]) for a in ("xa", "xad", "xadd")), SD, check)
         views = (_TaskView(s, t) for s, t in zip(joint, ts, strict=True))
     else:
-        views = build(mech, X, XD, XDD, SD)
+        views = build(mech, X, XD, XDD, SD, check)
     keys = {t.key: t.ref for t in mech.terms if t.ref is not None}
     out: dict[str, list] = {k: [] for k in keys}
     for s in views:
@@ -161,7 +162,7 @@ def idle_batch(mech, X, XD, XDD, SD, backend: str) -> Batch:
     return Batch("reference", X, XD, XDD, {k: np.array(v) for k, v in out.items()})
 
 
-def solutions(mech, X, XD, XDD, SD=None):
+def solutions(mech, X, XD, XDD, SD=None, check: bool = True):
     """solve_idle along the rows (each from the one before: the continuation's path)."""
     from pinmodel.idle import solve_idle
 
@@ -169,10 +170,10 @@ def solutions(mech, X, XD, XDD, SD=None):
     dyn = mech.dynamics()
     SD = np.zeros((len(X), len(rm.idle_joints))) if SD is None else SD
     if rm.task:
-        ts = task_states(mech, X, XD, XDD, SD)
+        ts = task_states(mech, X, XD, XDD, SD, check)
         X, XD, XDD = (np.array([getattr(t, a) for t in ts]) for a in ("xa", "xad", "xadd"))
     for k in range(len(X)):
-        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=SD[k], dyn=dyn, previous=prev)
+        prev = solve_idle(rm, X[k], XD[k], XDD[k], idle_rates=SD[k], dyn=dyn, previous=prev, check=check)
         out.append(prev)
     return out
 

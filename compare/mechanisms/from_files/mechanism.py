@@ -102,11 +102,17 @@ class RobotMechanism(Mechanism):
     @cached_property
     def coordinates(self) -> tuple[Coordinate, ...]:  # type: ignore[override]
         spec = self.desc.spec
+        # a coordinate's name is a column of states and terms files, an identifier: a
+        # joint's name with other characters as '_' (Cassie's left-knee-op: left_knee_op)
         if spec.coordinate_joints:
-            return tuple(Coordinate(j, self._unit(j), f"coordinate of joint {j}") for j in spec.coordinate_joints)
-        return tuple(Coordinate(f"{spec.reference_link}_{'xyz'[a]}", "m",
-                                f"world {'xyz'[a]} of point {list(spec.reference_xyz)} of {spec.reference_link}")
-                     for a in spec.reference_axes)
+            out = tuple(Coordinate(_ident(j), self._unit(j), f"coordinate of joint {j}")
+                        for j in spec.coordinate_joints)
+        else:
+            out = tuple(Coordinate(f"{_ident(spec.reference_link)}_{'xyz'[a]}", "m",
+                                   f"world {'xyz'[a]} of point {list(spec.reference_xyz)} of {spec.reference_link}")
+                        for a in spec.reference_axes)
+        _distinct([c.name for c in out], list(spec.coordinate_joints), self.desc.source)
+        return out
 
     def _unit(self, joint: str) -> str:
         model = self.redundant.full.model
@@ -258,8 +264,11 @@ class RobotMechanism(Mechanism):
     def idle_rate_columns(self) -> tuple[tuple[str, str, str], ...]:
         """(column, unit, meaning) of the idle rates in states files: ``<idle joint>_dot``
         (all or none; none: zero rates)."""
-        return tuple((f"{j}_dot", f"{self._unit(j)}/s", f"rate of idle joint {j} (idle DOF; default 0)")
-                     for j in self.redundant.idle_joints)
+        out = tuple((f"{_ident(j)}_dot", f"{self._unit(j)}/s", f"rate of idle joint {j} (idle DOF; default 0)")
+                    for j in self.redundant.idle_joints)
+        _distinct([c.name for c in self.coordinates] + [n[: -len("_dot")] for n, _, _ in out],
+                  list(self.desc.spec.coordinate_joints) + list(self.redundant.idle_joints), self.desc.source)
+        return out
 
     def split_idle_rates(self, xdot, idle_rates=None):
         """(xdot, idle rates (N, ni)): rates given as the last ni columns of xdot (a states
@@ -282,15 +291,42 @@ class RobotMechanism(Mechanism):
         xdot, idle_rates = self.split_idle_rates(xdot, idle_rates)
         x, xd, xdd = self.as_states(x, xdot, xddot)
         X, XD, XDD, keep = self._continuation(x, xd, xdd)
+        # the limits hold at the requested states only: the continuation's poses between
+        # them are ours (they may pass outside, e.g. from a home outside the limits)
         if self.idle:
             from compare.mechanisms.from_files import idle
 
-            b = idle.idle_batch(self, X, XD, XDD, self._idle_rows(idle_rates, len(x), len(X), keep), backend)
+            b = idle.idle_batch(self, X, XD, XDD, self._idle_rows(idle_rates, len(x), len(X), keep), backend,
+                                check=False)
         else:
-            b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend)
+            b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend, check=False)
+        b = b.take(keep) if len(X) != len(x) else b
+        self._check_limits(ref if ref is not None else self.reference(params), b.values["q"])
         if progress is not None:
             progress(len(x))
-        return b.take(keep) if len(X) != len(x) else b
+        return b
+
+    @staticmethod
+    def _check_limits(dyn, qs) -> None:
+        """The limits of :func:`pinmodel.kinematics.check_limits` at each assembled q (the
+        first violation raises its WorkspaceError). The joint intervals are tested on the
+        whole batch at once; a state is solved again only to word its error, and only the
+        closure file's cone limits (which need the placements) go state by state."""
+        from pinmodel.kinematics import check_limits
+        from urdf.workspace import within
+
+        m = dyn.m
+        Q = np.asarray(qs, dtype=float).reshape(-1, m.model.nq)
+        if m.cone_frames.size:
+            for q in Q:
+                check_limits(m, q)
+            return
+        ok = within(Q, m.q_lower, m.q_upper).all(axis=1)
+        for lim, iv in m.joint_limits:
+            ok &= within(Q[:, iv], lim.min, lim.max)
+        bad = np.flatnonzero(~ok)
+        if len(bad):
+            check_limits(m, Q[bad[0]])
 
     def _idle_rows(self, idle_rates, n: int, rows: int, keep) -> np.ndarray:
         """Idle rates (n, ni) of the states, validated, on the continuation's rows (zero
@@ -337,10 +373,11 @@ class RobotMechanism(Mechanism):
             from compare.mechanisms.from_files.idle import solutions
 
             rates = None if idle_rates is None else np.asarray(idle_rates, dtype=float).reshape(len(x), -1)[:1]
-            st = solutions(self, X, XD, XDD, self._idle_rows(rates, 1, len(X), keep))[-1].state
+            st = solutions(self, X, XD, XDD, self._idle_rows(rates, 1, len(X), keep), check=False)[-1].state
         else:
             for k in range(len(X)):
-                st = solve_state(m, X[k], XD[k], XDD[k], previous=st)
+                st = solve_state(m, X[k], XD[k], XDD[k], previous=st, check=False)
+        self._check_limits(self.dynamics(params), st.q)  # at the requested state only, as reference_batch
         names = list(m.model.names[1:])
         return {key: {n: float(v) for n, v in zip(names, vec, strict=True)}
                 for key, vec in (("q", st.q), ("v", st.qdot), ("a", st.qddot))}
@@ -383,3 +420,16 @@ class RobotMechanism(Mechanism):
         half = ", ".join(f"{_fmt_num((b - a) / 2)} {c.unit}" for a, b, c in zip(lo, hi, self.coordinates, strict=True))
         return States(st.x, st.xdot, st.xddot, st.t, f"{st.description}, within +-({half}) of home, rates within "
                       f"+-{vmax:g}, accelerations within +-{amax:g} per coordinate (SI)")
+
+
+def _distinct(columns: list[str], joints: list[str], source: str) -> None:
+    """Two joints whose names give one column (``a-b`` and ``a_b``) are refused by name."""
+    seen: dict[str, str] = {}
+    for col, joint in zip(columns, joints + columns[len(joints):], strict=True):
+        if col in seen and seen[col] != joint:
+            from urdf.errors import DescriptionError
+
+            raise DescriptionError(f"{source}: joints {seen[col]!r} and {joint!r} both give the states-file column "
+                                   f"{col!r} (names are columns with characters other than letters, digits and "
+                                   "'_' written as '_'); rename one")
+        seen[col] = joint

@@ -187,3 +187,13 @@ def test_a_periodic_entry_is_compared_modulo_its_period():
     assert compare_term(term, off, ref).max_abs_err == pytest.approx(1e-3, rel=1e-9)
     not_angle = batch("mine", ref["q"] + [[0.0, 2 * np.pi], [0.0, 0.0]])
     assert compare_term(term, not_angle, ref).max_abs_err == pytest.approx(2 * np.pi)
+
+
+def test_a_former_name_of_a_mechanism_finds_it():
+    # files written by earlier versions carry "3ups-up", and the advice of a file read
+    # by another mechanism names it: `--mechanism 3ups-up` must then work
+    import compare.mechanisms as mechanisms
+
+    assert mechanisms.get("3ups-up") is mechanisms.get("3ups_up")
+    with pytest.raises(mechanisms.MechanismError, match="did you mean '3ups_up'"):
+        mechanisms.get("3ups_uq")

@@ -94,3 +94,19 @@ def test_terminal_table_states_the_tolerance(columns, monkeypatch):
     assert max(len(ln) for ln in text.splitlines()) <= columns
     assert "step_diff or check_diff > 0.001" in " ".join(text.split())
     assert "Normalised sensitivities" in text and "stewart" in text
+
+
+def test_terminal_says_why_s_is_zero_at_a_zero_parameter(monkeypatch):
+    import io
+
+    monkeypatch.setenv("COLUMNS", "80")
+    rows = [{"output": "F1", "unit": "N*m", "parameter": name, "p": p, "y": 0.5, "dy_dp": 2.0, "S": 0.0 if p == 0
+             else 2.0 * p / 0.5, "step_diff": math.nan, "route": "regressor", "flag": False}
+            for name, p in (("c__link1_y", 0.0), ("m__link1", 0.3))]
+    buf = io.StringIO()
+    print_table({"mechanism": "five_bar", "rows": rows}, file=buf)
+    text = " ".join(buf.getvalue().split())
+    assert "S is 0 where the parameter is 0 (c__link1_y)" in text and "dy/dp is in --format csv" in text
+    buf = io.StringIO()
+    print_table({"mechanism": "five_bar", "rows": rows[1:]}, file=buf)
+    assert "S is 0 where" not in buf.getvalue()

@@ -66,11 +66,16 @@ def broken() -> dict[str, str]:
 
 
 def get(name: str | None) -> Mechanism:
-    """The mechanism called ``name`` (``None``: the paper's)."""
+    """The mechanism called ``name`` (``None``: the paper's), or once called so (its
+    ``former_ids``)."""
     name = DEFAULT if name is None else name
     found, bad = _discover()
     if name in found:
         return found[name]
+    # a name an earlier version gave a mechanism (its files carry it: "3ups-up")
+    former = [m for m in found.values() if name in m.former_ids]
+    if len(former) == 1:
+        return former[0]
     if name in bad:
         raise MechanismError(f"mechanism {name!r} is installed but cannot be loaded: {bad[name]}")
     close = difflib.get_close_matches(name, list(found), n=1)

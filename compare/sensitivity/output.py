@@ -132,8 +132,9 @@ def print_table(result: dict[str, Any], file=None) -> None:
             print(fit(" / ".join(row[i] for i in names) + ": "
                       + ", ".join(f"{c} {v}" for c, v in zip(cols, row, strict=True)
                                   if v and c not in ("output", "parameter", "unit")), console.width), file=out)
-        if tol:
-            print(fit(tol, console.width), file=out)
+        for line in (tol, _zero_note(result)):
+            if line:
+                print(fit(line, console.width), file=out)
         return
     if widths[io_] + widths[ip] > avail:  # the names fold, the output's last (its index is its meaning)
         widths[io_] = min(widths[io_], avail - 6)
@@ -144,8 +145,20 @@ def print_table(result: dict[str, Any], file=None) -> None:
     for row in cells:
         table.add_row(*row)
     console.print(table)
-    if tol:
-        console.print(tol, highlight=False, soft_wrap=False)
+    for line in (tol, _zero_note(result)):
+        if line:
+            console.print(line, highlight=False, soft_wrap=False)
+
+
+def _zero_note(result: dict[str, Any]) -> str:
+    """Where S = (dy/dp)(p/y) is 0 because p is (a centre of mass at a link's origin): say
+    so, and where dy/dp, which is not 0 there, is printed."""
+    zero = sorted({r["parameter"] for r in result["rows"] if r.get("p") == 0 and r.get("dy_dp")})
+    if not zero:
+        return ""
+    shown = ", ".join(zero[:3]) + (f" and {len(zero) - 3} more" if len(zero) > 3 else "")
+    return (f"S is 0 where the parameter is 0 ({shown}), whatever y's slope: dy/dp is in --format csv, md "
+            "or json")
 
 
 _ROUTE_WORDS = {"central-difference": "central differences", "forward-difference": "one-sided differences",

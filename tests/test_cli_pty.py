@@ -95,7 +95,18 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "mechanisms-terms": ["mechanisms", "--terms", "3ups_up"],
         "mechanisms-terms-stewart": ["mechanisms", "--terms", "stewart"],
         "version": ["--version"],
+        # a robot from its own files (Gepetto five-bar; the three-loop Delta-like with idle spins)
+        "describe-robot": ["describe", "--robot", str(ROBOT_FILES / "gepetto_delta")],
+        "inverse-robot": ["inverse", "--robot", str(ROBOT_FILES / "gepetto_fivebar"), "--pose", "1.0", "-0.26"],
+        "sensitivity-robot": ["sensitivity", "--robot", str(ROBOT_FILES / "gepetto_fivebar"), "--only",
+                              "m__link1,c__link1_y,armature__mot1"],
+        "dataset-robot": ["dataset", "--robot", str(ROBOT_FILES / "gepetto_delta"), "--random", "20",
+                          "--out", str(tmp / "robot.parquet")],
     }
+
+
+#: the robot files of the test data (written in their communities' conventions)
+ROBOT_FILES = Path(__file__).parent / "data" / "robots"
 
 
 def _own_terms(tmp: Path) -> Path:
@@ -114,6 +125,7 @@ def _own_terms(tmp: Path) -> Path:
 
 #: what shows that long work is progressing, on stderr
 PROGRESS = {"check": ("reference (Pinocchio", "studies"), "dataset": ("samples",), "sensitivity": ("parameters",),
+            "sensitivity-robot": ("parameters",),
             "check-stewart": ("reference (Pinocchio",)}
 
 
@@ -133,7 +145,8 @@ def runs(tmp_path_factory):
 @pytest.mark.parametrize("cols", WIDTHS)
 @pytest.mark.parametrize("name", ["check", "inverse", "urdf", "dataset", "sensitivity", "mechanisms", "states",
                                   "check-stewart", "inverse-stewart", "check-terms", "mechanisms-terms",
-                                  "mechanisms-terms-stewart", "version"])
+                                  "mechanisms-terms-stewart", "version", "describe-robot", "inverse-robot",
+                                  "sensitivity-robot", "dataset-robot"])
 def test_command_in_a_terminal(runs, name, cols):
     code, out, err = runs[(name, cols)]
     # check --terms exits 1 when the user's terms differ from the reference (the made-up MCI do)

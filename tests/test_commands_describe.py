@@ -191,3 +191,76 @@ def test_springs_and_dampers_carry_their_units_and_hyphenated_names_fold_whole(c
     assert d["springs"]["left-tarsus-spring-joint"] == {"stiffness": 1250.0, "reference": 0.0,
                                                         "stiffness_unit": "N*m/rad", "reference_unit": "rad"}
     assert d["damper_units"]["left-roll-op"] == "N*m*s/rad"
+
+
+def _written_forces(tmp_path, capsys, argv, pose, rates):
+    """F of ``inverse --json`` on a robot's files and on their ``describe --write`` translation."""
+    out = tmp_path / "w"
+    assert main(["describe", *argv, "--write", str(out)]) == 0
+    capsys.readouterr()
+    (urdf,) = out.glob("*.urdf")
+    Fs = []
+    for robot in (argv, [str(urdf)]):
+        assert main(["inverse", "--robot", *robot, "--pose", *map(repr, pose), "--velocity", *map(repr, rates),
+                     "--json"]) == 0
+        Fs.append(np.array(json.loads(capsys.readouterr().out)["F"]))
+    return Fs, urdf
+
+
+def test_write_keeps_the_files_dampers(tmp_path, capsys):
+    """The MJCF four-bar's crank damper (0.01 N*m*s/rad) goes into the translation's URDF as
+    <dynamics damping>, which input (a) reads: the same F at a moving state."""
+    (F, back), urdf = _written_forces(tmp_path, capsys, [str(ROBOTS / "mjcf_fourbar" / "fourbar.xml")], [0.3], [2.0])
+    assert 'damping="0.01"' in urdf.read_text()
+    np.testing.assert_allclose(back, F, rtol=1e-12)
+    assert read_robot(urdf).dampers == {"crank_joint": 0.01}
+
+
+def test_write_keeps_cassies_leg_springs(tmp_path, capsys):
+    """Cassie's SDF springs (knee 1500, heel 1250 N*m/rad) go into the closure file's
+    ``springs``, its dampers into the URDF: the translation gives the same F."""
+    from urdf.cassie import _GUESS, CASSIE_SDF, SIDES, coordinate_joints, robot_data_file, stance
+
+    sdf = str(robot_data_file(f"robots/cassie_description/robots/{CASSIE_SDF}"))
+    home = {f"{s}-{j}": v for s in SIDES for j, v in _GUESS.items()} | dict(zip(coordinate_joints(), stance(),
+                                                                                 strict=True))
+    argv = [sdf, "--actuated", ",".join(coordinate_joints()), "--home", ",".join(f"{j}={v!r}" for j, v in home.items())]
+    (F, back), urdf = _written_forces(tmp_path, capsys, argv, [v + 0.01 for v in stance()], [0.2] * 12)
+    np.testing.assert_allclose(back, F, rtol=1e-10, atol=1e-10 * np.abs(F).max())
+    again = read_robot(urdf)
+    assert again.springs["left-knee-shin-joint"] == (1500.0, 0.0) and len(again.springs) == 4
+    assert again.dampers["left-roll-op"] == 1.0
+
+
+def test_urdf_dynamics_damping_is_read_and_checked(tmp_path, capsys):
+    import shutil
+
+    d = tmp_path / "fivebar"
+    shutil.copytree(ROBOTS / "gepetto_fivebar", d)
+    text = (d / "robot.urdf").read_text()
+    head, rest = text.split('<joint name="mot1"', 1)
+    rest = rest.replace("</joint>", '<dynamics damping="0.2" friction="0.1"/></joint>', 1)
+    (d / "robot.urdf").write_text(head + '<joint name="mot1"' + rest)
+    assert read_robot(d).dampers == {"mot1": 0.2}
+    assert main(["describe", str(d)]) == 0
+    assert "damper: mot1: 0.2 N*m*s/rad" in capsys.readouterr().out
+    (d / "robot.urdf").write_text(head + '<joint name="mot1"' + rest.replace('damping="0.2"', 'damping="-1"'))
+    assert main(["describe", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert "robot.urdf: joint 'mot1': <dynamics damping='-1'> must be a finite number >= 0" in " ".join(err.split())
+
+
+def test_a_bad_springs_key_is_refused_by_name(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert main(["describe", str(ROBOTS / "gepetto_fivebar"), "--write", str(out)]) == 0
+    cj = out / "five_bar.closures.json"
+    data = json.loads(cj.read_text())
+    data["springs"] = {"mot1": {"stiffness": -3}}
+    cj.write_text(json.dumps(data))
+    capsys.readouterr()
+    assert main(["describe", str(out / "five_bar.urdf")]) == 2
+    assert "springs['mot1']: stiffness -3 must be a finite number >= 0" in capsys.readouterr().err
+    data["springs"] = {"nope": {"stiffness": 3}}
+    cj.write_text(json.dumps(data))
+    assert main(["describe", str(out / "five_bar.urdf")]) == 2
+    assert "springs" in capsys.readouterr().err

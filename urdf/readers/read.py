@@ -80,15 +80,25 @@ def read_robot(path: str | Path, *, closures: str | Path | None = None, actuated
         if task is not None:
             raise DescriptionError(f"{p.name}: --task: the closure file states the coordinates "
                                    "(reference_point / coordinate_joints)")
-        return read_urdf_closures(p, closures)
+        return _urdf_dampers(read_urdf_closures(p, closures), p.name)
     y = _yaml_beside(p)
     if y is not None:
         from urdf.readers.gepetto import read_gepetto
 
-        return read_gepetto(p, y, task=task)
+        return _urdf_dampers(read_gepetto(p, y, task=task), p.name)
     from urdf.readers.onshape import read_onshape
 
     if not actuated:
         raise DescriptionError(f"{p.name}: no closure file ({sibling_closures(p).name}) and no robot.yaml beside "
                                "it; for an onshape-to-robot URDF name the actuated joints with --actuated J1,J2")
-    return read_onshape(p, actuated, fastened, task=task)
+    return _urdf_dampers(read_onshape(p, actuated, fastened, task=task), p.name)
+
+
+def _urdf_dampers(desc: RobotDescription, source: str) -> RobotDescription:
+    """The URDF's ``<dynamics damping>`` as the description's dampers (a URDF-based input)."""
+    import dataclasses
+
+    from urdf.readers.passive import urdf_dampers
+
+    found = urdf_dampers(desc.urdf, source)
+    return dataclasses.replace(desc, dampers={**found, **desc.dampers}) if found else desc

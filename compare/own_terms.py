@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -533,7 +534,14 @@ def _params_from_metadata(meta: Mapping, spec: TermsSpec, path) -> object | None
         raise OwnTermsError(f"{path}: metadata 'parameters' must be an object")
     try:
         return spec.params_from_dict(d)
-    except (TypeError, ValueError) as exc:
+    except TypeError as exc:
+        # a keyword the parameters do not have: the file was written for other parameters
+        # (a robot whose files have changed since), not a defect of the file's form
+        m = re.search(r"unexpected keyword argument '([^']+)'", str(exc))
+        what = f"parameter {m[1]!r} is not one of {spec.name}'s" if m else str(exc)
+        raise OwnTermsError(f"{path}: written for other parameters ({what}: were the robot's files changed since?); "
+                            "write the states again") from exc
+    except ValueError as exc:
         raise OwnTermsError(f"{path}: metadata 'parameters' are not valid parameters ({exc})") from exc
 
 

@@ -39,7 +39,8 @@ def terms(m, x, xd, xdd):
 
 
 @pytest.mark.parametrize("path,kw,rtol", [
-    (ROBOTS / "onshape_fourbar" / "robot.urdf", {"actuated": ["crank_joint"]}, 1e-7),  # frames of 1e-9 kg
+    # the closing frames' placeholder inertials (1e-9 kg) are removed: as close as the MJCF (was 1e-7 with them)
+    (ROBOTS / "onshape_fourbar" / "robot.urdf", {"actuated": ["crank_joint"]}, 1e-10),
     (ROBOTS / "mjcf_fourbar" / "fourbar.xml", {}, 1e-10),
 ])
 def test_exported_fourbars_match_the_reference(path, kw, rtol):
@@ -61,6 +62,11 @@ def test_onshape_reader():
     assert d.missing_meshes == tuple(f"package://assets/{n}.stl" for n in ("ground", "crank", "coupler", "rocker"))
     assert d.spec.coordinate_joints == ("crank_joint",)
     assert any("continuous -> revolute" in w for _, w in d.notes)
+    frames = [w for e, w in d.notes if e.startswith("closing frames")]
+    assert frames == ["onshape-to-robot's placeholder inertials (mass 1e-09 kg) removed: frames, massless"]
+    from urdf.validate import link_inertials, load_urdf_checked
+
+    assert not {"closing_pin_1", "closing_pin_2_z"} & set(link_inertials(load_urdf_checked(d.urdf)))
     rm = RedundantModel(d.urdf, d.spec)
     assert (len(rm.rows.names), rm.rows.rank) == (6, 2)
 

@@ -72,6 +72,7 @@ def read_onshape(urdf_path: str | Path, actuated: Sequence[str], fastened: Seque
         else:
             closures.append({"name": name, "type": "point", "link1": f["1"], "link2": f["2"]})
             notes.append((f"closing_{name}", "no _z frames: a ball mate, one point closure (--fastened makes it 6D)"))
+    notes += _frames_massless(tree, sorted({link for f in frames.values() for link in f.values()}))
     act = check_actuated(actuated, src, "--actuated")
     for j in act:
         tree.moving_joint(j, f"{src}: --actuated")
@@ -82,3 +83,33 @@ def read_onshape(urdf_path: str | Path, actuated: Sequence[str], fastened: Seque
     notes.append(("gravity", "the URDF has none: (0, 0, -9.81) m/s^2"))
     return RobotDescription(source=str(urdf_path), kind="onshape", urdf=tree.text(), spec=spec, notes=tuple(notes),
                             missing_meshes=tuple(tree.missing_meshes))
+
+
+#: onshape-to-robot gives each frame link a placeholder inertial (mass 1e-9 kg) that URDF
+#: parsers want; up to this mass a closing frame's inertial is that placeholder
+FRAME_MASS_MAX = 1e-6  # kg
+
+
+def _frames_massless(tree: UrdfTree, links: list[str]) -> list[tuple[str, str]]:
+    """Remove the placeholder inertials of the closing frames' links (they are frames, not
+    bodies: a derivation of the mechanism has no 1e-9 kg point masses at its pins, and with
+    them its M_red differs from the reference by 3e-8 relative); the note says so."""
+    by_name = {el.get("name"): el for el in tree.root.findall("link")}
+    done, masses = [], set()
+    for name in links:
+        el = by_name.get(name)
+        ine = None if el is None else el.find("inertial")
+        mass = None if ine is None or ine.find("mass") is None else ine.find("mass").get("value")
+        try:
+            m = float(mass) if mass is not None else None
+        except ValueError:
+            m = None
+        if ine is not None and m is not None and 0 <= m <= FRAME_MASS_MAX:
+            el.remove(ine)
+            done.append(name)
+            masses.add(f"{m:g}")
+    if not done:
+        return []
+    mass = ", ".join(sorted(masses))
+    return [(f"closing frames {', '.join(done)}",
+             f"onshape-to-robot's placeholder inertials (mass {mass} kg) removed: frames, massless")]

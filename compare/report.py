@@ -114,6 +114,10 @@ def _generic_terms(D: _Doc) -> list:
         rows.append(cells)
     head = ["term", "meaning (Eq.); unit"] + [f"{v}: relative error" for v in variants] + [
         "largest abs. error (unit)", "at state"]
+    partly = [f"`{t['term']}`" + (f" ({t['variant']})" if len(variants) > 1 else "") + f": {n}"
+              for t in doc.get("terms", []) for n in [partial_note(t)] if n]
+    extra = [("p", ["**Compared at part of the states** (undefined at the others: NaN in every column there): "
+                    + "; ".join(partly) + "."])] if partly else []
     return [("h", 2, "Terms", "terms"),
             ("p", ["Each term supplied against the reference at the " if "source" in doc else
                    "Each declared term of the explicit variants against the reference at the ",
@@ -121,7 +125,15 @@ def _generic_terms(D: _Doc) -> list:
                    "max over states of max |value - reference| / max over states of max |reference| "
                    "(dimensionless); absolute error in the term's unit; `agrees` within ", D.num("/rtol", ".0e"),
                    ". Meaning, equation and unit from the term registry (`compare/registry.py`)."]),
-            ("table", head, rows, cls)]
+            ("table", head, rows, cls), *extra]
+
+
+def partial_note(term: dict) -> str:
+    """``"compared at k of N states"`` of a term undefined at some of its states, else ``""``."""
+    for part in str(term.get("note") or "").split("; "):
+        if part.startswith("compared at "):
+            return part.split(" (", 1)[0]
+    return ""
 
 
 def _build_generic(D: _Doc, figures: list[Path]) -> list:

@@ -339,3 +339,18 @@ def test_two_joints_that_give_one_column_are_refused_by_name(tmp_path, capsys):
     err = " ".join(capsys.readouterr().err.split())
     assert "joints 'm-1' and 'm_1' both give the states-file column 'm_1'" in err
     assert not (tmp_path / "st.csv").exists()
+
+
+def test_a_term_undefined_at_some_states_is_said_at_the_terminal_and_in_the_report(tmp_path, capsys):
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", FIVEBAR, "--random", "5", "--out", str(states)]) == 0
+    rows = "".join(f"{k},{'nan' if k == 2 else 1.0},{'nan' if k == 2 else 1.0}\n" for k in range(5))
+    (tmp_path / "t.csv").write_text("state_id,F_1,F_2\n" + rows)
+    capsys.readouterr()
+    assert main(["check", "--robot", FIVEBAR, "--terms", str(tmp_path / "t.csv"), "--states", str(states),
+                 "--out", str(tmp_path / "r")]) == 1
+    out = " ".join(capsys.readouterr().out.split())
+    assert "compared at part of the states (NaN in the file at the others): F compared at 4 of 5 states" in out
+    report = " ".join((tmp_path / "r" / "report.md").read_text().split())
+    assert "**Compared at part of the states** (undefined at the others: NaN in every column there): " \
+           "`F`: compared at 4 of 5 states." in report

@@ -97,6 +97,9 @@ def test_cassie_sdf_through_the_generic_reader():
     assert set(d.springs) == {f"{s}-{j}" for s in ("left", "right")
                               for j in ("knee-shin-joint", "tarsus-spring-joint")} & set(d.springs)
     assert len(d.springs) == 4
+    # SDFormat's default gravity is 9.8, not the 9.81 a derivation may use: said
+    assert d.spec.gravity == (0.0, 0.0, -9.8) and ("gravity", "SDFormat's default (0, 0, -9.8) m/s^2 (a "
+                                                   "<world><gravity> is not read; not 9.81)") in d.notes
 
 
 def test_gepetto_fivebar_assembles_from_far_open_zero():

@@ -133,6 +133,11 @@ def print_own_summary(doc: dict, file=None) -> None:
     undefined = [t["term"] for t in doc["terms"] if t["verdict"] == "undefined"]
     if undefined:
         console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}")
+    from compare.report import partial_note
+
+    partly = [f"{t['term']} {n}" for t in doc["terms"] for n in [partial_note(t)] if n]
+    if partly:
+        console.print(f"compared at part of the states (NaN in the file at the others): {'; '.join(partly)}")
     s = doc["summary"][name]
     console.print(f"{name}: {s['agrees']} agree, {s['differs']} differ, {s['undefined']} undefined")
 

@@ -37,7 +37,8 @@ def read_sdf(path: str | Path, actuated: Sequence[str], *, home: dict | None = N
     dampers = {j.name: j.damping for j in model.joints if j.damping and j.name in desc.tree.tree_joints}
     # urdf.sdf notes that springs and damping are not in its closure file; here they are
     # carried (springs, dampers) and enter the reference as forces of the state
-    notes = tuple(n for n in desc.notes if "<dynamics>" not in n[0])
+    notes = tuple(n for n in desc.notes if "<dynamics>" not in n[0]) + (
+        ("gravity", "SDFormat's default (0, 0, -9.8) m/s^2 (a <world><gravity> is not read; not 9.81)"),)
     return RobotDescription(source=str(path), kind="sdf", urdf=desc.urdf, spec=spec, notes=notes,
                             not_represented=tuple(desc.not_represented), springs=dict(desc.springs),
                             dampers=dampers)

@@ -50,6 +50,9 @@ ASSEMBLY_MAX = 200  # Gauss-Newton iterations
 MAX_STEP = 0.5  # rad or m per iteration
 STALL_CHECK = 20  # iterations between progress checks of the assembly
 NUDGE = 0.05  # rad or m: the nudge off a stalled (straight) configuration
+#: a smallest gap below this (relative) that never reaches ASSEMBLY_TOL: the loops nearly
+#: close, the file's numbers are off by rounding, not its lengths or its home
+ALMOST_CLOSED = 1e-5
 
 
 @dataclass(frozen=True)
@@ -115,7 +118,7 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float,
     """
     q = q0.copy()
     converged_once = False
-    best = np.inf
+    best = least = np.inf
     free = np.ones(m.model.nv)
     free[list(held)] = 0.0
     for it in range(1, ASSEMBLY_MAX + 1):
@@ -124,6 +127,7 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float,
         scale = np.where(lin, 1.0 / length, 1.0)
         rs = r * scale
         err = np.abs(rs).max()
+        least = min(least, err)
         if err < ASSEMBLY_TOL:
             if converged_once:
                 return q, float(np.abs(r).max()), it
@@ -149,6 +153,15 @@ def assemble(m: ClosedLoopModel, q0: np.ndarray, length: float,
         also = (f", largest translation gap {abs(r[t]):.3g} m (row {names[t][1]} of {names[t][0]!r}; the robot is "
                 f"{length:.3g} m across)")
     how = "every joint free" if not held else f"{len(held)} actuated joints held at home"
+    if least < ALMOST_CLOSED:
+        # the loops nearly close and Gauss-Newton cannot finish: rows no motion can zero
+        raise AssemblyError(
+            f"the loops cannot be closed exactly: the smallest closure gap reached is {least:.2g} (translation rows "
+            f"relative to the robot's size {length:.3g} m, rotation rows in rad), not the {ASSEMBLY_TOL:g} an "
+            f"assembly needs (now {abs(r[k]):.3g} {unit} in closure {c.name!r}, {c.link1} - {c.link2}, after "
+            f"{ASSEMBLY_MAX} iterations with {how}): frames or axes off by rounding (rpy 1.5708 for pi/2 tilts an "
+            "axis by 3.7e-6 rad; a planar loop closed as a hinge then has rows its joints cannot zero); write the "
+            "angles in full (1.5707963267948966), or close the loop by fewer rows (a point)")
     raise AssemblyError(f"the loops cannot be closed from home: largest closure gap {abs(r[k]):.3g} {unit} "
                         f"(row {names[k][1]}) in closure {c.name!r} ({c.link1} - {c.link2}){also} after "
                         f"{ASSEMBLY_MAX} Gauss-Newton iterations with {how}; give a home closer to an "

@@ -264,3 +264,19 @@ def test_a_bad_springs_key_is_refused_by_name(tmp_path, capsys):
     cj.write_text(json.dumps(data))
     assert main(["describe", str(out / "five_bar.urdf")]) == 2
     assert "springs" in capsys.readouterr().err
+
+
+def test_angles_rounded_in_the_file_are_named_as_the_cause(tmp_path, capsys):
+    """An onshape-style crank-slider (written for these tests by a trial user, exporter
+    names, 1e-9 kg frames, missing meshes) with its pi/2 angles rounded to 1.5708, as hand
+    edits and some exporters write them: the hinge's axes tilt by 3.7e-6 rad and the loop
+    cannot close exactly; the error says that, not 'check the lengths'."""
+    src = ROBOTS / "onshape_crank_slider" / "robot.urdf"
+    assert main(["describe", str(src), "--actuated", "dof_crank"]) == 0
+    assert "closing frames closing_pin_1, closing_pin_1_z" in " ".join(capsys.readouterr().out.split())
+    bad = tmp_path / "robot.urdf"
+    bad.write_text(src.read_text().replace("1.5707963267948966", "1.5708"))
+    assert main(["describe", str(bad), "--actuated", "dof_crank"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "the loops cannot be closed exactly: the smallest closure gap reached is" in line
+    assert "rpy 1.5708 for pi/2 tilts an axis by 3.7e-6 rad" in line and "check the file's lengths" not in line

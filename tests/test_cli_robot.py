@@ -354,3 +354,27 @@ def test_a_term_undefined_at_some_states_is_said_at_the_terminal_and_in_the_repo
     report = " ".join((tmp_path / "r" / "report.md").read_text().split())
     assert "**Compared at part of the states** (undefined at the others: NaN in every column there): " \
            "`F`: compared at 4 of 5 states." in report
+
+
+def test_a_home_in_degrees_gets_the_radians_hint(capsys):
+    assert main(["describe", FIVEBAR, "--home", "mot1=60"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--home mot1=60: rad outside [-2 pi, 2 pi]; --home is in radians (SI): did you mean mot1=1.0472?" in line
+
+
+def test_every_command_warns_of_a_robot_written_in_millimetres(tmp_path, capsys):
+    """describe says it in its facts; inverse and states, whose dynamics still solve, on stderr."""
+    import re
+    import shutil
+
+    d = tmp_path / "fivebar"
+    shutil.copytree(ROBOTS / "gepetto_fivebar", d)
+    text = (d / "robot.urdf").read_text()
+    # every length x 1000 (origins' xyz; the masses and inertias stay: only the size tells)
+    text = re.sub(r'xyz="([^"]*)"', lambda m: 'xyz="' + " ".join(repr(float(v) * 1000) for v in m[1].split()) + '"',
+                  text)
+    (d / "robot.urdf").write_text(text)
+    code = main(["inverse", "--robot", str(d), "--pose", "1.0", "-0.26"])
+    err = " ".join(capsys.readouterr().err.split())
+    assert "m across, larger than any robot (> 20 m): the file's lengths are read as metres (SI); were they " \
+           "written in millimetres?" in err, (code, err)

@@ -82,6 +82,7 @@ def read_robot_args(path: str, args: argparse.Namespace) -> RobotDescription:
         tree = parse_urdf_tree(desc.urdf, desc.source)
         for j in home:
             tree.moving_joint(j, "--home")
+        _home_in_radians(tree, home)
         desc = dataclasses.replace(desc, spec=dataclasses.replace(desc.spec, home={**desc.spec.home, **home}))
     return desc
 
@@ -112,7 +113,34 @@ def mechanism_of(args: argparse.Namespace):
         raise DescriptionError("--robot and --mechanism: give one of them")
     from compare.mechanisms.from_files.mechanism import RobotMechanism
 
-    return RobotMechanism(read_robot_args(robot, args))
+    mech = RobotMechanism(read_robot_args(robot, args))
+    _warn_size(mech)
+    return mech
+
+
+def _warn_size(mech) -> None:
+    """A robot larger than any robot (a file written in millimetres): said on stderr by
+    every command, as ``describe`` says it (its dynamics still solve, so only the size tells)."""
+    import sys
+
+    from compare.terminal import say
+    from pinmodel.describe import SIZE_MAX
+
+    length = mech.redundant.rows.length
+    if length > SIZE_MAX:
+        say(f"pkm-xval: warning: {mech.desc.source}: {length:.4g} m across, larger than any robot (> {SIZE_MAX:g} m): "
+            "the file's lengths are read as metres (SI); were they written in millimetres?", sys.stderr)
+
+
+def _home_in_radians(tree, home: dict) -> None:
+    """``--home`` angles over 2 pi of a revolute joint: degrees, said with the radians."""
+    import math
+
+    for j, v in home.items():
+        el = tree.joints.get(j)
+        if el is not None and el.get("type") in ("revolute", "continuous") and abs(v) > 2 * math.pi:
+            raise DescriptionError(f"--home {j}={v:g}: rad outside [-2 pi, 2 pi]; --home is in radians (SI): did "
+                                   f"you mean {j}={math.radians(v):.6g}?")
 
 
 ROBOT_OPTIONS = ("closures", "actuated", "fastened", "task", "home")

@@ -108,8 +108,10 @@ def _lowest_flags(verdicts, depends) -> dict[str, bool]:
 def _note(bad: RootCause, below: bool) -> str:
     if bad.explained_by:
         many = len(bad.explained_by) > 1
+        also = (f"; computed also from {', '.join(bad.unchecked)}, not compared, so not ruled out either"
+                if bad.unchecked else "")
         return (f"{', '.join(bad.explained_by)} differ{'' if many else 's'} too and come(s) before it: the error "
-                "may enter there (and may enter here as well)")
+                f"may enter there (and may enter here as well){also}")
     if bad.unchecked:
         return ("lowest differing term among those compared: the error enters here or in a term it is "
                 f"computed from that was not compared ({', '.join(bad.unchecked)})")

@@ -378,3 +378,17 @@ def test_every_command_warns_of_a_robot_written_in_millimetres(tmp_path, capsys)
     err = " ".join(capsys.readouterr().err.split())
     assert "m across, larger than any robot (> 20 m): the file's lengths are read as metres (SI); were they " \
            "written in millimetres?" in err, (code, err)
+
+
+def test_a_cause_not_supplied_is_not_ruled_out(tmp_path, capsys):
+    """F differs after g, which differs too; F is also computed from the terms not in the
+    file (the damper's Q_passive among them): the terminal says those are not ruled out."""
+    robot = str(ROBOTS / "mjcf_fourbar" / "fourbar.xml")
+    states = tmp_path / "st.csv"
+    assert main(["states", "--robot", robot, "--random", "3", "--out", str(states)]) == 0
+    (tmp_path / "t.csv").write_text("state_id,g_1,F_1\n" + "".join(f"{k},1.0,1.0\n" for k in range(3)))
+    capsys.readouterr()
+    assert main(["check", "--robot", robot, "--terms", str(tmp_path / "t.csv"), "--states", str(states),
+                 "--out", str(tmp_path / "r")]) == 1
+    out = " ".join(capsys.readouterr().out.split())
+    assert "F: computed also from" in out and "Q_passive" in out and "not ruled out as the cause (besides g)" in out

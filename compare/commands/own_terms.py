@@ -130,6 +130,10 @@ def print_own_summary(doc: dict, file=None) -> None:
     if lowest:
         console.print(f"lowest differing: {', '.join(lowest)} (no compared term they are computed from differs: "
                       "the error enters there; see docs/own-terms.md)")
+    for term, c in roots.items():
+        if c["verdict"] == "differs" and c["explained_by"] and c["unchecked"]:
+            console.print(f"{term}: computed also from {', '.join(c['unchecked'])}, not supplied, so not ruled out "
+                          f"as the cause (besides {', '.join(c['explained_by'])})")
     undefined = [t["term"] for t in doc["terms"] if t["verdict"] == "undefined"]
     if undefined:
         console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}")

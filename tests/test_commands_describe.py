@@ -280,3 +280,28 @@ def test_angles_rounded_in_the_file_are_named_as_the_cause(tmp_path, capsys):
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "the loops cannot be closed exactly: the smallest closure gap reached is" in line
     assert "rpy 1.5708 for pi/2 tilts an axis by 3.7e-6 rad" in line and "check the file's lengths" not in line
+
+
+def test_a_hinge_closing_a_planar_sdf_loop_is_its_point_closure(tmp_path, capsys):
+    """An SDF crank-rocker as Gazebo users write it (written for these tests by a trial
+    user: poses, inertial poses, model:// meshes, a damper), its loop closed by a ball;
+    the same with the loop joint a revolute about the loop's normal: the same 2 rows and
+    the same F (in the plane a hinge about the normal is a point coincidence)."""
+    ball = ROBOTS / "sdf_fourbar" / "model.sdf"
+    hinge = tmp_path / "model.sdf"
+    hinge.write_text(ball.read_text().replace('<joint name="coupler_rocker_ball" type="ball">',
+                                              '<joint name="coupler_rocker_ball" type="revolute">\n'
+                                              '      <axis><xyz>0 1 0</xyz></axis>'))
+    Fs = []
+    for path in (ball, hinge):
+        assert main(["describe", str(path), "--actuated", "crank_joint", "--json"]) == 0
+        d = json.loads(capsys.readouterr().out)
+        assert d["rows"] == 2 and d["mobility"] == 1 and not d["error"]
+        assert main(["inverse", "--robot", str(path), "--actuated", "crank_joint", "--pose", "0.3", "--velocity",
+                     "2", "--acceleration", "1", "--json"]) == 0
+        Fs.append(json.loads(capsys.readouterr().out)["F"])
+    np.testing.assert_allclose(Fs[1], Fs[0], rtol=1e-12)
+    tilted = tmp_path / "tilted.sdf"
+    tilted.write_text(hinge.read_text().replace("<axis><xyz>0 1 0</xyz></axis>", "<axis><xyz>0 0 1</xyz></axis>"))
+    assert main(["describe", str(tilted), "--actuated", "crank_joint"]) == 2
+    assert "this joint's axis is not the normal of a planar loop" in capsys.readouterr().err

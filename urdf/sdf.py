@@ -657,16 +657,28 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
         X_MJ = model.joint_frame(j)
         X_child = j.pose  # joint frame in the child link
         X_parent = inv(links[j.parent].pose) @ X_MJ  # the same frame in the parent link at zero coordinates
-        if j.type == "ball":
+        hinge_normal = None
+        if j.type in ("revolute", "continuous"):
+            normal = planar_loop_normal(model, tree, name)
+            axis = model.joint_axis_model(j)
+            if normal is not None and math.asin(min(1.0, float(np.linalg.norm(
+                    np.cross(normal, axis / np.linalg.norm(axis)))))) <= PLANAR_TOL:
+                hinge_normal = normal  # a hinge about the normal of a planar loop: in the plane, a point
+        if j.type == "ball" or hinge_normal is not None:
             entry = {"name": name, "type": "point", "link1": j.child, "xyz1": X_child[:3, 3].tolist(),
                      "link2": j.parent, "xyz2": X_parent[:3, 3].tolist()}
             normal = planar_loop_normal(model, tree, name)
+            if hinge_normal is not None:
+                notes.append((f"<joint name={name!r}> ({j.type}, loop)",
+                              "closes a planar loop about its normal: the two rotations out of the plane and the "
+                              "translation along the normal are identically zero, so it is the point closure of "
+                              "the two in-plane rows"))
             if normal is not None:
                 # the residual along the normal vanishes identically: a redundant row
                 drop = int(np.argmax(np.abs(normal)))
                 entry["axes"] = [k for k in range(3) if k != drop]
                 planar[name] = (normal, drop)
-                notes.append((f"<joint name={name!r}> (ball, loop)",
+                notes.append((f"<joint name={name!r}> ({j.type}, loop)",
                               f"closes a planar loop (revolute axes parallel to {np.round(normal, 6).tolist()} "
                               f"within {PLANAR_TOL:g} rad at zero): its residual along the normal is identically "
                               f"zero, so the redundant world row {'xyz'[drop]} is left out"))
@@ -682,7 +694,8 @@ def sdf_to_urdf(model: SdfModel, root: str, *, strict: bool = True) -> SdfDescri
         elif j.type in ("revolute", "continuous", "prismatic"):
             refuse(f"<joint name={name!r}> ({j.type}, loop)",
                    "a 1-DOF loop joint needs the 5 rows of a 6D closure that leave its axis free; the closure "
-                   "file selects rows in world axes only, and this axis is not a world axis at every configuration")
+                   "file selects rows in world axes only, and this joint's axis is not the normal of a planar "
+                   "loop (where it would be a point closure); a ball joint there closes the loop as a point")
         else:
             refuse(f"<joint name={name!r}> ({j.type}, loop)",
                    f"loop joints must be one of {list(SUPPORTED_LOOP_TYPES)}"

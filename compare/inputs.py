@@ -56,19 +56,25 @@ def mechanism_metres_hint(mech, params, x) -> str:
         for ok, scaled, what in tries:
             if ok and bool(mech.in_workspace(params, scaled[None])[0]):
                 return f"; inputs are in {what} (SI): did you mean {_fmt(scaled)}?"
-        return _absolute_hint(mech, params)
+        return _absolute_hint(mech, params, x)
     except Exception:  # noqa: BLE001 - a hint never replaces the error it decorates
         return ""
 
 
-def _absolute_hint(mech, params) -> str:
+def _absolute_hint(mech, params, x) -> str:
     """Where the workspace is, for a pose far from it: the centre of the random-state box
-    (a robot's home; a pose read as an offset from home lands here)."""
+    (a robot's home; a pose read as an offset from home lands here). None for a pose
+    inside that box (its error is about the pose, not about where poses are)."""
     try:
         lo, hi, _, _ = mech.random_box(params)
     except PkmXvalError:
         return ""
-    centre = (np.asarray(lo, float) + np.asarray(hi, float)) / 2
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    if np.all((x >= lo) & (x <= hi)):
+        return ""
+    scale = max(float(np.abs(np.concatenate([lo, hi])).max()), 1.0)
+    centre = (lo + hi) / 2
+    centre = np.where(np.abs(centre) < 1e-12 * scale, 0.0, centre)  # a home at 0 up to rounding: 0
     if not bool(mech.in_workspace(params, centre[None])[0]):
         return ""
     return (f"; the pose is absolute (not from home): {mech.name}'s random states lie in "

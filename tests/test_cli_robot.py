@@ -392,3 +392,10 @@ def test_a_cause_not_supplied_is_not_ruled_out(tmp_path, capsys):
                  "--out", str(tmp_path / "r")]) == 1
     out = " ".join(capsys.readouterr().out.split())
     assert "F: computed also from" in out and "Q_passive" in out and "not ruled out as the cause (besides g)" in out
+
+
+def test_the_workspace_hint_prints_a_home_at_zero_as_zero(capsys):
+    robot = str(ROBOTS / "onshape_crank_slider" / "robot.urdf")
+    assert main(["inverse", "--robot", robot, "--actuated", "dof_crank", "--pose", "3"]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "random states lie in -0.1 .. 0.1, around 0" in err and "e-17" not in err

@@ -120,10 +120,16 @@ def test_a_mechanism_declares_a_sampling_of_its_own(sweeping, tmp_path, capsys):
                       str(tmp_path / "x.parquet")], f"--gain: applies to --sweep of {sweeping.name}, not to --random")
 
 
-def test_no_progress_is_the_quiet_of_check(tmp_path, capsys):
-    """`--no-progress` (check's name) is accepted as `--quiet`."""
+def test_no_progress_hides_the_bar_only_as_in_check(tmp_path, capsys):
+    """`--no-progress` (check's name) hides the progress bar; the closing line stays (a trial
+    user lost it when --no-progress was --quiet); `--quiet` hides both."""
     from compare.cli import main
 
     out = tmp_path / "s.parquet"
     assert main(["dataset", "--mechanism", "stewart", "--random", "3", "--out", str(out), "--no-progress"]) == 0
-    assert out.exists() and "Traceback" not in capsys.readouterr().err
+    cap = capsys.readouterr()
+    assert out.exists() and "Traceback" not in cap.err and f"wrote {out}: 3 rows" in " ".join(cap.out.split())
+    out2 = tmp_path / "q.parquet"
+    assert main(["dataset", "--mechanism", "stewart", "--random", "3", "--out", str(out2), "--quiet"]) == 0
+    cap = capsys.readouterr()
+    assert out2.exists() and cap.out == cap.err == ""

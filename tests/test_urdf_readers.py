@@ -277,3 +277,8 @@ def test_an_mjcf_without_actuators_says_how_to_name_them(tmp_path):
     with pytest.raises(DescriptionError, match=r"<actuator>: no actuated joint given \(add <actuator> elements, or "
                                                r"give --actuated J1,J2,...\)"):
         read_robot(tmp_path / "f.xml")
+
+
+def test_a_joint_name_with_another_separator_gets_the_close_name():
+    with pytest.raises(DescriptionError, match=r"'crank-joint' is not a moving joint .*did you mean 'crank_joint'\?"):
+        read_robot(ROBOTS / "onshape_fourbar" / "robot.urdf", actuated=["crank-joint"])

@@ -97,8 +97,9 @@ def build_dataset_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
                         "are unpickled; connect only to your own)")
     x.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
                    help="--scheduler: give up after S seconds without a worker (default 60)")
-    x.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true",
-                   help="no progress bar (--no-progress: the name check uses)")
+    x.add_argument("--quiet", action="store_true", help="no progress bar and no messages")
+    x.add_argument("--no-progress", action="store_true", help="no progress bar (the messages and the "
+                   "closing 'wrote ...' line stay, as with check --no-progress)")
     add_backend_option(x)
     return parser
 
@@ -162,7 +163,7 @@ def run_dataset(args: argparse.Namespace) -> int:
             say(f"{args.verify}: checksum MISMATCH (stored {stored or 'none'}, computed {computed})", sys.stderr)
             return 1
         cfg = config_from_args(args)
-        show = not args.quiet and sys.stderr.isatty()
+        show = not (args.quiet or args.no_progress) and sys.stderr.isatty()
         meta = generate(cfg, workers=args.workers, scheduler=args.scheduler, progress=show,
                         worker_timeout=args.worker_timeout,
                         note=None if args.quiet else (lambda line: say(line, sys.stderr)))

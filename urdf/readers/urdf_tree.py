@@ -80,9 +80,13 @@ class UrdfTree:
                                    f"{self.replaced[name][0]} ({', '.join(self.replaced[name][1])}); "
                                    "name one of those 1-DOF joints")
         if el is None or el.get("type") not in ("revolute", "prismatic"):
+            import difflib
+
             moving = [n for n, j in self.joints.items() if j.get("type") in ("revolute", "prismatic")]
+            close = difflib.get_close_matches(name, moving, n=1, cutoff=0.75)  # crank-joint: crank_joint
+            hint = f"; did you mean {close[0]!r}?" if close else ""
             raise DescriptionError(f"{where}: {name!r} is not a moving joint of {self.source} "
-                                   f"(moving joints: {moving})")
+                                   f"(moving joints: {moving}){hint}")
         return name
 
     def root_link(self) -> str:

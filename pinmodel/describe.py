@@ -70,13 +70,14 @@ class RobotFacts:
     not_represented: tuple[tuple[str, str], ...]
     springs: dict = field(default_factory=dict)
     dampers: dict = field(default_factory=dict)
-    #: SI unit of the coordinate of each joint with a spring or damper ("rad" or "m")
-    coordinate_units: dict = field(default_factory=dict)
+    #: SI unit of the coordinate of each joint with a spring or damper ("rad" or "m"; JSON key
+    #: passive_joint_units, beside springs and damper_units)
+    passive_joint_units: dict = field(default_factory=dict)
     error: str = ""
 
     def spring_units(self, joint: str) -> tuple[str, str, str]:
         """(stiffness, reference, damping) units of ``joint``'s spring and damper, SI."""
-        u = self.coordinate_units.get(joint, "")
+        u = self.passive_joint_units.get(joint, "")
         force = "N*m" if u == "rad" else "N" if u == "m" else "N or N*m"
         per = f"/{u}" if u else " per unit"
         return f"{force}{per}", u, f"{force}*s{per}"
@@ -152,12 +153,12 @@ def describe(desc: RobotDescription, rank_tol: float = RANK_TOL) -> RobotFacts:
             from pinmodel.model import ClosedLoopModel
 
             full = ClosedLoopModel(desc.urdf, spec, check_dof=False)
-            base["coordinate_units"] = _units(full.model, desc)
+            base["passive_joint_units"] = _units(full.model, desc)
             return RobotFacts(**base, joints=tuple(full.model.names[1:]), independent=0, redundant_rows=(),
                               mobility=-1, idle=(), idle_joints=(), actuation_rank=-1, forces_exist=False,
                               forces_unique=False, home={}, gap=float("nan"), length=float("nan"), error=str(exc))
         k, nv = actuation_rank(full, rows.q_home)
-        base["coordinate_units"] = _units(full.model, desc)
+        base["passive_joint_units"] = _units(full.model, desc)
         return RobotFacts(**base, joints=tuple(full.model.names[1:]), independent=rows.rank,
                           redundant_rows=tuple(f"{c}.{a}" for c, a in (rows.names[i] for i in rows.redundant)),
                           mobility=rows.mobility, idle=(), idle_joints=(), actuation_rank=-1, forces_exist=False,
@@ -166,7 +167,7 @@ def describe(desc: RobotDescription, rank_tol: float = RANK_TOL) -> RobotFacts:
     r = rm.rows
     k, nv = actuation_rank(rm.model, r.q_home)
     n_unknown = len(rm.model.act_v) + rm.model.nc  # idle joints count as (zero-force) actuators
-    base["coordinate_units"] = _units(rm.full.model, desc)
+    base["passive_joint_units"] = _units(rm.full.model, desc)
     return RobotFacts(**base, joints=tuple(rm.full.model.names[1:]), independent=r.rank,
                       redundant_rows=tuple(f"{c}.{a}" for c, a in (r.names[i] for i in r.redundant)),
                       mobility=r.mobility, idle=tuple({"joints": m} for m in rm.idle_motions),

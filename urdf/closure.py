@@ -18,7 +18,10 @@ file (``format = "pkm-xval-closures"``, ``version = 1``), which lists
   (the angle between an axis of ``link1`` and an axis of ``link2``, rad);
 - ``friction``: friction elements, ``revolute_pair`` (a universal joint: two
   revolute joints, Eq. 28), ``spherical`` (a point closure, Eq. 29) and
-  ``prismatic`` (a ball screw, Eq. 30).
+  ``prismatic`` (a ball screw, Eq. 30);
+- ``springs`` (optional): joint springs ``{joint: {"stiffness": k, "reference": q0}}``
+  (N*m/rad and rad, or N/m and m), which a URDF has no element for (its dampers are
+  ``<dynamics damping>``); written only when there are some.
 
 Nothing here is specific to one mechanism; validation is structural. Cross-checks
 against the URDF (link and joint names exist) are done by :mod:`pinmodel`.
@@ -28,7 +31,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +108,7 @@ class ClosureSpec:
     friction: tuple[FrictionElement, ...]
     reference_axes: tuple[int, ...] = (0, 1, 2)
     coordinate_joints: tuple[str, ...] = ()
+    springs: dict = field(default_factory=dict)  # joint -> (stiffness, reference)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-serialisable dictionary, the file's schema."""
@@ -126,6 +130,8 @@ class ClosureSpec:
         }
         if not self.reference_link:
             del out["reference_point"]
+        if self.springs:
+            out["springs"] = {j: {"stiffness": k, "reference": r} for j, (k, r) in self.springs.items()}
         return out
 
     def dumps(self) -> str:
@@ -291,7 +297,29 @@ def parse_closure_spec(data: Any) -> ClosureSpec:
         home=home,
         limits=tuple(limits),
         friction=tuple(friction),
+        springs=_springs(data.get("springs")),
     )
+
+
+def _springs(raw: Any) -> dict[str, tuple[float, float]]:
+    """The optional ``springs``: joint -> (stiffness >= 0, reference), finite."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise DescriptionError(f"closure file: springs must be an object {{joint: {{stiffness, reference}}}}, "
+                               f"got {type(raw).__name__}")
+    out = {}
+    for j, v in raw.items():
+        if not isinstance(v, dict) or set(v) - {"stiffness", "reference"} or "stiffness" not in v:
+            raise DescriptionError(f"closure file: springs[{j!r}] must be {{\"stiffness\": k, \"reference\": q0}} "
+                                   f"(N*m/rad and rad, or N/m and m), got {v!r}")
+        k, r = v["stiffness"], v.get("reference", 0.0)
+        ok = all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in (k, r))
+        if not ok or k < 0:
+            raise DescriptionError(f"closure file: springs[{j!r}]: stiffness {k!r} must be a finite number >= 0 "
+                                   f"and reference {r!r} finite")
+        out[_str(j, "springs key")] = (float(k), float(r))
+    return out
 
 
 def load_closure_spec(path: str | Path) -> ClosureSpec:

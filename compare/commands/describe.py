@@ -121,20 +121,14 @@ def closure_force_terms(f) -> list[dict]:
 
 def translation(desc, facts) -> tuple[str, str, str]:
     """(file stem, URDF text, closure JSON text) of ``describe --write``."""
-    import json
-
-    from urdf.readers.passive import springs_to_json, with_dampers
+    from urdf.readers.passive import with_dampers
 
     stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", desc.spec.name or Path(desc.source).stem) or "robot"
-    spec = dataclasses.replace(desc.spec, urdf=f"{stem}.urdf", home=dict(facts.home) or dict(desc.spec.home))
     # the file's dampers and springs go with it: the URDF's <dynamics damping>, the closure
     # file's "springs" (a URDF has no element for a spring)
-    closures = spec.dumps()
-    if desc.springs:
-        data = json.loads(closures)
-        data["springs"] = springs_to_json(desc.springs)
-        closures = json.dumps(data, indent=2, sort_keys=True) + "\n"
-    return stem, with_dampers(desc.urdf, desc.dampers, f"{stem}.urdf"), closures
+    spec = dataclasses.replace(desc.spec, urdf=f"{stem}.urdf", home=dict(facts.home) or dict(desc.spec.home),
+                               springs=dict(desc.springs))
+    return stem, with_dampers(desc.urdf, desc.dampers, f"{stem}.urdf"), spec.dumps()
 
 
 def _finite(x):

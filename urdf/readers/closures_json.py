@@ -45,6 +45,8 @@ def check_names(spec, tree: UrdfTree, source: str) -> None:
         joint(j, f"home[{j!r}]")
     for j in spec.armature:
         joint(j, f"armature[{j!r}]")
+    for j in spec.springs:
+        joint(j, f"springs[{j!r}]")
 
 
 def read_urdf_closures(urdf_path: str | Path, closures_path: str | Path | None = None) -> RobotDescription:
@@ -58,18 +60,6 @@ def read_urdf_closures(urdf_path: str | Path, closures_path: str | Path | None =
         msg = str(exc)
         raise DescriptionError(msg if cpath.name in msg else f"{cpath.name}: {msg}") from exc
     check_names(spec, tree, cpath.name)
-    springs = _springs(cpath, tree)
     return RobotDescription(source=str(urdf_path), kind="urdf+closures", urdf=tree.text(), spec=spec,
-                            notes=tuple(tree.notes), missing_meshes=tuple(tree.missing_meshes), springs=springs)
-
-
-def _springs(cpath: Path, tree: UrdfTree) -> dict:
-    """The closure file's optional ``springs`` (:mod:`urdf.readers.passive`), on moving joints."""
-    import json
-
-    from urdf.readers.passive import springs_from_json
-
-    springs = springs_from_json(json.loads(cpath.read_text(encoding="utf-8")), cpath.name)
-    for j in springs:
-        tree.moving_joint(j, f"{cpath.name}: springs")
-    return springs
+                            notes=tuple(tree.notes), missing_meshes=tuple(tree.missing_meshes),
+                            springs=dict(spec.springs))

@@ -227,6 +227,24 @@ def check_limits(m: ClosedLoopModel, q: np.ndarray, placements_current: bool = F
                              unit=coordinate_unit(model, k, velocity=False))
 
 
+def check_limits_batch(m: ClosedLoopModel, qs) -> None:
+    """:func:`check_limits` at each configuration of ``qs`` (N, nq); the first violation
+    raises its WorkspaceError. The joint intervals are tested on the whole batch at once (a
+    configuration goes through :func:`check_limits` only to word its error); the cone
+    limits, which need the placements, configuration by configuration."""
+    Q = np.asarray(qs, dtype=float).reshape(-1, m.model.nq)
+    if m.cone_frames.size:
+        for q in Q:
+            check_limits(m, q)
+        return
+    ok = within(Q, m.q_lower, m.q_upper).all(axis=1)
+    for lim, iv in m.joint_limits:
+        ok &= within(Q[:, iv], lim.min, lim.max)
+    bad = np.flatnonzero(~ok)
+    if len(bad):
+        check_limits(m, Q[bad[0]])
+
+
 def solve_state(
     m: ClosedLoopModel,
     x,

@@ -301,32 +301,12 @@ class RobotMechanism(Mechanism):
         else:
             b = super().reference_batch(params, X, XD, XDD, friction=friction, ref=ref, backend=backend, check=False)
         b = b.take(keep) if len(X) != len(x) else b
-        self._check_limits(ref if ref is not None else self.reference(params), b.values["q"])
+        from pinmodel.kinematics import check_limits_batch
+
+        check_limits_batch((ref if ref is not None else self.reference(params)).m, b.values["q"])
         if progress is not None:
             progress(len(x))
         return b
-
-    @staticmethod
-    def _check_limits(dyn, qs) -> None:
-        """The limits of :func:`pinmodel.kinematics.check_limits` at each assembled q (the
-        first violation raises its WorkspaceError). The joint intervals are tested on the
-        whole batch at once; a state is solved again only to word its error, and only the
-        closure file's cone limits (which need the placements) go state by state."""
-        from pinmodel.kinematics import check_limits
-        from urdf.workspace import within
-
-        m = dyn.m
-        Q = np.asarray(qs, dtype=float).reshape(-1, m.model.nq)
-        if m.cone_frames.size:
-            for q in Q:
-                check_limits(m, q)
-            return
-        ok = within(Q, m.q_lower, m.q_upper).all(axis=1)
-        for lim, iv in m.joint_limits:
-            ok &= within(Q[:, iv], lim.min, lim.max)
-        bad = np.flatnonzero(~ok)
-        if len(bad):
-            check_limits(m, Q[bad[0]])
 
     def _idle_rows(self, idle_rates, n: int, rows: int, keep) -> np.ndarray:
         """Idle rates (n, ni) of the states, validated, on the continuation's rows (zero
@@ -363,7 +343,7 @@ class RobotMechanism(Mechanism):
     def open_tree_state(self, params, x, xdot=None, xddot=None, idle_rates=None) -> dict:
         """The assembled open tree at one state, reached by the continuation of
         :meth:`reference_batch` (the home's branch): joint name -> q, v, a (SI)."""
-        from pinmodel import solve_state
+        from pinmodel.kinematics import check_limits_batch, solve_state
 
         xdot, idle_rates = self.split_idle_rates(xdot, idle_rates)
         x, xd, xdd = self.as_states(x, xdot, xddot)
@@ -377,7 +357,7 @@ class RobotMechanism(Mechanism):
         else:
             for k in range(len(X)):
                 st = solve_state(m, X[k], XD[k], XDD[k], previous=st, check=False)
-        self._check_limits(self.dynamics(params), st.q)  # at the requested state only, as reference_batch
+        check_limits_batch(m, st.q)  # at the requested state only, as reference_batch
         names = list(m.model.names[1:])
         return {key: {n: float(v) for n, v in zip(names, vec, strict=True)}
                 for key, vec in (("q", st.q), ("v", st.qdot), ("a", st.qddot))}

@@ -111,8 +111,14 @@ class RobotMechanism(Mechanism):
             out = tuple(Coordinate(f"{_ident(spec.reference_link)}_{'xyz'[a]}", "m",
                                    f"world {'xyz'[a]} of point {list(spec.reference_xyz)} of {spec.reference_link}")
                         for a in spec.reference_axes)
-        _distinct([c.name for c in out], list(spec.coordinate_joints), self.desc.source)
+        _distinct(self._coordinate_sources(out), self.desc.source)
         return out
+
+    def _coordinate_sources(self, coordinates) -> list[tuple[str, str]]:
+        """(column, what it is named after) of each coordinate: its joint, or itself (a task
+        point's component)."""
+        joints = self.desc.spec.coordinate_joints or [c.name for c in coordinates]
+        return list(zip([c.name for c in coordinates], joints, strict=True))
 
     def _unit(self, joint: str) -> str:
         model = self.redundant.full.model
@@ -266,8 +272,8 @@ class RobotMechanism(Mechanism):
         (all or none; none: zero rates)."""
         out = tuple((f"{_ident(j)}_dot", f"{self._unit(j)}/s", f"rate of idle joint {j} (idle DOF; default 0)")
                     for j in self.redundant.idle_joints)
-        _distinct([c.name for c in self.coordinates] + [n[: -len("_dot")] for n, _, _ in out],
-                  list(self.desc.spec.coordinate_joints) + list(self.redundant.idle_joints), self.desc.source)
+        _distinct(self._coordinate_sources(self.coordinates)
+                  + [(_ident(j), j) for j in self.redundant.idle_joints], self.desc.source)
         return out
 
     def split_idle_rates(self, xdot, idle_rates=None):
@@ -402,10 +408,11 @@ class RobotMechanism(Mechanism):
                       f"+-{vmax:g}, accelerations within +-{amax:g} per coordinate (SI)")
 
 
-def _distinct(columns: list[str], joints: list[str], source: str) -> None:
-    """Two joints whose names give one column (``a-b`` and ``a_b``) are refused by name."""
+def _distinct(sources: list[tuple[str, str]], source: str) -> None:
+    """Two joints whose names give one column (``a-b`` and ``a_b``) are refused by name;
+    ``sources``: (column, joint it is named after)."""
     seen: dict[str, str] = {}
-    for col, joint in zip(columns, joints + columns[len(joints):], strict=True):
+    for col, joint in sources:
         if col in seen and seen[col] != joint:
             from urdf.errors import DescriptionError
 

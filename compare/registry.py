@@ -174,7 +174,7 @@ def compare_term(term: Term, variant: Batch, ref: Batch, *, states: np.ndarray |
     k = int(np.argmax(diff))
     peak = int(np.flatnonzero(mask)[k]) if states is None else int(states[np.flatnonzero(mask)[k]])
     abs_err = float(diff[k])
-    note = "" if mask.all() else f"compared at {int(mask.sum())} of {len(mask)} states (undefined elsewhere)"
+    note = "" if mask.all() else f"{PARTIAL}{int(mask.sum())} of {len(mask)} states (undefined elsewhere)"
     if scale == 0.0:
         ok = abs_err <= ZERO_ATOL
         rel = None
@@ -188,6 +188,19 @@ def compare_term(term: Term, variant: Batch, ref: Batch, *, states: np.ndarray |
         size = f"max abs error {abs_err:.3g}{unit}" + ("" if rel is None else f" ({rel:.3g} relative)")
         note = size + ("; " + note if note else "")
     return TermResult(term.name, name, verdict, abs_err, rel, peak, term.rtol, note, scale == 0.0)
+
+
+#: how a term's note begins when the term was compared at part of its states
+PARTIAL = "compared at "
+
+
+def partial_note(term: dict) -> str:
+    """``"compared at k of N states"`` of a term (a :class:`TermResult`'s dict) undefined at
+    some of its states, else ``""``: the part of its note :func:`compare_term` wrote."""
+    for part in str(term.get("note") or "").split("; "):
+        if part.startswith(PARTIAL):
+            return part.split(" (", 1)[0]
+    return ""
 
 
 def compare_batches(variant: Batch, ref: Batch, terms: tuple[Term, ...] = TERMS) -> list[TermResult]:

@@ -27,6 +27,7 @@ from compare.document import (  # noqa: F401 - resolve, token, Num, Ref: their o
     resolve,
     token,
 )
+from compare.registry import partial_note
 
 __all__ = ["Num", "Ref", "build", "check_report_targets", "markdown", "to_html", "write_reports", "resolve"]
 
@@ -126,14 +127,6 @@ def _generic_terms(D: _Doc) -> list:
                    "(dimensionless); absolute error in the term's unit; `agrees` within ", D.num("/rtol", ".0e"),
                    ". Meaning, equation and unit from the term registry (`compare/registry.py`)."]),
             ("table", head, rows, cls), *extra]
-
-
-def partial_note(term: dict) -> str:
-    """``"compared at k of N states"`` of a term undefined at some of its states, else ``""``."""
-    for part in str(term.get("note") or "").split("; "):
-        if part.startswith("compared at "):
-            return part.split(" (", 1)[0]
-    return ""
 
 
 def _build_generic(D: _Doc, figures: list[Path]) -> list:

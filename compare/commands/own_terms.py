@@ -28,7 +28,7 @@ from compare.own_terms import (
 )
 from compare.provenance import version as _version
 from compare.provenance import versions
-from compare.registry import DEFAULT_RTOL
+from compare.registry import DEFAULT_RTOL, partial_note
 from compare.tables import FORMATS, table_format
 from compare.terminal import progress_bar, round_err, say, say_command
 from urdf.files import missing_or_irregular
@@ -137,8 +137,6 @@ def print_own_summary(doc: dict, file=None) -> None:
     undefined = [t["term"] for t in doc["terms"] if t["verdict"] == "undefined"]
     if undefined:
         console.print(f"undefined (NaN in every column at every state): {', '.join(undefined)}")
-    from compare.report import partial_note
-
     partly = [f"{t['term']} {n}" for t in doc["terms"] for n in [partial_note(t)] if n]
     if partly:
         console.print(f"compared at part of the states (NaN in the file at the others): {'; '.join(partly)}")

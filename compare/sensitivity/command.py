@@ -140,8 +140,6 @@ def _names(only: str | None) -> tuple[str, ...] | None:
     return names
 
 
-
-
 def _format(args: argparse.Namespace) -> str:
     if args.format is not None:
         return args.format

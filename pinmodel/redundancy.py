@@ -184,7 +184,7 @@ def closure_rows(urdf_text: str, spec: ClosureSpec, rank_tol: float = RANK_TOL) 
     length = mechanism_size(full, full.q_home)
     held = tuple(full.v_index(j, "home") for j in spec.actuated_joints if j in spec.home)
     try:
-        q, gap, its = assemble(full, full.q_home, length, held) if held else assemble(full, full.q_home, length)
+        q, gap, its = assemble(full, full.q_home, length, held)
     except AssemblyError:
         if not held:
             raise

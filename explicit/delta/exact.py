@@ -31,10 +31,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from explicit.coupling import joint_space_terms
 from explicit.delta.kinematics import Kinematics, as_task_states, kinematics
 from urdf.delta import DeltaParams
 
-__all__ = ["arm_terms", "evaluate_exact", "joint_space_terms", "platform_terms", "rod_terms", "torques"]
+__all__ = ["arm_terms", "evaluate_exact", "platform_terms", "rod_terms", "torques"]
 
 
 def _JtJ(A, B=None):
@@ -76,17 +77,6 @@ def platform_terms(p: DeltaParams, k: Kinematics, mass: float):
     """(M, h, g) of a translating body of mass ``mass`` at P (Eqs. D2-D4)."""
     n = k.n
     return np.broadcast_to(mass * np.eye(3), (n, 3, 3)).copy(), np.zeros((n, 3)), np.tile(-mass * p.g, (n, 1))
-
-
-def joint_space_terms(J: np.ndarray, M_red: np.ndarray):
-    """M_CI = J^-T M_red J^-1 (symmetrised), lambda and MCI = ln(1 + lambda), batched."""
-    Jinv = np.linalg.inv(J)
-    M_CI = np.swapaxes(Jinv, -1, -2) @ M_red @ Jinv
-    M_CI = 0.5 * (M_CI + np.swapaxes(M_CI, -1, -2))
-    A = np.abs(M_CI)
-    diag = np.diagonal(A, axis1=-2, axis2=-1)
-    lam = (A.sum(axis=-1) - diag) / (2.0 * diag)
-    return M_CI, lam, np.log1p(lam)
 
 
 def torques(J, M_red, h, g, xddot) -> np.ndarray:

@@ -31,7 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from explicit.delta.exact import arm_terms, joint_space_terms, platform_terms, torques
+from explicit.coupling import joint_space_terms
+from explicit.delta.exact import arm_terms, platform_terms, torques
 from explicit.delta.kinematics import as_task_states, kinematics
 from urdf.delta import DeltaParams
 from urdf.errors import ParameterError

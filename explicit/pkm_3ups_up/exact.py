@@ -47,6 +47,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from explicit.coupling import coupling
 from explicit.pkm_3ups_up import geometry
 from urdf.errors import InputShapeError, PkmXvalError, SingularPoseError
 from urdf.pkm_3ups_up.params import MechanismParams
@@ -677,10 +678,7 @@ def evaluate_exact(
     JinvT = np.swapaxes(Jinv, -1, -2)
     M_CI = JinvT @ M_red @ Jinv
     M_CI = 0.5 * (M_CI + np.swapaxes(M_CI, -1, -2))
-    A = np.abs(M_CI)
-    diag = np.diagonal(A, axis1=-2, axis2=-1)
-    lam = (A.sum(axis=-1) - diag) / (2.0 * diag)
-    MCI = np.log1p(lam)
+    lam, MCI = coupling(M_CI)  # Eq. 33
 
     # ---------------------------------------------------------- tree state
     q = np.concatenate((np.stack((ps.alpha, ps.beta, ps.l4), axis=-1),
@@ -1053,10 +1051,7 @@ def _forces_block(p, r_A_all, sl, v_A, vdot_A, F_w, M_w, has_w, friction, check_
     for k1 in range(3):
         for k2 in range(k1, 3):
             M_CI[:, k1, k2] = M_CI[:, k2, k1] = _d(cols[k1], Mc[k2]) * idet2
-    A = np.abs(M_CI)
-    diag = np.diagonal(A, axis1=-2, axis2=-1)
-    lam = (A.sum(axis=-1) - diag) / (2.0 * diag)
-    MCI = np.log1p(lam)
+    lam, MCI = coupling(M_CI)  # Eq. 33
 
     def solve_F(y):  # F = J^-T y
         return np.stack([_d(cc, y) * idet for cc in cols], axis=0)  # (3, N)
@@ -1280,9 +1275,7 @@ def paper_form(params: MechanismParams, r_A, v_A, vdot_A, *, revert=(), check_wo
     else:
         M_CI = np.full((n, 3, 3), np.nan)
         M_CI[ok] = np.linalg.solve(S[ok], M[ok] @ Jinv[ok])
-    A_ = np.abs(M_CI)
-    diag = np.diagonal(A_, axis1=-2, axis2=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        MCI = np.log1p((A_.sum(axis=-1) - diag) / (2.0 * diag))
+        MCI = coupling(M_CI)[1]  # Eq. 33
     return {"M_i": M_i, "Cv_i": Cv_i, "G_i": G_i, "M": M, "S": S, "Cv": Cv, "G": G, "F": F,
             "S_rank": S_rank, "J": J, "M_CI": M_CI, "MCI": MCI}

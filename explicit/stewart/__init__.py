@@ -10,7 +10,7 @@
 from explicit.stewart.exact import evaluate_exact
 from explicit.stewart.kinematics import Kinematics, check_workspace, kinematics, workspace_values
 from explicit.stewart.massless_legs import evaluate_massless_legs
-from explicit.stewart.terms import TERM_KEYS, TERMS, StewartTerms, Term, joint_space_terms
+from explicit.stewart.terms import TERM_KEYS, TERMS, StewartTerms, Term
 
 __all__ = ["TERMS", "TERM_KEYS", "Kinematics", "StewartTerms", "Term", "check_workspace", "evaluate_exact",
-           "evaluate_massless_legs", "joint_space_terms", "kinematics", "workspace_values"]
+           "evaluate_massless_legs", "kinematics", "workspace_values"]

@@ -44,9 +44,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from explicit.coupling import joint_space_terms
 from explicit.stewart.kinematics import Kinematics, as_task_states, cross, kinematics, skew
 from explicit.stewart.platform import as_wrench, platform_terms, solve_actuators, to_task
-from explicit.stewart.terms import StewartTerms, joint_space_terms
+from explicit.stewart.terms import StewartTerms
 from urdf.stewart import StewartParams
 
 __all__ = ["evaluate_exact", "kinetic_energy", "potential_energy"]

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from explicit.coupling import joint_space_terms
 from explicit.stewart.kinematics import as_task_states, kinematics
 from explicit.stewart.platform import as_wrench, platform_terms, solve_actuators, to_task
-from explicit.stewart.terms import StewartTerms, joint_space_terms
+from explicit.stewart.terms import StewartTerms
 from urdf.stewart import StewartParams
 
 __all__ = ["evaluate_massless_legs"]

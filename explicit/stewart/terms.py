@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["TERMS", "Term", "StewartTerms", "joint_space_terms"]
+__all__ = ["TERMS", "Term", "StewartTerms"]
 
 
 @dataclass(frozen=True)
@@ -122,18 +122,3 @@ class StewartTerms:
         idx = np.atleast_1d(np.arange(self.n)[k])
         return StewartTerms(**{f.name: (getattr(self, f.name)[idx] if f.name != "variant" else self.variant)
                                for f in fields(self)})
-
-
-def joint_space_terms(J: np.ndarray, M_red: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """M_CI = J^-T M_red J^-1 (symmetrised), lambda and MCI = ln(1 + lambda), batched (..., 6, 6).
-
-    lambda_j = sum_{k != j} |M_CI(j, k)| / (2 |M_CI(j, j)|): the coupling index of the
-    first mechanism (its Eqs. 32-33), applied to the six legs.
-    """
-    Jinv = np.linalg.inv(J)
-    M_CI = np.swapaxes(Jinv, -1, -2) @ M_red @ Jinv
-    M_CI = 0.5 * (M_CI + np.swapaxes(M_CI, -1, -2))
-    A = np.abs(M_CI)
-    diag = np.diagonal(A, axis1=-2, axis2=-1)
-    lam = (A.sum(axis=-1) - diag) / (2.0 * diag)
-    return M_CI, lam, np.log1p(lam)

@@ -33,7 +33,7 @@ def _body_ref(kind: str, drift: bool):
 
 
 def _joint_space(v, p):
-    from explicit.delta.exact import joint_space_terms
+    from explicit.coupling import joint_space_terms
 
     return joint_space_terms(v["J"], v["M_red"])[0]
 

@@ -49,6 +49,7 @@ import numpy as np
 from urdf.errors import DescriptionError
 from urdf.files import MAX_DESCRIPTION_BYTES, read_text_file
 from urdf.readers.xmlsafe import parse_xml
+from urdf.writing import num, vec
 
 SUPPORTED_TREE_TYPES = ("revolute", "prismatic", "fixed", "continuous")
 SUPPORTED_LOOP_TYPES = ("ball", "fixed")
@@ -488,17 +489,8 @@ def spanning_tree(model: SdfModel, root: str) -> SpanningTree:
 
 
 # ----------------------------------------------------------------------------- URDF + closures
-def _f(x: float) -> str:
-    x = float(x)
-    return "0" if x == 0 else repr(x)
-
-
-def _v(v) -> str:
-    return " ".join(_f(x) for x in v)
-
-
 def _origin(T: np.ndarray) -> str:
-    return f'<origin xyz="{_v(T[:3, 3])}" rpy="{_v(matrix_rpy(T[:3, :3]))}"/>'
+    return f'<origin xyz="{vec(T[:3, 3])}" rpy="{vec(matrix_rpy(T[:3, :3]))}"/>'
 
 
 def _urdf_link(link: SdfLink) -> str:
@@ -507,9 +499,9 @@ def _urdf_link(link: SdfLink) -> str:
         return f'  <link name="{link.name}"/>\n'
     i = ine.inertia
     return (f'  <link name="{link.name}">\n    <inertial>\n      {_origin(ine.pose)}\n'
-            f'      <mass value="{_f(ine.mass)}"/>\n'
-            f'      <inertia ixx="{_f(i[0, 0])}" ixy="{_f(i[0, 1])}" ixz="{_f(i[0, 2])}" '
-            f'iyy="{_f(i[1, 1])}" iyz="{_f(i[1, 2])}" izz="{_f(i[2, 2])}"/>\n'
+            f'      <mass value="{num(ine.mass)}"/>\n'
+            f'      <inertia ixx="{num(i[0, 0])}" ixy="{num(i[0, 1])}" ixz="{num(i[0, 2])}" '
+            f'iyy="{num(i[1, 1])}" iyz="{num(i[1, 2])}" izz="{num(i[2, 2])}"/>\n'
             "    </inertial>\n  </link>\n")
 
 
@@ -517,10 +509,10 @@ def _urdf_joint(name, typ, parent, child, T, axis=None, limit=None) -> str:
     s = (f'  <joint name="{name}" type="{typ}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
          f"    {_origin(T)}\n")
     if axis is not None:
-        s += f'    <axis xyz="{_v(axis)}"/>\n'
+        s += f'    <axis xyz="{vec(axis)}"/>\n'
     if limit is not None:
-        s += (f'    <limit lower="{_f(limit[0])}" upper="{_f(limit[1])}" effort="{_f(limit[2])}" '
-              f'velocity="{_f(limit[3])}"/>\n')
+        s += (f'    <limit lower="{num(limit[0])}" upper="{num(limit[1])}" effort="{num(limit[2])}" '
+              f'velocity="{num(limit[3])}"/>\n')
     return s + "  </joint>\n"
 
 

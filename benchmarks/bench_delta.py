@@ -11,22 +11,12 @@ at N states, one call each. Prints a markdown table. Run:
 from __future__ import annotations
 
 import argparse
-import time
 
-import numpy as np
+from timing import best
 
 from compare.mechanisms.delta import MECHANISM as delta
 from explicit.delta import evaluate_exact, evaluate_lumped
 from pinmodel import compiled
-
-
-def _best(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main(argv=None) -> int:
@@ -56,7 +46,7 @@ def main(argv=None) -> int:
         ("explicit lumped, every term, random", rnd, lambda s: evaluate_lumped(p, s.x, s.xdot, s.xddot), rnd.n),
     )
     for name, st, fn, n in cases:
-        t = _best(lambda fn=fn, st=st: fn(st), 1 if "Python" in name else args.repeat)
+        t = best(lambda fn=fn, st=st: fn(st), 1 if "Python" in name else args.repeat)[0]
         print(f"| {name} | {n} | {t:.3f} | {t / n * 1e6:.3g} |")
     return 0
 

@@ -19,12 +19,12 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from timing import best  # noqa: E402
 
 from compare.mechanisms.pkm_3ups_up.models import reference_batch  # noqa: E402
 from compare.mechanisms.pkm_3ups_up.studies import circle_states  # noqa: E402
@@ -41,16 +41,6 @@ def random_workspace_states(ref, n: int, seed: int = 0):
         keep.append(cand[ok])
     r = np.vstack(keep)[:n]
     return r, rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-2.0, 2.0, (n, 3))
-
-
-def best(fn, repeat: int) -> tuple[float, float]:
-    """(best wall s, best CPU s) of ``repeat`` calls of fn."""
-    wall, cpu = np.inf, np.inf
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
-    return wall, cpu
 
 
 def main(argv=None) -> int:

@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from timing import best
 
 
 def _link(name: str, m: float, L: float) -> str:
@@ -100,11 +100,7 @@ def main() -> None:
                 ("compiled", a.states, lambda n: core.evaluate(st.x[:n], st.xdot[:n], st.xddot[:n]),
                  "core only (F, reactions, M_red, h, g, M_CI)")]
         for backend, n, run, what in runs:
-            wall, cpu = np.inf, np.inf
-            for _ in range(3):
-                t0, c0 = time.perf_counter(), time.process_time()
-                run(n)
-                wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+            wall, cpu = best(lambda run=run, n=n: run(n), 3)
             print(f"{backend}, {what} ({len(mech.terms)} terms): {1e6 * wall / n:.0f} us/state wall, "
                   f"{1e6 * cpu / n:.0f} us/state cpu (best of 3, {n} states)")
         print(f"load average {os.getloadavg()[0]:.1f} ({os.cpu_count()} CPUs)")

@@ -10,23 +10,13 @@ workspace states. Explicit: N random workspace states (default 1e4), one call ea
 from __future__ import annotations
 
 import argparse
-import time
 
-import numpy as np
+from timing import best
 
 from compare.mechanisms.stewart.studies import random_states, trajectory_states
 from explicit.stewart import evaluate_exact, evaluate_massless_legs
 from pinmodel.stewart import StewartReference
 from urdf.stewart import default_stewart_params
-
-
-def _best(fn, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main(argv=None) -> int:
@@ -54,7 +44,7 @@ def main(argv=None) -> int:
         ("massless legs, every term (evaluate_massless_legs)",
          lambda: evaluate_massless_legs(p, x, xd, xdd), args.n),
     ):
-        t = _best(fn, args.repeat)
+        t = best(fn, args.repeat)[0]
         print(f"| {name} | {n} | {t:.3f} | {t / n * 1e6:.3g} |")
     return 0
 

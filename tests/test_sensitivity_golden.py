@@ -102,7 +102,8 @@ def _assert_rows(golden: dict, new: dict, generic: bool, check_fields: bool = Tr
 
 def _here(parameters: dict) -> dict:
     """The parameters with a robot's ``source`` path relative to the repository: the golden
-    files were written in another checkout (the path is where it ran, not a finding)."""
+    file holds it so, today's document holds the absolute path where it runs (the path is
+    where it ran, not a finding)."""
     out = dict(parameters)
     if isinstance(out.get("source"), str) and "/tests/data/" in out["source"]:
         out["source"] = "tests/data/" + out["source"].split("/tests/data/", 1)[1]
